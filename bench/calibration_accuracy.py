@@ -4,7 +4,7 @@ Cases (the issue's "done when" kinds):
 1. pinhole synthetic, k1 = -0.28, 800x600, 24 views (noise 1.5 gray levels, blur 0.7 px): truth known;
 2. fisheye synthetic, 800x600, about 200 degrees across the diagonal, small boards, where OpenCV's classic
    11x11 window mis-snaps corners: truth known;
-3. real: OpenCV's left01..14 (shared/data/opencv_left, Apache-2.0 / BSD-3-Clause) against a careful OpenCV
+3. real: OpenCV's left01..14 (tests/data/opencv_left, Apache-2.0 / BSD-3-Clause) against a careful OpenCV
    reference (11x11 windows, fixed aspect ratio, k3 free, without left02, the view that recipe mis-refines).
 Baseline, in the same run: `findChessboardCorners` + `cornerSubPix` 11x11 on every image, then
 `calibrateCamera` / `cv2.fisheye.calibrate` on all of them (no view or corner rejection).
@@ -35,7 +35,7 @@ PINHOLE = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 64
                       [-0.28, 0.08, 0.0006, -0.0004, 0.0])
 FISHEYE = CameraModel("fisheye", (800, 600), np.array([[270.0, 0, 401.2], [0, 270.8, 301.1], [0, 0, 1]]),
                       [0.04, -0.015, 0.003, -0.0008])
-LEFT = Path(__file__).resolve().parents[2] / "shared" / "data" / "opencv_left"
+LEFT = Path(__file__).resolve().parents[1] / "tests" / "data" / "opencv_left"
 _CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.001)
 
 

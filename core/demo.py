@@ -4,7 +4,7 @@
 
 1. `calibration/board.mp4`: a checkerboard (9x6 inner corners, 10 cm squares) waved in front of the camera,
    rendered through a pinhole camera whose lens is a real one: OpenCV's published calibration of its
-   `left*.jpg` camera (shared/data/opencv_left), scaled to 1280x960. `calibration/front.calib.json` is Georig's
+   `left*.jpg` camera (tests/data/opencv_left in the repository), scaled to 1280x960. `calibration/front.calib.json` is Georig's
    calibration of that clip.
 2. `drive/`: a 20 s drive through a smooth 90-degree turn at 11.2 m/s near Columbus, Ohio (UTM 17N): an RTKLIB
    `.pos` in GPST at 5 Hz with the paper's PPK noise (4.5 mm horizontal, 9 mm vertical), the front camera's 36 fps clip whose mtime is the end of recording (the paper's
@@ -71,7 +71,7 @@ class DemoScale:
 FULL = DemoScale()
 QUICK = DemoScale(video_size=(640, 480), drive_seconds=8.0, calibration_seconds=10.0)
 
-# OpenCV's published calibration of samples/data/left*.jpg (640x480), a real lens: shared/data/opencv_left.
+# OpenCV's published calibration of samples/data/left*.jpg (640x480), a real lens: tests/data/opencv_left.
 _REAL_LENS_640 = {"fx": 535.92, "fy": 535.92, "cx": 342.28, "cy": 235.57,
                   "dist": [-0.26637, -0.03859, 0.0017832, -0.00028122, 0.23839]}
 

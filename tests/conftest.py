@@ -1,4 +1,4 @@
-"""Settings shared by the whole suite: Qt offscreen, the real data folder, no user config touched."""
+"""Settings shared by the whole suite: Qt offscreen, the real data folder (tests/data), no user config touched."""
 from __future__ import annotations
 
 import os
@@ -9,15 +9,14 @@ import pytest
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
 REPO = Path(__file__).resolve().parents[1]
-SHARED_DATA = REPO.parent / "shared" / "data"
+REAL_DATA = REPO / "tests" / "data"
 
 
 @pytest.fixture(scope="session")
-def shared_data() -> Path:
-    """`../shared/data`: real files with their licences (see its README)."""
-    if not SHARED_DATA.is_dir():
-        pytest.fail(f"real test data not found at {SHARED_DATA}")
-    return SHARED_DATA
+def real_data() -> Path:
+    """`tests/data`: real third-party files kept in the repository, each folder with its origin and licence
+    (tests/data/README.md)."""
+    return REAL_DATA
 
 
 @pytest.fixture(autouse=True)

@@ -101,12 +101,12 @@ def test_clip_outside_the_trajectory_is_an_input_error(project, tmp_path, capsys
     assert "no clip overlaps" in capsys.readouterr().err
 
 
-def test_budget_on_a_real_rtklib_trajectory(project, shared_data, tmp_path, capsys):
+def test_budget_on_a_real_rtklib_trajectory(project, real_data, tmp_path, capsys):
     """RTKLIB 2.4.3 kinematic solution of a u-blox M8T (rtklibexplorer test data, BSD-2-Clause): a car standing
     still at 1 Hz. The GNSS term is the file's own sigmas; with no motion the sync term is the clock only."""
     from core.trajectory import read_trajectory
 
-    pos = shared_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos"
+    pos = real_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos"
     trajectory = read_trajectory(pos)
     end = float(trajectory.t_utc[0]) + 600.0
     frames = [np.zeros((48, 64, 3), np.uint8)] * 60
@@ -125,12 +125,12 @@ def test_budget_on_a_real_rtklib_trajectory(project, shared_data, tmp_path, caps
     assert terms["Time synchronization"]["high_m"] < 0.02
 
 
-def test_budget_on_a_gpx_track_without_sigmas(project, shared_data, tmp_path, capsys):
+def test_budget_on_a_gpx_track_without_sigmas(project, real_data, tmp_path, capsys):
     """A Garmin eTrex car track (gpxpy test files, Apache-2.0): no accuracy in the file, quality ESTIMATED, so the
     GNSS term is the assumed 5 m / 10 m (sqrt(25 + 100) = 11.18 m) and says so."""
     from core.trajectory import read_trajectory
 
-    gpx = shared_data / "gpx" / "around-visnjan-with-car.gpx"
+    gpx = real_data / "gpx" / "around-visnjan-with-car.gpx"
     trajectory = read_trajectory(gpx)
     t = trajectory.t_utc
     start = next(i for i in range(len(t) - 3) if t[i + 3] - t[i] == 3.0)  # a stretch logged every second

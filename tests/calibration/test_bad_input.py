@@ -26,8 +26,8 @@ def test_no_board_in_any_image_is_one_clear_error(tmp_path):
 @pytest.mark.parametrize("board,message", [("12x9", "no 12x9 board found"),
                                            # OpenCV finds a 7x5 sub-grid of the 9x6 board in one image
                                            ("7x5", "found in only 1 of 13")])
-def test_wrong_board_size_exits_2_with_one_line(shared_data, capsys, tmp_path, board, message):
-    status = main(["calibrate", str(shared_data / "opencv_left"), "--board", board, "--square", "0.025",
+def test_wrong_board_size_exits_2_with_one_line(real_data, capsys, tmp_path, board, message):
+    status = main(["calibrate", str(real_data / "opencv_left"), "--board", board, "--square", "0.025",
                    "-o", str(tmp_path / "c.json"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2
@@ -35,8 +35,8 @@ def test_wrong_board_size_exits_2_with_one_line(shared_data, capsys, tmp_path, b
     assert not (tmp_path / "c.json").exists()
 
 
-def test_corrupt_image_among_good_ones_is_skipped_with_a_warning(shared_data, tmp_path):
-    for path in sorted((shared_data / "opencv_left").glob("left0[1-8].jpg")):
+def test_corrupt_image_among_good_ones_is_skipped_with_a_warning(real_data, tmp_path):
+    for path in sorted((real_data / "opencv_left").glob("left0[1-8].jpg")):
         shutil.copy(path, tmp_path / path.name)
     good = (tmp_path / "left01.jpg").read_bytes()
     (tmp_path / "left00_truncated.jpg").write_bytes(good[:200])
@@ -60,9 +60,9 @@ def test_missing_file_and_unknown_type(tmp_path):
 
 
 @pytest.mark.parametrize("board,square", [((6, 6), 0.02), ((1, 5), 0.02), ((9, 6), 0.0)])
-def test_impossible_board_is_refused(board, square, shared_data):
+def test_impossible_board_is_refused(board, square, real_data):
     with pytest.raises(GeorigInputError):
-        calibrate([shared_data / "opencv_left"], board, square)
+        calibrate([real_data / "opencv_left"], board, square)
 
 
 def _fisheye_views(n=10):
@@ -105,16 +105,16 @@ def test_fisheye_ill_conditioned_view_named_by_opencv_is_dropped(monkeypatch):
     assert 4 not in sol.views and len(sol.views) == len(image_points) - 1
 
 
-def test_images_of_different_sizes_are_refused_naming_the_odd_one(shared_data, tmp_path):
-    for path in sorted((shared_data / "opencv_left").glob("left0[1-4].jpg")):
+def test_images_of_different_sizes_are_refused_naming_the_odd_one(real_data, tmp_path):
+    for path in sorted((real_data / "opencv_left").glob("left0[1-4].jpg")):
         shutil.copy(path, tmp_path / path.name)
-    image = cv2.imread(str(shared_data / "opencv_left" / "left05.jpg"))
+    image = cv2.imread(str(real_data / "opencv_left" / "left05.jpg"))
     cv2.imwrite(str(tmp_path / "left05_big.jpg"), cv2.resize(image, (800, 600)))
     with pytest.raises(GeorigInputError, match=r"left05_big.jpg: image size 800x600 differs from 640x480"):
         calibrate([tmp_path], (9, 6), 0.025)
 
 
-def test_cancel_stops_detection(shared_data):
+def test_cancel_stops_detection(real_data):
     from core.errors import Cancelled
 
     progress = Progress()
@@ -127,7 +127,7 @@ def test_cancel_stops_detection(shared_data):
 
     progress.on_update = cancel_after_three
     with pytest.raises(Cancelled):
-        calibrate([shared_data / "opencv_left"], (9, 6), 0.025, progress=progress)
+        calibrate([real_data / "opencv_left"], (9, 6), 0.025, progress=progress)
     assert max(seen) == 3
 
 

@@ -59,9 +59,9 @@ def test_spec_sheet_k_is_eq_16():
     assert document["health"][0]["code"] == "spec_sheet" and CameraModel.from_dict(document).fx == camera.fx
 
 
-def test_undistorted_preview_straightens_the_board(shared_data):
-    image = cv2.imread(str(shared_data / "opencv_left" / "left12.jpg"), cv2.IMREAD_GRAYSCALE)
-    calib = formats.read_opencv_yaml(shared_data / "opencv_left" / "left_intrinsics.yml")
+def test_undistorted_preview_straightens_the_board(real_data):
+    image = cv2.imread(str(real_data / "opencv_left" / "left12.jpg"), cv2.IMREAD_GRAYSCALE)
+    calib = formats.read_opencv_yaml(real_data / "opencv_left" / "left_intrinsics.yml")
     rectified, K_new = undistorted(image, calib, alpha=0.0)
     ok, corners = cv2.findChessboardCorners(rectified, (9, 6))
     assert ok and rectified.shape == image.shape
@@ -77,9 +77,9 @@ def test_undistorted_preview_straightens_the_board(shared_data):
     assert max(np.linalg.svd(r - r.mean(axis=0), compute_uv=False)[1] / 3 for r in raw) > 1.0
 
 
-def test_cli_writes_every_output_and_camera_model_reads_it(shared_data, tmp_path, capsys):
+def test_cli_writes_every_output_and_camera_model_reads_it(real_data, tmp_path, capsys):
     out = tmp_path / "out"
-    status = main(["calibrate", str(shared_data / "opencv_left"), "--board", "9x6", "--square", "0.025",
+    status = main(["calibrate", str(real_data / "opencv_left"), "--board", "9x6", "--square", "0.025",
                    "-o", str(out / "left.json"), "--preview", str(out / "preview"), "--export-opencv",
                    str(out / "left.yml"), "--export-colmap", str(out / "cameras.txt"), "--export-metashape",
                    str(out / "left.xml"), "--quiet"])
@@ -110,6 +110,6 @@ def test_cli_spec_sheet_writes_a_flagged_calibration(tmp_path, capsys):
     assert json.loads(out.read_text())["health"][0]["code"] == "spec_sheet"
 
 
-def test_cli_without_board_is_a_usage_error(shared_data, tmp_path, capsys):
-    status = main(["calibrate", str(shared_data / "opencv_left"), "-o", str(tmp_path / "c.json")])
+def test_cli_without_board_is_a_usage_error(real_data, tmp_path, capsys):
+    status = main(["calibrate", str(real_data / "opencv_left"), "-o", str(tmp_path / "c.json")])
     assert status == 2 and "--board COLSxROWS" in capsys.readouterr().err

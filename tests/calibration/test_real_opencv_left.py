@@ -1,4 +1,4 @@
-"""Real images: OpenCV's left01..14 (9x6, 25 mm; Apache-2.0 / BSD-3-Clause, see shared/data/README.md)."""
+"""Real images: OpenCV's left01..14 (9x6, 25 mm; Apache-2.0 / BSD-3-Clause, see tests/data/README.md)."""
 from __future__ import annotations
 
 import cv2
@@ -14,8 +14,8 @@ SIZE = (640, 480)
 
 
 @pytest.fixture(scope="module")
-def left(shared_data):
-    return calibrate([shared_data / "opencv_left"], (9, 6), 0.025)
+def left(real_data):
+    return calibrate([real_data / "opencv_left"], (9, 6), 0.025)
 
 
 def _careful_reference(folder):
@@ -43,15 +43,15 @@ def test_rmse_beats_the_published_calibration(left):
     assert left.verdict in ("good", "fair")
 
 
-def test_matches_careful_reference_where_the_views_put_data(left, shared_data):
-    reference = _careful_reference(shared_data / "opencv_left")
+def test_matches_careful_reference_where_the_views_put_data(left, real_data):
+    reference = _careful_reference(real_data / "opencv_left")
     diff = projection_difference(left.camera, reference, data_pixels(left.heat, SIZE))
     assert np.nanmedian(diff) < 0.5
     assert np.nanpercentile(diff, 95) < 0.5
 
 
-def test_within_a_pixel_of_the_published_calibration(left, shared_data):
-    published = read_opencv_yaml(shared_data / "opencv_left" / "left_intrinsics.yml", SIZE)
+def test_within_a_pixel_of_the_published_calibration(left, real_data):
+    published = read_opencv_yaml(real_data / "opencv_left" / "left_intrinsics.yml", SIZE)
     diff = projection_difference(left.camera, published, data_pixels(left.heat, SIZE))
     assert np.nanmedian(diff) < 1.0
     assert left.camera.fx == pytest.approx(535.9, abs=4.0)

@@ -150,11 +150,11 @@ def test_quality_and_sigmas_follow_the_epochs():
     assert vehicle.sigma_h[1] > 5 * vehicle.sigma_h[0]
 
 
-def test_real_gpx_car_track_gives_headings_along_the_track(shared_data):
+def test_real_gpx_car_track_gives_headings_along_the_track(real_data):
     """A real Garmin car track (gpxpy test data, ~1 Hz with pauses): heading and speed follow the epochs."""
     from core.trajectory import read_trajectory
 
-    trajectory = read_trajectory(shared_data / "gpx" / "around-visnjan-with-car.gpx")
+    trajectory = read_trajectory(real_data / "gpx" / "around-visnjan-with-car.gpx")
     interpolator = TrajectoryInterpolator(trajectory, max_gap_s=30.0)
     assert interpolator.heading_windows_s == pytest.approx((0.5, 1.0, 1.5), rel=0.01)  # stretched for 1 Hz
     e, n = interpolator.crs.to_projected(trajectory.lat, trajectory.lon)

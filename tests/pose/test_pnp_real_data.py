@@ -1,5 +1,5 @@
 """PnP on real images: OpenCV's `left01..14.jpg` (Apache-2.0 / BSD-3-Clause, OpenCV samples/data, see
-../shared/data/README.md) with their published calibration and per-view extrinsics (`left_intrinsics.yml`).
+tests/data/README.md) with their published calibration and per-view extrinsics (`left_intrinsics.yml`).
 
 The 9x6 board corners (25 mm squares) are the control points, moved to UTM-sized coordinates so that the
 centring matters. With the published intrinsics, our pose must reproduce the published extrinsics; in left02 the
@@ -22,8 +22,8 @@ OFFSET = np.array([330000.0, 4430000.0, 220.0])
 
 
 @pytest.fixture(scope="module")
-def published(shared_data):
-    folder = shared_data / "opencv_left"
+def published(real_data):
+    folder = real_data / "opencv_left"
     storage = cv2.FileStorage(str(folder / "left_intrinsics.yml"), cv2.FILE_STORAGE_READ)
     camera = CameraModel("pinhole", (640, 480), storage.getNode("camera_matrix").mat(),
                          storage.getNode("distortion_coefficients").mat().ravel())

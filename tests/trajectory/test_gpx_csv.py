@@ -10,8 +10,8 @@ from core.trajectory import Quality, read_trajectory
 from core.trajectory.summary import write_trajectory_csv
 
 
-def test_real_gpx_car_track(shared_data):
-    path = shared_data / "gpx" / "around-visnjan-with-car.gpx"
+def test_real_gpx_car_track(real_data):
+    path = real_data / "gpx" / "around-visnjan-with-car.gpx"
     trajectory = read_trajectory(path)
     points = re.findall(r'<trkpt lat="([-\d.]+)" lon="([-\d.]+)"><ele>([-\d.]+)</ele><time>([^<]+)</time>',
                         path.read_text())

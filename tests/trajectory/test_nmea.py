@@ -1,5 +1,5 @@
 """NMEA 0183: the real gpsd test logs cross-checked against what gpsd decodes from them (the `.chk` beside each,
-BSD-2-Clause, see shared/data/README.md), and a synthetic `$GN` log across midnight UTC."""
+BSD-2-Clause, see tests/data/README.md), and a synthetic `$GN` log across midnight UTC."""
 import calendar
 import json
 from datetime import datetime, timezone
@@ -24,8 +24,8 @@ def gpsd_fixes(chk_path):
     return reports
 
 
-def test_trimble_rtk_log_matches_gpsd_epoch_by_epoch(shared_data):
-    path = shared_data / "nmea" / "nmea-rtk.log"
+def test_trimble_rtk_log_matches_gpsd_epoch_by_epoch(real_data):
+    path = real_data / "nmea" / "nmea-rtk.log"
     trajectory = read_trajectory(path)
     timed = {}
     for report in gpsd_fixes(path.with_name("nmea-rtk.log.chk")):
@@ -45,8 +45,8 @@ def test_trimble_rtk_log_matches_gpsd_epoch_by_epoch(shared_data):
     assert np.all(np.isnan(trajectory.sigma_h)) and any("no GST" in w for w in trajectory.warnings)
 
 
-def test_garmin_simulator_log_matches_gpsd_positions(shared_data):
-    path = shared_data / "nmea" / "garmin-geko201.log"
+def test_garmin_simulator_log_matches_gpsd_positions(real_data):
+    path = real_data / "nmea" / "garmin-geko201.log"
     trajectory = read_trajectory(path)
     # gpsd reports a position for the first GGA only (demo mode, RMC status V): check that one against gpsd and
     # every epoch against the GGA fields decoded by hand here (ddmm.mmmm, altitude + separation).

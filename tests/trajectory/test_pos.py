@@ -1,4 +1,4 @@
-"""RTKLIB / Emlid `.pos`: the real files (RTKLIB test data, BSD-2-Clause, see shared/data/README.md), the writer
+"""RTKLIB / Emlid `.pos`: the real files (RTKLIB test data, BSD-2-Clause, see tests/data/README.md), the writer
 round trip, the ECEF and comma variants, and broken files."""
 import calendar
 import math
@@ -13,8 +13,8 @@ from core.trajectory.writers import write_rtklib_pos
 from tests.trajectory.conftest import straight_drive
 
 
-def test_kin_0759_llh_gpst_2005_is_13_s_ahead_of_utc(shared_data):
-    path = shared_data / "rtklib" / "kin_0759_base3040_llh.pos"
+def test_kin_0759_llh_gpst_2005_is_13_s_ahead_of_utc(real_data):
+    path = real_data / "rtklib" / "kin_0759_base3040_llh.pos"
     trajectory = read_trajectory(path)
     data_lines = [line for line in path.read_text().splitlines() if line and not line.startswith("%")]
     assert len(trajectory) == len(data_lines) == 115
@@ -31,8 +31,8 @@ def test_kin_0759_llh_gpst_2005_is_13_s_ahead_of_utc(shared_data):
     assert trajectory.extra["sdeu"][0] == pytest.approx(-0.0047)  # signed cross term kept
 
 
-def test_demo1_enu_baseline_is_placed_from_the_reference_position(shared_data):
-    path = shared_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos"
+def test_demo1_enu_baseline_is_placed_from_the_reference_position(real_data):
+    path = real_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos"
     trajectory = read_trajectory(path)
     lines = [line.split() for line in path.read_text().splitlines() if line and not line.startswith("%")]
     assert len(trajectory) == len(lines)
@@ -178,8 +178,8 @@ def test_duplicate_and_unsorted_epochs_are_cleaned_with_warnings(tmp_path, drive
     assert any("sorted" in w for w in back.warnings)
 
 
-def test_enu_without_reference_position_is_an_error(tmp_path, shared_data):
-    text = (shared_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos").read_text().splitlines()
+def test_enu_without_reference_position_is_an_error(tmp_path, real_data):
+    text = (real_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos").read_text().splitlines()
     path = tmp_path / "noref.pos"
     path.write_text("\n".join(line for line in text[:60] if "ref pos" not in line) + "\n")
     with pytest.raises(GeorigInputError, match="ref pos"):
@@ -220,8 +220,8 @@ def test_pos_with_a_cut_line_run_into_the_next_one_skips_it(tmp_path, drive_2024
 
 @pytest.mark.parametrize("source", ["nmea/nmea-rtk.log", "rtklib/demo1_ebay_csg_kinematic_enu.pos",
                                     "gpx/around-visnjan-with-car.gpx"])
-def test_any_read_trajectory_writes_back_as_pos(tmp_path, shared_data, source):
-    original = read_trajectory(shared_data / source)
+def test_any_read_trajectory_writes_back_as_pos(tmp_path, real_data, source):
+    original = read_trajectory(real_data / source)
     back = read_trajectory(write_rtklib_pos(tmp_path / "copy.pos", original))
     assert len(back) == len(original) and not any("skipped" in w for w in back.warnings)
     assert np.max(np.abs(back.t_utc - original.t_utc)) < 1e-3
@@ -239,8 +239,8 @@ def test_jst_header_and_a_reference_line_an_llh_file_does_not_need(tmp_path, dri
     assert np.allclose(back.t_utc, drive_2024.t_utc - 9 * 3600, atol=1e-3)  # JST = UTC + 9 h
 
 
-def test_baseline_with_an_unreadable_reference_is_an_error(tmp_path, shared_data):
-    text = (shared_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos").read_text().splitlines()[:60]
+def test_baseline_with_an_unreadable_reference_is_an_error(tmp_path, real_data):
+    text = (real_data / "rtklib" / "demo1_ebay_csg_kinematic_enu.pos").read_text().splitlines()[:60]
     path = tmp_path / "badref.pos"
     path.write_text("\n".join(line if "ref pos" not in line else "% ref pos   : 400.1 -105.2 1575.6"
                               for line in text) + "\n")
