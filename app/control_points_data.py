@@ -79,7 +79,7 @@ class ControlPointBook:
         else:
             try:
                 state.pose = solve_image_pose(self.camera, self.gcps.points,
-                                              [(m.gcp_id, m.u, m.v) for m in marks], image=image)
+                                              [(m.point_id, m.u, m.v) for m in marks], image=image)
             except GeorigInputError as exc:
                 state.problem = exc.message
             else:
@@ -115,6 +115,6 @@ class ControlPointBook:
 
 def marks_from_csv(path: Path) -> list[Mark]:
     """Read a marks CSV (`image,id,u,v`) into project marks."""
-    from core.pose.marks import read_marks
+    from core.records.marks import read_marks
 
-    return [Mark(image, m.id, m.u, m.v) for image, marks in read_marks(path).items() for m in marks]
+    return read_marks(path)

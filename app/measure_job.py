@@ -27,13 +27,11 @@ def measure_marked_points(images: list[Path], calibration: Path, marks: list[Mar
                           progress: Progress | None = None) -> Path:
     """Intersect the rays of every marked point (two or more frames) and write POINTS.csv to `out_csv`."""
     from core.camera import CameraModel
-    from core.measure import measure_points, read_frames_csv, write_points_csv
-    from core.measure.marks import Mark as MeasureMark
+    from core.measure import measure_points, read_frame_table, write_points_csv
 
     if not marks:
         raise GeorigInputError("no marks to measure: click control points in the frames first")
-    frames = read_frames_csv(frames_csv_for(images))
+    frames = read_frame_table(frames_csv_for(images))
     camera = CameraModel.load(calibration)
-    rays = [MeasureMark(m.image, m.gcp_id, m.u, m.v, 0) for m in marks]
-    points = measure_points(rays, frames, camera, progress=progress)
+    points = measure_points(marks, frames, camera, progress=progress)
     return write_points_csv(out_csv, points)

@@ -44,7 +44,7 @@ class QtMarkItem(QGraphicsItem):
         self.setPos(scene_from_pixel(mark.u, mark.v))
         self.setZValue(10)
         self.setCursor(Qt.CursorShape.SizeAllCursor)
-        self.setToolTip(f"{mark.gcp_id} at ({mark.u:.2f}, {mark.v:.2f}) px")
+        self.setToolTip(f"{mark.point_id} at ({mark.u:.2f}, {mark.v:.2f}) px")
 
     def boundingRect(self) -> QRectF:
         r = self.RADIUS + 2
@@ -314,16 +314,16 @@ class QtControlPointsPanel(QtPanel):
         self._select_next_unmarked()
 
     def move_mark(self, mark: Mark, u: float, v: float) -> None:
-        self.context.push(SetMark(Mark(mark.image, mark.gcp_id, float(u), float(v))))
+        self.context.push(SetMark(Mark(mark.image, mark.point_id, float(u), float(v))))
 
     def delete_selected_mark(self) -> None:
         for item in self.view.scene().selectedItems():
             if isinstance(item, QtMarkItem):
-                self.context.push(DeleteMark(item.mark.image, item.mark.gcp_id))
+                self.context.push(DeleteMark(item.mark.image, item.mark.point_id))
                 return
 
     def _select_next_unmarked(self) -> None:
-        marked = {m.gcp_id for m in self.project.marks_in(self.current_image)}
+        marked = {m.point_id for m in self.project.marks_in(self.current_image)}
         ids = self.book.gcp_ids()
         start = ids.index(self.active_gcp) + 1 if self.active_gcp in ids else 0
         for gcp_id in ids[start:] + ids[:start]:
@@ -363,12 +363,9 @@ class QtControlPointsPanel(QtPanel):
     def _export_marks(self) -> None:
         path, _ = QFileDialog.getSaveFileName(self, "Export marks", "marks.csv", "CSV (*.csv)")
         if path:
-            from core.pose.marks import Mark as CoreMark, write_marks
+            from core.records.marks import write_marks
 
-            by_image: dict[str, list] = {}
-            for m in self.project.control_points.marks:
-                by_image.setdefault(m.image, []).append(CoreMark(m.gcp_id, m.u, m.v))
-            write_marks(path, by_image)
+            write_marks(path, self.project.control_points.marks)
             self.context.status.emit(f"wrote {len(self.project.control_points.marks)} marks to {path}")
 
     def solve_rig(self) -> None:
@@ -446,15 +443,15 @@ class QtControlPointsPanel(QtPanel):
         font.setBold(True)
         marked = set()
         for mark in self.project.marks_in(self.current_image):
-            marked.add(mark.gcp_id)
-            result = results.get(mark.gcp_id)
+            marked.add(mark.point_id)
+            result = results.get(mark.point_id)
             colour = UNSOLVED_COLOUR if result is None else OUTLIER_COLOUR if result.status == STATUS_OUTLIER \
                 else OK_COLOUR
             item = QtMarkItem(self, mark, colour)
             scene.addItem(item)
             self._overlay.append(item)
-            label = QGraphicsSimpleTextItem(mark.gcp_id if result is None else
-                                            f"{mark.gcp_id}  {result.residual_px:.1f} px")
+            label = QGraphicsSimpleTextItem(mark.point_id if result is None else
+                                            f"{mark.point_id}  {result.residual_px:.1f} px")
             label.setFont(font)
             label.setBrush(QBrush(colour))
             label.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)

@@ -36,24 +36,22 @@ def request_from(project: Project) -> RigSolveRequest:
         raise GeorigInputError("no marks: click control points in frames of an export first")
     return RigSolveRequest(project.rig, project.trajectory.path, project.trajectory.gnss_time,
                            frames_csv_for(cp.images), cp.gcps,
-                           tuple((m.image, m.gcp_id, m.u, m.v) for m in cp.marks), project.export.camera or None)
+                           tuple((m.image, m.point_id, m.u, m.v) for m in cp.marks), project.export.camera or None)
 
 
 def solve(request: RigSolveRequest, progress: Progress | None = None):
     """Run the rig solve and write the solved rig; returns (result, path of the solved rig)."""
     from core.geo.crs import ProjectedCRS
-    from core.pose.frames_csv import read_frames_csv
     from core.pose.gcps import read_gcps
-    from core.pose.marks import Mark
-    from core.pose.rig_solve import solve_rig
+    from core.pose.rig_solve import FRAMES_NEEDED, solve_rig
+    from core.records.frames_csv import index_by_image, read_frames_csv
+    from core.records.marks import Mark, group_by_image
     from core.rig import Rig
     from core.trajectory.reader import read_trajectory
 
     rig = Rig.load(request.rig)
-    frames = read_frames_csv(request.frames_csv)
-    marks: dict[str, list[Mark]] = {}
-    for image, point_id, u, v in request.marks:
-        marks.setdefault(image, []).append(Mark(point_id, u, v))
+    frames = index_by_image(read_frames_csv(request.frames_csv, required=FRAMES_NEEDED))
+    marks = group_by_image(Mark(*m) for m in request.marks)
     trajectory = read_trajectory(request.trajectory, gnss_time=request.gnss_time, progress=progress)
     export_crs = sorted({f.crs for f in frames.values() if f.crs})
     crs = ProjectedCRS(export_crs[0]) if len(export_crs) == 1 else ProjectedCRS.for_points(trajectory.lat,

@@ -114,18 +114,10 @@ def load_plot_data(trajectory_path: Path, gnss_time: str | None, videos: list[Pa
 
 def _exported_positions(frames_csv: Path) -> tuple[np.ndarray, np.ndarray]:
     """Camera centres written by an export (`frames.csv` columns lat, lon; degrees), for the plan view."""
-    import csv
+    from core.records.frames_csv import read_frames_csv
 
-    from core.errors import GeorigInputError
-
-    with open(frames_csv, newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
-    try:
-        lat = np.array([float(r["lat"]) for r in rows], dtype=float)
-        lon = np.array([float(r["lon"]) for r in rows], dtype=float)
-    except (KeyError, TypeError, ValueError) as exc:
-        raise GeorigInputError(f"not an export frames.csv with lat/lon columns ({exc})", frames_csv) from None
-    return lat, lon
+    rows = read_frames_csv(frames_csv, required=("image", "lat", "lon"))
+    return (np.array([r.lat for r in rows], dtype=float), np.array([r.lon for r in rows], dtype=float))
 
 
 # --- the car's own telemetry (Tesla SEI) and the clip's clock sync against the GNSS trajectory ----------------

@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.measure import measure_points, read_frames_csv, read_marks_csv  # noqa: E402
+from core.measure import measure_points, read_frame_table, read_marks_csv  # noqa: E402
 from core.measure.intersect import closest_point_to_rays  # noqa: E402
 from core.measure.measure import observations_from_marks  # noqa: E402
 from core.measure.simulate import DriveSpec, simulate_drive  # noqa: E402
@@ -36,7 +36,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.drives):
             drive = simulate_drive(Path(tmp) / f"d{seed}", DriveSpec(seed=500 + seed, n_points=8, bad_mark_px=30.0))
-            frames, marks = read_frames_csv(drive.frames_csv), read_marks_csv(drive.marks_csv)
+            frames, marks = read_frame_table(drive.frames_csv), read_marks_csv(drive.marks_csv)
             start = time.perf_counter()
             grouped = observations_from_marks(marks, frames, drive.camera)
             naive = {pid: closest_point_to_rays(obs) for pid, obs in grouped.items()}

@@ -32,7 +32,6 @@ import numpy as np
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, read_json
 from core.progress import Progress, ensure_progress
-from core.timing.utc import parse_iso_utc
 
 DEMO_FORMAT = "georig-demo"
 DEMO_VERSION = 3
@@ -255,27 +254,27 @@ def _write_simulated_marks(path: Path, frames_csv: Path, truth, camera: CameraMo
     that is the exported `utc`). Points farther than MAX_MARK_RANGE_M or within 20 px of the border are left
     out, as a surveyor would not click them.
     """
-    from core.pose.marks import Mark, write_marks
+    from core.records.frames_csv import read_frames_csv
+    from core.records.marks import Mark, write_marks
 
     rng = np.random.default_rng(seed)
     gcp_ids = [g.id for g in truth.gcps]
     gcp_xyz = np.array([[g.easting, g.northing, g.height] for g in truth.gcps])
-    with open(frames_csv, newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
-    marks: dict[str, list[Mark]] = {}
+    marks: list[Mark] = []
     w, h = camera.image_size
-    for row in rows[::MARKED_FRAME_STEP]:
-        sample = truth.truth_at(float(parse_iso_utc(row["utc"])))
-        pose = sample.cameras[row["camera"]]
+    for row in read_frames_csv(frames_csv, required=("image", "camera", "utc"))[::MARKED_FRAME_STEP]:
+        sample = truth.truth_at(row.utc_s)
+        pose = sample.cameras[row.camera]
         C, R_world_cv = pose.C_world[0], pose.R_world_cv[0]
         X_cam = (gcp_xyz - C) @ R_world_cv
         uv = camera.project(X_cam)
         keep = ((X_cam[:, 2] > 1.0) & (np.linalg.norm(X_cam, axis=1) < MAX_MARK_RANGE_M)
                 & (uv[:, 0] > 20) & (uv[:, 0] < w - 21) & (uv[:, 1] > 20) & (uv[:, 1] < h - 21))
         noisy = uv + rng.normal(0.0, MARK_NOISE_PX, uv.shape)
-        image_marks = [Mark(gcp_ids[i], float(noisy[i, 0]), float(noisy[i, 1])) for i in np.flatnonzero(keep)]
+        image_marks = [Mark(row.image, gcp_ids[i], float(noisy[i, 0]), float(noisy[i, 1]))
+                       for i in np.flatnonzero(keep)]
         if len(image_marks) >= MIN_MARKS_PER_FRAME:
-            marks[row["image"]] = image_marks
+            marks += image_marks
     return write_marks(path, marks)
 
 
@@ -332,7 +331,7 @@ def run_demo(folder: str | Path, progress: Progress | None = None, scale: DemoSc
     from core.export.engine import export_frames
     from core.pose.batch import solve_poses
     from core.pose.gcps import read_gcps
-    from core.pose.marks import read_marks
+    from core.records.marks import group_by_image, read_marks
     from core.pose.poses_io import write_poses
     from core.pose.rig_solve import solve_rig
     from core.rig import Rig
@@ -353,13 +352,13 @@ def run_demo(folder: str | Path, progress: Progress | None = None, scale: DemoSc
 
     progress.start(None, "PnP")
     gcps = read_gcps(dataset.gcps_csv, crs=dataset.crs)
-    marks = read_marks(dataset.marks_csv)
+    marks = group_by_image(read_marks(dataset.marks_csv))
     solution = solve_poses(solved_camera, gcps, marks, progress=progress)
     write_poses(dataset.folder / "poses.json", solution, dataset.crs, calibration=str(dataset.calibration_json))
     frames = _read_frames(dataset.frames_csv)
     pos_err, att_err = [], []
     for pose in solution.images:
-        C_true, R_true = truth.camera_pose(frames[pose.image]["utc_s"])
+        C_true, R_true = truth.camera_pose(frames[pose.image].utc_s)
         pos_err.append(np.linalg.norm(pose.position - C_true))
         att_err.append(_angle(pose.R_world_cv, R_true))
     report.pnp_images = len(solution.images)
@@ -416,25 +415,22 @@ class _Truth:
 
         worst = np.zeros(5)
         for row in _read_frames(frames_csv).values():
-            t_true = self.frame_utc[row["frame_index"]]
+            t_true = self.frame_utc[row.frame_index]
             C_true, R_true = self.camera_pose(t_true)
-            d = row["C"] - C_true
-            R = R_world_cv_from_opk(row["omega"], row["phi"], row["kappa"])
+            d = np.array([row.easting, row.northing, row.height_m]) - C_true
+            R = R_world_cv_from_opk(row.omega_deg, row.phi_deg, row.kappa_deg)
             errors = [np.linalg.norm(d), np.hypot(d[0], d[1]), abs(d[2]), _angle(R, R_true),
-                      abs(row["utc_s"] - t_true)]
+                      abs(row.utc_s - t_true)]
             worst = np.maximum(worst, errors)
         return tuple(float(v) for v in worst)
 
 
-def _read_frames(frames_csv: Path) -> dict[str, dict]:
-    out = {}
-    with open(frames_csv, newline="", encoding="utf-8") as handle:
-        for row in csv.DictReader(handle):
-            out[row["image"]] = {
-                "frame_index": int(row["frame_index"]), "utc_s": parse_iso_utc(row["utc"]),
-                "C": np.array([float(row["easting"]), float(row["northing"]), float(row["height_m"])]),
-                "omega": float(row["omega_deg"]), "phi": float(row["phi_deg"]), "kappa": float(row["kappa_deg"])}
-    return out
+def _read_frames(frames_csv: Path) -> dict:
+    """The export's rows by image name, with the columns the comparison with the truth needs."""
+    from core.records.frames_csv import index_by_image, read_frames_csv
+
+    return index_by_image(read_frames_csv(frames_csv, required=(
+        "image", "frame_index", "utc", "easting", "northing", "height_m", "omega_deg", "phi_deg", "kappa_deg")))
 
 
 def _data_pixels(calibration: dict, image_size) -> np.ndarray:

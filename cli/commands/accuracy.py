@@ -45,7 +45,7 @@ def run(args) -> int:
         from cli.terminal import terminal_progress
         from core.accuracy.leave_one_out import rig_leave_one_out
         from core.pose.gcps import read_gcps
-        from core.pose.marks import read_marks
+        from core.records.marks import group_by_image, read_marks
         from core.rig import Rig
         from core.trajectory import read_trajectory
 
@@ -53,7 +53,7 @@ def run(args) -> int:
         with terminal_progress() as progress:
             trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, progress=progress)
             points, truth = rig_leave_one_out(Rig.load(args.rig), trajectory, args.frames, gcps,
-                                              read_marks(args.marks), args.crs, args.camera, args.fix_lever,
+                                              group_by_image(read_marks(args.marks)), args.crs, args.camera, args.fix_lever,
                                               args.mark_sigma_px, progress)
         result, mode = assess(points, truth), " (rig leave-one-out)"
     elif args.gcps:
@@ -63,11 +63,11 @@ def run(args) -> int:
         from core.accuracy.leave_one_out import pnp_leave_one_out
         from core.camera import CameraModel
         from core.pose.gcps import read_gcps
-        from core.pose.marks import read_marks
+        from core.records.marks import group_by_image, read_marks
 
         gcps = read_gcps(args.gcps, crs=args.crs)
         with terminal_progress() as progress:
-            points, truth = pnp_leave_one_out(CameraModel.load(args.calib), gcps.points, read_marks(args.marks),
+            points, truth = pnp_leave_one_out(CameraModel.load(args.calib), gcps.points, group_by_image(read_marks(args.marks)),
                                               gcps.crs, args.mark_sigma_px, progress)
         result, mode = assess(points, truth), " (PnP leave-one-out)"
     else:

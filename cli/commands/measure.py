@@ -68,7 +68,7 @@ def run(args) -> int:
     from cli.terminal import summary, terminal_progress
     from core.accuracy.checkpoints import read_checkpoints_csv
     from core.errors import GeorigInputError
-    from core.measure import ErrorModel, measure_points, read_frames_csv, read_marks_csv, write_points_csv
+    from core.measure import ErrorModel, measure_points, read_frame_table, read_marks_csv, write_points_csv
     from core.measure.errors import DEFAULT_SIGMA_MARK_PX, CameraCommonErrors, camera_errors_from_rig
     from core.measure.measure import DEFAULT_MIN_ANGLE_DEG
     from core.rig import Rig
@@ -77,7 +77,7 @@ def run(args) -> int:
                  "boresight_sigma_deg", "plane_sigma"):
         if getattr(args, name) < 0:
             raise GeorigInputError(f"--{name.replace('_', '-')} must not be negative")
-    frames = read_frames_csv(args.frames)
+    frames = read_frame_table(args.frames)
     marks = read_marks_csv(args.marks)
     cameras = _cameras(args.calib)
     if args.rig:

@@ -25,12 +25,12 @@ def run(args) -> int:
     from core.errors import GeorigInputError
     from core.pose.batch import solve_poses
     from core.pose.gcps import read_gcps
-    from core.pose.marks import read_marks
+    from core.records.marks import group_by_image, read_marks
     from core.pose.poses_io import write_poses
 
     camera = CameraModel.load(args.calib)
     gcps = read_gcps(args.gcps, crs=args.crs)
-    marks = read_marks(args.marks)
+    marks = group_by_image(read_marks(args.marks))
     with terminal_progress() as progress:
         if gcps.crs is None:
             progress.warn("no --crs given: the poses are in the coordinates of the GCP file, CRS unknown")

@@ -28,18 +28,18 @@ def register(subparsers) -> None:
 def run_solve(args) -> int:
     from cli.terminal import summary, terminal_progress
     from core.geo.crs import ProjectedCRS
-    from core.pose.frames_csv import read_frames_csv
     from core.pose.gcps import read_gcps
-    from core.pose.marks import read_marks
-    from core.pose.rig_solve import solve_rig
+    from core.pose.rig_solve import FRAMES_NEEDED, solve_rig
+    from core.records.frames_csv import index_by_image, read_frames_csv
+    from core.records.marks import group_by_image, read_marks
     from core.rig import Rig
     from core.trajectory.reader import read_trajectory
 
     rig = Rig.load(args.rig)
     if args.camera:
         rig.camera(args.camera)  # an unknown name is an error before any work
-    frames = read_frames_csv(args.frames)
-    marks = read_marks(args.marks)
+    frames = index_by_image(read_frames_csv(args.frames, required=FRAMES_NEEDED))
+    marks = group_by_image(read_marks(args.marks))
     with terminal_progress() as progress:
         trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, progress=progress)
         export_crs = sorted({f.crs for f in frames.values() if f.crs})

@@ -6,11 +6,11 @@ import csv
 import html
 import io
 import math
-from datetime import datetime, timezone
 from pathlib import Path
 
 from core.accuracy.budget import Budget, ClipBudget
 from core.fileio import atomic_write_json, atomic_write_text
+from core.timing.utc import iso_utc_ms
 
 BUDGET_JSON = "budget.json"
 BUDGET_MD = "budget.md"
@@ -109,9 +109,7 @@ def route_csv_text(budget: Budget) -> str:
                      "constant_m", "combined_m"])
     r = budget.route
     for k in range(len(r.t_utc)):
-        moment = datetime.fromtimestamp(float(r.t_utc[k]), tz=timezone.utc)
-        utc = moment.strftime("%Y-%m-%dT%H:%M:%S.") + f"{moment.microsecond // 1000:03d}Z"
-        writer.writerow([utc, r.clip[k], f"{r.lat[k]:.9f}", f"{r.lon[k]:.9f}", f"{r.speed_mps[k]:.3f}",
+        writer.writerow([iso_utc_ms(r.t_utc[k]), r.clip[k], f"{r.lat[k]:.9f}", f"{r.lon[k]:.9f}", f"{r.speed_mps[k]:.3f}",
                          f"{r.gnss_m[k]:.4f}", f"{r.sync_m[k]:.4f}", f"{r.rolling_m[k]:.4f}", f"{r.constant_m:.4f}",
                          f"{r.combined_m[k]:.4f}"])
     return buf.getvalue()

@@ -50,11 +50,11 @@ def pnp_leave_one_out(camera: CameraModel, gcps: Mapping[str, np.ndarray], marks
                       ) -> tuple[list[MeasuredPoint], dict[str, CheckPoint]]:
     """Each GCP measured from poses solved without it; returns (measured points, the GCPs as check points).
 
-    `marks_by_image`: image -> marks with `id, u, v` (`core.pose.marks.read_marks`). `sigma_mark_px`: the mark
+    `marks_by_image`: image -> `Mark`s (`core.records.marks`). `sigma_mark_px`: the mark
     noise of the intersection (default: the median a-posteriori noise of the PnP solutions).
     """
     progress = ensure_progress(progress)
-    ids = [g for g in gcps if any(m.id == g for marks in marks_by_image.values() for m in marks)]
+    ids = [g for g in gcps if any(m.point_id == g for marks in marks_by_image.values() for m in marks)]
     if not ids:
         raise GeorigInputError("no control point is marked in any image")
     progress.start(len(ids), "leave-one-out PnP")
@@ -63,8 +63,8 @@ def pnp_leave_one_out(camera: CameraModel, gcps: Mapping[str, np.ndarray], marks
         others = {k: v for k, v in gcps.items() if k != g}
         entries = []
         for image, marks in marks_by_image.items():
-            mark = next((m for m in marks if m.id == g), None)
-            rest = [m for m in marks if m.id != g and m.id in others]
+            mark = next((m for m in marks if m.point_id == g), None)
+            rest = [m for m in marks if m.point_id != g and m.point_id in others]
             if mark is None or len(rest) < MIN_POINTS:
                 continue
             try:
@@ -122,18 +122,18 @@ def rig_leave_one_out(rig, trajectory, frames_csv, gcps, marks_by_image: Mapping
     """
     from core.georef.interpolate import TrajectoryInterpolator
     from core.measure.errors import camera_errors_from_rig
-    from core.pose.frames_csv import match_image, read_frames_csv
+    from core.records.frames_csv import index_by_image, match_image, read_frames_csv
     from core.pose.gcps import GcpSet
-    from core.pose.rig_solve import solve_rig
+    from core.pose.rig_solve import FRAMES_NEEDED, solve_rig
 
     progress = ensure_progress(progress)
-    frames = read_frames_csv(frames_csv)
+    frames = index_by_image(read_frames_csv(frames_csv, required=FRAMES_NEEDED))
     name = crs or gcps.crs
     if not name:
         raise GeorigInputError("the rig leave-one-out needs the CRS of the control points (--crs)", gcps.source)
     projection = ProjectedCRS(name)
     interpolator = TrajectoryInterpolator(trajectory, projection, max_gap_s=1.0)
-    ids = [g for g in gcps.points if any(m.id == g for marks in marks_by_image.values() for m in marks)]
+    ids = [g for g in gcps.points if any(m.point_id == g for marks in marks_by_image.values() for m in marks)]
     if not ids:
         raise GeorigInputError("no control point is marked in any image")
     progress.start(len(ids), "leave-one-out rig solve")
@@ -142,7 +142,7 @@ def rig_leave_one_out(rig, trajectory, frames_csv, gcps, marks_by_image: Mapping
     for g in ids:
         others = GcpSet({k: v for k, v in gcps.points.items() if k != g}, gcps.crs, gcps.source,
                         gcps.geographic_input)
-        marks_without = {image: [m for m in marks if m.id != g] for image, marks in marks_by_image.items()}
+        marks_without = {image: [m for m in marks if m.point_id != g] for image, marks in marks_by_image.items()}
         solution = solve_rig(rig, trajectory, frames, others, marks_without, crs=projection, camera=camera,
                              fix_lever=fix_lever)
         common = camera_errors_from_rig(solution.rig)
@@ -151,7 +151,7 @@ def rig_leave_one_out(rig, trajectory, frames_csv, gcps, marks_by_image: Mapping
         models[g] = ErrorModel(sigma_mark_px=float(np.median(sigma0)) if sigma0 else 1.0, cameras=common)
         entries = []
         for image, marks in marks_by_image.items():
-            mark = next((m for m in marks if m.id == g), None)
+            mark = next((m for m in marks if m.point_id == g), None)
             record = match_image(image, frames)
             if mark is None or record is None or record.camera not in solution.cameras:
                 continue

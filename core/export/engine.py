@@ -17,7 +17,8 @@ import numpy as np
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.export.clips import Clip, discover_clips
-from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
+from core.export.plan import ClipPlan, SkippedFrame, plan_clip
+from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
 from core.fileio import atomic_write_json, prepare_output_dir

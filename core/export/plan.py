@@ -15,69 +15,11 @@ from core.camera import CameraModel
 from core.export.tags import FrameTags, LensTags, lens_tags
 from core.georef.camera_pose import camera_poses
 from core.georef.interpolate import TrajectoryInterpolator
+from core.records.frames_csv import FrameRecord
 from core.rig import RigCamera
 from core.timing.frame_times import ClipTiming, SyncBudget, frame_times_utc, sync_uncertainty
-from core.timing.utc import iso_utc_ms
 from core.trajectory.model import Quality
 from core.video.reader import VideoInfo, frame_indices_at_rate
-
-FRAMES_CSV_COLUMNS = (
-    "image", "camera", "video", "frame_index", "video_time_s", "utc", "lat", "lon", "height_m", "easting",
-    "northing", "crs", "heading_deg", "omega_deg", "phi_deg", "kappa_deg", "yaw_deg", "pitch_deg", "roll_deg",
-    "sigma_h_m", "sigma_v_m", "gnss_q", "img_direction_deg", "heading_grid_deg", "vehicle_pitch_deg", "speed_mps",
-    "antenna_easting", "antenna_northing", "antenna_height_m", "time_source", "time_offset_s", "utc_s")
-
-
-
-@dataclass(frozen=True)
-class FrameRecord:
-    """One frame to export: its name, times and pose (camera centre in the CRS and WGS84; angles in degrees)."""
-
-    image: str
-    camera: str
-    video: str
-    frame_index: int
-    video_time_s: float
-    utc_s: float
-    lat: float
-    lon: float
-    height_m: float
-    easting: float
-    northing: float
-    crs: str
-    heading_deg: float          # vehicle, true north
-    heading_grid_deg: float
-    vehicle_pitch_deg: float
-    speed_mps: float
-    omega_deg: float
-    phi_deg: float
-    kappa_deg: float
-    yaw_deg: float
-    pitch_deg: float
-    roll_deg: float
-    img_direction_deg: float
-    sigma_h_m: float
-    sigma_v_m: float
-    gnss_q: int
-    antenna: tuple[float, float, float]
-    time_source: str
-    time_offset_s: float
-
-    def csv_row(self) -> list:
-        values = {"utc": iso_utc_ms(self.utc_s), "antenna_easting": self.antenna[0],
-                  "antenna_northing": self.antenna[1], "antenna_height_m": self.antenna[2]}
-        row = []
-        for name in FRAMES_CSV_COLUMNS:
-            value = values[name] if name in values else getattr(self, name)
-            row.append(_format(value))
-        return row
-
-
-def _format(value) -> str:
-    if isinstance(value, float):
-        return "" if not np.isfinite(value) else f"{value:.9f}".rstrip("0").rstrip(".")
-    return str(value)
-
 
 # 1-sigma (horizontal, vertical) in metres assumed per fix quality when the trajectory gives no sigmas (GPX, a
 # car's own GPS, NMEA without GST): typical figures for each kind of solution, said in a warning when used.
@@ -181,7 +123,8 @@ def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_o
             pitch_deg=float(poses.pitch_deg[k]), roll_deg=float(poses.roll_deg[k]),
             img_direction_deg=float(poses.img_direction_true_deg[k]), sigma_h_m=float(sigma_h[k]),
             sigma_v_m=float(sigma_v[k]), gnss_q=int(vehicle.quality[k]),
-            antenna=tuple(float(v) for v in vehicle.position[k]), time_source=timing.source,
+            antenna_easting=float(vehicle.position[k, 0]), antenna_northing=float(vehicle.position[k, 1]),
+            antenna_height_m=float(vehicle.position[k, 2]), time_source=timing.source,
             time_offset_s=total_offset))
     lens = None
     if camera_model is not None:

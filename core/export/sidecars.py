@@ -1,6 +1,6 @@
 """Files written beside the JPEGs for people and SfM software: frames.csv, geo.txt, Pix4D and Metashape CSVs.
 
-- `frames.csv`: one row per JPEG, the columns of CONVENTIONS.md and a few more (`FRAMES_CSV_COLUMNS`).
+- `frames.csv`: one row per JPEG (`core.records.frames_csv`, the format's one owner).
 - `geo.txt` (OpenDroneMap): first line the CRS (`EPSG:xxxx`), then `image x y z yaw pitch roll horz vert`.
   This follows ODM's own parser (opendm/geo.py `GeoFile`): fields 1-3 are coordinates in the header's CRS, 4-6
   are read as yaw/pitch/roll (degrees; ODM turns them into omega/phi/kappa with its `compute_opk`: NED, true
@@ -19,10 +19,9 @@ import io
 import math
 from pathlib import Path
 
-from core.export.plan import FRAMES_CSV_COLUMNS, FrameRecord
 from core.fileio import atomic_write_text
+from core.records.frames_csv import FrameRecord, write_frames_csv
 
-FRAMES_CSV = "frames.csv"
 ODM_GEO_TXT = "geo.txt"
 PIX4D_CSV = "pix4d_geolocation.csv"
 METASHAPE_CSV = "metashape_reference.csv"
@@ -39,10 +38,6 @@ def _csv_text(header, rows) -> str:
     writer.writerow(header)
     writer.writerows(rows)
     return buffer.getvalue()
-
-
-def write_frames_csv(outdir: Path, records: list[FrameRecord]) -> Path:
-    return atomic_write_text(outdir / FRAMES_CSV, _csv_text(FRAMES_CSV_COLUMNS, [r.csv_row() for r in records]))
 
 
 def write_odm_geo(outdir: Path, records: list[FrameRecord], crs_name: str) -> Path:

@@ -15,7 +15,8 @@ import cv2
 import numpy as np
 
 from core.camera import CameraModel
-from core.export.plan import ClipJob, FrameRecord, SkippedFrame
+from core.export.plan import ClipJob, SkippedFrame
+from core.records.frames_csv import FrameRecord
 from core.export.tags import exif_bytes, tag_jpeg, xmp_packet
 from core.fileio import atomic_write_bytes
 from core.progress import Progress, ensure_progress

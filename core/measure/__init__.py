@@ -7,8 +7,8 @@ from importlib import import_module
 
 _EXPORTS = {
     "CameraCommonErrors": "core.measure.errors", "ErrorModel": "core.measure.errors",
-    "FramePose": "core.measure.frames", "FrameTable": "core.measure.frames", "read_frames_csv": "core.measure.frames",
-    "Mark": "core.measure.marks", "read_marks_csv": "core.measure.marks",
+    "FramePose": "core.measure.frames", "FrameTable": "core.measure.frames", "read_frame_table": "core.measure.frames",
+    "Mark": "core.records.marks", "read_marks_csv": "core.measure.marks",
     "measure_points": "core.measure.measure",
     "MeasuredPoint": "core.measure.points_csv", "read_points_csv": "core.measure.points_csv",
     "write_points_csv": "core.measure.points_csv",

@@ -1,4 +1,4 @@
-"""The exported frames (`frames.csv`) as camera poses with their 1-sigma uncertainties.
+"""The exported frames (`frames.csv`, read by `core.records.frames_csv`) as camera poses with their 1-sigma uncertainties.
 
 Columns are read by name (CONVENTIONS.md, "Export"): the camera centre is `easting, northing, height_m` in the
 CRS named by `crs`, the attitude is Pix4D omega/phi/kappa in that CRS (`R_world_cv_from_opk`), the GNSS 1-sigma
@@ -11,8 +11,6 @@ The camera velocity (m/s, world) of each frame is estimated from the neighbourin
 """
 from __future__ import annotations
 
-import csv
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +18,7 @@ import numpy as np
 
 from core.errors import GeorigInputError
 from core.geo.rotations import R_world_cv_from_opk
-from core.timing.utc import parse_iso_utc
+from core.records.frames_csv import FrameRecord, read_frames_csv
 
 REQUIRED_COLUMNS = ("image", "easting", "northing", "height_m", "crs", "omega_deg", "phi_deg", "kappa_deg",
                     "sigma_h_m", "sigma_v_m")
@@ -63,76 +61,26 @@ class FrameTable:
         return hit
 
 
-def _float(row: dict, name: str, path: Path, line: int, default: float | None = None) -> float:
-    text = (row.get(name) or "").strip()
-    if text == "":
-        if default is not None:
-            return default
-        raise GeorigInputError(f"column {name!r} is empty", path, line=line)
-    try:
-        return float(text)
-    except ValueError:
-        raise GeorigInputError(f"column {name!r} is not a number: {text!r}", path, line=line) from None
-
-
-def _utc(text: str, path: Path, line: int) -> float:
-    """The ISO `utc` column (NaN when empty)."""
-    return parse_iso_utc(text, path, line) if (text or "").strip() else math.nan
-
-
-def _frame_time(row: dict, path: Path, line: int) -> float:
-    """UTC POSIX seconds: the export's `utc_s` (microseconds) when present, else the ISO `utc` (milliseconds)."""
-    if (row.get("utc_s") or "").strip():
-        return _float(row, "utc_s", path, line)
-    return _utc(row.get("utc", ""), path, line)
-
-
-def read_frames_csv(path: str | Path) -> FrameTable:
-    """Read `frames.csv` (opened read-only). One CRS for the whole file; bad rows name their line."""
-    path = Path(path)
-    try:
-        handle = path.open("r", encoding="utf-8", newline="")
-    except FileNotFoundError:
-        raise GeorigInputError("file not found", path) from None
-    with handle:
-        reader = csv.DictReader(handle)
-        header = [name.strip() for name in (reader.fieldnames or [])]
-        reader.fieldnames = header
-        missing = [name for name in REQUIRED_COLUMNS if name not in header]
-        if missing:
-            raise GeorigInputError(f"frames.csv lacks the column(s) {', '.join(missing)}", path, line=1)
-        frames: list[FramePose] = []
-        crs_names: set[str] = set()
-        for line, row in enumerate(reader, start=2):
-            image = (row.get("image") or "").strip()
-            if not image:
-                raise GeorigInputError("empty image name", path, line=line)
-            crs_names.add((row.get("crs") or "").strip())
-            C = np.array([_float(row, "easting", path, line), _float(row, "northing", path, line),
-                          _float(row, "height_m", path, line)])
-            R = R_world_cv_from_opk(_float(row, "omega_deg", path, line), _float(row, "phi_deg", path, line),
-                                    _float(row, "kappa_deg", path, line))
-            sigma_h = _float(row, "sigma_h_m", path, line, default=math.nan)
-            sigma_v = _float(row, "sigma_v_m", path, line, default=math.nan)
-            if not (np.isfinite(sigma_h) and np.isfinite(sigma_v)) or sigma_h < 0 or sigma_v < 0:
-                raise GeorigInputError("sigma_h_m / sigma_v_m must be non-negative numbers", path, line=line)
-            frames.append(FramePose(
-                image=image, camera=(row.get("camera") or "").strip(), video=(row.get("video") or "").strip(),
-                t_utc=_frame_time(row, path, line), C_world=C, R_world_cv=R, sigma_h_m=sigma_h,
-                sigma_v_m=sigma_v,
-                sigma_attitude_deg=_float(row, "sigma_attitude_deg", path, line, default=math.nan),
-                sigma_time_s=_float(row, "sigma_time_s", path, line, default=math.nan), line=line))
-    if not frames:
-        raise GeorigInputError("frames.csv has no frames", path)
+def frame_table(records: list[FrameRecord], path: Path) -> FrameTable:
+    """The frames of a frames.csv (`core.records.frames_csv` rows) as camera poses with their sigmas."""
+    frames: list[FramePose] = []
+    crs_names: set[str] = set()
+    for row in records:
+        crs_names.add(row.crs)
+        sigma_h, sigma_v = row.sigma_h_m, row.sigma_v_m
+        if not (np.isfinite(sigma_h) and np.isfinite(sigma_v)) or sigma_h < 0 or sigma_v < 0:
+            raise GeorigInputError("sigma_h_m / sigma_v_m must be non-negative numbers", path, line=row.line)
+        frames.append(FramePose(
+            image=row.image, camera=row.camera, video=row.video, t_utc=row.utc_s,
+            C_world=np.array([row.easting, row.northing, row.height_m]),
+            R_world_cv=R_world_cv_from_opk(row.omega_deg, row.phi_deg, row.kappa_deg), sigma_h_m=sigma_h,
+            sigma_v_m=sigma_v, sigma_attitude_deg=row.sigma_attitude_deg, sigma_time_s=row.sigma_time_s,
+            line=row.line))
     crs_names.discard("")
     if len(crs_names) != 1:
         raise GeorigInputError(f"frames.csv must use one CRS (found {sorted(crs_names) or 'none'})", path)
     _estimate_velocities(frames)
-    by_image: dict[str, FramePose] = {}
-    for frame in frames:
-        if frame.image in by_image:
-            raise GeorigInputError(f"image {frame.image!r} appears twice", path, line=frame.line)
-        by_image[frame.image] = frame
+    by_image = {frame.image: frame for frame in frames}
     by_name: dict[str, list[FramePose]] = {}
     for frame in frames:
         by_name.setdefault(Path(frame.image).name, []).append(frame)
@@ -140,6 +88,12 @@ def read_frames_csv(path: str | Path) -> FrameTable:
         if name not in by_image and len(hits) == 1:  # a bare file name finds a frame only when it is unique
             by_image[name] = hits[0]
     return FrameTable(path=path, crs=crs_names.pop(), frames=frames, by_image=by_image)
+
+
+def read_frame_table(path: str | Path) -> FrameTable:
+    """Read `frames.csv` (`core.records.frames_csv`) as a `FrameTable`. Bad rows name their line."""
+    path = Path(path)
+    return frame_table(read_frames_csv(path, required=REQUIRED_COLUMNS), path)
 
 
 def _estimate_velocities(frames: list[FramePose]) -> None:

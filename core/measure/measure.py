@@ -20,7 +20,7 @@ from core.measure.errors import ErrorModel
 from core.measure.frames import FrameTable
 from core.measure.intersect import REJECT_PROBABILITY, intersect_rays
 from core.measure.mark_sigma import estimate_mark_sigma
-from core.measure.marks import Mark
+from core.records.marks import Mark
 from core.measure.plane import horizontal_plane, intersect_ground, intersect_plane
 from core.measure.points_csv import MeasuredPoint
 from core.measure.rays import RayObservation

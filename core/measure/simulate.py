@@ -25,6 +25,8 @@ from core.geo.rotations import (R_vehicle_camera_from_boresight, R_world_vehicle
                                 opk_from_R_world_cv, ypr_from_R_world_cv)
 from core.measure.errors import CameraCommonErrors, ErrorModel
 from core.measure.rays import skew
+from core.records.frames_csv import FrameRecord, write_frames_csv
+from core.records.marks import Mark, write_marks
 
 CRS = "EPSG:32617"
 ORIGIN_EN = (329500.0, 4429500.0)   # near Columbus, Ohio (the paper's campus)
@@ -172,12 +174,8 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     out.mkdir(parents=True, exist_ok=True)
     frames_csv, marks_csv = out / "frames.csv", out / "marks.csv"
     calib_json, truth_csv = out / "calib.json", out / "truth.csv"
-    atomic_write_text(frames_csv, _frames_text(spec, images, video_of, t, t0, C_est, R_est, crs))
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["image", "id", "u", "v"])
-    writer.writerows([(im, pid, f"{u:.3f}", f"{v:.3f}") for im, pid, u, v in marks_rows])
-    atomic_write_text(marks_csv, buf.getvalue())
+    write_frames_csv(frames_csv, _frame_records(spec, images, video_of, t, t0, C_est, R_est, crs))
+    write_marks(marks_csv, [Mark(image, pid, float(u), float(v)) for image, pid, u, v in marks_rows])
     document = {"format": "georig-calibration", "version": 1, **camera.to_dict(), "rmse_px": spec.sigma_mark_px}
     atomic_write_json(calib_json, document)
     buf = io.StringIO()
@@ -189,29 +187,22 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
                           counts)
 
 
-def _frames_text(spec, images, video_of, t, t0, C_est, R_est, crs: ProjectedCRS) -> str:
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    header = ["image", "camera", "video", "frame_index", "video_time_s", "utc", "lat", "lon", "height_m",
-              "easting", "northing", "crs", "heading_deg", "omega_deg", "phi_deg", "kappa_deg", "yaw_deg",
-              "pitch_deg", "roll_deg", "sigma_h_m", "sigma_v_m", "gnss_q"]
-    if spec.write_sigma_columns:
-        header += ["sigma_attitude_deg", "sigma_time_s"]
-    writer.writerow(header)
+def _frame_records(spec, images, video_of, t, t0, C_est, R_est, crs: ProjectedCRS) -> list[FrameRecord]:
+    """The frames.csv rows: the estimated poses, as an export would write them."""
+    records = []
     for i, image in enumerate(images):
         lat, lon = crs.to_geographic(C_est[i, 0], C_est[i, 1])
         gamma = float(crs.meridian_convergence_deg(lat, lon))
         omega, phi, kappa = opk_from_R_world_cv(R_est[i])
         yaw, pitch, roll = ypr_from_R_world_cv(R_est[i], gamma)
-        moment = datetime.fromtimestamp(t0 + t[i], tz=timezone.utc)
-        utc = moment.strftime("%Y-%m-%dT%H:%M:%S.") + f"{moment.microsecond // 1000:03d}Z"
-        video_start = video_of[i] * spec.clip_s
-        row = [image, CAMERA, f"clip{video_of[i]:03d}.mp4", int(round((t[i] - video_start) * spec.fps)),
-               f"{t[i] - video_start:.3f}", utc, f"{lat:.9f}", f"{lon:.9f}", f"{C_est[i, 2]:.4f}",
-               f"{C_est[i, 0]:.4f}", f"{C_est[i, 1]:.4f}", CRS, f"{(spec.heading_grid_deg + gamma) % 360:.4f}",
-               f"{omega:.6f}", f"{phi:.6f}", f"{kappa:.6f}", f"{yaw:.6f}", f"{pitch:.6f}", f"{roll:.6f}",
-               f"{spec.sigma_h_m:.4f}", f"{spec.sigma_v_m:.4f}", 1]
-        if spec.write_sigma_columns:
-            row += [f"{spec.sigma_attitude_deg:g}", f"{spec.sigma_time_s:g}"]
-        writer.writerow(row)
-    return buf.getvalue()
+        video_time_s = float(t[i] - video_of[i] * spec.clip_s)
+        sigmas = ({"sigma_attitude_deg": spec.sigma_attitude_deg, "sigma_time_s": spec.sigma_time_s}
+                  if spec.write_sigma_columns else {})
+        records.append(FrameRecord(
+            image=image, camera=CAMERA, video=f"clip{video_of[i]:03d}.mp4",
+            frame_index=int(round(video_time_s * spec.fps)), video_time_s=video_time_s, utc_s=float(t0 + t[i]),
+            lat=float(lat), lon=float(lon), height_m=float(C_est[i, 2]), easting=float(C_est[i, 0]),
+            northing=float(C_est[i, 1]), crs=CRS, heading_deg=(spec.heading_grid_deg + gamma) % 360,
+            omega_deg=omega, phi_deg=phi, kappa_deg=kappa, yaw_deg=yaw, pitch_deg=pitch, roll_deg=roll,
+            sigma_h_m=spec.sigma_h_m, sigma_v_m=spec.sigma_v_m, gnss_q=1, **sigmas))
+    return records

@@ -10,7 +10,7 @@ import numpy as np
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.pose.gcps import GcpSet
-from core.pose.marks import Mark
+from core.records.marks import Mark
 from core.pose.pnp import POSE_OK, STATUS_OUTLIER, ImagePose, solve_image_pose
 from core.progress import Progress, ensure_progress
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from core.errors import GeorigInputError
-from core.pose._csv import column_index, number, read_rows
+from core.records.csv_rows import column_index, number, read_rows
 
 ID_COLUMNS = ("id", "name", "point", "gcp")
 EASTING_COLUMNS = ("easting", "east", "e", "x")

@@ -387,7 +387,7 @@ def _pose_covariance(fit: _Fit, sigma_px: float) -> np.ndarray:
 # --- public ------------------------------------------------------------------------------------------------------
 def solve_image_pose(camera_model: CameraModel, gcps: Mapping[str, np.ndarray],
                      marks: Iterable, image: str = "", seed: int = 0) -> ImagePose:
-    """The pose of one image from its marks: `marks` is a sequence of (id, u, v) (or `Mark` objects).
+    """The pose of one image from its marks: `marks` is a sequence of (id, u, v) or of `Mark`s.
 
     Marks naming an unknown GCP are left out with a warning (in `ImagePose.warnings`); a GCP marked twice keeps
     its first mark. Fewer than 4 usable points or degenerate geometry raise `GeorigInputError`. A solution
@@ -398,7 +398,7 @@ def solve_image_pose(camera_model: CameraModel, gcps: Mapping[str, np.ndarray],
     warnings: list[str] = []
     ids, uv_list = [], []
     for mark in marks:
-        point_id, u, v = (mark.id, mark.u, mark.v) if hasattr(mark, "id") else mark
+        point_id, u, v = (mark.point_id, mark.u, mark.v) if hasattr(mark, "point_id") else mark
         point_id = str(point_id)
         if point_id not in gcps:
             warnings.append(f"{where}: mark names unknown control point {point_id!r} (not in the GCP file); ignored")

@@ -607,7 +607,7 @@ def collect_observations(frames: dict, marks_by_image: dict, gcps: dict[str, np.
 
     Marks in images that frames.csv does not list, or naming unknown GCPs, are left out with a warning.
     """
-    from core.pose.frames_csv import match_image
+    from core.records.frames_csv import match_image
 
     warnings: list[str] = []
     grouped: dict[str, dict[str, list]] = {}
@@ -623,11 +623,11 @@ def collect_observations(frames: dict, marks_by_image: dict, gcps: dict[str, np.
         entry = per_camera.setdefault(record.image, {"t": record.utc_s, "marks": []})
         seen = {m[0] for m in entry["marks"]}
         for mark in marks:
-            if mark.id not in gcps:
-                unknown_ids.add(mark.id)
-            elif mark.id not in seen:
-                entry["marks"].append((mark.id, mark.u, mark.v))
-                seen.add(mark.id)
+            if mark.point_id not in gcps:
+                unknown_ids.add(mark.point_id)
+            elif mark.point_id not in seen:
+                entry["marks"].append((mark.point_id, mark.u, mark.v))
+                seen.add(mark.point_id)
     if unknown_images:
         warnings.append(f"{len(unknown_images)} marked image(s) not in frames.csv, left out: "
                         f"{', '.join(unknown_images[:5])}")
@@ -673,6 +673,7 @@ class RigSolution:
     warnings: list[str] = field(default_factory=list)
 
 
+FRAMES_NEEDED = ("image", "camera", "utc")  # the frames.csv columns the rig solve reads
 MAX_GCP_DISTANCE_M = 5000.0  # GCPs further than this from the trajectory: wrong CRS or another site
 
 
@@ -691,19 +692,19 @@ def solve_rig(rig, trajectory, frames, gcps, marks_by_image: dict, crs=None, cam
               fix_lever: bool = False, progress: Progress | None = None) -> RigSolution:
     """Solve every marked camera of `rig` (or only `camera`) from an export and the marks in its frames.
 
-    `frames`: the export's frames.csv (a path, or `read_frames_csv`'s dict); `gcps`: a `GcpSet`; `crs`: the
+    `frames`: the export's frames.csv (a path, or its records by image: `index_by_image(read_frames_csv(..))`); `gcps`: a `GcpSet`; `crs`: the
     projected CRS (a name or `ProjectedCRS`; default: the GCPs', else the export's, else the trajectory's UTM
     zone). The export's clock offset per camera comes from frames.csv's `time_offset_s` when present.
     """
     from core.geo.crs import ProjectedCRS
     from core.georef.interpolate import TrajectoryInterpolator
-    from core.pose.frames_csv import read_frames_csv
+    from core.records.frames_csv import index_by_image, read_frames_csv
 
     progress = ensure_progress(progress)
     if camera:
         rig.camera(camera)  # an unknown name is an error before any work
     if not isinstance(frames, dict):
-        frames = read_frames_csv(frames)
+        frames = index_by_image(read_frames_csv(frames, required=FRAMES_NEEDED))
     export_crs = sorted({f.crs for f in frames.values() if f.crs})
     if crs is None:
         crs = gcps.crs or (export_crs[0] if len(export_crs) == 1 else None)

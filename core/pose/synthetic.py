@@ -220,16 +220,16 @@ def make_rig_scene(seed: int = 0, offset_s: float = 0.1, noise_px: float = 0.5, 
 
 
 def frame_records(scene: RigScene):
-    from core.pose.frames_csv import FrameRecord
+    from core.records.frames_csv import FrameRecord
 
-    return {f["image"]: FrameRecord(f["image"], f["camera"], f["utc_s"], k + 2, 0.0, UTM17N)
-            for k, f in enumerate(scene.frames)}
+    return {f["image"]: FrameRecord(f["image"], f["camera"], utc_s=f["utc_s"], crs=UTM17N, time_offset_s=0.0,
+                                    line=k + 2) for k, f in enumerate(scene.frames)}
 
 
 def marks_by_image(marks: dict):
-    from core.pose.marks import Mark
+    from core.records.marks import Mark
 
-    return {image: [Mark(*m) for m in items] for image, items in marks.items()}
+    return {image: [Mark(image, *m) for m in items] for image, items in marks.items()}
 
 
 def interpolator_for(drive: Drive):

@@ -31,15 +31,15 @@ class SetMark(EditCommand):
 
     @property
     def text(self) -> str:
-        return f"mark {self.mark.gcp_id} in {self.mark.image}"
+        return f"mark {self.mark.point_id} in {self.mark.image}"
 
     def redo(self, project: Project) -> None:
-        self.previous = project.find_mark(self.mark.image, self.mark.gcp_id)
+        self.previous = project.find_mark(self.mark.image, self.mark.point_id)
         project.put_mark(self.mark)
 
     def undo(self, project: Project) -> None:
         if self.previous is None:
-            project.remove_mark(self.mark.image, self.mark.gcp_id)
+            project.remove_mark(self.mark.image, self.mark.point_id)
         else:
             project.put_mark(self.previous)
 
@@ -47,15 +47,15 @@ class SetMark(EditCommand):
 @dataclass
 class DeleteMark(EditCommand):
     image: str
-    gcp_id: str
+    point_id: str
     removed: Mark | None = field(default=None, init=False)
 
     @property
     def text(self) -> str:
-        return f"delete mark {self.gcp_id} in {self.image}"
+        return f"delete mark {self.point_id} in {self.image}"
 
     def redo(self, project: Project) -> None:
-        self.removed = project.remove_mark(self.image, self.gcp_id)
+        self.removed = project.remove_mark(self.image, self.point_id)
 
     def undo(self, project: Project) -> None:
         if self.removed is not None:

@@ -142,7 +142,7 @@ def load_project(path: str | Path) -> Project:
     cp = root.section(K.CONTROL_POINTS)
     marks = []
     for entry in cp.objects(K.MARKS):
-        marks.append(Mark(image=entry.required_string(K.MARK_IMAGE), gcp_id=entry.required_string(K.MARK_ID),
+        marks.append(Mark(image=entry.required_string(K.MARK_IMAGE), point_id=entry.required_string(K.MARK_ID),
                           u=entry.number(K.MARK_U, math.nan), v=entry.number(K.MARK_V, math.nan)))
     control_points = ControlPointSetup(calibration=cp.path_or_none(K.CALIBRATION_FILE), gcps=cp.path_or_none(K.GCPS),
                                        crs=cp.string(K.CRS), images=cp.paths(K.IMAGES), marks=marks)
@@ -191,8 +191,8 @@ def project_to_dict(project: Project, base: Path) -> dict:
         K.CONTROL_POINTS: {
             K.CALIBRATION_FILE: _relative(cp.calibration, base), K.GCPS: _relative(cp.gcps, base), K.CRS: cp.crs,
             K.IMAGES: [_relative(p, base) for p in cp.images],
-            K.MARKS: [{K.MARK_IMAGE: m.image, K.MARK_ID: m.gcp_id, K.MARK_U: m.u, K.MARK_V: m.v}
-                      for m in sorted(cp.marks, key=lambda m: (m.image, m.gcp_id))]},
+            K.MARKS: [{K.MARK_IMAGE: m.image, K.MARK_ID: m.point_id, K.MARK_U: m.u, K.MARK_V: m.v}
+                      for m in sorted(cp.marks, key=lambda m: (m.image, m.point_id))]},
         K.TRAJECTORY: {K.PATH: _relative(tr.path, base), K.GNSS_TIME: tr.gnss_time},
         K.RIG: _relative(project.rig, base),
         K.EXPORT: {

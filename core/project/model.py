@@ -11,20 +11,12 @@ from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Callable
 
+from core.records.marks import Mark
+
 Listener = Callable[[str], None]
 
 GNSS_TIME_SCALES = (None, "gpst", "utc")
 CAMERA_MODELS = ("pinhole", "fisheye", "auto")
-
-
-@dataclass(frozen=True)
-class Mark:
-    """A control point clicked in an image: GCP `gcp_id` at pixel (u, v) of image `image` (a file name)."""
-
-    image: str
-    gcp_id: str
-    u: float
-    v: float
 
 
 @dataclass
@@ -134,9 +126,9 @@ class Project:
     def marks_in(self, image: str) -> list[Mark]:
         return [m for m in self.control_points.marks if m.image == image]
 
-    def find_mark(self, image: str, gcp_id: str) -> Mark | None:
+    def find_mark(self, image: str, point_id: str) -> Mark | None:
         for mark in self.control_points.marks:
-            if mark.image == image and mark.gcp_id == gcp_id:
+            if mark.image == image and mark.point_id == point_id:
                 return mark
         return None
 
@@ -144,15 +136,15 @@ class Project:
         """Place a mark, replacing the one of the same GCP in the same image."""
         marks = self.control_points.marks
         for index, existing in enumerate(marks):
-            if existing.image == mark.image and existing.gcp_id == mark.gcp_id:
+            if existing.image == mark.image and existing.point_id == mark.point_id:
                 marks[index] = mark
                 break
         else:
             marks.append(mark)
         self.notify("marks")
 
-    def remove_mark(self, image: str, gcp_id: str) -> Mark | None:
-        mark = self.find_mark(image, gcp_id)
+    def remove_mark(self, image: str, point_id: str) -> Mark | None:
+        mark = self.find_mark(image, point_id)
         if mark is not None:
             self.control_points.marks.remove(mark)
             self.notify("marks")

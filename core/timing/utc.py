@@ -17,14 +17,21 @@ def iso_utc_ms(t_utc: float) -> str:
     return f"{dt.datetime.fromtimestamp(seconds, tz=dt.timezone.utc):%Y-%m-%dT%H:%M:%S}.{ms:03d}Z"
 
 
-def parse_iso_utc(text: str, path: str | Path | None = None, line: int | None = None) -> float:
-    """ISO 8601 with a time zone (`...Z` or `+hh:mm`) to UTC POSIX seconds. A time without a zone is refused:
-    it could be local time (CONVENTIONS.md: never a naive time). Errors name `path` and `line`."""
+def parse_iso_utc(text: str, path: str | Path | None = None, line: int | None = None, *,
+                  naive_is_utc: bool = False, what: str = "utc") -> float:
+    """ISO 8601 with a time zone (`...Z` or `+hh:mm`) to UTC POSIX seconds. Errors name `path` and `line`.
+
+    A time without a zone is refused: it could be local time (CONVENTIONS.md: never a naive time), unless
+    `naive_is_utc`, which only a format that defines its times as UTC (GPX) or a user's explicit choice may set.
+    `what` names the value in messages.
+    """
     value = (text or "").strip()
     try:
         moment = dt.datetime.fromisoformat(value[:-1] + "+00:00" if value[-1:] in ("Z", "z") else value)
     except ValueError:
-        raise GeorigInputError(f"utc {text!r} is not an ISO 8601 time", path, line=line) from None
+        raise GeorigInputError(f"{what} {text!r} is not an ISO 8601 time", path, line=line) from None
     if moment.tzinfo is None:
-        raise GeorigInputError(f"utc {text!r} has no time zone (expected ...Z)", path, line=line)
+        if not naive_is_utc:
+            raise GeorigInputError(f"{what} {text!r} has no time zone (expected ...Z)", path, line=line)
+        moment = moment.replace(tzinfo=dt.timezone.utc)
     return moment.timestamp()

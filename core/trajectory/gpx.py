@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ElementTree
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
 from core.errors import GeorigInputError
+from core.timing.utc import parse_iso_utc
 from core.trajectory.model import Quality, Trajectory
 from core.trajectory.parsing import BadLines, check_lat_lon, finite_float
 
@@ -23,17 +23,6 @@ _FIX_QUALITY = {"2d": Quality.SINGLE, "3d": Quality.SINGLE, "pps": Quality.SINGL
 
 def _local(tag) -> str:
     return tag.rsplit("}", 1)[-1] if isinstance(tag, str) else ""
-
-
-def parse_iso_utc(text: str) -> float:
-    """ISO 8601 date-time to UTC POSIX seconds; a time without offset is UTC."""
-    text = text.strip()
-    if text.endswith(("Z", "z")):
-        text = text[:-1] + "+00:00"
-    stamp = datetime.fromisoformat(text)
-    if stamp.tzinfo is None:
-        stamp = stamp.replace(tzinfo=timezone.utc)
-    return stamp.timestamp()
 
 
 def read_gpx(path: Path, data: bytes, gnss_time: str | None = None) -> Trajectory:
@@ -56,7 +45,7 @@ def read_gpx(path: Path, data: bytes, gnss_time: str | None = None) -> Trajector
                 raise ValueError("no <time>")
             if not children.get("ele"):
                 raise ValueError("no <ele>")
-            t = parse_iso_utc(children["time"])
+            t = parse_iso_utc(children["time"], naive_is_utc=True, what="time")  # GPX times are UTC
             ele = finite_float(children["ele"])
             fix = children.get("fix", "").lower()
             if fix == "none":
@@ -65,6 +54,9 @@ def read_gpx(path: Path, data: bytes, gnss_time: str | None = None) -> Trajector
             quality = _FIX_QUALITY.get(fix, Quality.ESTIMATED) if fix else Quality.ESTIMATED
         except (ValueError, OverflowError, OSError) as exc:
             skipped.add(number, str(exc))
+            continue
+        except GeorigInputError as exc:
+            skipped.add(number, exc.message)
             continue
         rows.append((t, lat, lon, ele, int(quality)))
     if not rows:

@@ -1,9 +1,11 @@
 """Plain CSV trajectories, such as `write_trajectory_csv` writes: a header row, then one epoch per row.
 
 Columns (case-insensitive; comma, semicolon or tab separated):
-- time: `utc` (ISO 8601, or POSIX seconds) or `gpst` (ISO 8601 read as a GPST reading, converted to UTC). A
-  column named `time`/`timestamp`/`datetime` is UTC; separate `date` and `time` columns (spreadsheet exports)
-  are joined. ISO times without an offset are UTC.
+- time: `utc`/`t_utc` (ISO 8601, or POSIX seconds) or `gpst` (ISO 8601 read as a GPST reading, converted to
+  UTC): the column's name states the scale, so an ISO time without an offset is read in it. A column named
+  `time`/`timestamp`/`datetime` states no scale: its ISO times need an offset (`Z`, `+02:00`), or the user
+  chooses the scale (`gnss_time`, `--gnss-time utc|gpst`); a time without either is an error, never a guess
+  (CONVENTIONS.md). Separate `date` and `time` columns (spreadsheet exports) are joined.
 - `lat`/`latitude`, `lon`/`lng`/`longitude` (WGS84 degrees), `height_m`/`height`/`h`/`ellipsoidal_height`
   (ellipsoidal, m). A file whose only height column is `alt`/`altitude`/`ele`/`elevation` is read with a
   warning that such heights are often MSL.
@@ -21,7 +23,7 @@ import numpy as np
 
 from core.errors import GeorigInputError
 from core.timing.gpstime import utc_from_gpst
-from core.trajectory.gpx import parse_iso_utc
+from core.timing.utc import parse_iso_utc
 from core.trajectory.model import Quality, Trajectory
 from core.trajectory.parsing import BadLines, check_lat_lon, finite_float, strict_int
 
@@ -54,12 +56,17 @@ def looks_like_csv(lines: list[str]) -> bool:
             and _find(names, _LON) is not None)
 
 
-def _time(text: str, scale: str) -> float:
+_SCALE_OF_COLUMN = {"utc": "UTC", "t_utc": "UTC", "gpst": "GPST"}
+
+
+def _time(text: str, scale: str, naive_allowed: bool) -> float:
+    """POSIX seconds or ISO 8601 in `scale` to UTC POSIX seconds. A time without a zone raises
+    `GeorigInputError` unless `naive_allowed` (the column or the user states the scale)."""
     text = text.strip()
     try:
         t = finite_float(text)
     except ValueError:
-        t = parse_iso_utc(text)
+        t = parse_iso_utc(text, naive_is_utc=naive_allowed, what="time")
     if scale == "GPST":
         t = float(utc_from_gpst(t))
     if not (0.0 < t < 1e10):
@@ -95,9 +102,13 @@ def read_csv(path: Path, text: str, gnss_time: str | None = None) -> Trajectory:
                                    line=header_index + 1)
         warnings.append(f"{path}: height taken from column {names[h_col]!r}: such heights are often MSL, "
                         "not ellipsoidal")
-    scale = "GPST" if names[t_col] == "gpst" else "UTC"
-    if gnss_time is not None and gnss_time.upper() != scale:
-        warnings.append(f"{path}: the time column is {names[t_col]!r}; --gnss-time {gnss_time} ignored")
+    stated = _SCALE_OF_COLUMN.get(names[t_col])
+    if stated is not None:
+        scale, naive_allowed = stated, True
+        if gnss_time is not None and gnss_time.upper() != scale:
+            warnings.append(f"{path}: the time column is {names[t_col]!r}; --gnss-time {gnss_time} ignored")
+    else:
+        scale, naive_allowed = (gnss_time or "utc").upper(), gnss_time is not None
     sh_col, sv_col, q_col = _find(names, _SIGMA_H), _find(names, _SIGMA_V), _find(names, _Q)
     date_col = names.index("date") if "date" in names and names[t_col] == "time" else None
     reader = csv.reader(lines[header_index + 1:], delimiter=_delimiter(lines[header_index]))
@@ -118,7 +129,15 @@ def read_csv(path: Path, text: str, gnss_time: str | None = None) -> Trajectory:
             sigma_v = _optional_sigma(fields, sv_col)
             quality = _quality(fields[q_col]) if q_col is not None else int(Quality.ESTIMATED)
             stamp = fields[t_col] if date_col is None else f"{fields[date_col].strip()}T{fields[t_col].strip()}"
-            rows.append((_time(stamp, scale), lat, lon, height, quality, sigma_h, sigma_v))
+            try:
+                t = _time(stamp, scale, naive_allowed)
+            except GeorigInputError as exc:
+                if "no time zone" in exc.message:  # a file-wide question, not a bad row: stop and say so
+                    raise GeorigInputError(f"{exc.message}, and the column {names[t_col]!r} does not say which "
+                                           "scale: add the zone (Z) or choose --gnss-time utc|gpst", path,
+                                           line=number) from None
+                raise ValueError(exc.message) from None
+            rows.append((t, lat, lon, height, quality, sigma_h, sigma_v))
         except (ValueError, OverflowError, OSError) as exc:
             bad.add(number, str(exc))
     warning = bad.warning(path)

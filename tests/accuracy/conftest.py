@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from core.camera import CameraModel
-from core.measure import measure_points, read_frames_csv, read_marks_csv
+from core.measure import measure_points, read_frame_table, read_marks_csv
 from core.measure.simulate import DriveSpec, simulate_drive
 
 # A left-looking pillar camera passing points 6-10 m beside the road, marked at 10-20 m range; PPK-grade GNSS,
@@ -15,7 +15,7 @@ CLOSE_RANGE = dict(side="left", boresight_deg=(-45.0, -5.0, 0.0), lateral_m=(6.0
 
 
 def _measure(drive):
-    frames = read_frames_csv(drive.frames_csv)
+    frames = read_frame_table(drive.frames_csv)
     return measure_points(read_marks_csv(drive.marks_csv), frames, CameraModel.load(drive.calib_json), drive.model)
 
 

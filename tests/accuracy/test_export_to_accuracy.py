@@ -1,6 +1,6 @@
 """End to end on a rendered synthetic drive: export -> frames.csv -> measure -> accuracy against the GCPs.
 
-Checks the conventions across modules (frames.csv poses, as `core.measure.read_frames_csv` reads them, are the
+Checks the conventions across modules (frames.csv poses, as `core.measure.read_frame_table` reads them, are the
 true camera poses) and that marks projected from the truth give points consistent with their covariances.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ from scipy.stats import chi2
 from cli.main import main
 from core.camera import CameraModel
 from core.geo.rotations import angle_between_rotations_deg
-from core.measure import read_frames_csv, read_points_csv
+from core.measure import read_frame_table, read_points_csv
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +32,7 @@ def exported(tmp_path_factory):
 @pytest.mark.slow
 def test_exported_poses_are_the_truth(exported):
     root, truth, _ = exported
-    frames = read_frames_csv(root / "out" / "frames.csv")
+    frames = read_frame_table(root / "out" / "frames.csv")
     assert len(frames.frames) == 20
     for frame in frames.frames:
         sample = truth.truth_at(frame.t_utc).cameras["front"]
@@ -47,7 +47,7 @@ def marks_csv(exported):
     """Every GCP 5-25 m from a frame's true camera, projected through the true pose with 0.2 px noise."""
     root, truth, paths = exported
     camera = CameraModel.load(paths.calibrations["front"])
-    frames = read_frames_csv(root / "out" / "frames.csv")
+    frames = read_frame_table(root / "out" / "frames.csv")
     rng = np.random.default_rng(0)
     lines = ["image,id,u,v"]
     for frame in frames.frames:

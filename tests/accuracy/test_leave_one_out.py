@@ -11,7 +11,7 @@ from core.accuracy import assess
 from core.accuracy.leave_one_out import pnp_leave_one_out, pose_cov6_from_pnp
 from core.camera import CameraModel
 from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude, Rx
-from core.pose.marks import Mark
+from core.records.marks import Mark
 
 CAMERA = CameraModel("pinhole", (1280, 960), np.array([[1000.0, 0, 642.0], [0, 1000.0, 478.0], [0, 0, 1]]),
                      np.array([-0.1, 0.03, 0.0, 0.0, 0.0]))
@@ -37,7 +37,7 @@ def scene():
         for g, X in truth.items():
             uv = CAMERA.project_world(X, R.T, C)[0] + rng.normal(0, 0.4, 2)
             if 10 <= uv[0] <= 1270 and 10 <= uv[1] <= 950:
-                marks[f"img{i}.jpg"].append(Mark(g, float(uv[0]), float(uv[1])))
+                marks[f"img{i}.jpg"].append(Mark(f"img{i}.jpg", g, float(uv[0]), float(uv[1])))
     return truth, surveyed, marks
 
 
@@ -76,7 +76,7 @@ def test_accuracy_cli_leave_one_out(scene, tmp_path, capsys):
         f"{g},{X[0]:.4f},{X[1]:.4f},{X[2]:.4f}\n" for g, X in surveyed.items()))
     marks_csv = tmp_path / "marks.csv"
     marks_csv.write_text("image,id,u,v\n" + "".join(
-        f"{image},{m.id},{m.u:.3f},{m.v:.3f}\n" for image, ms in marks.items() for m in ms))
+        f"{image},{m.point_id},{m.u:.3f},{m.v:.3f}\n" for image, ms in marks.items() for m in ms))
     calib = tmp_path / "calib.json"
     calib.write_text(json.dumps({"format": "georig-calibration", "version": 1, **CAMERA.to_dict()}))
     assert main(["accuracy", "--gcps", str(gcps), "--marks", str(marks_csv), "--calib", str(calib), "--crs",

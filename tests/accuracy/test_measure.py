@@ -10,7 +10,7 @@ from scipy.stats import chi2, kstest
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude
-from core.measure import ErrorModel, read_frames_csv, read_marks_csv, read_points_csv, write_points_csv
+from core.measure import ErrorModel, read_frame_table, read_marks_csv, read_points_csv, write_points_csv
 from core.measure.ellipse import horizontal_ellipse
 from core.measure.frames import FramePose
 from core.measure.intersect import intersect_rays
@@ -57,7 +57,7 @@ def test_covariance_is_not_inflated(many_drives):
         doubled = ErrorModel(sigma_mark_px=2 * m.sigma_mark_px, sigma_attitude_deg=2 * m.sigma_attitude_deg,
                              sigma_time_s=2 * m.sigma_time_s, gnss_correlation_s=m.gnss_correlation_s,
                              common_clock=m.common_clock, cameras=m.cameras)
-        frames = read_frames_csv(drive.frames_csv)
+        frames = read_frame_table(drive.frames_csv)
         # frames.csv carries its own attitude/time sigmas: double them too
         for f in frames.frames:
             f.sigma_h_m, f.sigma_v_m = 2 * f.sigma_h_m, 2 * f.sigma_v_m
@@ -160,7 +160,7 @@ def test_plane_fit_parameters_and_degenerate_fallback():
 
 def test_two_close_frames_are_flagged_narrow(close_range, tmp_path):
     drive, _ = close_range
-    frames = read_frames_csv(drive.frames_csv)
+    frames = read_frame_table(drive.frames_csv)
     marks = [m for m in read_marks_csv(drive.marks_csv) if m.point_id == "P03"]
     # the two consecutive frames: a baseline of 1.6 m at 10-20 m
     chosen = marks[:2]
@@ -215,19 +215,19 @@ def test_bad_inputs_name_file_and_line(close_range, tmp_path):
     broken = tmp_path / "frames.csv"
     broken.write_text("\n".join([",".join(h for h in header if h != "kappa_deg")] + text[1:3]) + "\n")
     with pytest.raises(GeorigInputError, match="kappa_deg") as info:
-        read_frames_csv(broken)
+        read_frame_table(broken)
     assert info.value.line == 1
     bad_row = text[2].split(",")
     bad_row[header.index("easting")] = "east"
     broken.write_text("\n".join([text[0], text[1], ",".join(bad_row)]) + "\n")
     with pytest.raises(GeorigInputError, match="easting") as info:
-        read_frames_csv(broken)
+        read_frame_table(broken)
     assert info.value.line == 3
     marks = tmp_path / "marks.csv"
     marks.write_text("image,id,u,v\nnot_a_frame.jpg,P1,10,10\n")
     from core.measure import measure_points
     with pytest.raises(GeorigInputError, match="not_a_frame.jpg") as info:
-        measure_points(read_marks_csv(marks), read_frames_csv(drive.frames_csv), drive.camera, marks_path=marks)
+        measure_points(read_marks_csv(marks), read_frame_table(drive.frames_csv), drive.camera, marks_path=marks)
     assert info.value.line == 2
     marks.write_text("image,id,u,v\nfront_00001.jpg,P1,10,10\nfront_00001.jpg,P1,11,10\n")
     with pytest.raises(GeorigInputError, match="twice") as info:
@@ -246,7 +246,7 @@ def test_one_bad_mark_among_three_rays(bad_mark_drive, layout):
     bad = next(m for m in marks if m.image == drive.bad_mark_image)
     good = [m for m in marks if m is not bad]
     pick = [good[0], bad, good[-1]] if layout == "bad_between" else [good[0], good[1], bad]
-    (point,) = measure_points(pick, read_frames_csv(drive.frames_csv), drive.camera, drive.model)
+    (point,) = measure_points(pick, read_frame_table(drive.frames_csv), drive.camera, drive.model)
     assert point.rejected_images == [drive.bad_mark_image]
     assert point.status in ("OK", "NARROW_ANGLE") and point.n_rays == 2
 
@@ -264,7 +264,7 @@ def test_nees_with_the_command_line_defaults(tmp_path):
         drive = simulate_drive(tmp_path / f"d{seed}", DriveSpec(
             seed=700 + seed, sigma_mark_px=0.6, gnss_correlation_s=0.0, common_clock=False,
             sigma_lever_m=(0.0, 0.0, 0.0), sigma_boresight_deg=(0.0, 0.0, 0.0)))
-        points = measure_points(read_marks_csv(drive.marks_csv), read_frames_csv(drive.frames_csv), drive.camera,
+        points = measure_points(read_marks_csv(drive.marks_csv), read_frame_table(drive.frames_csv), drive.camera,
                                 ErrorModel(), estimate_mark_noise=True)
         estimates.append(float(points[0].assumptions.split("sigma_mark_px=")[1].split(";")[0]))
         for p in points:

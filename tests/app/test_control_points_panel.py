@@ -18,7 +18,7 @@ def _view_point(panel, u, v):
 
 
 def _mark_item(panel, gcp_id):
-    return next(i for i in panel.view.scene().items() if isinstance(i, QtMarkItem) and i.mark.gcp_id == gcp_id)
+    return next(i for i in panel.view.scene().items() if isinstance(i, QtMarkItem) and i.mark.point_id == gcp_id)
 
 
 BLUNDER_PX = (12.0, -9.0)
@@ -29,8 +29,8 @@ def _misclick(window, panel):
     from core.project import Mark, SetMark
 
     mark = window.context.project.marks_in(panel.current_image)[2]
-    window.context.push(SetMark(Mark(mark.image, mark.gcp_id, mark.u + BLUNDER_PX[0], mark.v + BLUNDER_PX[1])))
-    return mark.gcp_id
+    window.context.push(SetMark(Mark(mark.image, mark.point_id, mark.u + BLUNDER_PX[0], mark.v + BLUNDER_PX[1])))
+    return mark.point_id
 
 
 def test_poses_solve_and_a_misclicked_mark_is_flagged(window):
@@ -61,7 +61,7 @@ def test_clicking_a_mark_updates_the_residual_table(window, qtbot):
     state = panel.book.images[image]
     marks = window.context.project.marks_in(image)
     assert len(marks) >= 5
-    gcp_id = marks[-1].gcp_id  # remove a mark, then click the point again where the pose says it is
+    gcp_id = marks[-1].point_id  # remove a mark, then click the point again where the pose says it is
     from core.project import DeleteMark
 
     window.context.push(DeleteMark(image, gcp_id))
@@ -184,5 +184,5 @@ def test_the_frame_list_colours_solved_frames(window):
 
     name = item.text()
     for mark in window.context.project.marks_in(name)[3:]:
-        window.context.push(DeleteMark(name, mark.gcp_id))
+        window.context.push(DeleteMark(name, mark.point_id))
     assert item.foreground().color().getRgb()[:3] == (120, 120, 120) and "3 of at least 4 marks" in item.toolTip()

@@ -42,8 +42,8 @@ def test_round_trip_keeps_everything_and_paths_are_relative(tmp_path):
     loaded = load_project(path)
     assert loaded.trajectory.path == tmp_path / "data" / "drive.pos"
     assert loaded.calibration.excluded_views == ["frame 12", "frame 3"]
-    assert sorted(loaded.control_points.marks, key=lambda m: m.gcp_id) == sorted(
-        project.control_points.marks, key=lambda m: m.gcp_id)
+    assert sorted(loaded.control_points.marks, key=lambda m: m.point_id) == sorted(
+        project.control_points.marks, key=lambda m: m.point_id)
     assert loaded.export.fps == 2.5 and loaded.export.output_dir == tmp_path / "out"
     assert loaded.export.time_zone == "America/New_York" and loaded.export.time_offset_auto
     # a moved project folder still finds its files

@@ -7,9 +7,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from core.errors import GeorigInputError
-from core.pose.frames_csv import read_frames_csv
+from core.records.frames_csv import index_by_image, read_frames_csv
 from core.pose.gcps import read_gcps
-from core.pose.marks import read_marks
+from core.records.marks import group_by_image, read_marks
 from core.pose.rig_solve import collect_observations
 
 GOOD = {
@@ -47,7 +47,7 @@ def test_mutated_files_raise_only_input_errors(tmp_path, data):
     if reader is read_gcps:
         assert all(all(math.isfinite(v) for v in xyz) for xyz in result.points.values())
     elif reader is read_marks:
-        assert all(math.isfinite(m.u) and math.isfinite(m.v) for marks in result.values() for m in marks)
+        assert all(math.isfinite(m.u) and math.isfinite(m.v) for m in result)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -65,8 +65,8 @@ def test_binary_garbage_raises_input_errors(tmp_path, raw):
 def test_rig_marks_naming_unknown_gcps_are_named_in_a_warning(tmp_path):
     (tmp_path / "f.csv").write_text(GOOD[read_frames_csv])
     (tmp_path / "m.csv").write_text("image,id,u,v\na.jpg,A,1,2\na.jpg,ZZ-404,3,4\nc.jpg,A,1,1\n")
-    frames = read_frames_csv(tmp_path / "f.csv")
-    observations, warnings = collect_observations(frames, read_marks(tmp_path / "m.csv"),
+    frames = index_by_image(read_frames_csv(tmp_path / "f.csv"))
+    observations, warnings = collect_observations(frames, group_by_image(read_marks(tmp_path / "m.csv")),
                                                   {"A": (330000.0, 4430000.0, 220.0)})
     assert any("ZZ-404" in w for w in warnings)
     assert any("c.jpg" in w and "not in frames.csv" in w for w in warnings)

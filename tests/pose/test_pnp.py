@@ -143,10 +143,10 @@ def test_random_marks_are_rejected_not_reported_as_a_pose(seed):
 
 
 def test_marks_accept_mark_objects_and_centring_handles_utm_values():
-    from core.pose.marks import Mark
+    from core.records.marks import Mark
 
     scene = make_scene(8, n_blunders=0, noise_px=0.0)
-    marks = [Mark(i, u, v) for i, u, v in scene.marks]
+    marks = [Mark("img.jpg", i, u, v) for i, u, v in scene.marks]
     pose = solve_image_pose(scene.camera, scene.gcps, marks)
     assert np.linalg.norm(pose.position - scene.C_world) < 1e-4  # noise-free: exact up to numerics
     assert angle_between_rotations_deg(pose.R_world_cv, scene.R_world_cv) < 1e-5

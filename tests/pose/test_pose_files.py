@@ -11,7 +11,7 @@ from core.errors import GeorigInputError
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import angle_between_rotations_deg
 from core.pose.gcps import read_gcps
-from core.pose.marks import Mark, read_marks, write_marks
+from core.records.marks import Mark, group_by_image, read_marks, write_marks
 from core.pose.poses_io import read_poses
 
 from core.pose.synthetic import UTM17N, make_scene
@@ -31,10 +31,10 @@ def _write_gcps(path, gcps):
 
 def _write_scene_files(tmp_path, scenes):
     gcps = {}
-    marks = {}
+    marks = []
     for k, scene in enumerate(scenes):
         gcps.update({f"{i}_{k}": x for i, x in scene.gcps.items()})
-        marks[f"img{k}.jpg"] = [Mark(f"{i}_{k}", u, v) for i, u, v in scene.marks]
+        marks += [Mark(f"img{k}.jpg", f"{i}_{k}", u, v) for i, u, v in scene.marks]
     return (_write_calibration(tmp_path / "calib.json", scenes[0].camera), _write_gcps(tmp_path / "gcps.csv", gcps),
             write_marks(tmp_path / "marks.csv", marks))
 
@@ -78,10 +78,10 @@ def test_bad_gcp_files(tmp_path, text, fragment):
 
 
 def test_marks_round_trip_and_errors(tmp_path):
-    marks = {"a b.jpg": [Mark("G1", 10.5, 20.25), Mark("G,2", 30.0, 40.0)], "c.jpg": [Mark("G1", 1.0, 2.0)]}
+    marks = [Mark("a b.jpg", "G1", 10.5, 20.25), Mark("a b.jpg", "G,2", 30.0, 40.0), Mark("c.jpg", "G1", 1.0, 2.0)]
     path = write_marks(tmp_path / "m.csv", marks)
-    back = read_marks(path)
-    assert [(m.id, m.u, m.v) for m in back["a b.jpg"]] == [("G1", 10.5, 20.25), ("G,2", 30.0, 40.0)]
+    back = group_by_image(read_marks(path))
+    assert [(m.point_id, m.u, m.v) for m in back["a b.jpg"]] == [("G1", 10.5, 20.25), ("G,2", 30.0, 40.0)]
     assert back["c.jpg"][0].line == 4
     bad = tmp_path / "bad.csv"
     bad.write_text("image,id,u,v\na.jpg,G1,10,20\na.jpg,G2,ten,20\n")

@@ -10,7 +10,7 @@ import pytest
 from cli.main import main
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import angle_between_rotations_deg
-from core.pose.marks import Mark, write_marks
+from core.records.marks import Mark, write_marks
 from core.rig import Rig
 from core.trajectory.writers import write_rtklib_pos
 
@@ -41,7 +41,7 @@ def project(tmp_path_factory):
         lines.append(f"{point_id},{lat:.10f},{lon:.10f},{h:.4f}")
     (folder / "gcps.csv").write_text("\n".join(lines) + "\n")
     # marks name the images with their folder, as a user's tool might; frames.csv has bare names
-    write_marks(folder / "marks.csv", {image: [Mark(*m) for m in marks] for image, marks in scene.marks.items()})
+    write_marks(folder / "marks.csv", [Mark(image, *m) for image, marks in scene.marks.items() for m in marks])
     calib = {"format": "georig-calibration", "version": 1, **scene.camera.to_dict()}
     (folder / "calib.json").write_text(json.dumps(calib))
     nominal = scene.nominal["front"]

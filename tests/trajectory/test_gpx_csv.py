@@ -111,5 +111,7 @@ def test_csv_with_separate_date_and_time_columns(tmp_path):
     path = tmp_path / "sheet.csv"
     path.write_text("date,time,lat,lon,height_m\n2024-06-01,12:00:00.5,40.0,-83.0,250.0\n"
                     "2024-06-01,12:00:01.5Z,40.0001,-83.0,250.5\n")
-    trajectory = read_trajectory(path)
+    with pytest.raises(GeorigInputError, match=r"sheet.csv:2: .*no time zone.*--gnss-time"):
+        read_trajectory(path)  # a naive time in a column that names no scale is never guessed
+    trajectory = read_trajectory(path, gnss_time="utc")  # the user's explicit choice
     assert np.allclose(trajectory.t_utc, calendar.timegm((2024, 6, 1, 12, 0, 0)) + np.array([0.5, 1.5]))

@@ -1,4 +1,4 @@
-"""Small helpers shared by the CSV readers of this package (GCPs, marks, frames).
+"""Small helpers shared by the CSV readers of the core (GCPs, marks, frames.csv).
 
 The files are tiny (tens to thousands of rows) and their errors must name the line, so they are read with the
 standard `csv` module row by row rather than with a dataframe library that reports failures per column.
