@@ -12,6 +12,8 @@ import numpy as np
 from core.errors import GeorigInputError
 from core.progress import Progress
 from core.project import ExportSetup, Project
+from core.timing.frame_times import ClipClock
+from core.workflows.export import ExportOptions, run_export as run_export_workflow
 
 
 @dataclass(frozen=True)
@@ -49,22 +51,20 @@ def preflight(project: Project) -> GeorigInputError | None:
     return None
 
 
-def run_export(request: ExportRequest, progress: Progress | None = None):
-    """The export job: read the trajectory and rig, then `export_frames` with the wizard's settings."""
-    from core.export import export_frames
-    from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
-
+def export_options(request: ExportRequest) -> ExportOptions:
+    """The export workflow's options from the wizard's settings (the same rules as `georig export`)."""
     ex = request.setup
-    trajectory = read_trajectory(request.trajectory, gnss_time=request.gnss_time, progress=progress)
-    rig = Rig.load(request.rig)
-    manual = ex.time_source == "manual"
-    return export_frames(
-        [str(v) for v in ex.videos], trajectory, rig, ex.output_dir, fps=ex.fps, crs=ex.crs or None,
-        camera=ex.camera or None, time_source=ex.time_source, tz=ex.time_zone or None,
-        time_offset_s="auto" if ex.time_offset_auto else ex.time_offset_s,
-        start=ex.start or None, end=(ex.end or None) if not manual or not ex.start else None,
-        quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite, progress=progress)
+    return ExportOptions(
+        sources=tuple(str(v) for v in ex.videos), trajectory=request.trajectory, rig=request.rig,
+        output=ex.output_dir, gnss_time=request.gnss_time, camera=ex.camera or None, fps=ex.fps,
+        crs=ex.crs or None, time_source=ex.time_source, tz=ex.time_zone or None, start=ex.start or None,
+        end=ex.end or None, time_offset_s="auto" if ex.time_offset_auto else ex.time_offset_s,
+        quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite)
+
+
+def run_export(request: ExportRequest, progress: Progress | None = None):
+    """The export job: `core.workflows.export.run_export` on the wizard's settings; returns the `ExportResult`."""
+    return run_export_workflow(export_options(request), progress).export
 
 
 # --- what the pages show while the user fills them in ---------------------------------------------------
@@ -102,7 +102,7 @@ def _utc(t: float) -> str:
 
 def timing_report(project: Project) -> str:
     """Each clip's UTC span by the chosen time source, and whether the trajectory covers it."""
-    from core.timing.frame_times import clip_start_utc, frame_times_utc
+    from core.timing.frame_times import frame_times_utc
     from core.trajectory.reader import read_trajectory
     from core.video.reader import probe
 
@@ -119,10 +119,7 @@ def timing_report(project: Project) -> str:
     for video in ex.videos:
         try:
             info = probe(video)
-            manual = ex.time_source == "manual"
-            timing = clip_start_utc(info, ex.time_source, tz=ex.time_zone or None,
-                                    start=ex.start or None if manual else None,
-                                    end=None if not manual or ex.start else ex.end or None)
+            timing = ClipClock(ex.time_source, ex.time_zone, ex.start, ex.end).timing(info)
             times = frame_times_utc(info, timing, ex.time_offset_s)
         except GeorigInputError as exc:
             lines.append(f"<span style='color:#b00'>{html.escape(exc.one_line())}</span>")

@@ -53,13 +53,14 @@ def _sampling(t_start: float, t_end: float, fps: float) -> np.ndarray:
 def video_spans(videos: list[Path], time_source: str, time_offset_s: float, fps: float,
                 start: str = "", end: str = "") -> list[VideoSpan]:
     """When each video ran (UTC), by the export's time source, and the frame times the export would take."""
-    from core.timing.frame_times import clip_start_utc, frame_times_utc
+    from core.timing.frame_times import ClipClock, frame_times_utc
     from core.video.reader import probe
 
     spans = []
+    clock = ClipClock(time_source, None, start, end)
     for video in videos:
         info = probe(video)
-        timing = clip_start_utc(info, time_source, start=start or None, end=end or None)
+        timing = clock.timing(info)
         times = frame_times_utc(info, timing, time_offset_s)
         taken = times[np.searchsorted(times, _sampling(times[0], times[-1], fps)).clip(0, len(times) - 1)]
         spans.append(VideoSpan(video, float(times[0]), float(times[-1]), np.unique(taken), list(timing.warnings)))
@@ -149,17 +150,20 @@ def car_telemetry(video: Path, data: TrajectoryPlotData, time_source: str = "mti
     `data.trajectory`, from the clip's frame times by `time_source` (no offset added: the fit is the offset)."""
     from core.errors import GeorigInputError
     from core.geo.crs import ProjectedCRS
-    from core.sync.offset import estimate_clip_offset
-    from core.tesla.telemetry import read_sei_trajectory
-    from core.timing.frame_times import clip_start_utc, frame_times_utc
+    from core.sync.offset import clip_offset
+    from core.tesla.sei import read_sei
+    from core.tesla.telemetry import trajectory_from_sei
+    from core.timing.frame_times import ClipClock, frame_times_utc
     from core.video.reader import probe
 
     video = Path(video)
     out = CarTelemetry(video=video, time_source=time_source)
-    manual = time_source == "manual"
-    try:
-        track = read_sei_trajectory(video, time_source, tz=tz or None, start=start or None if manual else None,
-                                    end=end or None if manual else None, progress=progress)
+    clock = ClipClock(time_source, tz, start, end)
+    try:  # the clip's SEI is decoded once, for its track and for the sync
+        info = probe(video)
+        timing = clock.timing(info)
+        sei = read_sei(video, progress)
+        track = trajectory_from_sei(sei, video, timing)
     except GeorigInputError as exc:
         out.message, out.details = f"{video.name}: {_lead(_reason(exc))}", _reason(exc)
         return out
@@ -167,10 +171,7 @@ def car_telemetry(video: Path, data: TrajectoryPlotData, time_source: str = "mti
     easting, northing = projected.to_projected(track.lat, track.lon)
     out.easting, out.northing = np.asarray(easting, float), np.asarray(northing, float)
     try:
-        info = probe(video)
-        timing = clip_start_utc(info, time_source, tz=tz or None, start=start or None if manual else None,
-                                end=end or None if manual else None)
-        out.sync = estimate_clip_offset(video, frame_times_utc(info, timing), data.trajectory, progress=progress)
+        out.sync = clip_offset(sei, frame_times_utc(info, timing), data.trajectory, video)
     except GeorigInputError as exc:
         out.message, out.details = f"{video.name}: no clock sync: {_lead(_reason(exc))}", _reason(exc)
         return out

@@ -49,3 +49,10 @@ def terminal_progress(quiet: bool = False):
 def summary(text: str) -> None:
     """The one-line summary every command prints last."""
     print(text, flush=True)
+
+
+def report(result) -> None:
+    """A workflow's result (`core.workflows.base.WorkflowResult`): its lines, then its one-line summary."""
+    for line in result.lines:
+        print(line)
+    summary(result.summary)

@@ -34,66 +34,14 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from cli.terminal import summary
-    from core.accuracy import assess, read_checkpoints_csv, write_report
-    from core.errors import GeorigInputError
-    from core.measure import read_points_csv
+    from cli.terminal import report, terminal_progress
+    from core.workflows.accuracy import AccuracyOptions, run_accuracy
 
-    if args.gcps and args.rig:
-        if not (args.marks and args.trajectory and args.frames):
-            raise GeorigInputError("the rig leave-one-out needs --rig, --trajectory, --frames, --gcps and --marks")
-        from cli.terminal import terminal_progress
-        from core.accuracy.leave_one_out import rig_leave_one_out
-        from core.pose.gcps import read_gcps
-        from core.records.marks import group_by_image, read_marks
-        from core.rig import Rig
-        from core.trajectory import read_trajectory
-
-        gcps = read_gcps(args.gcps, crs=args.crs)
-        with terminal_progress() as progress:
-            trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, progress=progress)
-            points, truth = rig_leave_one_out(Rig.load(args.rig), trajectory, args.frames, gcps,
-                                              group_by_image(read_marks(args.marks)), args.crs, args.camera, args.fix_lever,
-                                              args.mark_sigma_px, progress)
-        result, mode = assess(points, truth), " (rig leave-one-out)"
-    elif args.gcps:
-        if not (args.marks and args.calib):
-            raise GeorigInputError("leave-one-out needs --gcps, --marks and --calib")
-        from cli.terminal import terminal_progress
-        from core.accuracy.leave_one_out import pnp_leave_one_out
-        from core.camera import CameraModel
-        from core.pose.gcps import read_gcps
-        from core.records.marks import group_by_image, read_marks
-
-        gcps = read_gcps(args.gcps, crs=args.crs)
-        with terminal_progress() as progress:
-            points, truth = pnp_leave_one_out(CameraModel.load(args.calib), gcps.points, group_by_image(read_marks(args.marks)),
-                                              gcps.crs, args.mark_sigma_px, progress)
-        result, mode = assess(points, truth), " (PnP leave-one-out)"
-    else:
-        if not (args.measured and args.truth):
-            raise GeorigInputError("give --measured POINTS.csv and --truth CHECKPOINTS.csv (or --gcps, --marks and "
-                                   "--calib for the PnP leave-one-out)")
-        points = read_points_csv(args.measured)
-        names = {p.crs for p in points if p.crs}
-        if len(names) > 1:
-            raise GeorigInputError(f"points in several CRSs ({', '.join(sorted(names))})", args.measured)
-        crs = args.crs or (names.pop() if names else None)
-        if crs is None:
-            raise GeorigInputError("POINTS.csv names no CRS: give --crs", args.measured)
-        result, mode = assess(points, read_checkpoints_csv(args.truth, crs)), ""
-    for line in result.statements():
-        print(line)
-    s = result.stats
-    print(f"RMSE E {s['E'].rmse:.3f}  N {s['N'].rmse:.3f}  U {s['U'].rmse:.3f}  2D {s['2D'].rmse:.3f}  "
-          f"3D {s['3D'].rmse:.3f} m; 3D range {result.range_3d[0]:.3f} - {result.range_3d[1]:.3f} m")
-    if result.nees.n:
-        print(f"NEES mean {result.nees.mean:.2f} over {result.nees.n} points (95 % interval "
-              f"{result.nees.interval[0]:.2f}-{result.nees.interval[1]:.2f}): {result.nees.verdict}")
-    where = ""
-    if args.output:
-        paths = write_report(result, args.output, title=f"GCP accuracy{mode}" if mode else "Check-point accuracy")
-        where = f" -> {paths['html']}"
-    summary(f"accuracy{mode}: {result.n} check point(s), horizontal 95 % {result.horizontal_95:.3f} m, vertical 95 % "
-            f"{result.vertical_95:.3f} m, NEES {result.nees.verdict}{where}")
+    options = AccuracyOptions(
+        measured=args.measured, truth=args.truth, gcps=args.gcps, marks=args.marks, calib=args.calib, rig=args.rig,
+        trajectory=args.trajectory, frames=args.frames, camera=args.camera, fix_lever=args.fix_lever,
+        gnss_time=args.gnss_time, mark_sigma_px=args.mark_sigma_px, crs=args.crs, output=args.output)
+    with terminal_progress() as progress:
+        result = run_accuracy(options, progress)
+    report(result)
     return 0

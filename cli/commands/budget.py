@@ -26,110 +26,16 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def _std(camera, key):
-    std = camera.extra.get("std")
-    if isinstance(std, dict) and std.get(key) is not None:
-        return float(std[key])
-    return float("nan")
-
-
 def run(args) -> int:
-    import math
+    from cli.terminal import report, terminal_progress
+    from core.workflows.budget import BudgetOptions, run_budget
 
-    import numpy as np
-
-    from cli.terminal import summary, terminal_progress
-    from core.accuracy.budget import BudgetInputs, ClipSpan, compute_budget
-    from core.accuracy.budget_report import write_budget
-    from core.errors import GeorigInputError
-    from core.fileio import read_json
-    from core.rig import Rig
-    from core.timing.frame_times import clip_start_utc
-    from core.trajectory import read_trajectory
-    from core.video.reader import probe
-
-    near, far = args.range_m
-    if not 0 < near <= far:
-        raise GeorigInputError(f"--range-m needs 0 < NEAR <= FAR, not {near} {far}")
-    if args.readout_ms is not None and args.readout_ms < 0:
-        raise GeorigInputError("--readout-ms must not be negative")
-    rig = Rig.load(args.rig)
-    camera = rig.camera(args.camera) if args.camera else rig.cameras[0]
-    inputs = BudgetInputs(camera=camera.name, range_m=(near, far),
-                          readout_s=args.readout_ms / 1000.0 if args.readout_ms is not None else math.nan)
-    lever = np.array([_std(camera, k) for k in ("lever_x_m", "lever_y_m", "lever_z_m")])
-    if not np.all(np.isfinite(lever)) and args.lever_sigma_m is not None:
-        lever, inputs.lever_source = np.full(3, args.lever_sigma_m), "given"
-    inputs.lever_sigma_m = lever
-    bore = np.array([_std(camera, k) for k in ("yaw_deg", "pitch_deg", "roll_deg")])
-    if not np.all(np.isfinite(bore)) and args.boresight_sigma_deg is not None:
-        bore, inputs.boresight_source = np.full(3, args.boresight_sigma_deg), "given"
-    inputs.boresight_sigma_deg = bore
-    clock = _std(camera, "time_offset_s")
-    if math.isfinite(clock):
-        inputs.clock_sigma_s, inputs.clock_source = clock, "rig solve"
-    elif args.clock_sigma_s is not None:
-        inputs.clock_sigma_s, inputs.clock_source = args.clock_sigma_s, "given"
-    else:
-        inputs.clock_source = "frame interval only (clock offset 1-sigma unknown)"
-    calib_path = args.calib or camera.calibration
-    if calib_path:
-        document = read_json(calib_path, "georig-calibration", 1)
-        try:
-            inputs.calibration_rmse_px = float(document.get("rmse_px", math.nan))
-            inputs.focal_px = float(np.sqrt(document["K"][0][0] * document["K"][1][1]))
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise GeorigInputError(f"calibration without a usable K or rmse_px ({exc})", calib_path) from None
-    if args.poses:
-        from core.pose.poses_io import read_poses
-
-        images = read_poses(args.poses)["images"]
-        std = [img.get("std") or {} for img in images]
-        inputs.pnp_centre_sigma_m = np.array([math.sqrt(sum(float(s.get(k, math.nan)) ** 2 for k in
-                                                            ("E_m", "N_m", "H_m"))) for s in std])
-        inputs.pnp_angle_sigma_deg = np.array([math.sqrt(sum(float(s.get(k, math.nan)) ** 2 for k in
-                                                             ("omega_deg", "phi_deg", "kappa_deg"))) for s in std])
-        keep = np.isfinite(inputs.pnp_centre_sigma_m) & np.isfinite(inputs.pnp_angle_sigma_deg)
-        inputs.pnp_centre_sigma_m = inputs.pnp_centre_sigma_m[keep]
-        inputs.pnp_angle_sigma_deg = inputs.pnp_angle_sigma_deg[keep]
+    options = BudgetOptions(
+        rig=args.rig, trajectory=args.trajectory, video=tuple(args.video), camera=args.camera, calib=args.calib,
+        readout_ms=args.readout_ms, poses=args.poses, accuracy=args.accuracy, gnss_time=args.gnss_time,
+        time_source=args.time_source, tz=args.tz, clock_sigma_s=args.clock_sigma_s, lever_sigma_m=args.lever_sigma_m,
+        boresight_sigma_deg=args.boresight_sigma_deg, range_m=tuple(args.range_m), output=args.output)
     with terminal_progress() as progress:
-        trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, progress=progress)
-        clips = []
-        progress.start(len(args.video), "probing clips")
-        for path in args.video:
-            info = probe(path)
-            timing = clip_start_utc(info, source=args.time_source, tz=args.tz)
-            for warning in timing.warnings:
-                progress.warn(f"{path}: {warning}")
-            start = timing.start_utc + camera.time_offset_s
-            intervals = np.diff(np.asarray(info.frame_times_s, dtype=np.float64))
-            interval = float(np.median(intervals)) if intervals.size else math.nan
-            clips.append(ClipSpan(str(path), start + float(info.frame_times_s[0]) if info.frame_count else start,
-                                  start + info.duration_s, interval))
-            progress.advance()
-        budget = compute_budget(trajectory, clips, inputs)
-        for warning in budget.warnings:
-            progress.warn(warning)
-    if args.accuracy:
-        report = read_json(args.accuracy, "georig-accuracy", 1)
-        try:
-            budget.observed = {"rmse_3d": float(report["stats"]["3D"]["rmse"]),
-                               "range_3d": [float(v) for v in report["range_3d"]], "n": int(report["n"])}
-        except (KeyError, TypeError, ValueError) as exc:
-            raise GeorigInputError(f"not a georig accuracy report ({exc})", args.accuracy) from None
-    if not budget.clips:
-        raise GeorigInputError("no clip overlaps the trajectory in time: check the time source and the clock",
-                               args.video[0])
-    for clip in budget.clips:
-        low, high = clip.combined
-        print(f"{clip.clip.name}: combined {100 * low:.1f}-{100 * high:.1f} cm (" + ", ".join(
-            f"{t.name.lower()} {100 * t.low_m:.1f}-{100 * t.high_m:.1f}" for t in clip.terms if t.available) + ")")
-    where = ""
-    if args.output:
-        where = f" -> {write_budget(budget, args.output)['html']}"
-    lows = [c.combined[0] for c in budget.clips]
-    highs = [c.combined[1] for c in budget.clips]
-    observed = (f"; check points 3D RMSE {100 * budget.observed['rmse_3d']:.1f} cm" if budget.observed else "")
-    summary(f"budget: {len(budget.clips)} clip(s), combined 1-sigma {100 * min(lows):.1f}-{100 * max(highs):.1f} cm"
-            f"{observed}{where}")
+        result = run_budget(options, progress)
+    report(result)
     return 0

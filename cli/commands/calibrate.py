@@ -40,90 +40,15 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from cli.terminal import summary, terminal_progress
-    from core.calibration import calibrate
-    from core.calibration import formats
-    from core.errors import GeorigInputError
+    from cli.terminal import report, terminal_progress
+    from core.workflows.calibrate import CalibrateOptions, run_calibrate
 
-    if args.spec_sheet is not None:
-        return _run_spec_sheet(args)
-    if not args.sources or args.board is None or args.square is None:
-        raise GeorigInputError("give images, folders or videos with --board COLSxROWS and --square METRES "
-                               "(or --spec-sheet for a camera without calibration images)")
-    if args.max_views < 3:
-        raise GeorigInputError(f"--max-views {args.max_views}: at least 3")
+    options = CalibrateOptions(
+        sources=tuple(args.sources), output=args.output, board=args.board, square=args.square, model=args.model,
+        preview=args.preview, export_opencv=args.export_opencv, export_colmap=args.export_colmap,
+        export_metashape=args.export_metashape, max_views=args.max_views, sample_fps=args.sample_fps,
+        spec_sheet=tuple(args.spec_sheet) if args.spec_sheet is not None else None)
     with terminal_progress(quiet=args.quiet) as progress:
-        result = calibrate(args.sources, args.board, args.square, model=args.model, progress=progress,
-                           max_views=args.max_views, sample_fps=args.sample_fps or None)
-        formats.write_calibration_json(args.output, result.to_document())
-        if args.export_opencv:
-            formats.write_opencv_yaml(args.export_opencv, result.camera, result.rmse_px)
-        if args.export_colmap:
-            formats.write_colmap_cameras(args.export_colmap, result.camera)
-        if args.export_metashape:
-            formats.write_metashape_xml(args.export_metashape, result.camera)
-        if args.preview:
-            from core.calibration.preview import write_previews
-
-            write_previews(args.preview, result, progress=progress)
-    _print_report(result)
-    found, used = result.n_found, result.n_used
-    rejected = sum(v.status in ("rejected", "dropped") for v in result.views)
-    cv = "n/a" if result.cross_validation_px is None else f"{result.cross_validation_px:.2f} px"
-    summary(f"calibrated {result.model} {result.image_size[0]}x{result.image_size[1]}: {len(result.views)} frames, "
-            f"{found} boards found, {used} used, {rejected} rejected; RMSE {result.rmse_px:.3f} px, coverage "
-            f"{result.coverage_percent:.0f} %, cross-validation {cv}; verdict {result.verdict.upper()} "
-            f"-> {args.output}")
+        result = run_calibrate(options, progress)
+    report(result)
     return 0
-
-
-def _run_spec_sheet(args) -> int:
-    from cli.terminal import summary
-    from core.calibration import formats
-    from core.calibration.specsheet import spec_sheet_document
-    from core.camera.model import CameraModel
-    from core.errors import GeorigInputError
-
-    if args.sources:
-        raise GeorigInputError("--spec-sheet takes no images: it is for a camera without calibration images")
-    focal, sensor_w, sensor_h, width, height = args.spec_sheet
-    document = spec_sheet_document(focal, (sensor_w, sensor_h), (int(width), int(height)))
-    camera = CameraModel.from_dict(document)
-    formats.write_calibration_json(args.output, document)
-    if args.export_opencv:
-        formats.write_opencv_yaml(args.export_opencv, camera)
-    if args.export_colmap:
-        formats.write_colmap_cameras(args.export_colmap, camera)
-    if args.export_metashape:
-        formats.write_metashape_xml(args.export_metashape, camera)
-    print(f"warning    {document['health'][0]['message']}")
-    summary(f"spec-sheet pinhole {camera.image_size[0]}x{camera.image_size[1]}: fx {camera.fx:.1f} px, "
-            f"fy {camera.fy:.1f} px, no distortion; verdict {document['verdict'].upper()} -> {args.output}")
-    return 0
-
-
-def _print_report(result) -> None:
-    cam = result.camera
-    print(f"model      {result.model}" + (f" ({result.model_reason})" if result.model_reason else ""))
-    print(f"fx, fy     {cam.fx:.2f}, {cam.fy:.2f} px   (1-sigma {result.std.get('fx', 0):.2f}, "
-          f"{result.std.get('fy', 0):.2f})")
-    print(f"cx, cy     {cam.cx:.2f}, {cam.cy:.2f} px   (1-sigma {result.std.get('cx', 0):.2f}, "
-          f"{result.std.get('cy', 0):.2f})")
-    print("dist       " + ", ".join(f"{d:.5f}" for d in cam.dist))
-    if result.uncertainty_px is not None:
-        print(f"1-sigma    projection {result.uncertainty_px:.3f} px (median where the views put data)")
-    if result.fixed:
-        print("fixed      " + ", ".join(result.fixed))
-    counts = result.rejection_counts()
-    if counts:
-        print("rejected   " + "; ".join(f"{n} {reason}" for reason, n in sorted(counts.items())))
-    if result.solution.dropped_corners:
-        print(f"robust     {len(result.solution.dropped_corners)} outlier corners dropped (listed in the JSON)")
-    not_selected = sum(v.status == "not selected" for v in result.views)
-    if not_selected:
-        print(f"selection  {not_selected} similar views left out by diversity selection")
-    worst = sorted((v for v in result.views if v.status == "used"), key=lambda v: -v.rmse_px)[:3]
-    if worst:
-        print("worst      " + ", ".join(f"{v.label} {v.rmse_px:.2f} px" for v in worst))
-    for issue in result.health:
-        print(f"{issue['severity']:<10} {issue['code']}: {issue['message']}")

@@ -10,17 +10,10 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import time
+    from cli.terminal import report, terminal_progress
+    from core.workflows.demo import DemoOptions, run_demo_workflow
 
-    from cli.terminal import summary, terminal_progress
-    from core.demo import run_demo
-
-    started = time.monotonic()
     with terminal_progress() as progress:
-        report = run_demo(args.outdir, progress=progress)
-    for line in report.lines():
-        print(line)
-    summary(f"demo done in {time.monotonic() - started:.0f} s: {report.frames_exported} geotagged JPEGs in "
-            f"{report.export_dir}, camera centres within {report.export_h_error_m * 100:.1f} cm (h) / "
-            f"{report.export_v_error_m * 100:.1f} cm (v) of the truth")
+        result = run_demo_workflow(DemoOptions(outdir=args.outdir), progress)
+    report(result)
     return 0

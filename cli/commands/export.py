@@ -44,45 +44,17 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def _time_offset(text: str):
-    from core.errors import GeorigInputError
-
-    if text.strip().lower() == "auto":
-        return "auto"
-    try:
-        return float(text)
-    except ValueError:
-        raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
-
-
 def run(args) -> int:
-    from pathlib import Path
+    from cli.terminal import report, terminal_progress
+    from core.workflows.export import ExportOptions, parse_time_offset, run_export
 
-    from cli.terminal import summary, terminal_progress
-    from core.export import export_frames
-    from core.fileio import prepare_output_dir
-    from core.rig import Rig
-    from core.trajectory import read_trajectory
-
-    offset = _time_offset(args.time_offset)
-    if Path(args.output).exists():
-        prepare_output_dir(args.output, args.overwrite)  # refuse early, before reading anything
-    rig = Rig.load(args.rig)
+    options = ExportOptions(
+        sources=tuple(args.sources), trajectory=args.trajectory, rig=args.rig, output=args.output,
+        gnss_time=args.gnss_time, min_quality=args.min_quality, camera=args.camera, fps=args.fps, crs=args.crs,
+        time_source=args.time_source, tz=args.tz, start=args.start, end=args.end,
+        time_offset_s=parse_time_offset(args.time_offset), interp=args.interp, max_gap_s=args.max_gap,
+        quality=args.quality, undistort=args.undistort, overwrite=args.overwrite)
     with terminal_progress() as progress:
-        trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, min_quality=args.min_quality,
-                                     progress=progress)
-        result = export_frames(args.sources, trajectory, rig, args.output, fps=args.fps, crs=args.crs,
-                               camera=args.camera, time_source=args.time_source, tz=args.tz,
-                               time_offset_s=offset, start=args.start, end=args.end, quality=args.quality,
-                               undistort=args.undistort, overwrite=args.overwrite, interp=args.interp,
-                               max_gap_s=args.max_gap, progress=progress)
-    for clip in result.clips:
-        budget = clip.sync_budget
-        if budget:
-            print(f"{clip.video} ({clip.camera}): {clip.frames_written} frames, start {clip.time_source} "
-                  f"offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync budget: "
-                  f"{budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
-                  f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
-                  f"{clip.expected_sigma_h_m * 100:.1f} cm")
-    summary(result.summary())
+        result = run_export(options, progress)
+    report(result)
     return 0

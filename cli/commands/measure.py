@@ -47,78 +47,18 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def _cameras(specs: list[str]):
-    from core.camera import CameraModel
-    from core.errors import GeorigInputError
-
-    if len(specs) == 1 and "=" not in specs[0]:
-        return CameraModel.load(specs[0])
-    cameras = {}
-    for spec in specs:
-        name, sep, path = spec.partition("=")
-        if not sep or not name or not path:
-            raise GeorigInputError(f"--calib {spec!r}: with several calibrations write CAMERA=CALIB.json")
-        cameras[name] = CameraModel.load(path)
-    return cameras
-
-
 def run(args) -> int:
-    import numpy as np
+    from cli.terminal import report, terminal_progress
+    from core.workflows.measure import MeasureOptions, run_measure
 
-    from cli.terminal import summary, terminal_progress
-    from core.accuracy.checkpoints import read_checkpoints_csv
-    from core.errors import GeorigInputError
-    from core.measure import ErrorModel, measure_points, read_frame_table, read_marks_csv, write_points_csv
-    from core.measure.errors import DEFAULT_SIGMA_MARK_PX, CameraCommonErrors, camera_errors_from_rig
-    from core.measure.measure import DEFAULT_MIN_ANGLE_DEG
-    from core.rig import Rig
-
-    for name in ("attitude_sigma_deg", "time_sigma_s", "gnss_correlation_s", "lever_sigma_m",
-                 "boresight_sigma_deg", "plane_sigma"):
-        if getattr(args, name) < 0:
-            raise GeorigInputError(f"--{name.replace('_', '-')} must not be negative")
-    frames = read_frame_table(args.frames)
-    marks = read_marks_csv(args.marks)
-    cameras = _cameras(args.calib)
-    if args.rig:
-        common = camera_errors_from_rig(Rig.load(args.rig), args.lever_sigma_m, args.boresight_sigma_deg)
-    else:
-        common = {name: CameraCommonErrors(np.full(3, args.lever_sigma_m), np.full(3, args.boresight_sigma_deg))
-                  for name in {f.camera for f in frames.frames}}
-    if args.mark_sigma_px is not None and not args.mark_sigma_px > 0:
-        raise GeorigInputError("--mark-sigma-px must be positive")
-    model = ErrorModel(sigma_mark_px=args.mark_sigma_px if args.mark_sigma_px is not None else DEFAULT_SIGMA_MARK_PX,
-                       sigma_attitude_deg=args.attitude_sigma_deg, sigma_time_s=args.time_sigma_s,
-                       gnss_correlation_s=args.gnss_correlation_s, common_clock=args.common_clock, cameras=common)
-    ground = None
-    if args.ground_points:
-        ground = np.array([p.X for p in read_checkpoints_csv(args.ground_points, frames.crs).values()])
+    options = MeasureOptions(
+        frames=args.frames, calib=tuple(args.calib), marks=args.marks, output=args.output,
+        plane_height=args.plane_height, ground_points=args.ground_points, plane_sigma=args.plane_sigma, rig=args.rig,
+        mark_sigma_px=args.mark_sigma_px, attitude_sigma_deg=args.attitude_sigma_deg,
+        time_sigma_s=args.time_sigma_s, gnss_correlation_s=args.gnss_correlation_s, common_clock=args.common_clock,
+        lever_sigma_m=args.lever_sigma_m, boresight_sigma_deg=args.boresight_sigma_deg,
+        min_angle_deg=args.min_angle_deg)
     with terminal_progress() as progress:
-        points = measure_points(marks, frames, cameras, model, plane_height_m=args.plane_height,
-                                plane_sigma_m=args.plane_sigma, ground_points=ground, ground_sigma_m=args.plane_sigma,
-                                min_angle_deg=DEFAULT_MIN_ANGLE_DEG if args.min_angle_deg is None else args.min_angle_deg,
-                                marks_path=args.marks, progress=progress,
-                                estimate_mark_noise=args.mark_sigma_px is None)
-    write_points_csv(args.output, points)
-    counts = {}
-    for p in points:
-        counts[p.status] = counts.get(p.status, 0) + 1
-    rejected = sum(len(p.rejected_images) for p in points)
-    done = [p for p in points if p.has_position]
-    median_sigma = float(np.median([np.sqrt(np.trace(p.cov)) for p in done])) if done else float("nan")
-    states = ", ".join(f"{n} {s}" for s, n in sorted(counts.items()))
-    dof = sum(p.dof for p in done if p.method == "rays")
-    if dof > 0:
-        # A-posteriori variance factor of the ray fits: near 1 when the mark and per-frame sigmas fit the data
-        # (errors common to all rays of a point, like a clock offset, do not show here).
-        factor = sum(p.chi2 for p in done if p.method == "rays") / dof
-        print(f"ray consistency: chi2/dof = {factor:.2f} over {dof} degrees of freedom (1 = the stated mark and "
-              f"pose sigmas fit the marks)")
-    from_file = [name for name, values in (("sigma_attitude_deg", [f.sigma_attitude_deg for f in frames.frames]),
-                                           ("sigma_time_s", [f.sigma_time_s for f in frames.frames]))
-                 if np.all(np.isfinite(values))]
-    given = f"; from frames.csv: {', '.join(from_file)}" if from_file else ""
-    assumed = points[0].assumptions if points else model.describe()
-    summary(f"measure: {len(points)} point(s) ({states}), {rejected} mark(s) rejected, median 3D 1-sigma "
-            f"{100 * median_sigma:.1f} cm; model {assumed}{given} -> {args.output}")
+        result = run_measure(options, progress)
+    report(result)
     return 0

@@ -18,30 +18,12 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    import numpy as np
+    from cli.terminal import report, terminal_progress
+    from core.workflows.pnp import PnpOptions, run_pnp
 
-    from cli.terminal import summary, terminal_progress
-    from core.camera import CameraModel
-    from core.errors import GeorigInputError
-    from core.pose.batch import solve_poses
-    from core.pose.gcps import read_gcps
-    from core.records.marks import group_by_image, read_marks
-    from core.pose.poses_io import write_poses
-
-    camera = CameraModel.load(args.calib)
-    gcps = read_gcps(args.gcps, crs=args.crs)
-    marks = group_by_image(read_marks(args.marks))
+    options = PnpOptions(calib=args.calib, gcps=args.gcps, marks=args.marks, output=args.output, crs=args.crs,
+                         skip_bad=args.skip_bad)
     with terminal_progress() as progress:
-        if gcps.crs is None:
-            progress.warn("no --crs given: the poses are in the coordinates of the GCP file, CRS unknown")
-        solution = solve_poses(camera, gcps, marks, progress=progress, skip_bad=args.skip_bad,
-                               marks_source=args.marks)
-    if not solution.images:
-        reasons = "; ".join(f"{r['image']}: {r['reason']}" for r in solution.rejected[:3])
-        raise GeorigInputError(f"no image could be solved ({reasons})", args.marks)
-    write_poses(args.output, solution, gcps.crs, calibration=str(args.calib))
-    n_blunders = sum(len(pose.outliers) for pose in solution.images)
-    rmse = float(np.median([pose.rmse_px for pose in solution.images]))
-    summary(f"pnp: {len(solution.images)} image(s) solved, {len(solution.rejected)} rejected, "
-            f"{n_blunders} blunder(s) flagged, median RMSE {rmse:.2f} px -> {args.output}")
+        result = run_pnp(options, progress)
+    report(result)
     return 0

@@ -26,42 +26,13 @@ def register(subparsers) -> None:
 
 
 def run_solve(args) -> int:
-    from cli.terminal import summary, terminal_progress
-    from core.geo.crs import ProjectedCRS
-    from core.pose.gcps import read_gcps
-    from core.pose.rig_solve import FRAMES_NEEDED, solve_rig
-    from core.records.frames_csv import index_by_image, read_frames_csv
-    from core.records.marks import group_by_image, read_marks
-    from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
+    from cli.terminal import report, terminal_progress
+    from core.workflows.rig import RigSolveOptions, run_rig_solve
 
-    rig = Rig.load(args.rig)
-    if args.camera:
-        rig.camera(args.camera)  # an unknown name is an error before any work
-    frames = index_by_image(read_frames_csv(args.frames, required=FRAMES_NEEDED))
-    marks = group_by_image(read_marks(args.marks))
+    options = RigSolveOptions(rig=args.rig, trajectory=args.trajectory, frames=args.frames, gcps=args.gcps,
+                              marks=args.marks, output=args.output, gnss_time=args.gnss_time, crs=args.crs,
+                              camera=args.camera, fix_lever=args.fix_lever)
     with terminal_progress() as progress:
-        trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, progress=progress)
-        export_crs = sorted({f.crs for f in frames.values() if f.crs})
-        if args.crs:
-            crs = ProjectedCRS(args.crs)
-        elif len(export_crs) == 1:
-            crs = ProjectedCRS(export_crs[0])
-        else:
-            crs = ProjectedCRS.for_points(trajectory.lat, trajectory.lon)
-        gcps = read_gcps(args.gcps, crs=crs.name)
-        result = solve_rig(rig, trajectory, frames, gcps, marks, crs=crs, camera=args.camera,
-                           fix_lever=args.fix_lever, progress=progress)
-    lines = []
-    for name, solution in result.cameras.items():
-        b, s = solution.boresight_deg, solution.std
-        print(f"{name}: boresight yaw {b['yaw']:+.3f} pitch {b['pitch']:+.3f} roll {b['roll']:+.3f} deg "
-              f"(1-sigma {s['yaw_deg']:.3f}/{s['pitch_deg']:.3f}/{s['roll_deg']:.3f}), lever "
-              f"[{', '.join(f'{v:+.3f}' for v in solution.lever_arm_m)}] m{' (fixed)' if args.fix_lever else ''}, "
-              f"clock offset {solution.time_offset_s:+.4f} s (change {solution.time_offset_change_s * 1000:+.1f} ms, "
-              f"1-sigma {s['time_offset_s'] * 1000:.1f} ms); {solution.residuals['used']}/"
-              f"{solution.residuals['marks']} marks, RMS {solution.residuals['rms_px']:.2f} px; {solution.verdict}")
-        lines.append(f"{name} {'ok' if solution.separable else 'NOT SEPARABLE'}")
-    result.rig.save(args.output)
-    summary(f"rig solve: {len(lines)} camera(s) solved ({', '.join(lines)}) -> {args.output}")
+        result = run_rig_solve(options, progress)
+    report(result)
     return 0

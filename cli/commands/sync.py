@@ -33,80 +33,20 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def _videos(inputs: list[str]):
-    """The clips to sync: files as given, folders searched below (each TeslaCam slot+camera once)."""
-    from pathlib import Path
-
-    from core.tesla.clips import find_clips
-
-    videos = []
-    for given in inputs:
-        path = Path(given)
-        if path.is_dir():
-            clips, _duplicates, others = find_clips(path)
-            videos.extend(sorted([clip.path for clip in clips] + others))
-        else:
-            videos.append(path)
-    return videos
-
-
 def run(args) -> int:
-    from cli.terminal import summary, terminal_progress
-    from core.errors import GeorigInputError
+    from cli.terminal import report, terminal_progress
     from core.fileio import to_json_text
-    from core.sync.offset import estimate_clip_offset
-    from core.timing.frame_times import clip_start_utc, frame_times_utc
-    from core.timing.utc import iso_utc_ms
-    from core.trajectory import read_trajectory
-    from core.video.reader import probe
+    from core.workflows.sync import SyncOptions, run_sync
 
-    if not args.max_offset > 0:
-        raise GeorigInputError(f"--max-offset must be a positive number of seconds, not {args.max_offset}")
-    videos = _videos(args.inputs)
-    if not videos:
-        raise GeorigInputError(f"no video found in {', '.join(args.inputs)}")
-    entries, failures = [], []
+    options = SyncOptions(inputs=tuple(args.inputs), trajectory=args.trajectory, gnss_time=args.gnss_time,
+                          time_source=args.time_source, tz=args.tz, start=args.start, end=args.end,
+                          max_offset_s=args.max_offset)
     with terminal_progress() as progress:
-        trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, progress=progress)
-        for video in videos:
-            entry = {"video": str(video), "time_source": args.time_source}
-            try:
-                info = probe(video)
-                timing = clip_start_utc(info, args.time_source, tz=args.tz, start=args.start, end=args.end)
-                for warning in timing.warnings:
-                    progress.warn(warning)
-                entry["start_utc"] = iso_utc_ms(timing.start_utc)
-                result = estimate_clip_offset(video, frame_times_utc(info, timing), trajectory, progress=progress,
-                                              max_offset_s=args.max_offset)
-            except GeorigInputError as exc:
-                if len(videos) == 1:
-                    raise
-                progress.warn(exc.one_line())
-                failures.append(exc)
-                entries.append({**entry, "time_offset_s": None, "sigma_s": None, "method": None,
-                                "error": exc.one_line()})
-                continue
-            for warning in result.warnings:
-                progress.warn(warning)
-            details = result.as_dict()
-            entries.append({**entry, "time_offset_s": result.time_offset_s, "sigma_s": result.sigma_s,
-                            "method": result.method, "verdict": result.verdict,
-                            "speed_scale": result.speed_scale, "channels": details["channels"]})
-            if not args.json:
-                print(result.message)
-    synced = [e for e in entries if e.get("time_offset_s") is not None]
-    if not synced:
-        raise GeorigInputError(f"no clip could be synced ({failures[0].one_line()})")
-    offsets = [e["time_offset_s"] for e in synced]
-    line = (f"sync: {len(synced)} of {len(entries)} clips synced, offsets {min(offsets):+.3f} .. "
-            f"{max(offsets):+.3f} s, {sum(e['verdict'] == 'constrained' for e in synced)} constrained")
+        result = run_sync(options, progress)
     if args.json:
-        sys.stdout.write(to_json_text({"format": "georig-sync", "version": 1, "trajectory": args.trajectory,
-                                       "clips": entries}))
+        sys.stdout.write(to_json_text(result.document(args.trajectory)))
         sys.stdout.flush()
-        print(line, file=sys.stderr)
+        print(result.summary, file=sys.stderr)
         return 0
-    summary(line)
+    report(result)
     return 0
-
-

@@ -26,44 +26,18 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from cli.terminal import summary, terminal_progress
-    from core.errors import GeorigInputError
+    from cli.terminal import report, terminal_progress
     from core.fileio import to_json_text
-    from core.trajectory import read_trajectory
-    from core.trajectory.summary import summarize
+    from core.workflows.trajectory import TrajectoryOptions, run_trajectory
 
-    if not args.max_gap > 0:
-        raise GeorigInputError(f"--max-gap must be a positive number of seconds, not {args.max_gap}")
+    options = TrajectoryOptions(file=args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
+                                max_gap_s=args.max_gap, csv=args.csv)
     with terminal_progress() as progress:
-        trajectory = read_trajectory(args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
-                                     progress=progress)
-    report = summarize(trajectory, max_gap_s=args.max_gap)
-    if args.csv:
-        _write_csv(trajectory, args.csv)
-    gaps = "gap" if len(report.gaps) == 1 else "gaps"
-    line = (f"trajectory: {report.epochs} epochs ({report.format}, {report.time_scale}) "
-            f"{report.start_utc} .. {report.end_utc}, {len(report.gaps)} {gaps} > {args.max_gap:g} s"
-            + (f", CSV written to {args.csv}" if args.csv else ""))
+        result = run_trajectory(options, progress)
     if args.json:
-        document = {**report.to_dict(), "source_format": report.format, "format": "georig-trajectory-summary",
-                    "version": 1}
-        if args.csv:
-            document["csv"] = args.csv
-        sys.stdout.write(to_json_text(document))
+        sys.stdout.write(to_json_text(result.document(args.csv)))
         sys.stdout.flush()
-        print(line, file=sys.stderr)
+        print(result.summary, file=sys.stderr)
         return 0
-    print(report.text())
-    summary(line)
+    report(result)
     return 0
-
-
-def _write_csv(trajectory, path) -> None:
-    """The clean epochs CSV; for a Tesla clip's own track, every telemetry field of every frame as well."""
-    from core.tesla.telemetry import TESLA_SEI_FORMAT, write_telemetry_csv
-    from core.trajectory.summary import write_trajectory_csv
-
-    if trajectory.format == TESLA_SEI_FORMAT:
-        write_telemetry_csv(trajectory, path)
-    else:
-        write_trajectory_csv(trajectory, path)

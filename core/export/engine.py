@@ -27,7 +27,7 @@ from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
 from core.rig import Rig
 from core.timing.utc import iso_utc_ms
-from core.timing.frame_times import clip_start_utc, frame_times_utc, parse_datetime_utc
+from core.timing.frame_times import ClipClock, frame_times_utc
 from core.trajectory.model import Trajectory
 from core.video.reader import probe
 
@@ -164,18 +164,16 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         progress.warn(text)
     projected = ProjectedCRS.for_points(trajectory.lat, trajectory.lon, crs)
     interpolator = TrajectoryInterpolator(trajectory, projected, method=interp, max_gap_s=max_gap_s)
-    manual = time_source == "manual"
-    if manual and len(clips) > 1:
+    clock = ClipClock(time_source, tz, start, end)
+    if clock.manual and len(clips) > 1:
         raise GeorigInputError(f"--time-source manual times one clip; {len(clips)} were given (export them one by "
                                "one, or use mtime / filename)")
-    window = (None, None) if manual else (
-        None if start is None else parse_datetime_utc(start, tz, "--start"),
-        None if end is None else parse_datetime_utc(end, tz, "--end"))
+    window = clock.window_utc()
     plans, methods, models = [], [], {}
     progress.start(len(clips), "planning")
     for clip in clips:
         info = probe(clip.path)
-        timing = clip_start_utc(info, time_source, tz, start if manual else None, end if manual else None)
+        timing = clock.timing(info)
         offset = _offset_for(clip, time_offset_s)
         method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
         if offset == AUTO:

@@ -395,16 +395,23 @@ def _combine(fits: list[ChannelFit]) -> tuple[float, float]:
 
 def estimate_clip_offset(video_path: str | Path, frame_times_utc, trajectory: Trajectory,
                          progress: Progress | None = None, max_offset_s: float = MAX_OFFSET_S) -> SyncResult:
+    """`clip_offset` of the clip at `video_path` (its SEI read here: a thin wrapper for callers without it)."""
+    video_path = Path(video_path)
+    return clip_offset(read_sei(video_path, ensure_progress(progress)), frame_times_utc, trajectory, video_path,
+                       max_offset_s)
+
+
+def clip_offset(track: SeiTrack, frame_times_utc, trajectory: Trajectory, video_path: str | Path = "",
+                max_offset_s: float = MAX_OFFSET_S) -> SyncResult:
     """The clock offset of a Tesla clip (seconds to add to `frame_times_utc`) against `trajectory`.
 
+    `track`: the clip's SEI telemetry (`core.tesla.sei.read_sei`, decoded once by the caller);
     `frame_times_utc`: (N,) UTC POSIX seconds of every frame in presentation order, from the clip's chosen
     time source (`core.timing.frame_times.frame_times_utc`). `trajectory`: an external GNSS trajectory (PPK,
-    RTK, ...). Searches ±`max_offset_s`. Raises `GeorigInputError` for a clip without SEI, an encrypted
-    clip, or a trajectory that does not overlap the clip.
+    RTK, ...). `video_path` names the clip in messages. Searches ±`max_offset_s`. Raises `GeorigInputError`
+    for a trajectory that does not overlap the clip.
     """
     video_path = Path(video_path)
-    progress = ensure_progress(progress)
-    track = read_sei(video_path, progress)
     t_frames = np.asarray(frame_times_utc, dtype=np.float64)
     if t_frames.shape != (len(track),):
         raise GeorigInputError(f"{t_frames.size} frame times given for {len(track)} frames", video_path)

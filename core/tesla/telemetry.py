@@ -122,6 +122,13 @@ def read_sei_trajectory(path: str | Path, time_source: str = "auto", tz=None, st
     path = Path(path)
     track = read_sei(path, progress)
     timing, _ = clip_timing(path, time_source, tz=tz, start=start, end=end)
+    return trajectory_from_sei(track, path, timing, time_offset_s)
+
+
+def trajectory_from_sei(track: SeiTrack, path: str | Path, timing: ClipTiming,
+                        time_offset_s: float = 0.0) -> Trajectory:
+    """`read_sei_trajectory` on a decoded SEI track and the clip's timing (`path` names the clip)."""
+    path = Path(path)
     mask = fix_mask(track)
     if not mask.any():
         raise GeorigInputError("the SEI telemetry has no GPS fix on any frame (lat/lon all 0): "

@@ -132,6 +132,44 @@ def clip_start_utc(info: VideoInfo, source: str = "mtime", tz: str | dt.tzinfo |
     return ClipTiming(start_utc=float(start_utc), source=source, warnings=warnings, resolution_s=resolution)
 
 
+@dataclass(frozen=True)
+class ClipClock:
+    """How the clips of one run are timed: the time source, the zone of file names and naive times, and the
+    user's `start` / `end` (ISO 8601 text, a datetime or POSIX seconds; empty text counts as absent).
+
+    The one rule for start and end, for the CLI and the app alike: with the `manual` source they time the clip,
+    and exactly one of them is given (its start, or its end: start = end - duration); with any other source
+    they are the window of UTC to keep (`window_utc`).
+    """
+
+    source: str = "mtime"
+    tz: str | dt.tzinfo | None = None
+    start: str | dt.datetime | float | None = None
+    end: str | dt.datetime | float | None = None
+
+    def __post_init__(self):
+        for name in ("tz", "start", "end"):
+            if getattr(self, name) == "":
+                object.__setattr__(self, name, None)
+
+    @property
+    def manual(self) -> bool:
+        return self.source == "manual"
+
+    def timing(self, info: VideoInfo) -> ClipTiming:
+        """The clip's start by this clock (`clip_start_utc`)."""
+        if self.manual:
+            return clip_start_utc(info, self.source, self.tz, self.start, self.end)
+        return clip_start_utc(info, self.source, self.tz)
+
+    def window_utc(self) -> tuple[float | None, float | None]:
+        """(start, end) UTC POSIX seconds of the span to keep (None: open); always open with `manual`."""
+        if self.manual:
+            return None, None
+        return (None if self.start is None else parse_datetime_utc(self.start, self.tz, "--start"),
+                None if self.end is None else parse_datetime_utc(self.end, self.tz, "--end"))
+
+
 def _check_mtime_against_name(info: VideoInfo, start_from_mtime: float, name_start_local: dt.datetime,
                               zone: dt.tzinfo | None) -> str | None:
     """A warning when the mtime and the TeslaCam name disagree by more than the clip length, else None.

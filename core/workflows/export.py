@@ -1,0 +1,95 @@
+"""`export`: clips, a trajectory and a rig -> geotagged JPEGs, frames.csv and the SfM sidecars.
+
+The work is `core.export.engine.export_frames`: it plans every clip first (probe, times, poses: no decoding),
+then runs one unit per clip x camera, `core.export.worker.export_clip(job, progress)`. That unit is a pure
+function of its `ClipJob` (plain picklable data: the video path, the camera, the output folder, the planned
+`FrameRecord`s, JPEG quality, EXIF make/model/lens, the undistortion model): it decodes the clip once, writes the
+planned JPEGs (each atomically) and returns a `ClipOutcome` (written records, skipped frames, warnings); it reads
+no trajectory and no global state, so it can run in another process or on a cluster node. The sidecars are
+written from the outcomes once every unit is done.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from core.progress import CancelToken, Progress
+from core.workflows.base import WorkflowResult, progress_for
+
+
+@dataclass(frozen=True)
+class ExportOptions:
+    sources: tuple                  # video files or folders (TeslaCam names are matched to rig cameras)
+    trajectory: Path
+    rig: Path
+    output: Path
+    gnss_time: str | None = None
+    min_quality: str | None = None  # drop trajectory epochs worse than this (fix, float, ...)
+    camera: str | None = None       # export only this rig camera
+    fps: float = 5.0
+    crs: str | None = None          # projected CRS (None: the trajectory's UTM zone)
+    time_source: str = "mtime"      # clip clock (`core.timing.frame_times.ClipClock`: the start/end rule)
+    tz: str | None = None
+    start: str | None = None
+    end: str | None = None
+    time_offset_s: float | str = 0.0  # seconds, or "auto" (estimated per clip)
+    interp: str = "spline"
+    max_gap_s: float = 1.0
+    quality: int = 95
+    undistort: bool = False
+    overwrite: bool = False
+
+
+@dataclass
+class ExportWorkflowResult(WorkflowResult):
+    export: object = None           # `core.export.engine.ExportResult`
+
+
+def parse_time_offset(text) -> float | str:
+    """`--time-offset`: seconds, or 'auto'."""
+    from core.errors import GeorigInputError
+
+    if isinstance(text, (int, float)):
+        return float(text)
+    if str(text).strip().lower() == "auto":
+        return "auto"
+    try:
+        return float(text)
+    except ValueError:
+        raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
+
+
+def clip_line(clip) -> str | None:
+    """One exported clip: frames, clock, sync budget and expected accuracy (None without a budget)."""
+    budget = clip.sync_budget
+    if not budget:
+        return None
+    return (f"{clip.video} ({clip.camera}): {clip.frames_written} frames, start {clip.time_source} "
+            f"offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync budget: "
+            f"{budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
+            f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
+            f"{clip.expected_sigma_h_m * 100:.1f} cm")
+
+
+def run_export(options: ExportOptions, progress: Progress | None = None,
+               cancel: CancelToken | None = None) -> ExportWorkflowResult:
+    """Refuse a non-empty output early, read the rig and the trajectory, export."""
+    from core.export.engine import export_frames
+    from core.fileio import prepare_output_dir
+    from core.rig import Rig
+    from core.trajectory.reader import read_trajectory
+
+    progress = progress_for(progress, cancel)
+    if Path(options.output).exists():
+        prepare_output_dir(options.output, options.overwrite)  # refuse early, before reading anything
+    rig = Rig.load(options.rig)
+    trajectory = read_trajectory(options.trajectory, gnss_time=options.gnss_time, min_quality=options.min_quality,
+                                 progress=progress)
+    result = export_frames([str(s) for s in options.sources], trajectory, rig, options.output, fps=options.fps,
+                           crs=options.crs, camera=options.camera, time_source=options.time_source, tz=options.tz,
+                           time_offset_s=options.time_offset_s, start=options.start, end=options.end,
+                           quality=options.quality, undistort=options.undistort, overwrite=options.overwrite,
+                           interp=options.interp, max_gap_s=options.max_gap_s, progress=progress)
+    lines = [line for line in map(clip_line, result.clips) if line]
+    return ExportWorkflowResult(lines=lines, summary=result.summary(), warnings=list(result.warnings),
+                                export=result)

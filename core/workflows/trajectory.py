@@ -1,0 +1,65 @@
+"""`trajectory`: read a GNSS trajectory (any supported format), summarise it, optionally write its epochs."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from core.progress import CancelToken, Progress
+from core.workflows.base import WorkflowResult, progress_for
+
+SUMMARY_FORMAT = "georig-trajectory-summary"
+
+
+@dataclass(frozen=True)
+class TrajectoryOptions:
+    file: Path
+    gnss_time: str | None = None
+    min_quality: str | None = None
+    max_gap_s: float = 1.0          # longer intervals are reported as gaps
+    csv: Path | None = None         # write the epochs here (a Tesla clip's track: every telemetry field too)
+
+
+@dataclass
+class TrajectoryWorkflowResult(WorkflowResult):
+    trajectory: object = None       # `core.trajectory.model.Trajectory`
+    report: object = None           # `core.trajectory.summary.TrajectorySummary`
+
+    def document(self, csv: Path | None = None) -> dict:
+        document = {**self.report.to_dict(), "source_format": self.report.format, "format": SUMMARY_FORMAT,
+                    "version": 1}
+        if csv:
+            document["csv"] = str(csv)
+        return document
+
+
+def write_epochs_csv(trajectory, path) -> None:
+    """The clean epochs CSV; for a Tesla clip's own track, every telemetry field of every frame as well."""
+    from core.tesla.telemetry import TESLA_SEI_FORMAT, write_telemetry_csv
+    from core.trajectory.summary import write_trajectory_csv
+
+    if trajectory.format == TESLA_SEI_FORMAT:
+        write_telemetry_csv(trajectory, path)
+    else:
+        write_trajectory_csv(trajectory, path)
+
+
+def run_trajectory(options: TrajectoryOptions, progress: Progress | None = None,
+                   cancel: CancelToken | None = None) -> TrajectoryWorkflowResult:
+    from core.errors import GeorigInputError
+    from core.trajectory.reader import read_trajectory
+    from core.trajectory.summary import summarize
+
+    progress = progress_for(progress, cancel)
+    if not options.max_gap_s > 0:
+        raise GeorigInputError(f"--max-gap must be a positive number of seconds, not {options.max_gap_s}")
+    trajectory = read_trajectory(options.file, gnss_time=options.gnss_time, min_quality=options.min_quality,
+                                 progress=progress)
+    report = summarize(trajectory, max_gap_s=options.max_gap_s)
+    if options.csv:
+        write_epochs_csv(trajectory, options.csv)
+    gaps = "gap" if len(report.gaps) == 1 else "gaps"
+    line = (f"trajectory: {report.epochs} epochs ({report.format}, {report.time_scale}) "
+            f"{report.start_utc} .. {report.end_utc}, {len(report.gaps)} {gaps} > {options.max_gap_s:g} s"
+            + (f", CSV written to {options.csv}" if options.csv else ""))
+    return TrajectoryWorkflowResult(lines=[report.text()], summary=line, warnings=list(trajectory.warnings),
+                                    trajectory=trajectory, report=report)
