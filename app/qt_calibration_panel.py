@@ -16,11 +16,12 @@ from PySide6.QtWidgets import (
     QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
 
 from app.calibration_data import (
-    draw_straight_grid, frame_with_corners, make_thumbnails, reopen_calibration, resolve, run_calibration,
-    save_calibration, undistortion_preview)
+    draw_straight_grid, frame_with_corners, make_thumbnails, resolve, run_calibration, save_calibration,
+    undistortion_preview)
 from app.qt_calibration_widgets import QtCoverageGrid, QtHeatMap, QtViewListModel
 from app.qt_image_view import QtImageView
 from app.qt_panel import QtPanel
+from core.calibration.pipeline import reopen_calibration
 from core.errors import GeorigInputError
 from core.project import SetSetting, SetViewExcluded
 

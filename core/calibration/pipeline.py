@@ -374,30 +374,55 @@ def with_excluded(result: CalibrationResult, label: str, exclude: bool = True) -
     return result.resolve(excluded=current)
 
 
-def detections_from_document(document: dict) -> list[Detection]:
+def detections_from_document(document: dict, path: str | Path | None = None) -> list[Detection]:
     """The per-frame detections stored in a calibration JSON (`to_document`), so a saved calibration can be
-    re-solved (views excluded or restored) without its images."""
-    size = tuple(document["image_size"])
-    detections = []
-    for frame in document.get("frames", []):
-        corners = frame.get("corners")
-        detections.append(Detection(
-            label=frame.get("label", Path(frame["source"]).name), source=frame["source"],
-            frame_index=frame.get("frame_index"), t_video_s=frame.get("t_video_s"), image_size=size,
-            corners=None if corners is None else np.asarray(corners, dtype=np.float64),
-            reason="" if corners is not None else (frame.get("reason") or "no board found"),
-            edge_width_px=float(frame.get("edge_width_px", float("nan")))))
+    re-solved (views excluded or restored) without detecting again. `path` (the file) names it in errors and
+    anchors relative source paths."""
+    try:
+        size = tuple(int(v) for v in document["image_size"])
+        detections = []
+        for frame in document["frames"]:
+            corners = frame.get("corners")
+            source = str(frame["source"])
+            if path is not None and not Path(source).is_absolute():
+                source = str((Path(path).parent / source).resolve())
+            detections.append(Detection(
+                label=frame.get("label") or Path(frame["source"]).name, source=source,
+                frame_index=frame.get("frame_index"), t_video_s=frame.get("t_video_s"), image_size=size,
+                corners=None if corners is None else np.asarray(corners, dtype=np.float64).reshape(-1, 2),
+                reason="" if corners is not None else (frame.get("reason") or "no board found"),
+                edge_width_px=float(frame.get("edge_width_px", float("nan")))))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise GeorigInputError(f"calibration without the per-frame corners needed to re-solve ({exc}); "
+                               "calibrate again from the board images", path) from None
+    if not detections:
+        raise GeorigInputError("calibration lists no frames; calibrate again from the board images", path)
     return detections
 
 
 def result_from_document(document: dict, model: str | None = None, excluded: set[str] | None = None,
-                         max_views: int = DEFAULT_MAX_VIEWS) -> CalibrationResult:
-    """Solve again from a saved calibration JSON (its stored corners), e.g. when the GUI reopens a project."""
+                         max_views: int = DEFAULT_MAX_VIEWS, path: str | Path | None = None) -> CalibrationResult:
+    """Solve again from a saved calibration JSON (its stored corners), e.g. when the GUI reopens a project.
+
+    `excluded`: the labels of the views to leave out (default: those the document marks excluded)."""
     board = document.get("board")
-    if not board:
-        raise GeorigInputError("the calibration has no board description; calibrate again from the images")
+    try:
+        board_size, square_m = (int(board["cols"]), int(board["rows"])), float(board["square_m"])
+    except (KeyError, TypeError, ValueError):
+        raise GeorigInputError("the calibration has no board description; calibrate again from the images",
+                               path) from None
+    detections = detections_from_document(document, path)
     if excluded is None:
-        excluded = {f["label"] for f in document.get("frames", []) if f.get("status") == "excluded"}
-    return solve_views(detections_from_document(document), (int(board["cols"]), int(board["rows"])),
-                       float(board["square_m"]), model or document.get("model", "pinhole"), excluded=excluded,
-                       max_views=max_views)
+        excluded = {f.get("label") for f in document.get("frames", []) if f.get("status") == "excluded"}
+    return solve_views(detections, board_size, square_m, model or document.get("model", "pinhole"),
+                       excluded=set(excluded) & {d.label for d in detections}, max_views=max_views)
+
+
+def reopen_calibration(path: str | Path, excluded: set[str] | None = None, model: str | None = None,
+                       progress: Progress | None = None) -> CalibrationResult:
+    """Read a saved calibration JSON and re-solve it from its stored corners (`result_from_document`)."""
+    from core.fileio import read_json
+
+    ensure_progress(progress).start(None, "re-solving the calibration")
+    return result_from_document(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION), model, excluded,
+                                path=path)
