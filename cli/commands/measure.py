@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    from core.measure.errors import (DEFAULT_GNSS_CORRELATION_S, DEFAULT_SIGMA_ATTITUDE_DEG, DEFAULT_SIGMA_MARK_PX,
+    from core.measure.defaults import (DEFAULT_GNSS_CORRELATION_S, DEFAULT_SIGMA_ATTITUDE_DEG, DEFAULT_SIGMA_MARK_PX,
                                      DEFAULT_SIGMA_TIME_S)
 
     parser = subparsers.add_parser(

@@ -6,9 +6,9 @@ degrees. Positions are interpolated by a cubic spline through the epochs (defaul
 
 Heading, pitch and speed come from the antenna's velocity. Three models, `heading_model`:
 
-- `"spline"` (default): the velocity of a smoothing spline fitted to the epochs (scipy's
-  `make_smoothing_spline`, its smoothing chosen by generalised cross-validation, epochs weighted by their
-  1-sigma). It follows the track through turns (0.001 deg on an exact 5 Hz track in a 90-degree turn at
+- `"spline"` (default): the velocity of a smoothing spline fitted to the epochs (`core.georef.splines`, its
+  smoothing chosen by generalised cross-validation as scipy's `make_smoothing_spline` does, epochs weighted by
+  their 1-sigma). It follows the track through turns (0.001 deg on an exact 5 Hz track in a 90-degree turn at
   11.2 m/s, 0.18 deg with 5 mm noise; bench/heading_models.py) and smooths noise as much as the data call for. Below
   `SPLINE_HEADING_MIN_SPEED_MPS`, where noise dominates the direction, the centred chords below take over.
 - `"centred"`: the paper's 3-point moving average of the epochs, then the circular mean of the bearings of
@@ -26,11 +26,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline, make_smoothing_spline
-
 from core.errors import GeorigInputError
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import Rz, Ry
+from core.geo.rotations import R_world_vehicle_from_attitude
+from core.georef.splines import NaturalCubicSpline, smoothing_spline
 from core.trajectory.model import Trajectory
 
 METHODS = ("linear", "spline")
@@ -155,7 +154,7 @@ class TrajectoryInterpolator:
         for s, e in zip(self._segment_starts, self._segment_ends):
             ts, vs = self._t[s:e], values[s:e]
             if self.method == "spline" and e - s >= 4:
-                functions.append(CubicSpline(ts, vs, axis=0, bc_type="natural"))
+                functions.append(NaturalCubicSpline(ts, vs))
             else:
                 functions.append(_LinearTrack(ts, vs))
         return functions
@@ -239,8 +238,9 @@ class TrajectoryInterpolator:
         gamma = np.broadcast_to(gamma, t_utc.shape).copy()
         position[code == 1] = np.nan  # outside the span: no position; in a gap: the straight line, but invalid
         heading_true = np.mod(heading + gamma, 360.0)
-        R = np.stack([Rz(90.0 - h) @ Ry(-p) if np.isfinite(h) and np.isfinite(p) else np.full((3, 3), np.nan)
-                      for h, p in zip(heading, pitch)]) if len(t_utc) else np.zeros((0, 3, 3))
+        R = np.full((len(t_utc), 3, 3), np.nan)
+        for k in np.flatnonzero(np.isfinite(heading) & np.isfinite(pitch)):
+            R[k] = R_world_vehicle_from_attitude(heading[k], pitch[k])
         sigma_h, sigma_v, quality = self._epoch_attributes(t_eval)
         reasons = ["", REASON_OUTSIDE, REASON_GAP, REASON_NO_HEADING]
         return VehiclePoses(t_utc=t_utc, position=position, R_world_vehicle=R, heading_true_deg=heading_true,
@@ -291,9 +291,9 @@ class TrajectoryInterpolator:
 class _SmoothedVelocity:
     """Antenna velocity (dE/dt, dN/dt, dh/dt in m/s) from smoothing splines fitted over chunks of each segment.
 
-    `make_smoothing_spline` chooses its smoothing by generalised cross-validation; epochs are weighted by
-    1/sigma^2 (equal weights where sigmas are unknown). Its cost grows with the number of epochs, so a segment is
-    fitted in chunks of `CHUNK` epochs with `OVERLAP` epochs on each side, lazily, only where times are asked
+    `core.georef.splines.smoothing_spline` chooses its smoothing by generalised cross-validation; epochs are
+    weighted by 1/sigma^2 (equal weights where sigmas are unknown). Its cost grows with the number of epochs, so
+    a segment is fitted in chunks of `CHUNK` epochs with `OVERLAP` epochs on each side, lazily, only where times are asked
     for. Segments shorter than `MIN_EPOCHS` give NaN (the caller falls back to chords).
     """
 
@@ -320,7 +320,8 @@ class _SmoothedVelocity:
                 fit = self._fit(k, int(c))
                 members = rows[chunk == c]
                 tau = t_query[members] - fit[0]
-                out[members] = np.column_stack([d(tau) for d in fit[1]])
+                out[members, :2] = fit[1](tau)
+                out[members, 2] = fit[2](tau)
         return out
 
     def _fit(self, segment: int, chunk: int):
@@ -333,10 +334,11 @@ class _SmoothedVelocity:
                 lo = max(s, hi - self.MIN_EPOCHS)
             t0 = self._t[lo]
             tau = self._t[lo:hi] - t0
-            derivatives = [make_smoothing_spline(tau, self._enh[lo:hi, axis] - self._enh[lo, axis],
-                                                 w=self._weights[lo:hi, axis]).derivative()
-                           for axis in range(3)]
-            self._fits[key] = (t0, derivatives)
+            values = self._enh[lo:hi] - self._enh[lo]
+            weights = self._weights[lo:hi]
+            horizontal = smoothing_spline(tau, values[:, :2], weights[:, 0]).derivative()
+            vertical = smoothing_spline(tau, values[:, 2], weights[:, 2]).derivative()
+            self._fits[key] = (t0, horizontal, vertical)
         return self._fits[key]
 
 

@@ -32,10 +32,8 @@ import numpy as np
 
 from core.geo.rotations import R_vehicle_camera_from_boresight
 
-DEFAULT_SIGMA_MARK_PX = 1.0       # when it cannot be estimated (too few redundant rays)
-DEFAULT_SIGMA_ATTITUDE_DEG = 0.0
-DEFAULT_SIGMA_TIME_S = 0.0
-DEFAULT_GNSS_CORRELATION_S = 0.0
+from core.measure.defaults import (DEFAULT_GNSS_CORRELATION_S, DEFAULT_SIGMA_ATTITUDE_DEG,  # noqa: F401
+                                   DEFAULT_SIGMA_MARK_PX, DEFAULT_SIGMA_TIME_S)
 
 
 @lru_cache(maxsize=64)

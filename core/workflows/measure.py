@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from core.measure.errors import DEFAULT_GNSS_CORRELATION_S, DEFAULT_SIGMA_ATTITUDE_DEG, DEFAULT_SIGMA_TIME_S
+from core.measure.defaults import DEFAULT_GNSS_CORRELATION_S, DEFAULT_SIGMA_ATTITUDE_DEG, DEFAULT_SIGMA_TIME_S
 from core.progress import CancelToken, Progress
 from core.workflows.base import WorkflowResult, progress_for
 

@@ -1,0 +1,146 @@
+"""Natural cubic splines and the cubic smoothing spline with its smoothing chosen by GCV, in NumPy.
+
+Written here rather than taken from `scipy.interpolate` (`CubicSpline(bc_type="natural")`,
+`make_smoothing_spline`) because importing scipy.interpolate costs about half a second, more than the rest of a
+`georig export`'s start-up; these are the textbook algorithms (Green & Silverman, "Nonparametric Regression and
+Generalized Linear Models", ch. 2-3; Reinsch 1967), and tests compare them with scipy's.
+
+- `NaturalCubicSpline(t, y)`: the interpolating cubic with zero second derivative at both ends; `(t_query, nu)`
+  evaluates it (nu = 0) or its first derivative (nu = 1). Outside [t0, tn] the end pieces are extended.
+- `smoothing_spline(t, y, w)`: the natural cubic spline g minimising sum w_i (y_i - g(t_i))^2 + lam * int g''^2,
+  lam chosen by generalised cross-validation (GCV = n RSS_w / (n - tr A)^2, A the hat matrix), as scipy's
+  `make_smoothing_spline` does. The fit uses the Demmler-Reinsch basis: one symmetric eigendecomposition of the
+  weighted penalty per (times, weights), after which each lam costs O(n); several columns share it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+
+def _second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(n, k) second derivatives of the natural cubic spline through (t, y): zero at the ends, the tridiagonal
+    system of the interior ones solved by the Thomas algorithm (all columns at once)."""
+    n = t.shape[0]
+    M = np.zeros_like(y)
+    if n < 3:
+        return M
+    h = np.diff(t)
+    slope = np.diff(y, axis=0) / h[:, None]
+    rhs = 6.0 * (slope[1:] - slope[:-1])              # (n-2, k)
+    diag = 2.0 * (h[:-1] + h[1:])                      # (n-2,)
+    off = h[1:-1]                                      # (n-3,) super- and sub-diagonal
+    m = n - 2
+    c = np.zeros(m)
+    d = np.zeros_like(rhs)
+    c[0] = off[0] / diag[0] if m > 1 else 0.0
+    d[0] = rhs[0] / diag[0]
+    for i in range(1, m):
+        denominator = diag[i] - off[i - 1] * c[i - 1]
+        if i < m - 1:
+            c[i] = off[i] / denominator
+        d[i] = (rhs[i] - off[i - 1] * d[i - 1]) / denominator
+    for i in range(m - 2, -1, -1):
+        d[i] -= c[i] * d[i + 1]
+    M[1:-1] = d
+    return M
+
+
+class NaturalCubicSpline:
+    """The natural cubic spline through (t, y); `y` is (n,) or (n, k). Needs n >= 2 strictly increasing t."""
+
+    def __init__(self, t, y):
+        self.t = np.asarray(t, dtype=np.float64)
+        values = np.asarray(y, dtype=np.float64)
+        self._vector = values.ndim == 1
+        self.y = values.reshape(self.t.shape[0], -1)
+        self.M = _second_derivatives(self.t, self.y)
+
+    def __call__(self, t_query, nu: int = 0) -> np.ndarray:
+        x = np.asarray(t_query, dtype=np.float64)
+        i = np.clip(np.searchsorted(self.t, x, side="right") - 1, 0, self.t.shape[0] - 2)
+        h = (self.t[i + 1] - self.t[i])[:, None]
+        a, b = (self.t[i + 1] - x)[:, None], (x - self.t[i])[:, None]
+        M0, M1, y0, y1 = self.M[i], self.M[i + 1], self.y[i], self.y[i + 1]
+        c0, c1 = y0 / h - M0 * h / 6.0, y1 / h - M1 * h / 6.0
+        if nu == 0:
+            out = M0 * a ** 3 / (6.0 * h) + M1 * b ** 3 / (6.0 * h) + c0 * a + c1 * b
+        elif nu == 1:
+            out = -M0 * a ** 2 / (2.0 * h) + M1 * b ** 2 / (2.0 * h) - c0 + c1
+        else:
+            raise ValueError("nu must be 0 or 1")
+        return out[:, 0] if self._vector else out
+
+    def derivative(self) -> "_Derivative":
+        return _Derivative(self)
+
+
+class _Derivative:
+    def __init__(self, spline: NaturalCubicSpline):
+        self.spline = spline
+
+    def __call__(self, t_query) -> np.ndarray:
+        return self.spline(t_query, nu=1)
+
+
+def _penalty(t: np.ndarray) -> np.ndarray:
+    """K (n x n) with g' K g = int g''^2 for the natural cubic spline through g (K = Q R^-1 Q')."""
+    n = t.shape[0]
+    h = np.diff(t)
+    Q = np.zeros((n, n - 2))
+    j = np.arange(n - 2)
+    Q[j, j] = 1.0 / h[:-1]
+    Q[j + 1, j] = -1.0 / h[:-1] - 1.0 / h[1:]
+    Q[j + 2, j] = 1.0 / h[1:]
+    R = np.diag((h[:-1] + h[1:]) / 3.0)
+    if n > 3:
+        R[j[:-1], j[:-1] + 1] = R[j[:-1] + 1, j[:-1]] = h[1:-1] / 6.0
+    return Q @ np.linalg.solve(R, Q.T)
+
+
+# GCV is minimised over log10(lam * s_max) on this grid, then refined by golden-section search.
+_LOG_GRID = np.linspace(-8.0, 8.0, 97)
+
+
+def _gcv_lambda(s: np.ndarray, z: np.ndarray, n: int) -> float:
+    """The lam minimising GCV(lam) = n RSS_w / (n - tr A)^2 in the Demmler-Reinsch basis (eigenvalues `s` of
+    the weighted penalty, coordinates `z` of the weighted data)."""
+    scale = max(float(s.max()), 1e-300)
+
+    def gcv(log_lam):
+        lam = 10.0 ** np.atleast_1d(log_lam)[:, None] / scale
+        shrink = 1.0 / (1.0 + lam * s[None, :])
+        rss = np.sum(((1.0 - shrink) * z[None, :]) ** 2, axis=1)
+        return n * rss / np.maximum(n - shrink.sum(axis=1), 1e-12) ** 2
+
+    values = gcv(_LOG_GRID)
+    k = int(np.argmin(values))
+    lo, hi = _LOG_GRID[max(k - 1, 0)], _LOG_GRID[min(k + 1, len(_LOG_GRID) - 1)]
+    ratio = (np.sqrt(5.0) - 1.0) / 2.0
+    for _ in range(30):
+        a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+        if gcv(a)[0] <= gcv(b)[0]:
+            hi = b
+        else:
+            lo = a
+    return 10.0 ** (0.5 * (lo + hi)) / scale
+
+
+def smoothing_spline(t, y, w=None) -> NaturalCubicSpline:
+    """The GCV cubic smoothing spline of (t, y) with weights `w` (1/sigma^2; None: equal). `y` (n,) or (n, k):
+    the columns share the weights and are fitted independently. Fewer than 5 points: the interpolating spline."""
+    t = np.asarray(t, dtype=np.float64)
+    values = np.asarray(y, dtype=np.float64)
+    columns = values.reshape(t.shape[0], -1)
+    n = t.shape[0]
+    if n < 5:
+        return NaturalCubicSpline(t, values)
+    weights = np.ones(n) if w is None else np.asarray(w, dtype=np.float64)
+    root = np.sqrt(weights)
+    s, U = np.linalg.eigh(_penalty(t) / np.outer(root, root))
+    s = np.clip(s, 0.0, None)
+    fitted = np.empty_like(columns)
+    for k in range(columns.shape[1]):
+        z = U.T @ (root * columns[:, k])
+        lam = _gcv_lambda(s, z, n)
+        fitted[:, k] = (U @ (z / (1.0 + lam * s))) / root
+    return NaturalCubicSpline(t, fitted.reshape(values.shape))
