@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q -e '.[gui,test]'
 	rm -f $(VENV)/.installed-* && touch $@
 
 install: $(STAMP)
@@ -36,7 +36,7 @@ screenshots: $(STAMP)
 	$(VENV)/bin/georig gui --demo --screenshots docs/screenshots
 
 package: $(STAMP)
-	$(PY) -m pip install -q -e '.[package]'
+	$(PY) -m pip install -q -e '.[gui,package]'
 	$(PY) -m PyInstaller --noconfirm --distpath build/dist --workpath build/work packaging/georig.spec
 	QT_QPA_PLATFORM=offscreen build/dist/georig/georig gui --demo --screenshots build/package-screenshots
 

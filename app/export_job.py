@@ -103,7 +103,7 @@ def _utc(t: float) -> str:
 def timing_report(project: Project) -> str:
     """Each clip's UTC span by the chosen time source, and whether the trajectory covers it."""
     from core.timing.frame_times import frame_times_utc
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
     from core.video.reader import probe
 
     ex = project.export

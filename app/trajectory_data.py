@@ -103,7 +103,7 @@ def load_plot_data(trajectory_path: Path, gnss_time: str | None, videos: list[Pa
                    time_offset_s: float, fps: float, crs: str = "", start: str = "", end: str = "",
                    exported_frames_csv: Path | None = None, progress: Progress | None = None) -> TrajectoryPlotData:
     """Read the trajectory and the videos' timing, then `plot_data` (the job the panel runs off the GUI thread)."""
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
 
     trajectory = read_trajectory(trajectory_path, gnss_time=gnss_time, progress=progress)
     spans = video_spans(videos, time_source, time_offset_s, fps, start, end) if videos else []
@@ -203,7 +203,7 @@ def sync_clips(trajectory_path: Path, gnss_time: str | None, videos: list[Path],
                tz: str = "", start: str = "", end: str = "", crs: str = "",
                progress: Progress | None = None) -> list[CarTelemetry]:
     """Read the trajectory, then `load_car_telemetry` (the export wizard's per-clip sync check, as a job)."""
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
 
     from core.errors import GeorigInputError
 

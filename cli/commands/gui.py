@@ -11,7 +11,24 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
+GUI_MISSING = "the desktop app needs Qt, which is not installed: pip install 'georig[gui]'"
+
+
 def run(args) -> int:
+    import sys
+
+    if not (_installed("PySide6") and _installed("pyqtgraph")):
+        print(f"georig: error: {GUI_MISSING}", file=sys.stderr)
+        return 2
     from app.main import run_gui  # Qt is imported only here
 
     return run_gui(project=args.project, demo=args.demo, screenshots=args.screenshots)
+
+
+def _installed(name: str) -> bool:
+    import importlib.util
+
+    try:
+        return importlib.util.find_spec(name) is not None
+    except (ImportError, ValueError):
+        return False

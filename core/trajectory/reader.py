@@ -1,9 +1,10 @@
 """`read_trajectory`: open any trajectory file Georig accepts, detect its format from its content, and return a
 clean `Trajectory` (UTC POSIX seconds, sorted, duplicate epochs removed, optionally filtered by quality).
 
-Formats: RTKLIB / Emlid Studio `.pos`, NMEA 0183, GPX 1.0/1.1, plain CSV, and MP4/MOV videos with embedded
-telemetry (delegated to `core.tesla.telemetry.read_sei_trajectory`); the text formats may also be gzip-compressed
-or UTF-16. The file is only ever opened for reading.
+Formats: RTKLIB / Emlid Studio `.pos`, NMEA 0183, GPX 1.0/1.1, plain CSV; the text formats may also be
+gzip-compressed or UTF-16. An MP4/MOV video is read by the `read_video` the caller passes (this package does not
+know video telemetry: `core.trajectory_input.read_trajectory` passes the Tesla SEI reader). The file is only ever
+opened for reading.
 """
 from __future__ import annotations
 
@@ -92,17 +93,6 @@ def _plain_utf8(path: Path, data: bytes) -> bytes:
     return data
 
 
-def _read_video_telemetry(path: Path, progress: Progress | None) -> Trajectory:
-    try:
-        from core.tesla.telemetry import read_sei_trajectory
-    except ModuleNotFoundError as exc:
-        if exc.name is not None and (exc.name == "core.tesla" or exc.name.startswith("core.tesla.")):
-            raise GeorigInputError("is a video; reading telemetry from videos is not available in this build",
-                                   path) from None
-        raise
-    return read_sei_trajectory(path, progress=progress)
-
-
 def _quality_limit(min_quality) -> int | None:
     if min_quality is None:
         return None
@@ -142,9 +132,10 @@ def finalize(trajectory: Trajectory, path: Path, min_quality=None) -> Trajectory
 
 
 def read_trajectory(path: str | Path, gnss_time: str | None = None, min_quality=None,
-                    progress: Progress | None = None) -> Trajectory:
+                    progress: Progress | None = None, read_video=None) -> Trajectory:
     """Read a trajectory file of any supported format (detected from its content, not its extension).
 
+    `read_video(path, progress=)`: the reader of a video's own track (None: a video is an input error).
     `gnss_time` ("gpst" or "utc") is the time scale of a file that does not state one (a `.pos` without its
     header); `min_quality` (a `Quality`, its value, or a name such as "fix" or "float") drops worse epochs.
     Times come back as UTC POSIX seconds, strictly increasing. Warnings are in `trajectory.warnings` and are
@@ -175,7 +166,10 @@ def read_trajectory(path: str | Path, gnss_time: str | None = None, min_quality=
         raise GeorigInputError(f"cannot read: {exc.strerror or exc}", path) from None
 
     if kind == "video":
-        trajectory = _read_video_telemetry(path, progress)
+        if read_video is None:
+            raise GeorigInputError("is a video, not a GNSS trajectory file (read a clip's own track with "
+                                   "core.trajectory_input.read_trajectory)", path)
+        trajectory = read_video(path, progress=progress)
     elif kind == "gpx":
         trajectory = gpx.read_gpx(path, data, gnss_time)
     else:

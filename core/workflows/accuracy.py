@@ -46,7 +46,7 @@ def run_accuracy(options: AccuracyOptions, progress: Progress | None = None,
         from core.pose.gcps import read_gcps
         from core.records.marks import group_by_image, read_marks
         from core.rig import Rig
-        from core.trajectory import read_trajectory
+        from core.trajectory_input import read_trajectory
 
         gcps = read_gcps(options.gcps, crs=options.crs)
         trajectory = read_trajectory(options.trajectory, gnss_time=options.gnss_time, progress=progress)

@@ -53,7 +53,7 @@ def run_budget(options: BudgetOptions, progress: Progress | None = None,
     from core.fileio import read_json
     from core.rig import Rig
     from core.timing.frame_times import ClipClock
-    from core.trajectory import read_trajectory
+    from core.trajectory_input import read_trajectory
     from core.video.reader import probe
 
     progress = progress_for(progress, cancel)

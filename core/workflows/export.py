@@ -77,7 +77,7 @@ def run_export(options: ExportOptions, progress: Progress | None = None,
     from core.export.engine import export_frames
     from core.fileio import prepare_output_dir
     from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
 
     progress = progress_for(progress, cancel)
     if Path(options.output).exists():

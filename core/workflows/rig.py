@@ -65,7 +65,7 @@ def run_rig_solve(options: RigSolveOptions, progress: Progress | None = None,
     from core.records.frames_csv import index_by_image, read_frames_csv
     from core.records.marks import group_by_image, read_marks
     from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
 
     progress = progress_for(progress, cancel)
     rig = Rig.load(options.rig)

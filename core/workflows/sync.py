@@ -55,7 +55,7 @@ def run_sync(options: SyncOptions, progress: Progress | None = None,
     from core.tesla.sei import read_sei
     from core.timing.frame_times import ClipClock, frame_times_utc
     from core.timing.utc import iso_utc_ms
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
     from core.video.reader import probe
 
     progress = progress_for(progress, cancel)

@@ -46,7 +46,7 @@ def write_epochs_csv(trajectory, path) -> None:
 def run_trajectory(options: TrajectoryOptions, progress: Progress | None = None,
                    cancel: CancelToken | None = None) -> TrajectoryWorkflowResult:
     from core.errors import GeorigInputError
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
     from core.trajectory.summary import summarize
 
     progress = progress_for(progress, cancel)

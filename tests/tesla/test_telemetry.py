@@ -7,7 +7,7 @@ import pytest
 from core.errors import GeorigInputError
 from core.tesla.telemetry import CAR_GPS_SIGMA_M, read_sei_trajectory
 from core.tesla.writer import write_tesla_clip
-from core.trajectory import read_trajectory
+from core.trajectory_input import read_trajectory
 from core.trajectory.model import Quality
 from core.tesla.synthetic import FILE_TIME_ERROR_S
 

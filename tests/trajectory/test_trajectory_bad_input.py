@@ -13,6 +13,7 @@ from core.errors import Cancelled, GeorigInputError
 from core.progress import Progress
 from core.trajectory import Trajectory, read_trajectory
 from core.trajectory.summary import write_trajectory_csv
+from core.trajectory_input import read_trajectory as read_any_trajectory
 from core.trajectory.writers import write_nmea, write_rtklib_pos
 from tests.trajectory.conftest import straight_drive
 
@@ -49,7 +50,7 @@ def test_video_without_telemetry_module_is_an_input_error(tmp_path, monkeypatch)
     path.write_bytes(MP4_HEAD)
     monkeypatch.setitem(sys.modules, "core.tesla.telemetry", None)  # import of it now fails
     with pytest.raises(GeorigInputError, match="telemetry from videos is not available"):
-        read_trajectory(path)
+        read_any_trajectory(path)
 
 
 def test_video_is_dispatched_to_the_telemetry_reader(tmp_path, monkeypatch):
@@ -65,7 +66,7 @@ def test_video_is_dispatched_to_the_telemetry_reader(tmp_path, monkeypatch):
                           drive.quality[::-1], drive.sigma_h[::-1], drive.sigma_v[::-1], format="tesla-sei")
     fake.read_sei_trajectory = read_sei_trajectory
     monkeypatch.setitem(sys.modules, "core.tesla.telemetry", fake)
-    trajectory = read_trajectory(path)
+    trajectory = read_any_trajectory(path)
     assert seen == [path] and trajectory.format == "tesla-sei"
     assert np.all(np.diff(trajectory.t_utc) > 0)  # sorted like every other source
 
@@ -85,14 +86,15 @@ def test_reading_reports_progress_and_can_be_cancelled(tmp_path, writer):
 
 def test_real_tesla_clip_reads_through_read_trajectory(tmp_path):
     from core.tesla.writer import write_tesla_clip
-
     times = np.arange(12) / 36.0
     records = [{"latitude_deg": 40.0011 + 1e-6 * i, "longitude_deg": -83.0154, "vehicle_speed_mps": 10.0}
                for i in range(12)]
     written = write_tesla_clip(tmp_path / "2026-05-01_14-00-00-front.mp4", records, times, size=(64, 48),
                                mtime_utc=1.78e9)
     clip = written.rename(tmp_path / "2026-05-01_14-00-00-front.trajectory")
-    trajectory = read_trajectory(clip)  # content, not the extension, says it is a video
+    with pytest.raises(GeorigInputError, match="is a video, not a GNSS trajectory"):
+        read_trajectory(clip)  # core.trajectory alone reads GNSS files only
+    trajectory = read_any_trajectory(clip)  # content, not the extension, says it is a video
     assert trajectory.format == "tesla-sei" and len(trajectory) == 12
     assert np.allclose(trajectory.lat, 40.0011 + 1e-6 * np.arange(12), atol=1e-9)
 
