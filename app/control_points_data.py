@@ -106,7 +106,7 @@ class ControlPointBook:
             return {}
         ids = self.gcp_ids()
         X = self.gcps.array(ids)
-        uv = self.camera.project_world(X, state.pose.R_cam_world, state.pose.position)
+        uv = self.camera.project_world(X, state.pose.R_camera_world, state.pose.position)
         distance = np.linalg.norm(X - state.pose.position, axis=1)
         w, h = self.camera.image_size
         return {i: p for i, p, d in zip(ids, uv, distance)

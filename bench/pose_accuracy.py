@@ -53,9 +53,9 @@ def bench_pnp(n_scenes: int) -> None:
         missed += not set(scene.blunders) <= flagged
         false_flags += len(flagged - set(scene.blunders))
         C, R = plain_pnp(scene)
-        for name, (c, r) in (("ours", (pose.position, pose.R_world_cv)), ("plain", (C, R))):
+        for name, (c, r) in (("ours", (pose.position, pose.R_world_camera)), ("plain", (C, R))):
             worst[name][0] = max(worst[name][0], float(np.linalg.norm(c - scene.C_world)))
-            worst[name][1] = max(worst[name][1], angle_between_rotations_deg(r, scene.R_world_cv))
+            worst[name][1] = max(worst[name][1], angle_between_rotations_deg(r, scene.R_world_camera))
     print(f"PnP over {n_scenes} scenes (12 GCPs, 0.4 px, one 40 px blunder): worst centre "
           f"{worst['ours'][0] * 100:.1f} cm, attitude {worst['ours'][1]:.3f} deg (target 5 cm, 0.1 deg); "
           f"blunders missed {missed}, good points flagged {false_flags}")
@@ -71,14 +71,14 @@ def _export(scene, interpolator, rig_camera, offset_s):
 
 def _errors(scene, name, frames, poses, ideal):
     centre_ideal = np.linalg.norm(poses.C_world - ideal.C_world, axis=1).max()
-    attitude_ideal = max(angle_between_rotations_deg(a, b) for a, b in zip(poses.R_world_cv, ideal.R_world_cv))
+    attitude_ideal = max(angle_between_rotations_deg(a, b) for a, b in zip(poses.R_world_camera, ideal.R_world_camera))
     centre_truth, attitude_truth = 0.0, 0.0
     truth = scene.truth[name]
-    for frame, C, R in zip(frames, poses.C_world, poses.R_world_cv):
+    for frame, C, R in zip(frames, poses.C_world, poses.R_world_camera):
         antenna, heading, pitch = scene.drive.pose(frame["true_t"])
-        R_wv = R_world_vehicle_from_attitude(heading[0], pitch[0], 0.0)
-        centre_truth = max(centre_truth, float(np.linalg.norm(C - antenna[0] - R_wv @ truth.lever_arm_m)))
-        attitude_truth = max(attitude_truth, angle_between_rotations_deg(R, R_wv @ truth.R_vehicle_camera))
+        R_world_vehicle = R_world_vehicle_from_attitude(heading[0], pitch[0], 0.0)
+        centre_truth = max(centre_truth, float(np.linalg.norm(C - antenna[0] - R_world_vehicle @ truth.lever_arm_m)))
+        attitude_truth = max(attitude_truth, angle_between_rotations_deg(R, R_world_vehicle @ truth.R_vehicle_camera))
     return centre_ideal, attitude_ideal, centre_truth, attitude_truth
 
 

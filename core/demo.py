@@ -265,10 +265,10 @@ def _write_simulated_marks(path: Path, frames_csv: Path, truth, camera: CameraMo
     for row in read_frames_csv(frames_csv, required=("image", "camera", "utc"))[::MARKED_FRAME_STEP]:
         sample = truth.truth_at(row.utc_s)
         pose = sample.cameras[row.camera]
-        C, R_world_cv = pose.C_world[0], pose.R_world_cv[0]
-        X_cam = (gcp_xyz - C) @ R_world_cv
-        uv = camera.project(X_cam)
-        keep = ((X_cam[:, 2] > 1.0) & (np.linalg.norm(X_cam, axis=1) < MAX_MARK_RANGE_M)
+        C, R_world_camera = pose.C_world[0], pose.R_world_camera[0]
+        X_camera = (gcp_xyz - C) @ R_world_camera
+        uv = camera.project(X_camera)
+        keep = ((X_camera[:, 2] > 1.0) & (np.linalg.norm(X_camera, axis=1) < MAX_MARK_RANGE_M)
                 & (uv[:, 0] > 20) & (uv[:, 0] < w - 21) & (uv[:, 1] > 20) & (uv[:, 1] < h - 21))
         noisy = uv + rng.normal(0.0, MARK_NOISE_PX, uv.shape)
         image_marks = [Mark(row.image, gcp_ids[i], float(noisy[i, 0]), float(noisy[i, 1]))
@@ -360,7 +360,7 @@ def run_demo(folder: str | Path, progress: Progress | None = None, scale: DemoSc
     for pose in solution.images:
         C_true, R_true = truth.camera_pose(frames[pose.image].utc_s)
         pos_err.append(np.linalg.norm(pose.position - C_true))
-        att_err.append(_angle(pose.R_world_cv, R_true))
+        att_err.append(_angle(pose.R_world_camera, R_true))
     report.pnp_images = len(solution.images)
     report.pnp_position_error_m = float(max(pos_err))
     report.pnp_attitude_error_deg = float(max(att_err))
@@ -407,18 +407,18 @@ class _Truth:
 
     def camera_pose(self, utc_s: float):
         pose = self.drive.truth_at(utc_s).cameras["front"]
-        return pose.C_world[0], pose.R_world_cv[0]
+        return pose.C_world[0], pose.R_world_camera[0]
 
     def compare_export(self, frames_csv: Path):
         """(max 3D, max horizontal, max vertical centre error (m), max attitude error (deg), max UTC error (s))."""
-        from core.geo.rotations import R_world_cv_from_opk
+        from core.geo.rotations import R_world_camera_from_opk
 
         worst = np.zeros(5)
         for row in _read_frames(frames_csv).values():
             t_true = self.frame_utc[row.frame_index]
             C_true, R_true = self.camera_pose(t_true)
             d = np.array([row.easting, row.northing, row.height_m]) - C_true
-            R = R_world_cv_from_opk(row.omega_deg, row.phi_deg, row.kappa_deg)
+            R = R_world_camera_from_opk(row.omega_deg, row.phi_deg, row.kappa_deg)
             errors = [np.linalg.norm(d), np.hypot(d[0], d[1]), abs(d[2]), _angle(R, R_true),
                       abs(row.utc_s - t_true)]
             worst = np.maximum(worst, errors)

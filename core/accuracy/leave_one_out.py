@@ -17,7 +17,7 @@ from core.accuracy.checkpoints import CheckPoint
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_world_cv_from_opk, opk_from_R_world_cv
+from core.geo.rotations import R_world_camera_from_opk, opk_from_R_world_camera
 from core.measure.errors import ErrorModel
 from core.measure.frames import FramePose
 from core.measure.intersect import intersect_rays
@@ -27,17 +27,17 @@ from core.pose.pnp import MIN_POINTS, POSE_OK, solve_image_pose
 from core.progress import Progress, ensure_progress
 
 
-def pose_cov6_from_pnp(covariance_enh_opk: np.ndarray, R_world_cv: np.ndarray) -> np.ndarray:
+def pose_cov6_from_pnp(covariance_enh_opk: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
     """PnP covariance of (E, N, H (m), omega, phi, kappa (deg)) to (C (m), theta in camera axes (rad))."""
-    opk = np.array(opk_from_R_world_cv(R_world_cv))
-    R0 = R_world_cv_from_opk(*opk)
+    opk = np.array(opk_from_R_world_camera(R_world_camera))
+    R0 = R_world_camera_from_opk(*opk)
     M = np.zeros((3, 3))
     step = 1e-4  # deg
     for k in range(3):
         plus, minus = opk.copy(), opk.copy()
         plus[k] += step
         minus[k] -= step
-        Omega = R0.T @ (R_world_cv_from_opk(*plus) - R_world_cv_from_opk(*minus)) / (2 * math.radians(step))
+        Omega = R0.T @ (R_world_camera_from_opk(*plus) - R_world_camera_from_opk(*minus)) / (2 * math.radians(step))
         M[:, k] = [Omega[2, 1], Omega[0, 2], Omega[1, 0]]
     M *= math.pi / 180.0  # per degree of omega/phi/kappa
     T = np.eye(6)
@@ -75,9 +75,9 @@ def pnp_leave_one_out(camera: CameraModel, gcps: Mapping[str, np.ndarray], marks
             if pose.status != POSE_OK:
                 progress.warn(f"{g} left out: {image}: {pose.message}")
                 continue
-            frame = FramePose(image, "pnp", image, math.nan, np.asarray(pose.position, float), pose.R_world_cv,
+            frame = FramePose(image, "pnp", image, math.nan, np.asarray(pose.position, float), pose.R_world_camera,
                               0.0, 0.0, math.nan, math.nan,
-                              pose_cov6=pose_cov6_from_pnp(pose.covariance, pose.R_world_cv))
+                              pose_cov6=pose_cov6_from_pnp(pose.covariance, pose.R_world_camera))
             entries.append((frame, (mark.u, mark.v), pose.sigma_px))
         solved[g] = entries
         progress.advance()

@@ -123,7 +123,7 @@ def write_metashape_xml(path: str | Path, camera: CameraModel) -> Path:
     return atomic_write_text(path, metashape_xml_text(camera))
 
 
-def metashape_project(camera: CameraModel, X_cam: np.ndarray) -> np.ndarray:
+def metashape_project(camera: CameraModel, X_camera: np.ndarray) -> np.ndarray:
     """Project camera-frame points with Metashape's frame model from the values `metashape_xml_text` writes,
     in OpenCV pixel coordinates: the round-trip check of the conversion (frame projection only)."""
     w, h = camera.image_size
@@ -131,8 +131,8 @@ def metashape_project(camera: CameraModel, X_cam: np.ndarray) -> np.ndarray:
     k1, k2, k3, P1, P2 = d[0], d[1], d[4], d[3], d[2]
     f, b1, b2 = camera.fy, camera.fx - camera.fy, camera.K[0, 1]
     cx, cy = camera.cx + 0.5 - w / 2.0, camera.cy + 0.5 - h / 2.0
-    x = X_cam[:, 0] / X_cam[:, 2]
-    y = X_cam[:, 1] / X_cam[:, 2]
+    x = X_camera[:, 0] / X_camera[:, 2]
+    y = X_camera[:, 1] / X_camera[:, 2]
     r2 = x * x + y * y
     radial = 1 + k1 * r2 + k2 * r2 ** 2 + k3 * r2 ** 3
     xd = x * radial + P1 * (r2 + 2 * x * x) + 2 * P2 * x * y

@@ -73,10 +73,10 @@ class CameraModel:
             out[front] = uv.reshape(-1, 2)
         return out
 
-    def project_world(self, points_world: np.ndarray, R_cam_world: np.ndarray, C_world: np.ndarray) -> np.ndarray:
-        """World points (N, 3) seen by a camera at centre `C_world` with rotation `R_cam_world`: pixels (N, 2)."""
+    def project_world(self, points_world: np.ndarray, R_camera_world: np.ndarray, C_world: np.ndarray) -> np.ndarray:
+        """World points (N, 3) seen by a camera at centre `C_world` with rotation `R_camera_world`: pixels (N, 2)."""
         X = np.asarray(points_world, dtype=np.float64).reshape(-1, 3) - np.asarray(C_world, dtype=np.float64)
-        return self.project(X @ np.asarray(R_cam_world).T)
+        return self.project(X @ np.asarray(R_camera_world).T)
 
     def normalized(self, pixels: np.ndarray) -> np.ndarray:
         """Distorted pixels (N, 2) to undistorted normalized coordinates (x/z, y/z), (N, 2)."""

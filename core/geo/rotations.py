@@ -99,20 +99,20 @@ def wrap360(deg):
     return out if np.ndim(out) else float(out)
 
 
-def opk_from_R_world_cv(R_world_cv: np.ndarray) -> tuple[float, float, float]:
-    """omega, phi, kappa (degrees, Pix4D) of a camera, from `R_world_cv` in the projected CRS.
+def opk_from_R_world_camera(R_world_camera: np.ndarray) -> tuple[float, float, float]:
+    """omega, phi, kappa (degrees, Pix4D) of a camera, from `R_world_camera` in the projected CRS.
 
-    `R_world_patb = R_world_cv @ diag(1, -1, -1) = Rx(omega) @ Ry(phi) @ Rz(kappa)`.
+    `R_world_patb = R_world_camera @ diag(1, -1, -1) = Rx(omega) @ Ry(phi) @ Rz(kappa)`.
     """
-    R = np.asarray(R_world_cv) @ R_CV_PATB
+    R = np.asarray(R_world_camera) @ R_CV_PATB
     phi = math.degrees(math.asin(max(-1.0, min(1.0, float(R[0, 2])))))
     omega = math.degrees(math.atan2(-R[1, 2], R[2, 2]))
     kappa = math.degrees(math.atan2(-R[0, 1], R[0, 0]))
     return omega, phi, kappa
 
 
-def R_world_cv_from_opk(omega_deg: float, phi_deg: float, kappa_deg: float) -> np.ndarray:
-    """Inverse of `opk_from_R_world_cv`."""
+def R_world_camera_from_opk(omega_deg: float, phi_deg: float, kappa_deg: float) -> np.ndarray:
+    """Inverse of `opk_from_R_world_camera`."""
     return Rx(omega_deg) @ Ry(phi_deg) @ Rz(kappa_deg) @ R_CV_PATB
 
 
@@ -125,21 +125,21 @@ def R_enu_true_from_grid(meridian_convergence_deg: float) -> np.ndarray:
     return Rz(-meridian_convergence_deg)
 
 
-def ypr_from_R_world_cv(R_world_cv: np.ndarray, meridian_convergence_deg: float) -> tuple[float, float, float]:
-    """XMP `Camera:Yaw/Pitch/Roll` (degrees) from `R_world_cv` in the projected CRS.
+def ypr_from_R_world_camera(R_world_camera: np.ndarray, meridian_convergence_deg: float) -> tuple[float, float, float]:
+    """XMP `Camera:Yaw/Pitch/Roll` (degrees) from `R_world_camera` in the projected CRS.
 
     `C = Rz(yaw) Ry(pitch) Rx(roll)` maps the XMP camera axes to NED with true north: a nadir camera with the
     image top to the north is 0/0/0, a level camera looking along heading psi is psi/90/0. Yaw is in [0, 360).
     """
-    R_ned_cv = R_NED_ENU @ R_enu_true_from_grid(meridian_convergence_deg) @ np.asarray(R_world_cv)
+    R_ned_cv = R_NED_ENU @ R_enu_true_from_grid(meridian_convergence_deg) @ np.asarray(R_world_camera)
     C = R_ned_cv @ R_XMPCAM_CV.T
     yaw, pitch, roll = _zyx_angles(C)
     return float(wrap360(yaw)), pitch, _wrap180(roll)
 
 
-def optical_axis_azimuth_true(R_world_cv: np.ndarray, meridian_convergence_deg: float) -> float:
+def optical_axis_azimuth_true(R_world_camera: np.ndarray, meridian_convergence_deg: float) -> float:
     """True azimuth (degrees, [0, 360)) of a camera's optical axis projected on the horizontal: GPSImgDirection."""
-    axis_world = np.asarray(R_world_cv)[:, 2]
+    axis_world = np.asarray(R_world_camera)[:, 2]
     grid_azimuth = math.degrees(math.atan2(axis_world[0], axis_world[1]))
     return float(wrap360(grid_azimuth + meridian_convergence_deg))
 

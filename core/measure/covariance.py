@@ -3,7 +3,7 @@
 For frames i, j (indices into the list given):
 - centre `C` (m^2): `rho_ij diag(sh_i sh_j / 2, sh_i sh_j / 2, sv_i sv_j)` (GNSS, sh the horizontal RMS,
   Gauss-Markov correlation) `+ st_i st_j v_i v_j^T` for i = j, or for the same video and camera with a common clock
-  `+ R_world_cv_i L R_world_cv_j^T` if both come from the same rig camera (its lever-arm error, camera axes);
+  `+ R_world_camera_i L R_world_camera_j^T` if both come from the same rig camera (its lever-arm error, camera axes);
 - attitude `theta` (rad^2, camera axes): `sa_i^2 I` on the diagonal `+ Bcov` for frames of the same rig camera
   (its boresight error is one rotation in camera axes for all its frames).
 A frame with its own `pose_cov6` (a PnP pose) takes that 6x6 block instead and correlates with no other frame.
@@ -39,7 +39,7 @@ def centre_covariance(frames: list[FramePose], model: ErrorModel) -> np.ndarray:
             if i == j or (model.common_clock and fi.video == fj.video and fi.camera == fj.camera):
                 block = block + sigma_t[i] * sigma_t[j] * np.outer(fi.velocity_world, fj.velocity_world)
             if fi.camera == fj.camera:
-                block = block + fi.R_world_cv @ lever[fi.camera] @ fj.R_world_cv.T
+                block = block + fi.R_world_camera @ lever[fi.camera] @ fj.R_world_camera.T
             cov[3 * i:3 * i + 3, 3 * j:3 * j + 3] = block
             if i != j:
                 cov[3 * j:3 * j + 3, 3 * i:3 * i + 3] = block.T

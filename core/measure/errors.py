@@ -19,7 +19,7 @@ Error sources (all 1-sigma, zero mean, Gaussian):
 Where frames.csv has no `sigma_attitude_deg` / `sigma_time_s`, the model's values apply (default 0: not stated,
 so not assumed; the estimated mark noise takes up independent per-frame errors, common ones are the budget's).
 
-`R_vehicle_cv` (per camera, optional) lets an anisotropic lever-arm / boresight sigma be turned into camera
+`R_vehicle_camera` (per camera, optional) lets an anisotropic lever-arm / boresight sigma be turned into camera
 axes; with isotropic sigmas the orientation does not matter and the camera's own axes are used.
 """
 from __future__ import annotations
@@ -71,20 +71,20 @@ class CameraCommonErrors:
     def lever_cov_camera(self) -> np.ndarray:
         """3x3 covariance (m^2) of the lever-arm error in OpenCV camera axes."""
         cov_vehicle = np.diag(np.asarray(self.sigma_lever_m, float) ** 2)
-        R_vehicle_cv = self._R_vehicle_cv()
-        return R_vehicle_cv.T @ cov_vehicle @ R_vehicle_cv
+        R_vehicle_camera = self._R_vehicle_camera()
+        return R_vehicle_camera.T @ cov_vehicle @ R_vehicle_camera
 
     def boresight_cov_camera(self) -> np.ndarray:
         """3x3 covariance (rad^2) of the boresight error as a small rotation vector in camera axes.
 
-        `R_world_cv' = R_world_cv @ Exp(theta)`; theta = M @ d(yaw, pitch, roll) with M from numerical
+        `R_world_camera' = R_world_camera @ Exp(theta)`; theta = M @ d(yaw, pitch, roll) with M from numerical
         differentiation of `R_vehicle_camera_from_boresight` at the camera's boresight.
         """
         b = self.boresight_deg or {"yaw": 0.0, "pitch": 0.0, "roll": 0.0}
         return _boresight_cov_camera(tuple(float(v) for v in np.asarray(self.sigma_boresight_deg, float)),
                                      float(b.get("yaw", 0.0)), float(b.get("pitch", 0.0)), float(b.get("roll", 0.0)))
 
-    def _R_vehicle_cv(self) -> np.ndarray:
+    def _R_vehicle_camera(self) -> np.ndarray:
         if self.boresight_deg is None:
             return np.eye(3)
         b = self.boresight_deg

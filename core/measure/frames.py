@@ -1,7 +1,7 @@
 """The exported frames (`frames.csv`, read by `core.records.frames_csv`) as camera poses with their 1-sigma uncertainties.
 
 Columns are read by name (CONVENTIONS.md, "Export"): the camera centre is `easting, northing, height_m` in the
-CRS named by `crs`, the attitude is Pix4D omega/phi/kappa in that CRS (`R_world_cv_from_opk`), the GNSS 1-sigma
+CRS named by `crs`, the attitude is Pix4D omega/phi/kappa in that CRS (`R_world_camera_from_opk`), the GNSS 1-sigma
 is `sigma_h_m` / `sigma_v_m`. The optional columns `sigma_attitude_deg` (1-sigma of each camera axis, per
 frame) and `sigma_time_s` (1-sigma of the clock offset of the frame's video) are used when present; otherwise
 the defaults of `core.measure.errors.ErrorModel` apply and the reader records that it used them.
@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from core.errors import GeorigInputError
-from core.geo.rotations import R_world_cv_from_opk
+from core.geo.rotations import R_world_camera_from_opk
 from core.records.frames_csv import FrameRecord, read_frames_csv
 
 REQUIRED_COLUMNS = ("image", "easting", "northing", "height_m", "crs", "omega_deg", "phi_deg", "kappa_deg",
@@ -33,7 +33,7 @@ class FramePose:
     video: str                # source video ("" if absent): frames of one video share a clock offset
     t_utc: float              # POSIX seconds, NaN if the `utc` column is absent
     C_world: np.ndarray       # (3,) camera centre E, N, h (m) in `crs`
-    R_world_cv: np.ndarray    # (3, 3) OpenCV camera axes to world E, N, U
+    R_world_camera: np.ndarray    # (3, 3) OpenCV camera axes to world E, N, U
     sigma_h_m: float          # GNSS horizontal 1-sigma (each of E and N), m
     sigma_v_m: float          # GNSS vertical 1-sigma, m
     sigma_attitude_deg: float  # NaN: not in the file (the error model's default applies)
@@ -41,7 +41,7 @@ class FramePose:
     velocity_world: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m/s, E, N, U
     line: int = 0             # 1-based line in frames.csv
     # A pose solved on its own (PnP): the 6x6 covariance of (C_world (m), small rotation theta in camera axes
-    # (rad), `R_world_cv' = R_world_cv @ Exp(theta)`). When set it replaces the GNSS / attitude / sync / rig
+    # (rad), `R_world_camera' = R_world_camera @ Exp(theta)`). When set it replaces the GNSS / attitude / sync / rig
     # error model for this frame, and the frame shares no error with any other.
     pose_cov6: np.ndarray | None = None
 
@@ -73,7 +73,7 @@ def frame_table(records: list[FrameRecord], path: Path) -> FrameTable:
         frames.append(FramePose(
             image=row.image, camera=row.camera, video=row.video, t_utc=row.utc_s,
             C_world=np.array([row.easting, row.northing, row.height_m]),
-            R_world_cv=R_world_cv_from_opk(row.omega_deg, row.phi_deg, row.kappa_deg), sigma_h_m=sigma_h,
+            R_world_camera=R_world_camera_from_opk(row.omega_deg, row.phi_deg, row.kappa_deg), sigma_h_m=sigma_h,
             sigma_v_m=sigma_v, sigma_attitude_deg=row.sigma_attitude_deg, sigma_time_s=row.sigma_time_s,
             line=row.line))
     crs_names.discard("")

@@ -90,11 +90,11 @@ def _intersect(C: np.ndarray, D: np.ndarray, plane_params: np.ndarray, E0: float
 def _point(obs: RayObservation, plane: GroundPlane, delta: np.ndarray) -> np.ndarray:
     """The intersection with perturbations delta = (duv 2, dC 3, dtheta 3, dplane 3)."""
     frame = obs.frame
-    d_cam = obs.d_cam + obs.d_ray_d_uv @ delta[0:2]
-    d_cam = d_cam / np.linalg.norm(d_cam)
+    d_camera = obs.d_camera + obs.d_ray_d_uv @ delta[0:2]
+    d_camera = d_camera / np.linalg.norm(d_camera)
     theta = delta[5:8]
-    R_world_cv = frame.R_world_cv @ (np.eye(3) + skew(theta))
-    return _intersect(frame.C_world + delta[2:5], R_world_cv @ d_cam, plane.params() + delta[8:11],
+    R_world_camera = frame.R_world_camera @ (np.eye(3) + skew(theta))
+    return _intersect(frame.C_world + delta[2:5], R_world_camera @ d_camera, plane.params() + delta[8:11],
                       plane.E0, plane.N0)
 
 

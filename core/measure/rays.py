@@ -1,7 +1,7 @@
 """A mark in a frame as an observed ray, its residual against a world point and the residual's Jacobians.
 
-The residual of a world point X seen by a camera at `C` with `R_world_cv` is the predicted unit direction
-`u = p / |p|`, `p = R_cv_world (X - C)`, expressed in an orthonormal basis `B` (3x2) of the plane perpendicular
+The residual of a world point X seen by a camera at `C` with `R_world_camera` is the predicted unit direction
+`u = p / |p|`, `p = R_camera_world (X - C)`, expressed in an orthonormal basis `B` (3x2) of the plane perpendicular
 to the observed ray `d` (camera axes): `r = B^T u` (2, radians for small values). It works for any field of
 view (fisheye rays beyond 90 degrees included), unlike x/z, y/z.
 
@@ -11,7 +11,7 @@ through the actual lens model.
 
 Perturbations (their Jacobians below):
 - the camera centre `C` (world, m);
-- a small rotation `theta` of the camera in its own axes, `R_world_cv' = R_world_cv @ Exp(theta)` (rad);
+- a small rotation `theta` of the camera in its own axes, `R_world_camera' = R_world_camera @ Exp(theta)` (rad);
 - the mark's pixel coordinates (px).
 """
 from __future__ import annotations
@@ -49,8 +49,8 @@ class RayObservation:
     frame: FramePose
     camera: CameraModel
     uv: np.ndarray            # (2,) distorted pixels
-    d_cam: np.ndarray         # (3,) unit ray, OpenCV camera axes
-    basis: np.ndarray         # (3, 2) perpendicular to d_cam
+    d_camera: np.ndarray         # (3,) unit ray, OpenCV camera axes
+    basis: np.ndarray         # (3, 2) perpendicular to d_camera
     d_ray_d_uv: np.ndarray    # (3, 2) Jacobian of the unit ray with respect to the pixel (1/px)
     line: int = 0             # line of the mark in the marks CSV
 
@@ -74,10 +74,10 @@ class RayObservation:
 
     @property
     def direction_world(self) -> np.ndarray:
-        return self.frame.R_world_cv @ self.d_cam
+        return self.frame.R_world_camera @ self.d_camera
 
     def residual(self, X: np.ndarray) -> np.ndarray:
-        p = self.frame.R_world_cv.T @ (np.asarray(X) - self.frame.C_world)
+        p = self.frame.R_world_camera.T @ (np.asarray(X) - self.frame.C_world)
         return self.basis.T @ (p / np.linalg.norm(p))
 
     def in_front(self, X: np.ndarray) -> bool:
@@ -86,10 +86,10 @@ class RayObservation:
 
     def jacobians(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(dr/dX (2x3), dr/dtheta (2x3), dr/duv (2x2)) at X; dr/dC = -dr/dX."""
-        R_cv_world = self.frame.R_world_cv.T
-        p = R_cv_world @ (np.asarray(X) - self.frame.C_world)
+        R_camera_world = self.frame.R_world_camera.T
+        p = R_camera_world @ (np.asarray(X) - self.frame.C_world)
         rng = np.linalg.norm(p)
         u = p / rng
         du_dp = (np.eye(3) - np.outer(u, u)) / rng
         dr_dp = self.basis.T @ du_dp
-        return dr_dp @ R_cv_world, dr_dp @ skew(p), -self.basis.T @ self.d_ray_d_uv
+        return dr_dp @ R_camera_world, dr_dp @ skew(p), -self.basis.T @ self.d_ray_d_uv

@@ -22,7 +22,7 @@ from core.camera import CameraModel
 from core.fileio import atomic_write_json, atomic_write_text
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import (R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude,
-                                opk_from_R_world_cv, ypr_from_R_world_cv)
+                                opk_from_R_world_camera, ypr_from_R_world_camera)
 from core.measure.errors import CameraCommonErrors, ErrorModel
 from core.measure.rays import skew
 from core.records.frames_csv import FrameRecord, write_frames_csv
@@ -120,8 +120,8 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     antenna = origin + np.outer(t * spec.speed_mps, forward) + [0.0, 0.0, spec.camera_height_m]
     velocity = spec.speed_mps * forward
     R_world_vehicle = R_world_vehicle_from_attitude(spec.heading_grid_deg)
-    R_vehicle_cv = R_vehicle_camera_from_boresight(*spec.boresight_deg)
-    R_world_cv_true = R_world_vehicle @ R_vehicle_cv
+    R_vehicle_camera = R_vehicle_camera_from_boresight(*spec.boresight_deg)
+    R_world_camera_true = R_world_vehicle @ R_vehicle_camera
     C_true = antenna  # the lever arm is folded into the antenna track: the camera centre is what is exported
 
     # Errors of the estimated poses.
@@ -140,7 +140,7 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     bore_theta = np.linalg.cholesky(common.boresight_cov_camera() + 1e-30 * np.eye(3)) @ rng.standard_normal(3)
     C_est = C_true + gnss + np.outer(clock, velocity) + lever_error
     att_sigma = math.radians(spec.sigma_attitude_deg)
-    R_est = [R_world_cv_true @ _exp_so3(att_sigma * rng.standard_normal(3) + bore_theta) for _ in range(n)]
+    R_est = [R_world_camera_true @ _exp_so3(att_sigma * rng.standard_normal(3) + bore_theta) for _ in range(n)]
 
     # Points beside the road.
     truth: dict[str, np.ndarray] = {}
@@ -157,7 +157,7 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
         candidates = [i for i in range(n) if spec.range_m[0] <= ranges[i] <= spec.range_m[1]]
         seen = []
         for i in candidates:
-            uv = camera.project_world(X, R_world_cv_true.T, C_true[i])[0]
+            uv = camera.project_world(X, R_world_camera_true.T, C_true[i])[0]
             if np.all(np.isfinite(uv)) and 20 <= uv[0] <= w - 20 and 20 <= uv[1] <= h - 20:
                 seen.append((i, uv))
         if len(seen) > spec.max_rays:
@@ -193,8 +193,8 @@ def _frame_records(spec, images, video_of, t, t0, C_est, R_est, crs: ProjectedCR
     for i, image in enumerate(images):
         lat, lon = crs.to_geographic(C_est[i, 0], C_est[i, 1])
         gamma = float(crs.meridian_convergence_deg(lat, lon))
-        omega, phi, kappa = opk_from_R_world_cv(R_est[i])
-        yaw, pitch, roll = ypr_from_R_world_cv(R_est[i], gamma)
+        omega, phi, kappa = opk_from_R_world_camera(R_est[i])
+        yaw, pitch, roll = ypr_from_R_world_camera(R_est[i], gamma)
         video_time_s = float(t[i] - video_of[i] * spec.clip_s)
         sigmas = ({"sigma_attitude_deg": spec.sigma_attitude_deg, "sigma_time_s": spec.sigma_time_s}
                   if spec.write_sigma_columns else {})

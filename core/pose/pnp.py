@@ -17,8 +17,8 @@ The paper's section 2.3, made robust:
 5. the paper's rejection of a pose whose RMSE exceeds 100 px, and a chirality check of the final pose.
 
 The pose's 1-sigma comes from the Jacobian, scaled by the a-posteriori noise of the points kept.
-Frames: `R_world_cv` maps OpenCV camera vectors to world (E, N, U of the projected CRS); `position` is the
-camera centre (E, N, h) in metres; omega/phi/kappa are Pix4D's (`core.geo.rotations.opk_from_R_world_cv`).
+Frames: `R_world_camera` maps OpenCV camera vectors to world (E, N, U of the projected CRS); `position` is the
+camera centre (E, N, h) in metres; omega/phi/kappa are Pix4D's (`core.geo.rotations.opk_from_R_world_camera`).
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ from scipy.stats import f as f_distribution
 
 from core.camera import CameraModel
 from core.errors import GeorigInputError
-from core.geo.rotations import opk_from_R_world_cv
+from core.geo.rotations import opk_from_R_world_camera
 
 MIN_POINTS = 4
 MAX_RMSE_PX = 100.0            # the paper's rejection of a failed solution
@@ -76,13 +76,13 @@ class PointResult:
 class ImagePose:
     """The exterior orientation of one image.
 
-    `R_world_cv`: OpenCV camera axes to world axes; `position`: camera centre (E, N, h) in metres.
+    `R_world_camera`: OpenCV camera axes to world axes; `position`: camera centre (E, N, h) in metres.
     `rmse_px`: RMS of the residual norms of the OK points; `sigma_px`: a-posteriori per-axis noise.
     `std`: 1-sigma of E, N, H (m) and omega, phi, kappa (deg); `covariance`: 6x6 in that order.
     """
 
     image: str
-    R_world_cv: np.ndarray
+    R_world_camera: np.ndarray
     position: np.ndarray
     rmse_px: float
     sigma_px: float
@@ -94,8 +94,8 @@ class ImagePose:
     warnings: list[str] = field(default_factory=list)
 
     @property
-    def R_cam_world(self) -> np.ndarray:
-        return self.R_world_cv.T
+    def R_camera_world(self) -> np.ndarray:
+        return self.R_world_camera.T
 
     @property
     def C_world(self) -> np.ndarray:
@@ -105,7 +105,7 @@ class ImagePose:
     @property
     def opk_deg(self) -> tuple[float, float, float]:
         """(omega, phi, kappa) in degrees, Pix4D's convention in the projected CRS."""
-        return opk_from_R_world_cv(self.R_world_cv)
+        return opk_from_R_world_camera(self.R_world_camera)
 
     @property
     def omega_deg(self) -> float:
@@ -131,7 +131,7 @@ class ImagePose:
         omega, phi, kappa = self.opk_deg
         return {"image": self.image, "position": [float(v) for v in self.position],
                 "omega_deg": omega, "phi_deg": phi, "kappa_deg": kappa,
-                "R_world_cv": self.R_world_cv.tolist(), "rmse_px": _round(self.rmse_px, 4),
+                "R_world_camera": self.R_world_camera.tolist(), "rmse_px": _round(self.rmse_px, 4),
                 "sigma_px": _round(self.sigma_px, 4), "std": {k: _round(v, 6) for k, v in self.std.items()},
                 "status": self.status, "message": self.message,
                 "points": [p.to_dict() for p in self.points]}
@@ -172,7 +172,7 @@ def _degenerate(points_world: np.ndarray) -> bool:
 
 # --- projection and refinement -----------------------------------------------------------------------------------
 def project_with_jacobian(camera: CameraModel, X: np.ndarray, rvec: np.ndarray, tvec: np.ndarray):
-    """Distorted pixels (N, 2) of points X (N, 3) with `X_cam = R(rvec) X + tvec`, and d(pixels)/d(rvec, tvec)
+    """Distorted pixels (N, 2) of points X (N, 3) with `X_camera = R(rvec) X + tvec`, and d(pixels)/d(rvec, tvec)
     as (2N, 6), rows interleaved u0, v0, u1, v1, ..."""
     pts = np.ascontiguousarray(X, dtype=np.float64).reshape(-1, 1, 3)
     rvec = np.asarray(rvec, dtype=np.float64).reshape(3, 1)
@@ -363,9 +363,9 @@ def _point_statistics(fit: _Fit, inliers: np.ndarray) -> tuple[np.ndarray, np.nd
 # --- pose uncertainty --------------------------------------------------------------------------------------------
 def _pose_vector(rvec: np.ndarray, tvec: np.ndarray, origin: np.ndarray) -> np.ndarray:
     """(E, N, H, omega, phi, kappa) from the centred-frame (rvec, tvec)."""
-    R_cam_world, _ = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64).reshape(3, 1))
-    C = origin - R_cam_world.T @ np.ravel(tvec)
-    return np.concatenate([C, opk_from_R_world_cv(R_cam_world.T)])
+    R_camera_world, _ = cv2.Rodrigues(np.asarray(rvec, dtype=np.float64).reshape(3, 1))
+    C = origin - R_camera_world.T @ np.ravel(tvec)
+    return np.concatenate([C, opk_from_R_world_camera(R_camera_world.T)])
 
 
 def _pose_covariance(fit: _Fit, sigma_px: float) -> np.ndarray:
@@ -453,8 +453,8 @@ def solve_image_pose(camera_model: CameraModel, gcps: Mapping[str, np.ndarray],
     sigma_for_std = sigma if math.isfinite(sigma) else NOISE_FLOOR_PX
     covariance = _pose_covariance(fit, sigma_for_std)
     std = {name: float(math.sqrt(max(covariance[k, k], 0.0))) for k, name in enumerate(POSE_PARAMETERS)}
-    R_cam_world, _ = cv2.Rodrigues(fit.rvec.reshape(3, 1))
-    position = origin - R_cam_world.T @ fit.tvec
+    R_camera_world, _ = cv2.Rodrigues(fit.rvec.reshape(3, 1))
+    position = origin - R_camera_world.T @ fit.tvec
     points = [PointResult(i, float(uv[k, 0]), float(uv[k, 1]), float(residual_norm[k]),
                           STATUS_OK if inliers[k] else STATUS_OUTLIER,
                           (float(fit.residuals[k, 0]), float(fit.residuals[k, 1])), float(ratio[k]))
@@ -470,6 +470,6 @@ def solve_image_pose(camera_model: CameraModel, gcps: Mapping[str, np.ndarray],
         if p.status == STATUS_OUTLIER:
             warnings.append(f"{where}: mark of {p.id!r} is a blunder ({p.residual_px:.1f} px from the pose of the "
                             "other points); left out")
-    return ImagePose(image=image, R_world_cv=R_cam_world.T.copy(), position=position, rmse_px=rmse, sigma_px=sigma,
+    return ImagePose(image=image, R_world_camera=R_camera_world.T.copy(), position=position, rmse_px=rmse, sigma_px=sigma,
                      std=std, covariance=covariance, points=points, status=status, message=message,
                      warnings=warnings)

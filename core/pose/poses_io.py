@@ -7,7 +7,7 @@ import numpy as np
 
 from core.errors import GeorigInputError
 from core.fileio import atomic_write_json, read_json
-from core.geo.rotations import R_world_cv_from_opk
+from core.geo.rotations import R_world_camera_from_opk
 from core.pose.batch import PoseSolution
 
 POSES_FORMAT = "georig-poses"
@@ -26,7 +26,7 @@ def write_poses(path: str | Path, solution: PoseSolution, crs: str | None, calib
 
 
 def read_poses(path: str | Path) -> dict:
-    """Read POSES.json; every image entry gains `R_world_cv` (3x3 array) from its omega/phi/kappa.
+    """Read POSES.json; every image entry gains `R_world_camera` (3x3 array) from its omega/phi/kappa.
 
     Raises `GeorigInputError` naming the file and the image when an entry lacks a position or angles.
     """
@@ -44,5 +44,5 @@ def read_poses(path: str | Path) -> dict:
             name = entry.get("image", "?") if isinstance(entry, dict) else "?"
             raise GeorigInputError(f"image entry {index + 1} ({name}) is not usable: {exc}", path) from None
         entry["position"] = position
-        entry["R_world_cv"] = R_world_cv_from_opk(*angles)
+        entry["R_world_camera"] = R_world_camera_from_opk(*angles)
     return document

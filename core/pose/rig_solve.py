@@ -5,13 +5,13 @@ Model, for a mark of GCP X at distorted pixel uv in a frame with nominal UTC t (
 
     vehicle pose at t + dt:  antenna A, R_world_vehicle    (the trajectory interpolator)
     C_world    = A + R_world_vehicle @ lever_arm_m
-    R_world_cv = R_world_vehicle @ R_vehicle_camera,   R_vehicle_camera = exp([delta]x) @ R_vehicle_camera_0
-    uv_pred    = camera.project(R_world_cv.T @ (X - C_world))
+    R_world_camera = R_world_vehicle @ R_vehicle_camera,   R_vehicle_camera = exp([delta]x) @ R_vehicle_camera_0
+    uv_pred    = camera.project(R_world_camera.T @ (X - C_world))
 
 Unknowns per camera: delta (3, rad, a small rotation in the vehicle frame on top of the initial boresight), the
 lever arm (3, m; fixed with `fix_lever`) and dt (s, added to the nominal frame UTC). The initial boresight and
 lever arm come from per-frame PnP (`core.pose.pnp`): R_vehicle_camera ~ chordal mean of
-R_world_vehicle^T R_world_cv, lever ~ median of R_world_vehicle^T (C_pnp - A). The joint solve is robust
+R_world_vehicle^T R_world_camera, lever ~ median of R_world_vehicle^T (C_pnp - A). The joint solve is robust
 (`scipy.optimize.least_squares`, soft-L1 loss, then marks beyond the chi-square limit of the robust noise are
 left out and the rest re-solved by plain least squares). Each mark is weighted by its a-priori 1-sigma: the
 click noise plus the trajectory's own pose error in turns (`mark_sigmas_px`); when the marks cover a turn, one
@@ -272,11 +272,11 @@ class _Model:
             # heading_true = heading - c * acc; R_world_vehicle = Rz(90 - heading) ..., so Rz(+c * acc) first.
             R_world_vehicle = _Rz_stack(c * acceleration) @ R_world_vehicle
         f = self.obs.frame_of_mark
-        R_wv = R_world_vehicle[f]
-        C = antenna[f] + R_wv @ lever
-        R_world_cv = R_wv @ self.R_vehicle_camera(delta)
-        X_cam = np.einsum("mji,mj->mi", R_world_cv, self.obs.X_world - C)  # R_world_cv^T (X - C)
-        pred = self.camera.project(X_cam)
+        R_world_vehicle_of_mark = R_world_vehicle[f]
+        C = antenna[f] + R_world_vehicle_of_mark @ lever
+        R_world_camera = R_world_vehicle_of_mark @ self.R_vehicle_camera(delta)
+        X_camera = np.einsum("mji,mj->mi", R_world_camera, self.obs.X_world - C)  # R_world_camera^T (X - C)
+        pred = self.camera.project(X_camera)
         out = pred - self.obs.uv
         bad = ~np.all(np.isfinite(out), axis=1)
         out[bad] = BEHIND_CAMERA_RESIDUAL_PX
@@ -328,7 +328,7 @@ def _initial_from_pnp(camera: CameraModel, obs: CameraObservations, vehicle_pose
             continue
         for r, point in zip(rows, pose.points):
             outlier[r] = point.status == STATUS_OUTLIER
-        rotations.append(R_world_vehicle[k].T @ pose.R_world_cv)
+        rotations.append(R_world_vehicle[k].T @ pose.R_world_camera)
         levers.append(R_world_vehicle[k].T @ (pose.position - antenna[k]))
     if skipped:
         warnings.append(f"initial PnP failed in {len(skipped)} frame(s) (their marks still count in the joint "

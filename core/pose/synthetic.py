@@ -26,7 +26,7 @@ class Scene:
     camera: CameraModel
     gcps: dict[str, np.ndarray]
     marks: list[tuple[str, float, float]]  # noisy (and blundered) marks
-    R_world_cv: np.ndarray
+    R_world_camera: np.ndarray
     C_world: np.ndarray
     blunders: list[str]
 
@@ -53,16 +53,16 @@ def make_scene(seed: int, n_points: int = 12, noise_px: float = 0.4, blunder_px:
     rng = np.random.default_rng(seed)
     camera = camera or pinhole_camera()
     heading = rng.uniform(0, 360) if heading_grid_deg is None else heading_grid_deg
-    R_world_cv = (R_world_vehicle_from_attitude(heading, rng.uniform(-3, 3), rng.uniform(-2, 2))
+    R_world_camera = (R_world_vehicle_from_attitude(heading, rng.uniform(-3, 3), rng.uniform(-2, 2))
                   @ Rz(rng.uniform(-3, 3)) @ R_VEHICLE_CV_AHEAD)
     C = camera_centre_utm() + rng.uniform(-50, 50, 3)
     w, h = camera.image_size
     gcps, marks = {}, []
     while len(gcps) < n_points:
         depth = rng.uniform(5.0, max_range_m)
-        X_cam = np.array([rng.uniform(-0.6, 0.6) * depth, rng.uniform(-0.4, 0.3) * depth, depth])
-        X_world = C + R_world_cv @ X_cam
-        uv = camera.project_world(X_world[None], R_world_cv.T, C)[0]
+        X_camera = np.array([rng.uniform(-0.6, 0.6) * depth, rng.uniform(-0.4, 0.3) * depth, depth])
+        X_world = C + R_world_camera @ X_camera
+        uv = camera.project_world(X_world[None], R_world_camera.T, C)[0]
         if not (20 < uv[0] < w - 20 and 20 < uv[1] < h - 20):
             continue
         point_id = f"G{len(gcps) + 1}"
@@ -75,7 +75,7 @@ def make_scene(seed: int, n_points: int = 12, noise_px: float = 0.4, blunder_px:
         point_id, u, v = marks[k]
         marks[k] = (point_id, u + blunder_px * np.cos(angle), v + blunder_px * np.sin(angle))
         blunders.append(point_id)
-    return Scene(camera, gcps, marks, R_world_cv, C, blunders)
+    return Scene(camera, gcps, marks, R_world_camera, C, blunders)
 
 
 # --- a synthetic drive past surveyed points ---------------------------------------------------------------------
@@ -200,15 +200,15 @@ def make_rig_scene(seed: int = 0, offset_s: float = 0.1, noise_px: float = 0.5, 
         for k in range(0, n_frames, frame_step):
             t_true = drive.t0 + 0.2 * k + 0.013
             antenna, head, pitch = drive.pose(t_true)
-            R_wv = R_world_vehicle_from_attitude(head[0], pitch[0], 0.0)
-            C = antenna[0] + R_wv @ truth.lever_arm_m
-            R_wc = R_wv @ truth.R_vehicle_camera
+            R_world_vehicle = R_world_vehicle_from_attitude(head[0], pitch[0], 0.0)
+            C = antenna[0] + R_world_vehicle @ truth.lever_arm_m
+            R_world_camera = R_world_vehicle @ truth.R_vehicle_camera
             image = f"{name}/{name}_{k:04d}.jpg"
             frames.append({"image": image, "camera": name, "utc_s": t_true - offset_s, "true_t": t_true,
                            "frame_index": k})
-            X_cam = (X - C) @ R_wc
-            uv = camera.project(X_cam)
-            visible = np.flatnonzero((X_cam[:, 2] > 3.0) & (X_cam[:, 2] < 60.0) & (uv[:, 0] > 10)
+            X_camera = (X - C) @ R_world_camera
+            uv = camera.project(X_camera)
+            visible = np.flatnonzero((X_camera[:, 2] > 3.0) & (X_camera[:, 2] < 60.0) & (uv[:, 0] > 10)
                                      & (uv[:, 0] < w - 10) & (uv[:, 1] > 10) & (uv[:, 1] < h - 10))
             if visible.size > max_marks_per_frame:
                 visible = rng.choice(visible, max_marks_per_frame, replace=False)

@@ -3,7 +3,7 @@
 Geometry. A board of `board_size = (cols, rows)` inner corners and squares of `square_m` metres has its corners at
 board coordinates `(i * square_m, j * square_m, 0)`, i = 0..cols-1 fastest, j = 0..rows-1 (OpenCV's order). The
 checker pattern has (cols + 1) x (rows + 1) squares; a white margin of one square surrounds it. A view is a pose
-`R_cam_board, t_cam_board`: `X_cam = R_cam_board @ X_board + t_cam_board` (OpenCV camera axes).
+`R_camera_board, t_camera_board`: `X_camera = R_camera_board @ X_board + t_camera_board` (OpenCV camera axes).
 
 Rendering. Every pixel's ray (from the camera model, computed once per camera) meets the board plane through a
 homography; the pattern is evaluated analytically with exact box-filter coverage of each edge (the pixel footprint
@@ -99,9 +99,9 @@ class CheckerboardRenderer:
         self.rays, self.valid = pixel_rays(camera)
         self.object_points = board_object_points(self.board_size, self.square_m)
 
-    def corners_px(self, R_cam_board: np.ndarray, t_cam_board: np.ndarray) -> np.ndarray:
+    def corners_px(self, R_camera_board: np.ndarray, t_camera_board: np.ndarray) -> np.ndarray:
         """True inner-corner pixels (M, 2) of a view (NaN behind the camera)."""
-        X = self.object_points @ np.asarray(R_cam_board).T + np.asarray(t_cam_board).ravel()
+        X = self.object_points @ np.asarray(R_camera_board).T + np.asarray(t_camera_board).ravel()
         return self.camera.project(X)
 
     def outline_board(self, margin_squares: float = 2.0, per_edge: int = 40) -> np.ndarray:
@@ -115,7 +115,7 @@ class CheckerboardRenderer:
         ys = np.concatenate([np.full_like(a, y0), y0 + a * (y1 - y0), np.full_like(a, y1), y1 - a * (y1 - y0)])
         return np.column_stack([xs, ys, np.zeros_like(xs)])
 
-    def render(self, R_cam_board: np.ndarray, t_cam_board: np.ndarray, rng: np.random.Generator | None = None,
+    def render(self, R_camera_board: np.ndarray, t_camera_board: np.ndarray, rng: np.random.Generator | None = None,
                noise_sigma: float = 0.0, blur_sigma: float = 0.0, gain: float = 1.0,
                background: np.ndarray | None = None) -> np.ndarray:
         """One gray uint8 view (H, W). `noise_sigma` in gray levels (0-255), `blur_sigma` in pixels.
@@ -124,8 +124,8 @@ class CheckerboardRenderer:
         blur's reach) is evaluated and blurred; the rest is the background. Noise is drawn per frame.
         """
         w, h = self.camera.image_size
-        R = np.asarray(R_cam_board, dtype=np.float64)
-        t = np.asarray(t_cam_board, dtype=np.float64).ravel()
+        R = np.asarray(R_camera_board, dtype=np.float64)
+        t = np.asarray(t_camera_board, dtype=np.float64).ravel()
         if background is None:
             base = np.full((h, w), BACKGROUND, np.float32)
             image = np.full((h, w), min(255, int(BACKGROUND * gain * 255.0 + 0.5)), np.uint8)
@@ -202,13 +202,13 @@ def _ray_through(camera: CameraModel, pixel: np.ndarray) -> np.ndarray:
     return unit_rays(camera, pixel[None])[0][0]
 
 
-def view_is_usable(renderer: CheckerboardRenderer, R_cam_board, t_cam_board, margin_px: float = 8.0) -> bool:
+def view_is_usable(renderer: CheckerboardRenderer, R_camera_board, t_camera_board, margin_px: float = 8.0) -> bool:
     """All of the pattern (one square beyond the inner corners) projects inside the image, in front."""
     w, h = renderer.camera.image_size
-    outline = renderer.outline_board(margin_squares=1.0, per_edge=12) @ np.asarray(R_cam_board).T + t_cam_board
+    outline = renderer.outline_board(margin_squares=1.0, per_edge=12) @ np.asarray(R_camera_board).T + t_camera_board
     if np.any(outline[:, 2] <= 0):
         return False
-    uv = np.vstack([renderer.camera.project(outline), renderer.corners_px(R_cam_board, t_cam_board)])
+    uv = np.vstack([renderer.camera.project(outline), renderer.corners_px(R_camera_board, t_camera_board)])
     if not np.all(np.isfinite(uv)):
         return False
     return bool(np.all(uv[:, 0] > margin_px) and np.all(uv[:, 0] < w - 1 - margin_px)
@@ -287,8 +287,8 @@ class SyntheticViews:
     board_size: tuple[int, int]
     square_m: float
     images: list[np.ndarray]
-    R_cam_board: list[np.ndarray]
-    t_cam_board: list[np.ndarray]
+    R_camera_board: list[np.ndarray]
+    t_camera_board: list[np.ndarray]
     corners_px: list[np.ndarray]   # (M, 2) true inner-corner pixels, OpenCV order
 
 
@@ -357,8 +357,8 @@ class CalibrationVideoTruth:
     board_size: tuple[int, int]
     square_m: float
     frame_times_s: np.ndarray    # (N,)
-    R_cam_board: np.ndarray      # (N, 3, 3)
-    t_cam_board: np.ndarray      # (N, 3)
+    R_camera_board: np.ndarray      # (N, 3, 3)
+    t_camera_board: np.ndarray      # (N, 3)
     corners_px: np.ndarray       # (N, M, 2)
     fully_visible: np.ndarray    # (N,) bool: the whole pattern is inside the image
 

@@ -77,7 +77,7 @@ def default_camera_model(image_size=(1280, 960)) -> CameraModel:
 @dataclass
 class CameraTruth:
     C_world: np.ndarray      # (N, 3) camera centre E, N, h
-    R_world_cv: np.ndarray   # (N, 3, 3)
+    R_world_camera: np.ndarray   # (N, 3, 3)
 
 
 @dataclass
@@ -383,12 +383,12 @@ class GroundRenderer:
         """row[0] * x + row[1] * y + row[2] over the image's rays (float32)."""
         return cv2.addWeighted(self._ray_x, float(row[0]), self._ray_y, float(row[1]), float(row[2]))
 
-    def texture_coordinates(self, C_world: np.ndarray, R_world_cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def texture_coordinates(self, C_world: np.ndarray, R_world_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """For every image pixel, the texture pixel (u, v) its ray hits on the ground plane (float32 maps)."""
-        R_cam_world = np.asarray(R_world_cv).T
+        R_camera_world = np.asarray(R_world_camera).T
         C = np.asarray(C_world, dtype=np.float64)
-        # Texture pixel (u, v, 1) -> normalized camera ray: R_cam_world @ (A @ q - C); invert it per pixel.
-        G = np.linalg.inv(R_cam_world @ (self._A - np.outer(C, [0.0, 0.0, 1.0])))
+        # Texture pixel (u, v, 1) -> normalized camera ray: R_camera_world @ (A @ q - C); invert it per pixel.
+        G = np.linalg.inv(R_camera_world @ (self._A - np.outer(C, [0.0, 0.0, 1.0])))
         w = self._linear(G[2])
         return cv2.divide(self._linear(G[0]), w), cv2.divide(self._linear(G[1]), w)
 
@@ -396,13 +396,13 @@ class GroundRenderer:
         """The texture pixel (u, v) of a ground point (texel centres at integer coordinates, as OpenCV)."""
         return (easting - self.e_min) / self.res, (self.n_max - northing) / self.res
 
-    def render(self, C_world: np.ndarray, R_world_cv: np.ndarray) -> np.ndarray:
-        """The distorted BGR image (h, w, 3) of a camera at centre `C_world` with rotation `R_world_cv`."""
-        map_u, map_v = self.texture_coordinates(C_world, R_world_cv)
+    def render(self, C_world: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
+        """The distorted BGR image (h, w, 3) of a camera at centre `C_world` with rotation `R_world_camera`."""
+        map_u, map_v = self.texture_coordinates(C_world, R_world_camera)
         gray = cv2.remap(self.texture, map_u, map_v, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                          borderValue=self.FAR_GROUND)
-        # A ray hits the ground ahead when it points down through the plane: n . (R_world_cv @ ray) < 0.
-        d = self._plane_normal @ np.asarray(R_world_cv)
+        # A ray hits the ground ahead when it points down through the plane: n . (R_world_camera @ ray) < 0.
+        d = self._plane_normal @ np.asarray(R_world_camera)
         sky = cv2.compare(self._linear(d), -1e-3, cv2.CMP_GE)
         image = cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)
         cv2.copyTo(self._sky, sky, image)
@@ -502,12 +502,12 @@ def _rendered_ahead(renderer: GroundRenderer, poses: CameraTruth, count: int, de
     from concurrent.futures import ThreadPoolExecutor
 
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="georig-render") as pool:
-        pending = deque(pool.submit(renderer.render, poses.C_world[i], poses.R_world_cv[i])
+        pending = deque(pool.submit(renderer.render, poses.C_world[i], poses.R_world_camera[i])
                         for i in range(min(depth, count)))
         for i in range(depth, count + depth):
             frame = pending.popleft().result()
             if i < count:
-                pending.append(pool.submit(renderer.render, poses.C_world[i], poses.R_world_cv[i]))
+                pending.append(pool.submit(renderer.render, poses.C_world[i], poses.R_world_camera[i]))
             yield frame
 
 

@@ -38,7 +38,7 @@ def test_exported_poses_are_the_truth(exported):
         sample = truth.truth_at(frame.t_utc).cameras["front"]
         # utc is written to the millisecond: up to 0.5 ms x 8 m/s = 4 mm
         assert np.linalg.norm(frame.C_world - sample.C_world[0]) < 0.005
-        assert angle_between_rotations_deg(frame.R_world_cv, sample.R_world_cv[0]) < 0.002
+        assert angle_between_rotations_deg(frame.R_world_camera, sample.R_world_camera[0]) < 0.002
         assert np.linalg.norm(frame.velocity_world) == pytest.approx(8.0, rel=0.01)
 
 
@@ -56,7 +56,7 @@ def marks_csv(exported):
             X = np.array([g.easting, g.northing, g.height])
             if not 5.0 < np.linalg.norm(X - sample.C_world[0]) < 25.0:
                 continue
-            uv = camera.project_world(X, sample.R_world_cv[0].T, sample.C_world[0])[0]
+            uv = camera.project_world(X, sample.R_world_camera[0].T, sample.C_world[0])[0]
             if np.all(np.isfinite(uv)) and 5 < uv[0] < 315 and 5 < uv[1] < 235:
                 uv = uv + rng.normal(0.0, 0.2, 2)
                 lines.append(f"{frame.image},{g.id},{uv[0]:.3f},{uv[1]:.3f}")

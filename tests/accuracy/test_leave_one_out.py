@@ -28,11 +28,11 @@ def scene():
              for k in range(1, 11)}
     surveyed = dict(truth)
     surveyed[BLUNDER_ID] = truth[BLUNDER_ID] + BLUNDER_M
-    R_world_cv = R_world_vehicle_from_attitude(0.0) @ R_vehicle_camera_from_boresight(0.0, -4.0, 0.0)
+    R_world_camera = R_world_vehicle_from_attitude(0.0) @ R_vehicle_camera_from_boresight(0.0, -4.0, 0.0)
     marks = {}
     for i in range(6):
         C = ORIGIN + [-6.0 + 2.4 * i, 0.2 * i, 1.6]  # a 12 m baseline across the view
-        R = R_world_cv @ Rx(0.05 * i)
+        R = R_world_camera @ Rx(0.05 * i)
         marks[f"img{i}.jpg"] = []
         for g, X in truth.items():
             uv = CAMERA.project_world(X, R.T, C)[0] + rng.normal(0, 0.4, 2)

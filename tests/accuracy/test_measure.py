@@ -79,8 +79,8 @@ def test_one_bad_mark_is_rejected(bad_mark_drive):
     assert all(not p.rejected_images for p in points[1:])
 
 
-def _frame(C, R_world_cv, name="f.jpg", sigma_h=0.01, sigma_v=0.02, t=0.0) -> FramePose:
-    return FramePose(name, "front", "v.mp4", t, np.asarray(C, float), R_world_cv, sigma_h, sigma_v, 0.05, 0.0)
+def _frame(C, R_world_camera, name="f.jpg", sigma_h=0.01, sigma_v=0.02, t=0.0) -> FramePose:
+    return FramePose(name, "front", "v.mp4", t, np.asarray(C, float), R_world_camera, sigma_h, sigma_v, 0.05, 0.0)
 
 
 @pytest.fixture(scope="module")
@@ -90,13 +90,13 @@ def wide_camera():
 
 
 def test_single_ray_meets_horizontal_plane_through_strong_distortion(wide_camera):
-    R_world_cv = R_world_vehicle_from_attitude(20.0) @ R_vehicle_camera_from_boresight(0.0, -8.0, 0.0)
+    R_world_camera = R_world_vehicle_from_attitude(20.0) @ R_vehicle_camera_from_boresight(0.0, -8.0, 0.0)
     C = np.array([1000.0, 2000.0, 101.6])
     truth = np.array([1000.0 + 14.0, 2000.0 + 8.0, 100.0])  # far off the axis: near the image edge
-    uv = wide_camera.project_world(truth, R_world_cv.T, C)[0]
+    uv = wide_camera.project_world(truth, R_world_camera.T, C)[0]
     pinhole = CameraModel("pinhole", wide_camera.image_size, wide_camera.K, np.zeros(5))
-    assert np.linalg.norm(uv - pinhole.project_world(truth, R_world_cv.T, C)[0]) > 30.0  # px of distortion
-    obs = RayObservation.from_mark("P", _frame(C, R_world_cv), wide_camera, uv)
+    assert np.linalg.norm(uv - pinhole.project_world(truth, R_world_camera.T, C)[0]) > 30.0  # px of distortion
+    obs = RayObservation.from_mark("P", _frame(C, R_world_camera), wide_camera, uv)
     X, cov = intersect_plane(obs, horizontal_plane(100.0, 0.01), ErrorModel(sigma_mark_px=0.5))
     assert np.linalg.norm(X - truth) < 1e-4
     assert np.all(np.linalg.eigvalsh(cov) > 0)
@@ -105,12 +105,12 @@ def test_single_ray_meets_horizontal_plane_through_strong_distortion(wide_camera
 def test_single_ray_covariance_matches_monte_carlo(wide_camera):
     """Draw the frame's pose and the mark from the model, intersect, compare the scatter with the propagation."""
     rng = np.random.default_rng(5)
-    R_world_cv = R_world_vehicle_from_attitude(20.0) @ R_vehicle_camera_from_boresight(0.0, -8.0, 0.0)
+    R_world_camera = R_world_vehicle_from_attitude(20.0) @ R_vehicle_camera_from_boresight(0.0, -8.0, 0.0)
     C = np.array([1000.0, 2000.0, 101.6])
     truth = np.array([1004.0, 2012.0, 100.0])
-    uv = wide_camera.project_world(truth, R_world_cv.T, C)[0]
+    uv = wide_camera.project_world(truth, R_world_camera.T, C)[0]
     model = ErrorModel(sigma_mark_px=0.8)
-    frame = _frame(C, R_world_cv)
+    frame = _frame(C, R_world_camera)
     plane = horizontal_plane(100.0, 0.02)
     _, cov = intersect_plane(RayObservation.from_mark("P", frame, wide_camera, uv), plane, model)
     samples = []
@@ -118,7 +118,7 @@ def test_single_ray_covariance_matches_monte_carlo(wide_camera):
     for _ in range(600):
         theta = att * rng.standard_normal(3)
         K = np.array([[0, -theta[2], theta[1]], [theta[2], 0, -theta[0]], [-theta[1], theta[0], 0]])
-        noisy = _frame(C + rng.standard_normal(3) * [0.01, 0.01, 0.02], R_world_cv @ (np.eye(3) + K))
+        noisy = _frame(C + rng.standard_normal(3) * [0.01, 0.01, 0.02], R_world_camera @ (np.eye(3) + K))
         obs = RayObservation.from_mark("P", noisy, wide_camera, uv + 0.8 * rng.standard_normal(2))
         X, _ = intersect_plane(obs, horizontal_plane(100.0 + 0.02 * rng.standard_normal()), model)
         samples.append(X)
@@ -135,11 +135,11 @@ def test_single_ray_on_plane_fitted_to_nearby_points(wide_camera):
     rng = np.random.default_rng(2)
     EN = np.array([1000.0, 2000.0]) + rng.uniform(-25, 25, (30, 2))
     pts = np.column_stack([EN, ground(EN[:, 0], EN[:, 1])])
-    R_world_cv = R_world_vehicle_from_attitude(0.0) @ R_vehicle_camera_from_boresight(0.0, -10.0, 0.0)
+    R_world_camera = R_world_vehicle_from_attitude(0.0) @ R_vehicle_camera_from_boresight(0.0, -10.0, 0.0)
     C = np.array([1000.0, 2000.0, ground(1000.0, 2000.0) + 1.6])
     truth = np.array([1002.0, 2011.0, ground(1002.0, 2011.0)])
-    uv = wide_camera.project_world(truth, R_world_cv.T, C)[0]
-    obs = RayObservation.from_mark("P", _frame(C, R_world_cv), wide_camera, uv)
+    uv = wide_camera.project_world(truth, R_world_camera.T, C)[0]
+    obs = RayObservation.from_mark("P", _frame(C, R_world_camera), wide_camera, uv)
     X, cov, plane = intersect_ground(obs, pts, ErrorModel(), point_sigma_m=0.005)
     assert plane.source.startswith("fitted to")
     assert np.linalg.norm(X - truth) < 1e-3

@@ -4,9 +4,9 @@ import pytest
 
 from core.geo.crs import ProjectedCRS, utm_epsg_for
 from core.geo.rotations import (
-    R_vehicle_camera_from_boresight, R_world_cv_from_opk, R_world_vehicle_from_attitude,
-    angle_between_rotations_deg, boresight_from_R_vehicle_camera, opk_from_R_world_cv,
-    optical_axis_azimuth_true, ypr_from_R_world_cv)
+    R_vehicle_camera_from_boresight, R_world_camera_from_opk, R_world_vehicle_from_attitude,
+    angle_between_rotations_deg, boresight_from_R_vehicle_camera, opk_from_R_world_camera,
+    optical_axis_azimuth_true, ypr_from_R_world_camera)
 
 
 def test_conventions_test_vector_level_front_camera():
@@ -17,11 +17,11 @@ def test_conventions_test_vector_level_front_camera():
     assert gamma == pytest.approx(-1.296, abs=0.001)
     heading_grid = float(crs.grid_from_true_azimuth(20.0, lat, lon))
     R_world_vehicle = R_world_vehicle_from_attitude(heading_grid)
-    R_world_cv = R_world_vehicle @ R_vehicle_camera_from_boresight(0, 0, 0)
-    omega, phi, kappa = opk_from_R_world_cv(R_world_cv)
+    R_world_camera = R_world_vehicle @ R_vehicle_camera_from_boresight(0, 0, 0)
+    omega, phi, kappa = opk_from_R_world_camera(R_world_camera)
     assert (omega, phi, kappa) == pytest.approx((90.0, -21.296, 0.0), abs=0.0005)
-    assert ypr_from_R_world_cv(R_world_cv, gamma) == pytest.approx((20.0, 90.0, 0.0), abs=1e-6)
-    assert optical_axis_azimuth_true(R_world_cv, gamma) == pytest.approx(20.0, abs=1e-9)
+    assert ypr_from_R_world_camera(R_world_camera, gamma) == pytest.approx((20.0, 90.0, 0.0), abs=1e-6)
+    assert optical_axis_azimuth_true(R_world_camera, gamma) == pytest.approx(20.0, abs=1e-9)
 
 
 def test_lever_arm_rotation_is_eq7():
@@ -54,19 +54,19 @@ def test_boresight_round_trip(angles):
 
 @pytest.mark.parametrize("opk", [(90, -21.296, 0), (10, 5, -170), (-30, 60, 45)])
 def test_opk_round_trip(opk):
-    R = R_world_cv_from_opk(*opk)
-    assert opk_from_R_world_cv(R) == pytest.approx(opk, abs=1e-9)
+    R = R_world_camera_from_opk(*opk)
+    assert opk_from_R_world_camera(R) == pytest.approx(opk, abs=1e-9)
 
 
 def test_xmp_nadir_camera_top_north_is_zero():
     # nadir camera, image top to the north: cv x (right) = E, cv y (down in image) = S, cv z = down
-    R_world_cv = np.column_stack([[1, 0, 0], [0, -1, 0], [0, 0, -1]]).astype(float)
-    assert ypr_from_R_world_cv(R_world_cv, 0.0) == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
+    R_world_camera = np.column_stack([[1, 0, 0], [0, -1, 0], [0, 0, -1]]).astype(float)
+    assert ypr_from_R_world_camera(R_world_camera, 0.0) == pytest.approx((0.0, 0.0, 0.0), abs=1e-9)
 
 
 def test_xmp_level_camera_looking_east_tilted():
     R = R_world_vehicle_from_attitude(90.0) @ R_vehicle_camera_from_boresight(0, -10, 0)
-    yaw, pitch, roll = ypr_from_R_world_cv(R, 0.0)
+    yaw, pitch, roll = ypr_from_R_world_camera(R, 0.0)
     assert (yaw, pitch, roll) == pytest.approx((90.0, 80.0, 0.0), abs=1e-9)
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_world_cv_from_opk, optical_axis_azimuth_true
+from core.geo.rotations import R_world_camera_from_opk, optical_axis_azimuth_true
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
 pytestmark = pytest.mark.xdist_group("export")
@@ -101,9 +101,9 @@ def test_omega_phi_kappa_put_the_optical_axis_on_the_heading(exported_turn):
     crs = ProjectedCRS("EPSG:32617")
     with open(exported_turn.outdir / "pix4d_geolocation.csv", newline="") as handle:
         pix4d = {r["imagename"]: r for r in csv.DictReader(handle)}
-    for row, heading_true, R_true in zip(rows, truth.heading_true_deg, truth.cameras["front"].R_world_cv):
+    for row, heading_true, R_true in zip(rows, truth.heading_true_deg, truth.cameras["front"].R_world_camera):
         p = pix4d[row["image"]]
-        R = R_world_cv_from_opk(float(p["omega"]), float(p["phi"]), float(p["kappa"]))
+        R = R_world_camera_from_opk(float(p["omega"]), float(p["phi"]), float(p["kappa"]))
         gamma = crs.meridian_convergence_deg(float(row["lat"]), float(row["lon"]))
         azimuth = optical_axis_azimuth_true(R, gamma)
         assert abs((azimuth - heading_true + 180.0) % 360.0 - 180.0) < 0.5

@@ -12,7 +12,7 @@ import pytest
 
 from core.export.tags import XMP_HEADER, FrameTags, exif_bytes, lens_tags, tag_jpeg, xmp_packet
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_cv_from_opk
+from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_camera_from_opk
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
 pytestmark = pytest.mark.xdist_group("export")
@@ -98,7 +98,7 @@ def test_geo_txt_reads_in_opendronemap_as_our_pose(exported_turn):
         assert abs(z - float(row["height_m"])) < 1e-3
         assert horizontal == round(float(row["sigma_h_m"]), 4) and vertical == round(float(row["sigma_v_m"]), 4)
         # ODM's omega/phi/kappa rotation (true ENU) is ours (grid ENU) turned by the meridian convergence.
-        R_world_patb = R_world_cv_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
+        R_world_patb = R_world_camera_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
                                            float(row["kappa_deg"])) @ R_CV_PATB
         gamma = crs.meridian_convergence_deg(lat, lon)
         expected = R_enu_true_from_grid(gamma) @ R_world_patb

@@ -53,10 +53,10 @@ def test_renderer_maps_every_pixel_to_the_ground_point_the_camera_model_sees():
     model = default_camera_model((640, 480))
     renderer = GroundRenderer(drive, model)
     pose = drive.truth_at([drive.video_start_utc + 1.0]).cameras["front"]
-    C, R_world_cv = pose.C_world[0], pose.R_world_cv[0]
-    map_u, map_v = renderer.texture_coordinates(C, R_world_cv)
+    C, R_world_camera = pose.C_world[0], pose.R_world_camera[0]
+    map_u, map_v = renderer.texture_coordinates(C, R_world_camera)
     pixels = np.array([[5.0, 470.0], [320.0, 400.0], [630.0, 300.0], [100.0, 260.0], [600.0, 475.0]])
-    rays = model.rays(pixels) @ R_world_cv.T
+    rays = model.rays(pixels) @ R_world_camera.T
     E0, N0, h0, gE, gN = drive.ground
     for (u, v), ray in zip(pixels.astype(int), rays):
         # Intersect C + s * ray with h = h0 + gE (E - E0) + gN (N - N0).
@@ -76,11 +76,11 @@ def test_rendered_target_shows_its_checker_where_the_camera_model_projects_it():
     X = np.array([gcp.easting, gcp.northing, gcp.height])
     C = X + np.array([0.9, 0.3, 3.0])
     # Looking down, image x to the east, image y to the south, off-centre so that the distortion matters.
-    R_world_cv = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]) @ Rx(-4.0)
-    image = cv2.cvtColor(renderer.render(C, R_world_cv), cv2.COLOR_BGR2GRAY).astype(float)
+    R_world_camera = np.array([[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]) @ Rx(-4.0)
+    image = cv2.cvtColor(renderer.render(C, R_world_camera), cv2.COLOR_BGR2GRAY).astype(float)
 
     def value_at(d_east, d_north):
-        uv = model.project_world((X + [d_east, d_north, 0.0])[None], R_world_cv.T, C)[0]
+        uv = model.project_world((X + [d_east, d_north, 0.0])[None], R_world_camera.T, C)[0]
         return image[int(round(uv[1])), int(round(uv[0]))]
 
     # White quadrants north-east and south-west of the centre, black ones south-east and north-west.
@@ -89,5 +89,5 @@ def test_rendered_target_shows_its_checker_where_the_camera_model_projects_it():
     assert min(white) > max(black) + 100, (white, black)
     # The sky is above the horizon of a forward camera.
     forward = drive.truth_at([drive.video_start_utc]).cameras["front"]
-    view = renderer.render(forward.C_world[0], forward.R_world_cv[0])
+    view = renderer.render(forward.C_world[0], forward.R_world_camera[0])
     assert tuple(view[5, 320]) != tuple(view[470, 320]) and view[5, 320, 0] > view[5, 320, 2]

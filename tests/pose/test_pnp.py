@@ -23,7 +23,7 @@ def test_twelve_gcps_one_40px_blunder(seed):
     pose = solve_image_pose(scene.camera, scene.gcps, scene.marks, image="frame.jpg")
     assert pose.status == POSE_OK
     assert np.linalg.norm(pose.position - scene.C_world) < 0.05
-    assert angle_between_rotations_deg(pose.R_world_cv, scene.R_world_cv) < 0.1
+    assert angle_between_rotations_deg(pose.R_world_camera, scene.R_world_camera) < 0.1
     assert _flagged(pose) == scene.blunders
     blunder = next(p for p in pose.points if p.id == scene.blunders[0])
     assert 25.0 < blunder.residual_px < 60.0
@@ -36,15 +36,15 @@ def test_omega_phi_kappa_follow_pix4d_on_the_conventions_test_vector():
     # omega = 90.000, phi = -21.296, kappa = 0.000.
     crs = ProjectedCRS(UTM17N)
     heading_grid = float(crs.grid_from_true_azimuth(20.0, COLUMBUS_LAT, COLUMBUS_LON))
-    R_world_cv = R_world_vehicle_from_attitude(heading_grid) @ R_VEHICLE_CV_AHEAD
+    R_world_camera = R_world_vehicle_from_attitude(heading_grid) @ R_VEHICLE_CV_AHEAD
     scene = make_scene(3, noise_px=0.2, n_blunders=0)
     C = scene.C_world
     rng = np.random.default_rng(7)
     gcps, marks = {}, []
     while len(gcps) < 10:
-        X_cam = np.array([rng.uniform(-8, 8), rng.uniform(-3, 2), rng.uniform(8, 40)])
-        X = C + R_world_cv @ X_cam
-        uv = scene.camera.project_world(X[None], R_world_cv.T, C)[0]
+        X_camera = np.array([rng.uniform(-8, 8), rng.uniform(-3, 2), rng.uniform(8, 40)])
+        X = C + R_world_camera @ X_camera
+        uv = scene.camera.project_world(X[None], R_world_camera.T, C)[0]
         if 0 < uv[0] < 1280 and 0 < uv[1] < 960:
             gcps[f"P{len(gcps)}"] = X
             marks.append((f"P{len(gcps) - 1}", *(uv + rng.normal(0, 0.2, 2))))
@@ -55,7 +55,7 @@ def test_omega_phi_kappa_follow_pix4d_on_the_conventions_test_vector():
     assert kappa == pytest.approx(0.0, abs=0.03)
     # and the definition itself: R_world_patb = Rx(omega) Ry(phi) Rz(kappa)
     R_patb = Rx(omega) @ Ry(phi) @ Rz(kappa)
-    assert np.allclose(R_patb, pose.R_world_cv @ np.diag([1.0, -1.0, -1.0]), atol=1e-12)
+    assert np.allclose(R_patb, pose.R_world_camera @ np.diag([1.0, -1.0, -1.0]), atol=1e-12)
 
 
 def test_fisheye_camera_and_two_gross_blunders():
@@ -63,7 +63,7 @@ def test_fisheye_camera_and_two_gross_blunders():
     pose = solve_image_pose(scene.camera, scene.gcps, scene.marks)
     assert _flagged(pose) == sorted(scene.blunders)
     assert np.linalg.norm(pose.position - scene.C_world) < 0.05
-    assert angle_between_rotations_deg(pose.R_world_cv, scene.R_world_cv) < 0.1
+    assert angle_between_rotations_deg(pose.R_world_camera, scene.R_world_camera) < 0.1
 
 
 def test_clean_marks_flag_nothing_and_rmse_matches_noise():
@@ -112,7 +112,7 @@ def test_unknown_gcps_leaving_three_points_is_an_input_error():
 
 def test_collinear_gcps_are_refused():
     scene = make_scene(4, n_blunders=0)
-    C, R = scene.C_world, scene.R_world_cv
+    C, R = scene.C_world, scene.R_world_camera
     gcps, marks = {}, []
     for k, s in enumerate(np.linspace(-6, 6, 7)):
         X = C + R @ np.array([s, 1.5, 20.0 + 0.8 * s])  # a straight kerb seen obliquely
@@ -149,4 +149,4 @@ def test_marks_accept_mark_objects_and_centring_handles_utm_values():
     marks = [Mark("img.jpg", i, u, v) for i, u, v in scene.marks]
     pose = solve_image_pose(scene.camera, scene.gcps, marks)
     assert np.linalg.norm(pose.position - scene.C_world) < 1e-4  # noise-free: exact up to numerics
-    assert angle_between_rotations_deg(pose.R_world_cv, scene.R_world_cv) < 1e-5
+    assert angle_between_rotations_deg(pose.R_world_camera, scene.R_world_camera) < 1e-5

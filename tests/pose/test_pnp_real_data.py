@@ -41,19 +41,19 @@ def published(real_data):
         corners = cv2.cornerSubPix(gray, corners, (11, 11), (-1, -1),
                                    (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_COUNT, 30, 0.01)).reshape(-1, 2)
         marks = [(f"r{i // COLS}c{i % COLS}", *corners[i]) for i in range(COLS * ROWS)]
-        R_cam_board, _ = cv2.Rodrigues(extrinsics[k, :3])
-        C_published = OFFSET - R_cam_board.T @ extrinsics[k, 3:]
-        poses[name] = (solve_image_pose(camera, board, marks, image=name), C_published, R_cam_board.T)
+        R_camera_board, _ = cv2.Rodrigues(extrinsics[k, :3])
+        C_published = OFFSET - R_camera_board.T @ extrinsics[k, 3:]
+        poses[name] = (solve_image_pose(camera, board, marks, image=name), C_published, R_camera_board.T)
     return poses
 
 
 def test_pose_reproduces_the_published_extrinsics(published):
-    for name, (pose, C, R_world_cv) in published.items():
+    for name, (pose, C, R_world_camera) in published.items():
         if name in ("left02.jpg", "left13.jpg"):
             continue
         assert pose.outliers == [], name
         assert np.linalg.norm(pose.position - C) < 2e-4, name         # 0.2 mm at 0.3-0.5 m range
-        assert angle_between_rotations_deg(pose.R_world_cv, R_world_cv) < 0.02, name
+        assert angle_between_rotations_deg(pose.R_world_camera, R_world_camera) < 0.02, name
         assert pose.rmse_px < 0.35, name
         assert 0 < pose.std["E_m"] < 1e-3 and 0 < pose.std["kappa_deg"] < 0.05, name
 
@@ -69,7 +69,7 @@ def test_the_bent_row_of_left02_is_flagged(published):
 
 
 def test_at_most_one_corner_of_left13_disagrees(published):
-    pose, C, R_world_cv = published["left13.jpg"]
+    pose, C, R_world_camera = published["left13.jpg"]
     assert len(pose.outliers) <= 1
     assert np.linalg.norm(pose.position - C) < 1e-3
-    assert angle_between_rotations_deg(pose.R_world_cv, R_world_cv) < 0.15
+    assert angle_between_rotations_deg(pose.R_world_camera, R_world_camera) < 0.15

@@ -102,7 +102,7 @@ def test_cli_pnp_writes_poses_with_health_table(tmp_path, capsys):
     for k, scene in enumerate(scenes):
         entry = next(e for e in document["images"] if e["image"] == f"img{k}.jpg")
         assert np.linalg.norm(entry["position"] - scene.C_world) < 0.05
-        assert angle_between_rotations_deg(entry["R_world_cv"], scene.R_world_cv) < 0.1
+        assert angle_between_rotations_deg(entry["R_world_camera"], scene.R_world_camera) < 0.1
         flagged = [p["id"] for p in entry["points"] if p["status"] == "OUTLIER"]
         assert flagged == [f"{scene.blunders[0]}_{k}"]
         assert set(entry["std"]) == {"E_m", "N_m", "H_m", "omega_deg", "phi_deg", "kappa_deg"}
@@ -154,7 +154,7 @@ def test_cli_pnp_non_numeric_gcp_exits_2_with_line(tmp_path, capsys):
 
 def test_cli_pnp_collinear_gcps_exit_2(tmp_path, capsys):
     scene = make_scene(43, n_points=6, n_blunders=0)
-    C, R = scene.C_world, scene.R_world_cv
+    C, R = scene.C_world, scene.R_world_camera
     gcps = {}
     marks = []
     for k, s in enumerate(np.linspace(-5, 5, 6)):

@@ -50,11 +50,11 @@ def test_reexport_with_the_solved_rig_places_the_frames(solved_drive, name):
     _, ideal = _reexport(scene, interpolator, scene.truth[name], scene.offset_s)
     # Against the export a perfect calibration would give (same trajectory model): every frame.
     assert np.max(np.linalg.norm(poses.C_world - ideal.C_world, axis=1)) < 0.05
-    assert max(angle_between_rotations_deg(a, b) for a, b in zip(poses.R_world_cv, ideal.R_world_cv)) < 0.15
+    assert max(angle_between_rotations_deg(a, b) for a, b in zip(poses.R_world_camera, ideal.R_world_camera)) < 0.15
     # Against the analytic truth: centres everywhere; attitudes where the trajectory's own heading is exact
     # (outside the turn, whose smoothed tangent heading errs by up to 0.4 deg: core/georef's budget, not ours).
     centre_errors, straight_attitude_errors = [], []
-    for frame, C, R in zip(frames, poses.C_world, poses.R_world_cv):
+    for frame, C, R in zip(frames, poses.C_world, poses.R_world_camera):
         C_true, R_true, _ = _analytic_truth(scene, name, frame)
         centre_errors.append(np.linalg.norm(C - C_true))
         t = frame["true_t"] - scene.drive.t0
