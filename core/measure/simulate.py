@@ -5,7 +5,8 @@ speed; a front camera (pinhole with distortion) takes frames at `fps`; points st
 written to frames.csv carry the *estimated* poses (truth + errors drawn exactly as the error model describes:
 time-correlated GNSS, one clock offset per video, one lever-arm and boresight error per camera, per-frame
 attitude), the marks are projections of the true points through the *true* poses plus pixel noise. So the
-measured points should scatter about the truth as their covariances say (NEES ~ chi-square, 3 dof).
+measured points should scatter about the truth as their covariances say (NEES ~ chi-square, 3 dof). The true
+poses and pixels are built with `core.synthetic.independent`, not with the solvers' rotations and projection.
 """
 from __future__ import annotations
 
@@ -21,12 +22,12 @@ import numpy as np
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, atomic_write_text
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import (R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude,
-                                opk_from_R_world_camera, ypr_from_R_world_camera)
+from core.geo.rotations import opk_from_R_world_camera, ypr_from_R_world_camera
 from core.measure.errors import CameraCommonErrors, ErrorModel
 from core.measure.rays import skew
 from core.records.frames_csv import FrameRecord, write_frames_csv
 from core.records.marks import Mark, write_marks
+from core.synthetic.independent import boresight_axes, project_world, vehicle_axes
 
 CRS = "EPSG:32617"
 ORIGIN_EN = (329500.0, 4429500.0)   # near Columbus, Ohio (the paper's campus)
@@ -119,8 +120,8 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     origin = np.array([*ORIGIN_EN, GROUND_HEIGHT_M])
     antenna = origin + np.outer(t * spec.speed_mps, forward) + [0.0, 0.0, spec.camera_height_m]
     velocity = spec.speed_mps * forward
-    R_world_vehicle = R_world_vehicle_from_attitude(spec.heading_grid_deg)
-    R_vehicle_camera = R_vehicle_camera_from_boresight(*spec.boresight_deg)
+    R_world_vehicle = vehicle_axes(spec.heading_grid_deg)  # truth built apart from core.geo.rotations
+    R_vehicle_camera = boresight_axes(*spec.boresight_deg)
     R_world_camera_true = R_world_vehicle @ R_vehicle_camera
     C_true = antenna  # the lever arm is folded into the antenna track: the camera centre is what is exported
 
@@ -157,7 +158,7 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
         candidates = [i for i in range(n) if spec.range_m[0] <= ranges[i] <= spec.range_m[1]]
         seen = []
         for i in candidates:
-            uv = camera.project_world(X, R_world_camera_true.T, C_true[i])[0]
+            uv = project_world(camera, X, R_world_camera_true, C_true[i])[0]
             if np.all(np.isfinite(uv)) and 20 <= uv[0] <= w - 20 and 20 <= uv[1] <= h - 20:
                 seen.append((i, uv))
         if len(seen) > spec.max_rays:

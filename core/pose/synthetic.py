@@ -6,6 +6,8 @@ of the object coordinates matters):
 - `Drive` / `make_drive`: an analytic drive (straight, a 90-degree turn, straight) and its 5 Hz trajectory;
 - `make_rig_scene`: that drive with misaligned rig cameras, a lever arm, a clock offset, surveyed points and
   the marks a user would click in the exported frames.
+The true poses and pixels are built with `core.synthetic.independent` (vectors and written-out lens formulas),
+not with the rotations and the OpenCV projection the solvers use.
 """
 from __future__ import annotations
 
@@ -15,7 +17,7 @@ import numpy as np
 
 from core.camera import CameraModel
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_VEHICLE_CV_AHEAD, R_world_vehicle_from_attitude, Rz
+from core.synthetic.independent import boresight_axes, project, project_world, vehicle_axes
 
 UTM17N = "EPSG:32617"
 COLUMBUS_LAT, COLUMBUS_LON = 40.0011, -83.0154
@@ -53,8 +55,8 @@ def make_scene(seed: int, n_points: int = 12, noise_px: float = 0.4, blunder_px:
     rng = np.random.default_rng(seed)
     camera = camera or pinhole_camera()
     heading = rng.uniform(0, 360) if heading_grid_deg is None else heading_grid_deg
-    R_world_camera = (R_world_vehicle_from_attitude(heading, rng.uniform(-3, 3), rng.uniform(-2, 2))
-                  @ Rz(rng.uniform(-3, 3)) @ R_VEHICLE_CV_AHEAD)
+    R_world_vehicle = vehicle_axes(heading, rng.uniform(-3, 3), rng.uniform(-2, 2))
+    R_world_camera = R_world_vehicle @ boresight_axes(-rng.uniform(-3, 3), 0.0, 0.0)  # a small yaw misalignment
     C = camera_centre_utm() + rng.uniform(-50, 50, 3)
     w, h = camera.image_size
     gcps, marks = {}, []
@@ -62,7 +64,7 @@ def make_scene(seed: int, n_points: int = 12, noise_px: float = 0.4, blunder_px:
         depth = rng.uniform(5.0, max_range_m)
         X_camera = np.array([rng.uniform(-0.6, 0.6) * depth, rng.uniform(-0.4, 0.3) * depth, depth])
         X_world = C + R_world_camera @ X_camera
-        uv = camera.project_world(X_world[None], R_world_camera.T, C)[0]
+        uv = project_world(camera, X_world[None], R_world_camera, C)[0]
         if not (20 < uv[0] < w - 20 and 20 < uv[1] < h - 20):
             continue
         point_id = f"G{len(gcps) + 1}"
@@ -159,7 +161,6 @@ class RigScene:
 def make_rig_scene(seed: int = 0, offset_s: float = 0.1, noise_px: float = 0.5, n_gcps: int = 40,
                    max_marks_per_frame: int = 6, drive: Drive | None = None, frame_step: int = 1,
                    camera_names=("front", "rear")) -> RigScene:
-    from core.geo.rotations import R_world_vehicle_from_attitude
     from core.rig import RigCamera
 
     rng = np.random.default_rng(seed)
@@ -200,14 +201,15 @@ def make_rig_scene(seed: int = 0, offset_s: float = 0.1, noise_px: float = 0.5, 
         for k in range(0, n_frames, frame_step):
             t_true = drive.t0 + 0.2 * k + 0.013
             antenna, head, pitch = drive.pose(t_true)
-            R_world_vehicle = R_world_vehicle_from_attitude(head[0], pitch[0], 0.0)
+            R_world_vehicle = vehicle_axes(head[0], pitch[0], 0.0)
             C = antenna[0] + R_world_vehicle @ truth.lever_arm_m
-            R_world_camera = R_world_vehicle @ truth.R_vehicle_camera
+            R_world_camera = R_world_vehicle @ boresight_axes(truth.boresight_deg["yaw"], truth.boresight_deg["pitch"],
+                                                              truth.boresight_deg["roll"])
             image = f"{name}/{name}_{k:04d}.jpg"
             frames.append({"image": image, "camera": name, "utc_s": t_true - offset_s, "true_t": t_true,
                            "frame_index": k})
             X_camera = (X - C) @ R_world_camera
-            uv = camera.project(X_camera)
+            uv = project(camera.model, camera.K, camera.dist, X_camera)
             visible = np.flatnonzero((X_camera[:, 2] > 3.0) & (X_camera[:, 2] < 60.0) & (uv[:, 0] > 10)
                                      & (uv[:, 0] < w - 10) & (uv[:, 1] > 10) & (uv[:, 1] < h - 10))
             if visible.size > max_marks_per_frame:

@@ -82,3 +82,24 @@ def test_projected_round_trip():
     lat, lon, h2 = crs.to_geographic(e, n, h)
     assert (lat, lon, h2) == pytest.approx((40.0011, -83.0154, 210.0), abs=1e-9)
     assert 300_000 < e < 400_000 and 4_400_000 < n < 4_500_000
+
+
+def test_independent_truth_construction_agrees_with_the_solvers_rotations_and_lenses():
+    """core.synthetic.independent (vectors and written-out lens formulas, what synthetic truth is built with)
+    against core.geo.rotations and CameraModel (what the solvers use): a convention error in either fails here."""
+    from core.camera import CameraModel
+    from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude
+    from core.synthetic.independent import boresight_axes, project, vehicle_axes
+
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        h, p, r = rng.uniform(-180, 360), rng.uniform(-30, 30), rng.uniform(-30, 30)
+        assert np.allclose(vehicle_axes(h, p, r), R_world_vehicle_from_attitude(h, p, r), atol=1e-12)
+        y, p, r = rng.uniform(-180, 180), rng.uniform(-40, 40), rng.uniform(-40, 40)
+        assert np.allclose(boresight_axes(y, p, r), R_vehicle_camera_from_boresight(y, p, r), atol=1e-12)
+    X = np.column_stack([rng.uniform(-4, 4, 200), rng.uniform(-3, 3, 200), rng.uniform(2, 40, 200)])
+    for camera in (CameraModel("pinhole", (1280, 960), [[1010.0, 0, 645.0], [0, 1005.0, 478.0], [0, 0, 1]],
+                               [-0.21, 0.06, 0.0008, -0.0004, -0.01]),
+                   CameraModel("fisheye", (1280, 960), [[520.0, 0, 641.0], [0, 520.0, 482.0], [0, 0, 1]],
+                               [0.05, -0.01, 0.003, -0.001])):
+        assert np.abs(project(camera.model, camera.K, camera.dist, X) - camera.project(X)).max() < 1e-6
