@@ -1,6 +1,6 @@
 """Benchmark: point measurement accuracy, Georig's weighted robust intersection against the naive midpoint.
 
-Data: synthetic drives past surveyed points (`core.measure.simulate`, default front camera, all error sources:
+Data: synthetic drives past surveyed points (`core.synthetic.measure_drive`, default front camera, all error sources:
 time-correlated GNSS, one clock offset per clip, lever arm, boresight, attitude, 0.7 px marks), each point marked
 in 3-6 frames at 10-20 m; in every drive one mark of the first point is 30 px off (a slip of the hand).
 Baseline (same run, same marks): the unweighted least-squares point closest to all rays, every mark used, the
@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from core.measure import measure_points, read_frame_table, read_marks_csv  # noqa: E402
 from core.measure.intersect import closest_point_to_rays  # noqa: E402
 from core.measure.measure import observations_from_marks  # noqa: E402
-from core.measure.simulate import DriveSpec, simulate_drive  # noqa: E402
+from core.synthetic.measure_drive import DriveSpec, simulate_drive  # noqa: E402
 
 
 def main() -> None:

@@ -14,7 +14,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.pose.pnp import solve_image_pose  # noqa: E402
-from core.pose.synthetic import make_scene  # noqa: E402
+from core.synthetic.scenes import make_scene  # noqa: E402
 
 REPEATS = 50
 

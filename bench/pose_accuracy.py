@@ -28,7 +28,7 @@ from core.geo.rotations import R_world_vehicle_from_attitude, angle_between_rota
 from core.georef.camera_pose import camera_poses  # noqa: E402
 from core.pose.pnp import solve_image_pose  # noqa: E402
 from core.pose.rig_solve import collect_observations, solve_rig_camera, solved_rig_camera  # noqa: E402
-from core.pose.synthetic import (frame_records, interpolator_for, make_rig_scene, make_scene,  # noqa: E402
+from core.synthetic.scenes import (frame_records, interpolator_for, make_rig_scene, make_scene,  # noqa: E402
                                  marks_by_image)
 
 

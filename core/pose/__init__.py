@@ -6,5 +6,4 @@
 - `poses_io`: the `georig-poses` JSON file.
 - `rig_solve`: boresight, lever arm and clock offset of each rig camera from marks in exported frames
   (`solve_rig` for a whole rig, `solve_rig_camera` for one camera).
-- `synthetic`: scenes and drives with known truth (tests, benchmarks, demo).
 """

@@ -5,7 +5,7 @@ import pytest
 
 from core.camera import CameraModel
 from core.measure import measure_points, read_frame_table, read_marks_csv
-from core.measure.simulate import DriveSpec, simulate_drive
+from core.synthetic.measure_drive import DriveSpec, simulate_drive
 
 # A left-looking pillar camera passing points 6-10 m beside the road, marked at 10-20 m range; PPK-grade GNSS,
 # sub-pixel marks, a solved rig (lever 2 mm, boresight 0.01 deg): the "done when" configuration.

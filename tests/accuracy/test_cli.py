@@ -72,7 +72,7 @@ def test_bad_input_exits_2(tmp_path, capsys, close_range):
 def test_rig_sigmas_and_defaults_reach_the_covariance(tmp_path, capsys):
     """frames.csv without sigma_attitude_deg / sigma_time_s: the defaults (or the options) apply and are stated in
     the output; a solved rig's 1-sigma widen the covariance."""
-    from core.measure.simulate import DriveSpec, simulate_drive
+    from core.synthetic.measure_drive import DriveSpec, simulate_drive
 
     drive = simulate_drive(tmp_path / "d", DriveSpec(seed=21, n_points=3, write_sigma_columns=False))
     base = ["measure", "--frames", str(drive.frames_csv), "--calib", f"front={drive.calib_json}", "--marks",

@@ -257,7 +257,7 @@ def test_nees_with_the_command_line_defaults(tmp_path):
     with 0.6 px noise that nobody states: the default model (independent frames) with the mark noise estimated
     from the rays gives honest covariances over 120 independent points."""
     from core.measure import measure_points
-    from core.measure.simulate import DriveSpec, simulate_drive
+    from core.synthetic.measure_drive import DriveSpec, simulate_drive
 
     nees, estimates = [], []
     for seed in range(10):

@@ -1,9 +1,9 @@
-"""Session fixtures of the pose tests (the scenes themselves are in `core.pose.synthetic`)."""
+"""Session fixtures of the pose tests (the scenes themselves are in `core.synthetic.scenes`)."""
 from __future__ import annotations
 
 import pytest
 
-from core.pose.synthetic import frame_records, interpolator_for, make_rig_scene, marks_by_image
+from core.synthetic.scenes import frame_records, interpolator_for, make_rig_scene, marks_by_image
 
 
 @pytest.fixture(scope="session")

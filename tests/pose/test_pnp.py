@@ -10,7 +10,7 @@ from core.geo.rotations import (R_VEHICLE_CV_AHEAD, R_world_vehicle_from_attitud
                                 angle_between_rotations_deg)
 from core.pose.pnp import POSE_OK, POSE_REJECTED, solve_image_pose
 
-from core.pose.synthetic import COLUMBUS_LAT, COLUMBUS_LON, UTM17N, fisheye_camera, make_scene
+from core.synthetic.scenes import COLUMBUS_LAT, COLUMBUS_LON, UTM17N, fisheye_camera, make_scene
 
 
 def _flagged(pose):

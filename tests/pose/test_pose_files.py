@@ -14,7 +14,7 @@ from core.pose.gcps import read_gcps
 from core.records.marks import Mark, group_by_image, read_marks, write_marks
 from core.pose.poses_io import read_poses
 
-from core.pose.synthetic import UTM17N, make_scene
+from core.synthetic.scenes import UTM17N, make_scene
 
 
 def _write_calibration(path, camera):

@@ -14,7 +14,7 @@ from core.records.marks import Mark, write_marks
 from core.rig import Rig
 from core.trajectory.writers import write_rtklib_pos
 
-from core.pose.synthetic import UTM17N, make_rig_scene
+from core.synthetic.scenes import UTM17N, make_rig_scene
 
 
 def _iso_ms(t: float) -> str:

@@ -8,7 +8,7 @@ from core.geo.rotations import R_world_vehicle_from_attitude, angle_between_rota
 from core.georef.camera_pose import camera_poses
 from core.pose.rig_solve import collect_observations, solve_rig_camera, solved_rig_camera
 
-from core.pose.synthetic import frame_records, interpolator_for, make_drive, make_rig_scene, marks_by_image
+from core.synthetic.scenes import frame_records, interpolator_for, make_drive, make_rig_scene, marks_by_image
 
 
 def _reexport(scene, interpolator, rig_camera, offset_s):
