@@ -21,7 +21,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from bench.export_speed import dataset  # noqa: E402  (the same rendered drive)
+from bench.export_speed import bench_arguments, dataset  # noqa: E402  (the same rendered drive and options)
 
 
 def floor_main(video: str, outdir: str, fps: float) -> int:
@@ -39,11 +39,7 @@ def timed(command: list[str]) -> float:
 
 
 def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=30.0)
-    parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--fps", type=float, default=5.0)
-    parser.add_argument("--data", metavar="DIR", help="keep the rendered drive here and reuse it on the next run")
+    parser = bench_arguments(__doc__.splitlines()[0])
     parser.add_argument("--floor", nargs=2, metavar=("VIDEO", "OUTDIR"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.floor:

@@ -85,12 +85,18 @@ def dataset(folder: Path, seconds: float):
     return video, pos, rig
 
 
-def main() -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def bench_arguments(description: str) -> argparse.ArgumentParser:
+    """The options both export benchmarks take: clip length, repeats, export rate, where the data stays."""
+    parser = argparse.ArgumentParser(description=description)
     parser.add_argument("--seconds", type=float, default=30.0)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--fps", type=float, default=5.0)
     parser.add_argument("--data", metavar="DIR", help="keep the rendered drive here and reuse it on the next run")
+    return parser
+
+
+def main() -> int:
+    parser = bench_arguments(__doc__.splitlines()[0])
     args = parser.parse_args()
 
     from core.rig import Rig

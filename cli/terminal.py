@@ -56,3 +56,12 @@ def report(result) -> None:
     for line in result.lines:
         print(line)
     summary(result.summary)
+
+
+def report_json(result, document: dict) -> None:
+    """`--json`: the document on stdout, the one-line summary on stderr."""
+    from core.fileio import to_json_text
+
+    sys.stdout.write(to_json_text(document))
+    sys.stdout.flush()
+    print(result.summary, file=sys.stderr)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 
-
 def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
 

@@ -3,6 +3,7 @@
 each rig camera from control points marked in exported frames."""
 from __future__ import annotations
 
+
 def register(subparsers) -> None:
     parser = subparsers.add_parser("rig", help="rig calibration (boresight, lever arm, clock offset)")
     rig_commands = parser.add_subparsers(dest="rig_command", metavar="RIG_COMMAND")

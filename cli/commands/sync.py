@@ -5,9 +5,6 @@ For each clip (folders are searched below, TeslaCam layout or not), the clock of
 """
 from __future__ import annotations
 
-import sys
-
-
 
 def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
@@ -34,8 +31,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from cli.terminal import report, terminal_progress
-    from core.fileio import to_json_text
+    from cli.terminal import report, report_json, terminal_progress
     from core.workflows.sync import SyncOptions, run_sync
 
     options = SyncOptions(inputs=tuple(args.inputs), trajectory=args.trajectory, gnss_time=args.gnss_time,
@@ -44,9 +40,7 @@ def run(args) -> int:
     with terminal_progress() as progress:
         result = run_sync(options, progress)
     if args.json:
-        sys.stdout.write(to_json_text(result.document(args.trajectory)))
-        sys.stdout.flush()
-        print(result.summary, file=sys.stderr)
-        return 0
-    report(result)
+        report_json(result, result.document(args.trajectory))
+    else:
+        report(result)
     return 0

@@ -1,8 +1,6 @@
 """`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]`."""
 from __future__ import annotations
 
-import sys
-
 QUALITY_NAMES = ("fix", "float", "sbas", "dgps", "single", "ppp", "estimated")
 
 
@@ -26,8 +24,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from cli.terminal import report, terminal_progress
-    from core.fileio import to_json_text
+    from cli.terminal import report, report_json, terminal_progress
     from core.workflows.trajectory import TrajectoryOptions, run_trajectory
 
     options = TrajectoryOptions(file=args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
@@ -35,9 +32,7 @@ def run(args) -> int:
     with terminal_progress() as progress:
         result = run_trajectory(options, progress)
     if args.json:
-        sys.stdout.write(to_json_text(result.document(args.csv)))
-        sys.stdout.flush()
-        print(result.summary, file=sys.stderr)
-        return 0
-    report(result)
+        report_json(result, result.document(args.csv))
+    else:
+        report(result)
     return 0
