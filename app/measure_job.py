@@ -25,13 +25,13 @@ def frames_csv_for(images: list[Path]) -> Path:
 
 def measure_marked_points(images: list[Path], calibration: Path, marks: list[Mark], out_csv: Path,
                           progress: Progress | None = None) -> Path:
-    """Intersect the rays of every marked point (two or more frames) and write POINTS.csv to `out_csv`."""
-    from core.camera import CameraModel
-    from core.measure import measure_points, read_frame_table, write_points_csv
+    """Intersect the rays of every marked point (two or more frames) and write POINTS.csv to `out_csv`
+    (`core.workflows.measure`, as `georig measure` with a stated mark sigma of DEFAULT_SIGMA_MARK_PX)."""
+    from core.measure.defaults import DEFAULT_SIGMA_MARK_PX
+    from core.workflows.measure import MeasureOptions, run_measure
 
     if not marks:
         raise GeorigInputError("no marks to measure: click control points in the frames first")
-    frames = read_frame_table(frames_csv_for(images))
-    camera = CameraModel.load(calibration)
-    points = measure_points(marks, frames, camera, progress=progress)
-    return write_points_csv(out_csv, points)
+    options = MeasureOptions(frames=frames_csv_for(images), calib=(str(calibration),), marks=tuple(marks),
+                             output=out_csv, mark_sigma_px=DEFAULT_SIGMA_MARK_PX)
+    return run_measure(options, progress).output

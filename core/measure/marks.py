@@ -13,7 +13,11 @@ from core.records.marks import Mark, read_marks
 
 def read_marks_csv(path: str | Path) -> list[Mark]:
     """The marks of `path` in file order; a point marked twice in one image is a `GeorigInputError`."""
-    marks = read_marks(path)
+    return checked_marks(read_marks(path), path)
+
+
+def checked_marks(marks: list[Mark], path: str | Path | None = None) -> list[Mark]:
+    """`marks`, refused (naming `path` and the line) when a point is marked twice in one image."""
     first_line: dict[tuple[str, str], int | None] = {}
     for mark in marks:
         key = (mark.image, mark.point_id)

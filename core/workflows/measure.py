@@ -14,7 +14,7 @@ from core.workflows.base import WorkflowResult, progress_for
 class MeasureOptions:
     frames: Path                          # the export's frames.csv
     calib: tuple                          # one CALIB.json, or NAME=CALIB.json per rig camera
-    marks: Path
+    marks: Path | tuple                   # a marks CSV, or the marks themselves (`core.records.marks.Mark`s)
     output: Path                          # POINTS.csv
     plane_height: float | None = None     # single rays: the horizontal plane h = H (m, ellipsoidal)
     ground_points: Path | None = None     # single rays: a plane fitted to the nearest of these known points
@@ -33,6 +33,7 @@ class MeasureOptions:
 @dataclass
 class MeasureResult(WorkflowResult):
     points: list = field(default_factory=list)   # `core.measure.points_csv.MeasuredPoint`s
+    output: Path | None = None
 
 
 def _cameras(specs):
@@ -58,6 +59,7 @@ def run_measure(options: MeasureOptions, progress: Progress | None = None,
     from core.accuracy.checkpoints import read_checkpoints_csv
     from core.errors import GeorigInputError
     from core.measure import ErrorModel, measure_points, read_frame_table, read_marks_csv, write_points_csv
+    from core.measure.marks import checked_marks
     from core.measure.errors import DEFAULT_SIGMA_MARK_PX, CameraCommonErrors, camera_errors_from_rig
     from core.measure.measure import DEFAULT_MIN_ANGLE_DEG
     from core.rig import Rig
@@ -67,7 +69,10 @@ def run_measure(options: MeasureOptions, progress: Progress | None = None,
         if getattr(options, name) < 0:
             raise GeorigInputError(f"--{name.replace('_', '-')} must not be negative")
     frames = read_frame_table(options.frames)
-    marks = read_marks_csv(options.marks)
+    marks_path = options.marks if isinstance(options.marks, (str, Path)) else None
+    marks = read_marks_csv(marks_path) if marks_path is not None else checked_marks(list(options.marks))
+    if not marks:
+        raise GeorigInputError("no marks to measure: click control points in the frames first")
     cameras = _cameras(options.calib)
     if options.rig:
         common = camera_errors_from_rig(Rig.load(options.rig), options.lever_sigma_m, options.boresight_sigma_deg)
@@ -87,7 +92,7 @@ def run_measure(options: MeasureOptions, progress: Progress | None = None,
     min_angle = DEFAULT_MIN_ANGLE_DEG if options.min_angle_deg is None else options.min_angle_deg
     points = measure_points(marks, frames, cameras, model, plane_height_m=options.plane_height,
                             plane_sigma_m=options.plane_sigma, ground_points=ground,
-                            ground_sigma_m=options.plane_sigma, min_angle_deg=min_angle, marks_path=options.marks,
+                            ground_sigma_m=options.plane_sigma, min_angle_deg=min_angle, marks_path=marks_path,
                             progress=progress, estimate_mark_noise=options.mark_sigma_px is None)
     write_points_csv(options.output, points)
     counts, lines = {}, []
@@ -111,4 +116,5 @@ def run_measure(options: MeasureOptions, progress: Progress | None = None,
     assumed = points[0].assumptions if points else model.describe()
     line = (f"measure: {len(points)} point(s) ({states}), {rejected} mark(s) rejected, median 3D 1-sigma "
             f"{100 * median_sigma:.1f} cm; model {assumed}{given} -> {options.output}")
-    return MeasureResult(lines=lines, summary=line, warnings=list(progress.warnings), points=points)
+    return MeasureResult(lines=lines, summary=line, warnings=list(progress.warnings), points=points,
+                         output=Path(options.output))
