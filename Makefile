@@ -6,6 +6,9 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
 .PHONY: install run test test-fast bench demo screenshots package clean
 
+# Extra pytest arguments, e.g. `make test PYTEST_ARGS="-k exiftool"`.
+PYTEST_ARGS ?=
+
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
@@ -20,7 +23,7 @@ run: $(STAMP)
 
 # The whole suite, offscreen, on both cores.
 test: $(STAMP)
-	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -n 2 --dist loadgroup
+	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -n 2 --dist loadgroup $(PYTEST_ARGS)
 
 # Without the slow end-to-end tests.
 test-fast: $(STAMP)

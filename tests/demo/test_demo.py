@@ -2,12 +2,10 @@
 
 The quick scale (640x480, 8 s drive) keeps this test short; the full demo is the same code at 1280x960 / 20 s.
 """
-import json
-import subprocess
-
 import pytest
 
 from core.demo import QUICK, ensure_demo_dataset, run_demo
+from exif_readers import XMP_READERS, read_records
 
 
 @pytest.fixture(scope="module")
@@ -34,15 +32,15 @@ def test_demo_reaches_the_truth(quick_demo):
 
 
 @pytest.mark.slow
-def test_demo_jpegs_read_back_with_exiftool(quick_demo):
+@pytest.mark.parametrize("reader", XMP_READERS)
+def test_demo_jpegs_read_back_with_independent_readers(quick_demo, reader):
     jpegs = sorted(quick_demo.export_dir.glob("*.jpg"))
-    out = subprocess.run(["exiftool", "-n", "-j", "-GPSLatitude", "-GPSLongitude", "-GPSAltitude", "-XMP-Camera:Yaw",
-                          str(jpegs[0]), str(jpegs[-1])], capture_output=True, text=True, check=True)
-    tags = json.loads(out.stdout)
-    for entry in tags:
-        assert 40.0 < entry["GPSLatitude"] < 40.01 and -83.03 < entry["GPSLongitude"] < -83.0
-        assert 150 < entry["GPSAltitude"] < 250
-        assert 0 <= entry["Yaw"] < 360
+    for entry in read_records([jpegs[0], jpegs[-1]], reader).values():
+        latitude = entry["EXIF:GPSLatitude"] * (1 if entry["EXIF:GPSLatitudeRef"] == "N" else -1)
+        longitude = entry["EXIF:GPSLongitude"] * (1 if entry["EXIF:GPSLongitudeRef"] == "E" else -1)
+        assert 40.0 < latitude < 40.01 and -83.03 < longitude < -83.0
+        assert 150 < entry["EXIF:GPSAltitude"] < 250
+        assert 0 <= entry["XMP:Yaw"] < 360
 
 
 @pytest.mark.slow

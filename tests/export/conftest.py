@@ -1,17 +1,17 @@
-"""Session data for the export tests: a rendered 20 s turn drive, exported once through the CLI, read by exiftool."""
+"""Session data for the export tests: a rendered 20 s turn drive, exported once through the CLI, its JPEGs read back
+by every independent reader (tests/exif_readers.py)."""
 from __future__ import annotations
 
 import contextlib
 import io
-import json
 import shutil
-import subprocess
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
 from core.synthetic.drive import DrivePaths, DriveTruth, make_drive, write_drive_dataset
+from exif_readers import READERS, XMP_READERS, read_records
 
 SMALL_VIDEO = (320, 240)
 
@@ -21,16 +21,11 @@ class ExportedDrive:
     truth: DriveTruth
     paths: DrivePaths
     outdir: Path
-    exif: dict[str, dict]   # image name -> exiftool -n -j -G record
     cli_output: str
 
-
-def exiftool_json(folder: Path) -> dict[str, dict]:
-    if shutil.which("exiftool") is None:
-        pytest.fail("exiftool is not installed (Debian: libimage-exiftool-perl)")
-    out = subprocess.run(["exiftool", "-n", "-j", "-G", "-ext", "jpg", str(folder)], capture_output=True, text=True,
-                         check=True).stdout
-    return {Path(record["SourceFile"]).name: record for record in json.loads(out)}
+    @property
+    def jpegs(self) -> list[Path]:
+        return sorted(self.outdir.glob("*.jpg"))
 
 
 @pytest.fixture(scope="session")
@@ -52,7 +47,19 @@ def exported_turn(turn_drive, tmp_path_factory) -> ExportedDrive:
         status = main(["export", str(paths.videos["front"]), "--trajectory", str(paths.trajectory_pos),
                        "--rig", str(paths.rig_json), "--fps", "5", "-o", str(outdir)])
     assert status == 0
-    return ExportedDrive(truth, paths, outdir, exiftool_json(outdir), buffer.getvalue())
+    return ExportedDrive(truth, paths, outdir, buffer.getvalue())
+
+
+@pytest.fixture(scope="session", params=READERS)
+def exif_records(request, exported_turn) -> dict[str, dict]:
+    """Image name -> the tags of the turn export as one independent reader reads them (exiftool -n -G naming)."""
+    return read_records(exported_turn.jpegs, request.param)
+
+
+@pytest.fixture(scope="session", params=XMP_READERS)
+def xmp_records(request, exported_turn) -> dict[str, dict]:
+    """The same, through the readers that also parse the XMP packet."""
+    return read_records(exported_turn.jpegs, request.param)
 
 
 @pytest.fixture(scope="session")

@@ -1,14 +1,15 @@
-"""The issue's "done when" figures on the 20 s turn drive, read back from the JPEGs by exiftool."""
+"""The issue's "done when" figures on the 20 s turn drive, read back from the JPEGs by every independent reader
+(exiftool where installed, exiv2, exifread)."""
 from __future__ import annotations
 
 import csv
-import datetime as dt
 
 import numpy as np
 import pytest
 
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import R_world_cv_from_opk, optical_axis_azimuth_true
+from exif_readers import gps_utc, original_utc
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
 pytestmark = pytest.mark.xdist_group("export")
@@ -18,8 +19,8 @@ CONVENTIONS_TAGS = (
     "EXIF:GPSAltitudeRef", "EXIF:GPSDateStamp", "EXIF:GPSTimeStamp", "EXIF:GPSImgDirection",
     "EXIF:GPSImgDirectionRef", "EXIF:GPSHPositioningError", "EXIF:DateTimeOriginal", "EXIF:SubSecTimeOriginal",
     "EXIF:OffsetTimeOriginal", "EXIF:FocalLength", "EXIF:FocalLengthIn35mmFormat", "EXIF:Make", "EXIF:Model",
-    "EXIF:ExifImageWidth", "EXIF:ExifImageHeight", "XMP:Yaw", "XMP:Pitch", "XMP:Roll", "XMP:GPSXYAccuracy",
-    "XMP:GPSZAccuracy")
+    "EXIF:ExifImageWidth", "EXIF:ExifImageHeight")
+XMP_TAGS = ("XMP:Yaw", "XMP:Pitch", "XMP:Roll", "XMP:GPSXYAccuracy", "XMP:GPSZAccuracy")
 
 
 def _frames(exported):
@@ -32,19 +33,19 @@ def _true_times(exported, rows):
     return np.array([times[int(r["frame_index"])] for r in rows])
 
 
-def test_100_frames_at_5_fps(exported_turn):
+def test_100_frames_at_5_fps(exported_turn, exif_records):
     rows = _frames(exported_turn)
     assert len(rows) == 100
-    assert len(exported_turn.exif) == 100
+    assert len(exif_records) == 100 and set(exif_records) == {r["image"] for r in rows}
     spacing = np.diff([float(r["video_time_s"]) for r in rows])
     assert np.all(np.abs(spacing - 0.2) < 1.0 / 36.0)
 
 
-def test_camera_centres_from_exif_within_3cm_horizontal_5cm_vertical(exported_turn):
+def test_camera_centres_from_exif_within_3cm_horizontal_5cm_vertical(exported_turn, exif_records):
     rows = _frames(exported_turn)
     truth = exported_turn.truth.truth_at(_true_times(exported_turn, rows))
     crs = ProjectedCRS("EPSG:32617")
-    exif = [exported_turn.exif[r["image"]] for r in rows]
+    exif = [exif_records[r["image"]] for r in rows]
     lat = np.array([e["EXIF:GPSLatitude"] * (1 if e["EXIF:GPSLatitudeRef"] == "N" else -1) for e in exif])
     lon = np.array([e["EXIF:GPSLongitude"] * (1 if e["EXIF:GPSLongitudeRef"] == "E" else -1) for e in exif])
     alt = np.array([e["EXIF:GPSAltitude"] * (1 if e["EXIF:GPSAltitudeRef"] == 0 else -1) for e in exif])
@@ -59,20 +60,16 @@ def test_camera_centres_from_exif_within_3cm_horizontal_5cm_vertical(exported_tu
     assert antenna_offset.min() > 1.8
 
 
-def test_utc_within_2ms(exported_turn):
+def test_utc_within_2ms(exported_turn, exif_records):
     rows = _frames(exported_turn)
     true_t = _true_times(exported_turn, rows)
     for row, t in zip(rows, true_t):
-        record = exported_turn.exif[row["image"]]
-        text = record["Composite:GPSDateTime"].rstrip("Z")
-        gps = dt.datetime.strptime(text, "%Y:%m:%d %H:%M:%S.%f" if "." in text else "%Y:%m:%d %H:%M:%S")
-        gps = gps.replace(tzinfo=dt.timezone.utc).timestamp()
-        original = dt.datetime.strptime(record["Composite:SubSecDateTimeOriginal"], "%Y:%m:%d %H:%M:%S.%f%z")
-        assert abs(gps - t) < 0.002
-        assert abs(original.timestamp() - t) < 0.002
+        record = exif_records[row["image"]]
+        assert abs(gps_utc(record).timestamp() - t) < 0.002
+        assert abs(original_utc(record).timestamp() - t) < 0.002
 
 
-def test_heading_within_half_degree(exported_turn):
+def test_heading_within_half_degree(exported_turn, exif_records):
     rows = _frames(exported_turn)
     truth = exported_turn.truth.truth_at(_true_times(exported_turn, rows))
     heading = np.array([float(r["heading_deg"]) for r in rows])
@@ -81,18 +78,26 @@ def test_heading_within_half_degree(exported_turn):
     # The turn is in the clip: the heading changes by 90 degrees.
     assert np.ptp(np.unwrap(np.radians(truth.heading_true_deg))) > np.radians(89.0)
     # GPSImgDirection of a camera with yaw 0 is the heading (true north).
-    direction = np.array([exported_turn.exif[r["image"]]["EXIF:GPSImgDirection"] for r in rows])
+    direction = np.array([exif_records[r["image"]]["EXIF:GPSImgDirection"] for r in rows])
     error = np.abs((direction - truth.heading_true_deg + 180.0) % 360.0 - 180.0)
     assert error.max() < 0.5, error.max()
 
 
-def test_every_conventions_tag_is_found_by_exiftool(exported_turn):
-    for name, record in exported_turn.exif.items():
+def test_every_conventions_tag_is_found_by_each_reader(exif_records):
+    for name, record in exif_records.items():
         missing = [tag for tag in CONVENTIONS_TAGS if tag not in record]
         assert not missing, f"{name}: {missing}"
         assert record["EXIF:GPSImgDirectionRef"] == "T"
         assert record["EXIF:OffsetTimeOriginal"] == "+00:00"
-        assert record["File:ImageWidth"] == 320 and record["EXIF:ExifImageWidth"] == 320
+        assert record["EXIF:ExifImageWidth"] == 320 and record["EXIF:ExifImageHeight"] == 240
+        if "File:ImageWidth" in record:   # exifread does not read the JPEG frame header
+            assert record["File:ImageWidth"] == 320
+
+
+def test_every_conventions_xmp_tag_is_found_by_each_xmp_reader(xmp_records):
+    for name, record in xmp_records.items():
+        missing = [tag for tag in XMP_TAGS if tag not in record]
+        assert not missing, f"{name}: {missing}"
 
 
 def test_omega_phi_kappa_put_the_optical_axis_on_the_heading(exported_turn):

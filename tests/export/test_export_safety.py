@@ -13,6 +13,7 @@ from core.errors import Cancelled, GeorigInputError
 from core.export import export_frames
 from core.progress import Progress
 from core.rig import Rig
+from exif_readers import XMP_READERS, read_records
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
 pytestmark = pytest.mark.xdist_group("export")
@@ -198,10 +199,8 @@ def test_start_end_window_limits_the_frames(turn_drive, tmp_path):
     assert result.frames_written == 21 and times.min() >= 4.98 and times.max() <= 9.02
 
 
-def test_trajectory_without_sigmas_gets_typical_accuracies_and_says_so(turn_drive, tmp_path):
-    import json
-    import subprocess
-
+@pytest.mark.parametrize("reader", XMP_READERS)
+def test_trajectory_without_sigmas_gets_typical_accuracies_and_says_so(turn_drive, tmp_path, reader):
     from core.trajectory.model import Quality
 
     truth, paths = turn_drive
@@ -212,9 +211,10 @@ def test_trajectory_without_sigmas_gets_typical_accuracies_and_says_so(turn_driv
     result = export_frames([paths.videos["front"]], trajectory, Rig.load(paths.rig_json), tmp_path / "out",
                            end=None)
     assert any("no accuracy" in w for w in result.warnings)
-    record = json.loads(subprocess.run(["exiftool", "-n", "-j", str(tmp_path / "out" / result.written[0].image)],
-                                       capture_output=True, text=True, check=True).stdout)[0]
-    assert record["GPSXYAccuracy"] == 3.0 and record["GPSZAccuracy"] == 5.0 and record["GPSHPositioningError"] == 3
+    jpeg = tmp_path / "out" / result.written[0].image
+    record = read_records([jpeg], reader)[jpeg.name]
+    assert record["XMP:GPSXYAccuracy"] == 3.0 and record["XMP:GPSZAccuracy"] == 5.0
+    assert record["EXIF:GPSHPositioningError"] == 3
 
 
 def test_calibration_of_another_size_is_scaled_or_refused(turn_drive, tmp_path):

@@ -13,6 +13,7 @@ import pytest
 from core.export.tags import XMP_HEADER, FrameTags, exif_bytes, lens_tags, tag_jpeg, xmp_packet
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_cv_from_opk
+from exif_readers import READERS, gps_utc, original_utc, read_records
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
 pytestmark = pytest.mark.xdist_group("export")
@@ -33,8 +34,8 @@ def _app1_segments(jpeg: bytes) -> list[bytes]:
     return segments
 
 
-def test_first_rdf_description_carries_the_camera_attributes(exported_turn):
-    name = sorted(exported_turn.exif)[10]
+def test_first_rdf_description_carries_the_camera_attributes(exported_turn, xmp_records):
+    name = sorted(xmp_records)[10]
     jpeg = (exported_turn.outdir / name).read_bytes()
     segments = _app1_segments(jpeg)
     assert segments[0].startswith(b"Exif\x00\x00")
@@ -44,7 +45,7 @@ def test_first_rdf_description_carries_the_camera_attributes(exported_turn):
     assert b"<x:xmpmeta" in packet  # what OpenSfM / ODM search for
     root = ET.fromstring(packet.decode("utf-8").split("?>", 1)[1].rsplit("<?xpacket", 1)[0])
     first = root.find(f"{RDF}RDF").find(f"{RDF}Description")
-    record = exported_turn.exif[name]
+    record = xmp_records[name]
     for attribute in ("Yaw", "Pitch", "Roll", "GPSXYAccuracy", "GPSZAccuracy"):
         assert f"{CAMERA}{attribute}" in first.attrib
         assert float(first.attrib[f"{CAMERA}{attribute}"]) == record[f"XMP:{attribute}"]
@@ -114,23 +115,23 @@ def _tags(**overrides):
     return FrameTags(**base)
 
 
-def test_exif_writer_rounds_and_signs_like_a_reader_expects(tmp_path):
+@pytest.mark.parametrize("reader", READERS)
+def test_exif_writer_rounds_and_signs_like_a_reader_expects(tmp_path, reader):
+    import datetime as dt
+
     import cv2
-    import json
-    import subprocess
 
     ok, jpeg = cv2.imencode(".jpg", np.zeros((480, 640, 3), np.uint8))
     tags = _tags()
     path = tmp_path / "t.jpg"
     path.write_bytes(tag_jpeg(jpeg.tobytes(), exif_bytes(tags), xmp_packet(tags)))
-    record = json.loads(subprocess.run(["exiftool", "-n", "-j", "-G", str(path)], capture_output=True, text=True,
-                                       check=True).stdout)[0]
+    record = read_records([path], reader)[path.name]
     assert record["EXIF:GPSLatitudeRef"] == "S" and abs(record["EXIF:GPSLatitude"] - 33.5) < 1e-9
     assert record["EXIF:GPSLongitudeRef"] == "E" and abs(record["EXIF:GPSLongitude"] - 151.25) < 1e-9
     assert record["EXIF:GPSAltitudeRef"] == 1 and abs(record["EXIF:GPSAltitude"] - 12.346) < 1e-9
     # 0.9996 s rounds up to the next whole second: the carry reaches the seconds field.
-    assert record["Composite:GPSDateTime"] in ("2024:06:12 15:30:01Z", "2024:06:12 15:30:01.000Z")
-    assert record["Composite:SubSecDateTimeOriginal"].startswith("2024:06:12 15:30:01.000")
+    expected = dt.datetime(2024, 6, 12, 15, 30, 1, tzinfo=dt.timezone.utc)
+    assert gps_utc(record) == expected and original_utc(record) == expected
     # 35 mm equivalent of fx = 500 px on a 640 px wide image: 500 * 36 / 640 = 28.1 mm.
     assert record["EXIF:FocalLengthIn35mmFormat"] == 28
     assert abs(record["EXIF:FocalLength"] - 28.125) < 1e-3
