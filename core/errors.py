@@ -40,3 +40,21 @@ class GeorigInputError(GeorigError):
 
 class Cancelled(GeorigError):
     """The user cancelled a long operation. Not a failure: nothing is reported as an error."""
+
+
+class GeorigOutputError(GeorigInputError):
+    """An output that cannot be written (full disk, read-only filesystem, a name too long, a folder that is a
+    file, ...): the same one line and exit status as bad input. `errno` keeps the system's code (ENOSPC...)."""
+
+    def __init__(self, message: str, path: str | Path | None = None, errno: int | None = None):
+        self.errno = errno
+        super().__init__(message, path)
+
+    @classmethod
+    def from_os_error(cls, exc: OSError, path: str | Path) -> "GeorigOutputError":
+        return cls(f"cannot write: {describe_os_error(exc)}", path, errno=exc.errno)
+
+
+def describe_os_error(exc: OSError) -> str:
+    """The system's words for an OSError ('No space left on device'), without the file name it may carry."""
+    return exc.strerror or str(exc) or type(exc).__name__

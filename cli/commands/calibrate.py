@@ -36,7 +36,10 @@ def register(subparsers) -> None:
                                                                        "WIDTH_PX", "HEIGHT_PX"),
                         help="no images: K from the data sheet (seed 003 eq. 16), no distortion, flagged as such")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, outputs={"output": "file", "preview": "folder", "export_opencv": "file",
+                                          "export_colmap": "file", "export_metashape": "file"},
+                        ranges={"square": "positive", "max_views": (3, None), "sample_fps": "not_negative",
+                                "spec_sheet": "positive"})
 
 
 def run(args) -> int:

@@ -41,18 +41,21 @@ def register(subparsers) -> None:
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
     parser.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, outputs={"output": "folder"},
+                        ranges={"fps": "positive", "max_gap": "positive", "quality": (1, 100)})
 
 
 def _time_offset(text: str):
+    from core.checks import check_finite
     from core.errors import GeorigInputError
 
     if text.strip().lower() == "auto":
         return "auto"
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
+    return check_finite(value, "--time-offset")
 
 
 def run(args) -> int:

@@ -44,7 +44,10 @@ def register(subparsers) -> None:
     parser.add_argument("--min-angle-deg", type=float, default=None,
                         help="flag points whose rays span less than this (default 5)")
     parser.add_argument("-o", "--output", required=True, metavar="POINTS.csv")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, outputs={"output": "file"}, ranges={
+        "plane_sigma": "not_negative", "attitude_sigma_deg": "not_negative", "time_sigma_s": "not_negative",
+        "gnss_correlation_s": "not_negative", "lever_sigma_m": "not_negative", "boresight_sigma_deg": "not_negative",
+        "mark_sigma_px": "positive", "min_angle_deg": (0, 90)})
 
 
 def _cameras(specs: list[str]):

@@ -14,7 +14,7 @@ def register(subparsers) -> None:
     parser.add_argument("--skip-bad", action="store_true",
                         help="skip images that cannot be solved (too few points, degenerate) instead of failing")
     parser.add_argument("-o", "--output", required=True, metavar="POSES.json")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, outputs={"output": "file"})
 
 
 def run(args) -> int:

@@ -22,7 +22,7 @@ def register(subparsers) -> None:
     solve.add_argument("--gnss-time", choices=("gpst", "utc"),
                        help="time scale of a trajectory file that does not state one")
     solve.add_argument("-o", "--output", required=True, metavar="RIG_SOLVED.json")
-    solve.set_defaults(run=run_solve)
+    solve.set_defaults(run=run_solve, outputs={"output": "file"})
 
 
 def run_solve(args) -> int:

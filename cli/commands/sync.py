@@ -30,7 +30,7 @@ def register(subparsers) -> None:
                         help="search the offset within ±S seconds (default 120)")
     parser.add_argument("--json", action="store_true",
                         help="print the results as JSON on stdout (the one-line summary then goes to stderr)")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, ranges={"max_offset": "positive"})
 
 
 def _videos(inputs: list[str]):

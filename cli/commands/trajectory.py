@@ -22,7 +22,7 @@ def register(subparsers) -> None:
                                                         "sigma_v_m")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as JSON on stdout (the one-line summary then goes to stderr)")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, outputs={"csv": "file"}, ranges={"max_gap": "positive"})
 
 
 def run(args) -> int:

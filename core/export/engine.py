@@ -9,18 +9,21 @@ and `export.json` are written from the frames actually written.
 from __future__ import annotations
 
 import dataclasses
+import errno
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from core.camera import CameraModel
-from core.errors import GeorigInputError
+from core.errors import GeorigInputError, GeorigOutputError
 from core.export.clips import Clip, discover_clips
 from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
-from core.fileio import atomic_write_json, prepare_output_dir
+from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
+from core.fileio.staging import StagedFolder
 from core.geo.crs import ProjectedCRS
 from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
@@ -110,6 +113,24 @@ def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) ->
     K[0, :] *= sx
     K[1, :] *= sy
     return CameraModel(model.model, (width, height), K, model.dist)
+
+
+def _out_of_space(outdir: Path, stage: StagedFolder, planned: int, done: int) -> GeorigOutputError:
+    """The full-disk error: what the run wrote before it stopped, and the space the whole export needs."""
+    wrote = stage.bytes_written()
+    needed = wrote * planned / done if done else wrote
+    try:
+        free = shutil.disk_usage(stage.path).free
+    except OSError:
+        free = 0
+    return GeorigOutputError(
+        f"no space left on the device after {done} of {planned} frames: the export needs about "
+        f"{_megabytes(needed)} ({_megabytes(free)} free); nothing was written, the folder is as it was",
+        outdir, errno=errno.ENOSPC)
+
+
+def _megabytes(n_bytes: float) -> str:
+    return f"{n_bytes / 1e6:.1f} MB" if n_bytes < 1e9 else f"{n_bytes / 1e9:.2f} GB"
 
 
 def _make_names_unique(plans: list[ClipPlan]) -> None:
@@ -205,8 +226,9 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         progress.advance()
     _check_overlap(plans, trajectory)
     _make_names_unique(plans)
-    prepare_output_dir(outdir, overwrite)
-    earlier_jpegs = {p.name for p in outdir.iterdir() if p.suffix.lower() in (".jpg", ".jpeg")}
+    prepare_output_dir(outdir, overwrite, create=False)
+    earlier_jpegs = ({p.name for p in outdir.iterdir() if p.suffix.lower() in (".jpg", ".jpeg")}
+                     if outdir.is_dir() else set())
     for plan in plans:
         if not plan.job.records and plan.skipped:
             progress.warn(f"{plan.job.video.name}: no frame inside the trajectory; clip skipped")
@@ -217,31 +239,45 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     written: list[FrameRecord] = []
     skipped: list[SkippedFrame] = []
     reports: list[ClipReport] = []
-    progress.start(sum(len(p.job.records) for p in plans), "exporting")
-    for plan, (method, offset_sigma, verdict) in zip(plans, methods):
-        outcome = export_clip(plan.job, progress)
-        if outcome.skipped:
-            progress.warn(f"{plan.job.video.name}: {len(outcome.skipped)} planned frames not decoded "
-                          f"({outcome.skipped[0].reason}); the frames before them were exported")
-        written.extend(outcome.written)
-        clip_skipped = plan.skipped + outcome.skipped
-        skipped.extend(clip_skipped)
-        reports.append(ClipReport(
-            video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
-            start_utc=plan.timing.start_utc, time_offset_s=plan.time_offset_s, offset_method=method,
-            frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
-            frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
-            sync_budget=plan.budget.as_dict() if plan.budget else {}, warnings=plan.warnings + outcome.warnings,
-            offset_sigma_s=float(offset_sigma), offset_verdict=verdict))
-    stale = earlier_jpegs - {r.image for r in written}
+    planned = sum(len(p.job.records) for p in plans)
+    progress.start(planned, "exporting")
+    # Everything is written into a staging folder beside `outdir` and moved into place at the end: a failure, a
+    # full disk, a cancel or a signal leaves `outdir` exactly as it was.
+    with StagedFolder(outdir) as stage:
+        try:
+            for plan, (method, offset_sigma, verdict) in zip(plans, methods):
+                outcome = export_clip(dataclasses.replace(plan.job, outdir=stage.path), progress)
+                if outcome.skipped:
+                    progress.warn(f"{plan.job.video.name}: {len(outcome.skipped)} planned frames not decoded "
+                                  f"({outcome.skipped[0].reason}); the frames before them were exported")
+                written.extend(outcome.written)
+                clip_skipped = plan.skipped + outcome.skipped
+                skipped.extend(clip_skipped)
+                reports.append(ClipReport(
+                    video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
+                    start_utc=plan.timing.start_utc, time_offset_s=plan.time_offset_s, offset_method=method,
+                    frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
+                    frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
+                    sync_budget=plan.budget.as_dict() if plan.budget else {},
+                    warnings=plan.warnings + outcome.warnings, offset_sigma_s=float(offset_sigma),
+                    offset_verdict=verdict))
+            staged = write_sidecars(stage.path, written, projected.name)
+            staged.append(atomic_write_json(stage.path / "export.json", {
+                "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
+                "interpolation": interp, "frames_written": len(written),
+                "clips": [r.as_dict() for r in reports],
+                "skipped": [s.__dict__ for s in skipped]}))
+        except GeorigOutputError as exc:
+            if exc.errno == errno.ENOSPC:
+                raise _out_of_space(outdir, stage, planned, progress.done) from None
+            raise GeorigOutputError(exc.message, outdir, errno=exc.errno) from None
+        stale = earlier_jpegs - {r.image for r in written}
+        if overwrite:
+            remove_temporaries(outdir)  # `.name.xxxx.part` files of runs killed before this staging existed
+        stage.commit()
+    files = [outdir / Path(path).relative_to(stage.path) for path in staged]
     if stale:
         progress.warn(f"{outdir}: {len(stale)} JPEGs from an earlier export are not part of this one (not in "
                       "frames.csv); remove them before importing the folder into SfM software")
-    files = write_sidecars(outdir, written, projected.name)
-    files.append(atomic_write_json(outdir / "export.json", {
-        "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
-        "interpolation": interp, "frames_written": len(written),
-        "clips": [r.as_dict() for r in reports],
-        "skipped": [s.__dict__ for s in skipped]}))
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
                         files=files, warnings=list(progress.warnings))

@@ -97,6 +97,10 @@ def clip_start_utc(info: VideoInfo, source: str = "mtime", tz: str | dt.tzinfo |
     warnings: list[str] = []
     resolution = 0.0
     named = parse_teslacam_name(info.path.name)
+    if info.damage:
+        # `info.duration_s` is then the index's (the whole recording's), so the mtime rule keeps its clock.
+        warnings.append(f"{info.path}: {info.damage}; only the readable frames are used, timed from the "
+                        "container's duration")
     if source == "mtime":
         start_utc = info.mtime_utc - info.duration_s
         resolution = _mtime_resolution_s(info.mtime_utc)

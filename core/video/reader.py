@@ -3,6 +3,12 @@
 Times are seconds from the start of the stream (`t_video`), taken from each frame's PTS, so variable frame rate
 clips are right. `duration_s` is the end of the last frame (its PTS plus its duration), the `duration` of the
 paper's Eq. 5.
+
+A truncated or damaged file (a copy cut short, a card pulled out) can still carry the container's index of the
+whole recording (MP4 `moov` at the front, Matroska's Duration): then fewer frames can be read than the index
+lists. `probe` compares the two; for such a clip `damage` says so (frames readable vs the index) and
+`duration_s` is the index's, because the file time was set when the recording ended: the mtime rule
+start = end - duration must not move the clock by the part that is missing.
 """
 from __future__ import annotations
 
@@ -32,6 +38,8 @@ class VideoInfo:
     duration_s: float              # end of the last frame, seconds from stream start
     mtime_utc: float               # file modification time, POSIX seconds (UTC)
     creation_time: dt.datetime | None  # container `creation_time` tag, timezone-aware UTC, if present
+    damage: str | None = None      # truncated or damaged: what can be read vs what the container's index lists
+    readable_duration_s: float | None = None  # end of the last readable frame when `damage` (else duration_s)
 
     @property
     def nominal_fps(self) -> float:
@@ -79,6 +87,7 @@ def probe(path: str | Path) -> VideoInfo:
         tb = float(stream.time_base)
         start = _stream_start(stream)
         pts, ends = [], []
+        read_error = None
         try:
             for packet in container.demux(stream):
                 if packet.pts is None or packet.size == 0:
@@ -88,6 +97,7 @@ def probe(path: str | Path) -> VideoInfo:
         except av.error.FFmpegError as exc:
             if not pts:
                 raise GeorigInputError(f"cannot read the video packets ({_short(exc)})", path) from None
+            read_error = _short(exc)
         if not pts:
             raise GeorigInputError("has no video frames", path)
         order = np.sort(np.asarray(pts, dtype=np.int64))
@@ -96,13 +106,57 @@ def probe(path: str | Path) -> VideoInfo:
             last_duration = (max(ends) - max(pts)) * tb or float(np.median(np.diff(times)))
         else:
             last_duration = (max(ends) - max(pts)) * tb
-        creation = _creation_time(container, stream)
+        readable = float(times[-1] + last_duration)
+        index_frames, index_duration = _index_of(container, stream)
+        damage = _damage(len(times), readable, index_frames, index_duration, last_duration, read_error)
+        try:
+            mtime = os.stat(path).st_mtime
+        except OSError as exc:
+            raise GeorigInputError(f"cannot read: {exc.strerror or exc}", path) from None
         return VideoInfo(path=path, width=stream.codec_context.width, height=stream.codec_context.height,
                          codec=stream.codec_context.name, frame_count=len(times), frame_times_s=times,
-                         duration_s=float(times[-1] + last_duration), mtime_utc=os.stat(path).st_mtime,
-                         creation_time=creation)
+                         duration_s=index_duration if damage and index_duration else readable,
+                         mtime_utc=mtime, creation_time=_creation_time(container, stream), damage=damage,
+                         readable_duration_s=readable)
     finally:
         container.close()
+
+
+# Containers whose duration is written from an index (not estimated from the bit rate, as MPEG-TS's is).
+_INDEXED_FORMATS = ("mov", "mp4", "m4a", "3gp", "matroska", "webm")
+
+
+def _index_of(container, stream) -> tuple[int | None, float | None]:
+    """(frame count, duration in s) of the video stream as the container's index lists them, where it does."""
+    names = set((container.format.name or "").split(","))
+    if not names & set(_INDEXED_FORMATS):
+        return None, None
+    frames = int(stream.frames) if stream.frames else None
+    if stream.duration:
+        duration = float(stream.duration * stream.time_base)
+    elif container.duration:
+        duration = container.duration / av.time_base
+    else:
+        duration = None
+    return frames, duration
+
+
+def _damage(readable_frames: int, readable_s: float, index_frames: int | None, index_s: float | None,
+            frame_s: float, read_error: str | None) -> str | None:
+    """What is wrong with a clip whose readable packets fall short of its index (None when nothing is)."""
+    short_of_frames = index_frames is not None and readable_frames < index_frames
+    # Two frame intervals and 1 % of slack: containers round the duration and may count the last frame's.
+    short_of_time = index_s is not None and readable_s < index_s - max(2 * frame_s, 0.01 * index_s)
+    if not (short_of_frames or short_of_time or read_error):
+        return None
+    listed = []
+    if index_frames is not None:
+        listed.append(f"{index_frames} frames")
+    if index_s is not None:
+        listed.append(f"{index_s:.3f} s")
+    against = f" of the {', '.join(listed)} its index lists" if listed else ""
+    why = f"; read error: {read_error}" if read_error else ""
+    return (f"truncated or damaged: {readable_frames} frames ({readable_s:.3f} s) readable{against}{why}")
 
 
 def _creation_time(container, stream) -> dt.datetime | None:

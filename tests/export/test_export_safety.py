@@ -99,12 +99,15 @@ def test_truncated_video_exports_the_frames_before_the_damage(turn_drive, tmp_pa
     data = whole.read_bytes()
     cut.write_bytes(data[: int(len(data) * 0.6)])
     info = probe(cut)
-    end = truth.video_start_utc + info.duration_s  # the camera stopped writing when the damage happened
+    assert info.damage and f"of the {probe(whole).frame_count} frames" in info.damage
+    assert info.duration_s == pytest.approx(probe(whole).duration_s)  # the index's: the recording's duration
+    end = truth.video_start_utc + info.duration_s  # the copy kept the file time of the whole recording
     os.utime(cut, (end, end))
     result = export_frames([cut], truth.trajectory(), Rig.load(paths.rig_json), tmp_path / "out")
     assert 40 <= result.frames_written < 100
     last = max(r.video_time_s for r in result.written)
-    assert last < info.duration_s
+    assert last < info.readable_duration_s < info.duration_s
+    assert any(str(cut) in w and "truncated" in w for w in result.warnings)
     truth_c = truth.truth_at(truth.video_start_utc + np.array([r.video_time_s for r in result.written]))
     C = np.array([[r.easting, r.northing] for r in result.written])
     assert np.hypot(*(C - truth_c.cameras["front"].C_world[:, :2]).T).max() < 0.03
@@ -123,7 +126,7 @@ def test_truncated_video_without_its_index_is_a_clear_error(turn_drive, tmp_path
     assert not (tmp_path / "out").exists()
 
 
-def test_cancel_leaves_only_whole_files(turn_drive, tmp_path):
+def test_cancel_leaves_the_output_as_it_was(turn_drive, tmp_path):
     truth, paths = turn_drive
     progress = Progress()
     written = []
@@ -137,9 +140,8 @@ def test_cancel_leaves_only_whole_files(turn_drive, tmp_path):
     with pytest.raises(Cancelled):
         export_frames([paths.videos["front"]], truth.trajectory(), Rig.load(paths.rig_json), tmp_path / "out",
                       progress=progress)
-    files = list((tmp_path / "out").iterdir())
-    assert 20 <= len(files) < 100
-    assert all(f.suffix == ".jpg" and f.read_bytes()[-2:] == b"\xff\xd9" for f in files)
+    assert max(written) >= 20  # the cancel came after frames were written (into the staging folder)
+    assert list(tmp_path.iterdir()) == [], "a cancelled export leaves no folder, no staging, no temporary"
 
 
 def test_bad_options_exit_2_with_one_line(turn_drive, tmp_path, capsys):

@@ -13,23 +13,65 @@ from typing import Any
 
 import numpy as np
 
-from core.errors import GeorigInputError
+from core.errors import GeorigInputError, GeorigOutputError
+
+
+TEMPORARY_SUFFIX = ".part"  # `.<name>.<random>.part`: what `remove_temporaries` removes
+
+
+def current_umask() -> int:
+    """The process's umask, read without changing it where the system allows (Linux: /proc/self/status)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)  # elsewhere: set and restore (not atomic, but only another thread could notice)
+    os.umask(mask)
+    return mask
 
 
 def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
+    """Write `data` to `path` through a temporary file in the same folder and a rename.
+
+    The file gets the mode a plain `open()` would give it (0666 less the user's umask; `mkstemp` alone gives
+    0600). An OSError (full disk, read-only filesystem, ...) is a `GeorigOutputError` naming `path`.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    tmp = None
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=TEMPORARY_SUFFIX, dir=path.parent)
         with os.fdopen(fd, "wb") as handle:
+            os.fchmod(handle.fileno(), 0o666 & ~current_umask())
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
+        raise GeorigOutputError.from_os_error(exc, path) from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        if tmp is not None:
+            Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def remove_temporaries(folder: str | Path) -> int:
+    """Remove the `.<name>.*.part` files an interrupted earlier run left in `folder`; returns how many."""
+    removed = 0
+    folder = Path(folder)
+    if not folder.is_dir():
+        return 0
+    for entry in folder.iterdir():
+        if entry.name.startswith(".") and entry.name.endswith(TEMPORARY_SUFFIX) and entry.is_file():
+            entry.unlink(missing_ok=True)
+            removed += 1
+    return removed
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
@@ -85,12 +127,23 @@ def read_json(path: str | Path, expected_format: str | None = None, max_version:
     return document
 
 
-def prepare_output_dir(path: str | Path, overwrite: bool) -> Path:
-    """Create the output folder, refusing a non-empty one unless `overwrite` is set. Nothing is deleted."""
+def prepare_output_dir(path: str | Path, overwrite: bool, create: bool = True) -> Path:
+    """Create the output folder (when `create`), refusing a non-empty one unless `overwrite` is set.
+
+    Nothing is deleted. Temporary `.part` files of an interrupted run do not make a folder "not empty".
+    """
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise GeorigInputError("exists and is not a folder", path)
-    if path.is_dir() and any(path.iterdir()) and not overwrite:
+    if path.is_dir() and not overwrite and any(not _is_temporary(p) for p in path.iterdir()):
         raise GeorigInputError("output folder is not empty; use --overwrite to write into it", path)
-    path.mkdir(parents=True, exist_ok=True)
+    if create:
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise GeorigOutputError.from_os_error(exc, path) from None
     return path
+
+
+def _is_temporary(path: Path) -> bool:
+    return path.name.startswith(".") and path.name.endswith(TEMPORARY_SUFFIX)
