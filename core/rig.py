@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from core import schema
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.fileio import atomic_write_json, read_json
@@ -19,6 +20,20 @@ from core.geo.rotations import R_vehicle_camera_from_boresight
 
 RIG_FORMAT = "georig-rig"
 RIG_VERSION = 1
+
+RIG_CAMERA_SCHEMA = schema.obj({
+    "name": schema.string(nullable=False), "calibration": schema.string(),
+    "lever_arm_m": schema.array(schema.number(-100.0, 100.0), length=3),
+    "boresight_deg": schema.obj({k: schema.number(-360.0, 360.0) for k in ("yaw", "pitch", "roll")}),
+    "time_offset_s": schema.number(),
+    "std": schema.obj(),        # 1-sigma of a solved rig (written by the rig solve)
+    "rig_solve": schema.obj(),  # the rig solve's report
+    # read by the export (EXIF Make/Model, focal length in 35 mm) and the TeslaCam matcher (core.tesla.clips):
+    "make": schema.string(), "model": schema.string(), "sensor_width_mm": schema.number(0.0, nullable=True),
+    "tesla_camera": schema.string(),
+}, required=("name",))  # a new key a reader uses must be added here, or rig files that carry it are refused
+RIG_SCHEMA = schema.obj({"format": schema.string(), "version": schema.integer(1),
+                         "cameras": schema.array(RIG_CAMERA_SCHEMA)})
 
 
 @dataclass
@@ -59,7 +74,7 @@ class Rig:
     @classmethod
     def load(cls, path: str | Path) -> "Rig":
         path = Path(path).resolve()
-        document = read_json(path, RIG_FORMAT, RIG_VERSION)
+        document = read_json(path, RIG_FORMAT, RIG_VERSION, RIG_SCHEMA)
         cameras = []
         raw = document.get("cameras")
         if not isinstance(raw, list) or not raw:

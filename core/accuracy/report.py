@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from core import schema
 from core.accuracy.assessment import COMPONENTS, Assessment
 from core.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
 
@@ -18,6 +19,17 @@ REPORT_JSON = "accuracy.json"
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
 REPORT_PNG = "residuals.png"
+
+# accuracy.json as `assessment_document` writes it; `budget --accuracy` reads the figures it compares with.
+_OPEN = schema.obj()
+ACCURACY_SCHEMA = schema.obj({
+    "format": schema.string(), "version": schema.integer(1), "n": schema.integer(0), "points": schema.array(),
+    "stats": schema.obj({name: _OPEN for name in COMPONENTS}, required=("3D",)),
+    "rmse_r": schema.ANY, "ratio": schema.ANY, "horizontal_95": schema.ANY, "vertical_95": schema.ANY,
+    "range_3d": schema.array(schema.number(0.0), length=2), "nees": _OPEN, "biases": schema.ANY,
+    "statements": schema.array(), "unmatched_measured": schema.array(), "unmatched_truth": schema.array(),
+    "not_measured": schema.array(),
+}, required=("n", "stats", "range_3d"))
 
 
 def _m(value: float, digits: int = 3) -> str:

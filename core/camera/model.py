@@ -11,11 +11,26 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from core import schema
 from core.errors import GeorigInputError
 from core.fileio import read_json
 
 CALIBRATION_FORMAT = "georig-calibration"
 CALIBRATION_VERSION = 1
+
+# The calibration JSON (CONVENTIONS.md): the model itself, then the report blocks `calibrate` writes (free-form).
+_REPORT_NUMBER = schema.number(allow_nan=True)
+CALIBRATION_SCHEMA = schema.obj({
+    "format": schema.string(), "version": schema.integer(1), "model": schema.string(nullable=False),
+    "image_size": schema.array(schema.integer(1, 100000), length=2),
+    "K": schema.array(schema.array(schema.number(), length=3), length=3),
+    "dist": schema.array(schema.number()),
+    "rmse_px": _REPORT_NUMBER, "coverage_percent": _REPORT_NUMBER, "cross_validation_px": _REPORT_NUMBER,
+    "projection_uncertainty_px": _REPORT_NUMBER, "health": schema.array(), "verdict": schema.string(),
+    "fixed": schema.array(), "std": schema.obj(), "model_reason": schema.string(), "board": schema.obj(),
+    "coverage_3x3": schema.array(), "heat_map": schema.array(), "frames": schema.array(),
+    "dropped_corners": schema.array(), "source": schema.string(), "spec_sheet": schema.obj(),
+}, required=("image_size", "K", "dist"))
 MODELS = ("pinhole", "fisheye")
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
 
@@ -112,4 +127,4 @@ class CameraModel:
     @classmethod
     def load(cls, path: str | Path) -> "CameraModel":
         """Read the camera model from a calibration JSON (CONVENTIONS.md)."""
-        return cls.from_dict(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION), path)
+        return cls.from_dict(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA), path)

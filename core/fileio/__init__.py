@@ -97,11 +97,13 @@ def atomic_write_json(path: str | Path, document: Any) -> Path:
     return atomic_write_text(path, to_json_text(document))
 
 
-def read_json(path: str | Path, expected_format: str | None = None, max_version: int | None = None) -> dict:
-    """Read a Georig JSON file; check its `format` and `version` when given.
+def read_json(path: str | Path, expected_format: str | None = None, max_version: int | None = None,
+              schema=None) -> dict:
+    """Read a Georig JSON file; check its `format` and `version` when given, and its keys and values against
+    `schema` (a `core.schema.Spec`) when given.
 
     A file without `format` is accepted (hand-written files); a file of another format, of a newer version than
-    this program knows, or that is not valid JSON is a `GeorigInputError` naming the file.
+    this program knows, that is not valid JSON or breaks its schema is a `GeorigInputError` naming the file.
     """
     path = Path(path)
     try:
@@ -114,6 +116,8 @@ def read_json(path: str | Path, expected_format: str | None = None, max_version:
         document = json.loads(text)
     except json.JSONDecodeError as exc:
         raise GeorigInputError(f"not valid JSON ({exc.msg})", path, line=exc.lineno) from None
+    except RecursionError:
+        raise GeorigInputError("not valid JSON (nested too deeply)", path) from None
     if not isinstance(document, dict):
         raise GeorigInputError("expected a JSON object at the top level", path)
     fmt = document.get("format")
@@ -124,6 +128,10 @@ def read_json(path: str | Path, expected_format: str | None = None, max_version:
         if not isinstance(version, int) or version > max_version:
             raise GeorigInputError(
                 f"was written by a newer Georig (version {version}; this one reads up to {max_version})", path)
+    if schema is not None:
+        from core.schema import validate
+
+        validate(document, schema, path, text)
     return document
 
 

@@ -5,6 +5,7 @@ from pathlib import Path
 
 import numpy as np
 
+from core import schema
 from core.errors import GeorigInputError
 from core.fileio import atomic_write_json, read_json
 from core.geo.rotations import R_world_cv_from_opk
@@ -12,6 +13,20 @@ from core.pose.batch import PoseSolution
 
 POSES_FORMAT = "georig-poses"
 POSES_VERSION = 1
+
+_MAYBE = schema.number(allow_nan=True)
+POSE_IMAGE_SCHEMA = schema.obj({
+    "image": schema.string(nullable=False), "position": schema.array(schema.number(), length=3),
+    "omega_deg": schema.number(), "phi_deg": schema.number(), "kappa_deg": schema.number(),
+    "R_world_cv": schema.array(schema.array(schema.number(), length=3), length=3), "rmse_px": _MAYBE,
+    "sigma_px": _MAYBE, "std": schema.obj(), "status": schema.string(), "message": schema.string(),
+    "points": schema.array(),
+}, required=("image", "position", "omega_deg", "phi_deg", "kappa_deg"))
+POSES_SCHEMA = schema.obj({
+    "format": schema.string(), "version": schema.integer(1), "crs": schema.string(), "calibration": schema.string(),
+    "images": schema.array(POSE_IMAGE_SCHEMA), "points": schema.ANY, "rejected": schema.array(),
+    "warnings": schema.array(),
+}, required=("images",))
 
 
 def poses_document(solution: PoseSolution, crs: str | None, calibration: str | None = None) -> dict:
@@ -30,7 +45,7 @@ def read_poses(path: str | Path) -> dict:
 
     Raises `GeorigInputError` naming the file and the image when an entry lacks a position or angles.
     """
-    document = read_json(path, POSES_FORMAT, POSES_VERSION)
+    document = read_json(path, POSES_FORMAT, POSES_VERSION, POSES_SCHEMA)
     images = document.get("images")
     if not isinstance(images, list):
         raise GeorigInputError("a poses file needs an 'images' list", path)

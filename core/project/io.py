@@ -13,6 +13,7 @@ import math
 import os
 from pathlib import Path
 
+from core import schema
 from core.errors import GeorigInputError
 from core.fileio import atomic_write_json, read_json
 from core.project.keys import K
@@ -118,11 +119,26 @@ def _absolute(text: str, base: Path) -> Path:
     return path if path.is_absolute() else (base / path).resolve()
 
 
+def _keys_of(example) -> "schema.Spec":
+    """The key schema of a document shaped like `example` (values are checked by `_Reader`)."""
+    if isinstance(example, dict):
+        return schema.obj({key: _keys_of(value) for key, value in example.items()})
+    return schema.ANY
+
+
+def project_schema() -> "schema.Spec":
+    """Every key the project file may hold: those `project_to_dict` writes (one list of them, K)."""
+    spec = _keys_of(project_to_dict(Project(), Path.cwd()))
+    mark = schema.obj({key: schema.ANY for key in (K.MARK_IMAGE, K.MARK_ID, K.MARK_U, K.MARK_V)})
+    control_points = dict(spec.keys[K.CONTROL_POINTS].keys, **{K.MARKS: schema.array(mark)})
+    return schema.obj(dict(spec.keys, **{K.CONTROL_POINTS: schema.obj(control_points)}))
+
+
 def load_project(path: str | Path) -> Project:
     """Read a project file. A newer version or a damaged file raises `GeorigInputError`; nothing is written."""
     path = Path(path).resolve()
     try:
-        document = read_json(path, PROJECT_FORMAT, PROJECT_VERSION)
+        document = read_json(path, PROJECT_FORMAT, PROJECT_VERSION, project_schema())
     except RecursionError:
         raise GeorigInputError("damaged project file: nested too deeply", path) from None
     if document.get(K.FORMAT) != PROJECT_FORMAT:
