@@ -43,6 +43,8 @@ def run(args) -> int:
     from cli.terminal import summary, terminal_progress
     from core.accuracy.budget import BudgetInputs, ClipSpan, compute_budget
     from core.accuracy.budget_report import write_budget
+    from core.accuracy.report import ACCURACY_SCHEMA
+    from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_SCHEMA, CALIBRATION_VERSION, CameraModel
     from core.errors import GeorigInputError
     from core.fileio import read_json
     from core.rig import Rig
@@ -75,13 +77,11 @@ def run(args) -> int:
     else:
         inputs.clock_source = "frame interval only (clock offset 1-sigma unknown)"
     calib_path = args.calib or camera.calibration
+    model = None
     if calib_path:
-        document = read_json(calib_path, "georig-calibration", 1)
-        try:
-            inputs.calibration_rmse_px = float(document.get("rmse_px", math.nan))
-            inputs.focal_px = float(np.sqrt(document["K"][0][0] * document["K"][1][1]))
-        except (KeyError, TypeError, ValueError, IndexError) as exc:
-            raise GeorigInputError(f"calibration without a usable K or rmse_px ({exc})", calib_path) from None
+        model = CameraModel.load(calib_path)
+        rmse = read_json(calib_path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA).get("rmse_px")
+        inputs.calibration_rmse_px = math.nan if rmse is None else float(rmse)
     if args.poses:
         from core.pose.poses_io import read_poses
 
@@ -100,12 +100,15 @@ def run(args) -> int:
         progress.start(len(args.video), "probing clips")
         for path in args.video:
             info = probe(path)
+            if model is not None:  # the same check as the export's: another aspect ratio is refused
+                scaled = model.for_image_size(info.width, info.height, path)
+                inputs.focal_px = float(np.sqrt(scaled.fx * scaled.fy))
             timing = clip_start_utc(info, source=args.time_source, tz=args.tz)
             for warning in timing.warnings:
                 progress.warn(f"{path}: {warning}")
             start = timing.start_utc + camera.time_offset_s
             intervals = np.diff(np.asarray(info.frame_times_s, dtype=np.float64))
-            interval = float(np.median(intervals)) if intervals.size else math.nan
+            interval = float(np.median(intervals)) if intervals.size else info.duration_s  # one frame: its own
             clips.append(ClipSpan(str(path), start + float(info.frame_times_s[0]) if info.frame_count else start,
                                   start + info.duration_s, interval))
             progress.advance()
@@ -113,7 +116,7 @@ def run(args) -> int:
         for warning in budget.warnings:
             progress.warn(warning)
     if args.accuracy:
-        report = read_json(args.accuracy, "georig-accuracy", 1)
+        report = read_json(args.accuracy, "georig-accuracy", 1, ACCURACY_SCHEMA)
         try:
             budget.observed = {"rmse_3d": float(report["stats"]["3D"]["rmse"]),
                                "range_3d": [float(v) for v in report["range_3d"]], "n": int(report["n"])}

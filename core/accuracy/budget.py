@@ -187,6 +187,18 @@ def _constant_terms(inputs: BudgetInputs, rng: tuple[float, float]) -> list[Budg
     return terms
 
 
+def _epochs_used(t_utc: np.ndarray, start_utc: float, end_utc: float) -> np.ndarray:
+    """Mask of the epochs a clip's frames are interpolated from: those during the clip and the one on each side
+    (a clip shorter than the GNSS interval, even a single frame, still lies between two epochs)."""
+    mask = np.zeros(len(t_utc), dtype=bool)
+    if len(t_utc) == 0 or end_utc < t_utc[0] or start_utc > t_utc[-1]:
+        return mask
+    first = max(int(np.searchsorted(t_utc, start_utc, side="right")) - 1, 0)
+    last = min(int(np.searchsorted(t_utc, end_utc, side="left")), len(t_utc) - 1)
+    mask[first:last + 1] = True
+    return mask
+
+
 def compute_budget(trajectory: Trajectory, clips: list[ClipSpan], inputs: BudgetInputs) -> Budget:
     """The budget of each clip and along the route (module docstring)."""
     crs = ProjectedCRS.for_points(trajectory.lat, trajectory.lon)
@@ -205,7 +217,7 @@ def compute_budget(trajectory: Trajectory, clips: list[ClipSpan], inputs: Budget
     route_rows = []
     gnss_interval_all = float(np.median(np.diff(trajectory.t_utc))) if len(trajectory) > 1 else math.nan
     for clip in clips:
-        inside = (trajectory.t_utc >= clip.start_utc) & (trajectory.t_utc <= clip.end_utc)
+        inside = _epochs_used(trajectory.t_utc, clip.start_utc, clip.end_utc)
         if inside.sum() < 2:
             warnings.append(f"{clip.name}: fewer than two trajectory epochs during the clip: no budget")
             continue

@@ -111,6 +111,22 @@ class CameraModel:
         rays = np.column_stack([xy, np.ones(len(xy))])
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
+    def for_image_size(self, width: int, height: int, video: str | Path | None = None) -> "CameraModel":
+        """This calibration for frames of `width` x `height` px: itself, or scaled when the aspect ratio matches
+        (same lens, resized frames). Another aspect ratio is a `GeorigInputError` naming `video`. Every command
+        that puts a calibration on a video (export, budget, the app) asks this one question."""
+        if tuple(self.image_size) == (width, height):
+            return self
+        sx, sy = width / self.image_size[0], height / self.image_size[1]
+        if abs(sx / sy - 1.0) > 0.002:
+            raise GeorigInputError(f"the calibration is for {self.image_size[0]}x{self.image_size[1]} images, the "
+                                   f"video is {width}x{height} (another aspect ratio): calibrate this camera's "
+                                   "video", video)
+        K = self.K.copy()
+        K[0, :] *= sx
+        K[1, :] *= sy
+        return CameraModel(self.model, (width, height), K, self.dist)
+
     # --- files ------------------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         return {"model": self.model, "image_size": list(self.image_size), "K": self.K.tolist(),

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import numpy as np
 
-from core.camera import CameraModel
 from core.errors import GeorigInputError, GeorigOutputError
 from core.export.clips import Clip, discover_clips
 from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
@@ -100,19 +99,6 @@ def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
     return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
-
-
-def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:
-    """The calibration scaled to the video's size when the aspect ratio matches (same lens, resized frames)."""
-    sx, sy = width / model.image_size[0], height / model.image_size[1]
-    if abs(sx / sy - 1.0) > 0.002:
-        raise GeorigInputError(f"the calibration is for {model.image_size[0]}x{model.image_size[1]} images, the "
-                               f"video is {width}x{height} (another aspect ratio): calibrate this camera's video",
-                               path)
-    K = model.K.copy()
-    K[0, :] *= sx
-    K[1, :] *= sy
-    return CameraModel(model.model, (width, height), K, model.dist)
 
 
 def _out_of_space(outdir: Path, stage: StagedFolder, planned: int, done: int) -> GeorigOutputError:
@@ -214,7 +200,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         if undistort and model is None:
             raise GeorigInputError(f"--undistort needs a calibration for rig camera {clip.camera.name!r}", rig.path)
         if model is not None and tuple(model.image_size) != (info.width, info.height):
-            model = _scaled_to_video(model, info.width, info.height, clip.path)
+            model = model.for_image_size(info.width, info.height, clip.path)
             progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                           f"{info.height}")
         plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
