@@ -62,3 +62,44 @@ def _describe(low, high, low_open, high_open, unit) -> str:
             return "positive" if low_open else "zero or positive"
         return f"{'more than' if low_open else 'at least'} {show(low)}{unit}"
     return f"{'less than' if high_open else 'at most'} {show(high)}{unit}"
+
+
+# Plausible values of the numbers Georig reads from files, by column name: outside them a value is a typo or a
+# unit mix-up (northing 1e300), not a place, and is refused with the file and line before it reaches a solver.
+PLAUSIBLE = {
+    "easting": (-1e8, 1e8), "northing": (-1e8, 1e8), "e": (-1e8, 1e8), "n": (-1e8, 1e8), "x": (-1e8, 1e8),
+    "y": (-1e8, 1e8), "height": (-1.2e4, 1e5), "height_m": (-1.2e4, 1e5), "h": (-1.2e4, 1e5), "z": (-1.2e4, 1e5),
+    "lat": (-90.0, 90.0), "lon": (-180.0, 360.0),
+    "omega_deg": (-360.0, 360.0), "phi_deg": (-360.0, 360.0), "kappa_deg": (-360.0, 360.0),
+    "u": (-1e6, 1e6), "v": (-1e6, 1e6),
+    "sigma_h": (0.0, 1e6), "sigma_v": (0.0, 1e6), "sigma_h_m": (0.0, 1e6), "sigma_v_m": (0.0, 1e6),
+    "sigma_attitude_deg": (0.0, 180.0), "sigma_time_s": (0.0, 1e6),
+    "utc_s": (0.0, 4.2e9), "time_offset_s": (-1e6, 1e6),
+}
+
+
+def parse_number(text, column: str, path: str | Path | None, line: int | None, default: float | None = None,
+                 allow_nan: bool = False) -> float:
+    """The number in a file's cell `text` (column `column`), finite and plausible for that column.
+
+    Empty: `default` when given, else an error. `allow_nan`: an explicit `nan` means "unknown" (e.g. the
+    covariance of a point that could not be measured). Errors name the file, the line and the column.
+    """
+    text = "" if text is None else str(text).strip()
+    if text == "":
+        if default is not None:
+            return default
+        raise GeorigInputError(f"{column} is empty", path, line=line)
+    try:
+        value = float(text)
+    except ValueError:
+        raise GeorigInputError(f"{column} {text[:40]!r} is not a number", path, line=line) from None
+    if math.isnan(value) and allow_nan:
+        return value
+    if not math.isfinite(value):
+        raise GeorigInputError(f"{column} {text[:40]!r} is not a finite number", path, line=line)
+    low, high = PLAUSIBLE.get(column.lower(), (None, None))
+    if (low is not None and value < low) or (high is not None and value > high):
+        raise GeorigInputError(f"{column} {show(value)} is out of range ({show(low)} to {show(high)})", path,
+                               line=line)
+    return value

@@ -51,7 +51,7 @@ def run_solve(args) -> int:
             crs = ProjectedCRS.for_points(trajectory.lat, trajectory.lon)
         gcps = read_gcps(args.gcps, crs=crs.name)
         result = solve_rig(rig, trajectory, frames, gcps, marks, crs=crs, camera=args.camera,
-                           fix_lever=args.fix_lever, progress=progress)
+                           fix_lever=args.fix_lever, progress=progress, frames_path=args.frames)
     lines = []
     for name, solution in result.cameras.items():
         b, s = solution.boresight_deg, solution.std

@@ -8,13 +8,16 @@ Read with the csv module: the file is a four-to-six column table (same reasons a
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from core.checks import parse_number
 from core.errors import GeorigInputError
+from core.fileio import read_text
 from core.geo.crs import ProjectedCRS
 
 
@@ -27,24 +30,13 @@ class CheckPoint:
 
 
 def _number(row: dict, name: str, path: Path, line: int, required: bool = True) -> float:
-    text = (row.get(name) or "").strip()
-    if not text:
-        if required:
-            raise GeorigInputError(f"column {name!r} is empty", path, line=line)
-        return math.nan
-    try:
-        return float(text)
-    except ValueError:
-        raise GeorigInputError(f"column {name!r} is not a number: {text!r}", path, line=line) from None
+    return parse_number(row.get(name), name, path, line, default=None if required else math.nan)
 
 
 def read_checkpoints_csv(path: str | Path, crs: str) -> dict[str, CheckPoint]:
     """Check points by id; lat/lon files are projected into `crs`."""
     path = Path(path)
-    try:
-        handle = path.open("r", encoding="utf-8", newline="")
-    except FileNotFoundError:
-        raise GeorigInputError("file not found", path) from None
+    handle = io.StringIO(read_text(path, "CSV"), newline="")
     points: dict[str, CheckPoint] = {}
     with handle:
         reader = csv.DictReader(handle)

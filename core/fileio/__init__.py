@@ -97,6 +97,24 @@ def atomic_write_json(path: str | Path, document: Any) -> Path:
     return atomic_write_text(path, to_json_text(document))
 
 
+def read_text(path: str | Path, what: str = "text") -> str:
+    """A UTF-8 text file (a BOM is dropped), or a `GeorigInputError` naming the file and the line of the first
+    byte that is not UTF-8 (a Latin-1 or UTF-16 export of a spreadsheet)."""
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise GeorigInputError("file not found", path) from None
+    except OSError as exc:
+        raise GeorigInputError(f"cannot read: {exc.strerror or exc}", path) from None
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        line = data[:exc.start].count(b"\n") + 1
+        raise GeorigInputError(f"not UTF-8 {what} (byte 0x{data[exc.start]:02x}); save it as UTF-8", path,
+                               line=line) from None
+
+
 def read_json(path: str | Path, expected_format: str | None = None, max_version: int | None = None,
               schema=None) -> dict:
     """Read a Georig JSON file; check its `format` and `version` when given, and its keys and values against
@@ -106,12 +124,7 @@ def read_json(path: str | Path, expected_format: str | None = None, max_version:
     this program knows, that is not valid JSON or breaks its schema is a `GeorigInputError` naming the file.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise GeorigInputError("file not found", path) from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise GeorigInputError(f"cannot read: {exc}", path) from None
+    text = read_text(path, "JSON")
     try:
         document = json.loads(text)
     except json.JSONDecodeError as exc:

@@ -12,13 +12,16 @@ The camera velocity (m/s, world) of each frame is estimated from the neighbourin
 from __future__ import annotations
 
 import csv
+import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from core.checks import parse_number
 from core.errors import GeorigInputError
+from core.fileio import read_text
 from core.geo.rotations import R_world_cv_from_opk
 from core.timing.utc import parse_iso_utc
 
@@ -64,15 +67,8 @@ class FrameTable:
 
 
 def _float(row: dict, name: str, path: Path, line: int, default: float | None = None) -> float:
-    text = (row.get(name) or "").strip()
-    if text == "":
-        if default is not None:
-            return default
-        raise GeorigInputError(f"column {name!r} is empty", path, line=line)
-    try:
-        return float(text)
-    except ValueError:
-        raise GeorigInputError(f"column {name!r} is not a number: {text!r}", path, line=line) from None
+    """A finite, plausible cell (`core.checks.parse_number`); empty is `default` when given (NaN: unknown)."""
+    return parse_number(row.get(name), name, path, line, default=default)
 
 
 def _utc(text: str, path: Path, line: int) -> float:
@@ -90,10 +86,7 @@ def _frame_time(row: dict, path: Path, line: int) -> float:
 def read_frames_csv(path: str | Path) -> FrameTable:
     """Read `frames.csv` (opened read-only). One CRS for the whole file; bad rows name their line."""
     path = Path(path)
-    try:
-        handle = path.open("r", encoding="utf-8", newline="")
-    except FileNotFoundError:
-        raise GeorigInputError("file not found", path) from None
+    handle = io.StringIO(read_text(path, "CSV"), newline="")
     with handle:
         reader = csv.DictReader(handle)
         header = [name.strip() for name in (reader.fieldnames or [])]

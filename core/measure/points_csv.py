@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from core.errors import GeorigInputError
-from core.fileio import atomic_write_text
+from core.checks import parse_number
+from core.fileio import atomic_write_text, read_text
 from core.measure.ellipse import horizontal_ellipse
 
 COLUMNS = ("id", "easting", "northing", "height_m", "crs", "lat", "lon", "cov_ee", "cov_en", "cov_eu", "cov_nn",
@@ -80,22 +81,14 @@ def write_points_csv(path: str | Path, points: list[MeasuredPoint]) -> Path:
 
 
 def _num(row: dict, name: str, path: Path, line: int) -> float:
-    text = (row.get(name) or "").strip()
-    if not text:
-        return math.nan
-    try:
-        return float(text)
-    except ValueError:
-        raise GeorigInputError(f"column {name!r} is not a number: {text!r}", path, line=line) from None
+    """A cell; empty or `nan` is NaN (a point that could not be measured), anything else finite and plausible."""
+    return parse_number(row.get(name), name, path, line, default=math.nan, allow_nan=True)
 
 
 def read_points_csv(path: str | Path) -> list[MeasuredPoint]:
     """Read a POINTS.csv (only the CONVENTIONS columns are required; the rest default)."""
     path = Path(path)
-    try:
-        handle = path.open("r", encoding="utf-8", newline="")
-    except FileNotFoundError:
-        raise GeorigInputError("file not found", path) from None
+    handle = io.StringIO(read_text(path, "CSV"), newline="")
     points = []
     with handle:
         reader = csv.DictReader(handle)

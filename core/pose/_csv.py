@@ -6,11 +6,12 @@ standard `csv` module row by row rather than with a dataframe library that repor
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
 from typing import Iterator
 
+from core.checks import parse_number
 from core.errors import GeorigInputError
+from core.fileio import read_text
 
 
 def read_rows(path: str | Path) -> tuple[list[str], Iterator[tuple[int, list[str]]]]:
@@ -20,14 +21,7 @@ def read_rows(path: str | Path) -> tuple[list[str], Iterator[tuple[int, list[str
     `GeorigInputError`.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise GeorigInputError("file not found", path) from None
-    except UnicodeDecodeError:
-        raise GeorigInputError("not a UTF-8 text file (expected CSV)", path) from None
-    except OSError as exc:
-        raise GeorigInputError(f"cannot read: {exc.strerror or exc}", path) from None
+    text = read_text(path, "CSV")
     if "\x00" in text:
         raise GeorigInputError("binary data, not a CSV text file", path)
     numbered = [(number, line) for number, line in enumerate(text.splitlines(), start=1)
@@ -55,10 +49,4 @@ def number(cells: list[str], index: int, column: str, path: Path, line: int) -> 
     """The finite float in `cells[index]`, or a `GeorigInputError` naming the line and the column."""
     if index >= len(cells) or cells[index] == "":
         raise GeorigInputError(f"missing {column}", path, line=line)
-    try:
-        value = float(cells[index])
-    except ValueError:
-        raise GeorigInputError(f"{column} {cells[index]!r} is not a number", path, line=line) from None
-    if not math.isfinite(value):
-        raise GeorigInputError(f"{column} {cells[index]!r} is not a finite number", path, line=line)
-    return value
+    return parse_number(cells[index], column, path, line)

@@ -687,8 +687,26 @@ def check_gcps_near_trajectory(gcps, trajectory, crs, path=None) -> None:
                                "wrong --crs, or GCPs of another site", path or gcps.source)
 
 
+def _no_observations(frames: dict, frames_path, marks_by_image: dict, gcps, camera: str | None) -> GeorigInputError:
+    """Why no camera has a usable mark, blamed on the file that does not match."""
+    from core.pose.frames_csv import match_image
+
+    images = sorted(marks_by_image)
+    in_frames = [image for image in images if match_image(image, frames) is not None]
+    if not in_frames:
+        shown = ", ".join(images[:3]) + (", ..." if len(images) > 3 else "")
+        return GeorigInputError(f"none of the {len(images)} marked image(s) ({shown}) is a frame of this export: "
+                                "mark frames listed here", frames_path)
+    ids = {mark.id for image in in_frames for mark in marks_by_image[image]}
+    if not ids & set(gcps.points):
+        return GeorigInputError(f"the marks name no point of this file ({', '.join(sorted(ids)[:5])} are not in "
+                                "it)", gcps.source)
+    which = f"camera {camera}" if camera else "any camera"
+    return GeorigInputError(f"no usable marks in frames of {which}", frames_path)
+
+
 def solve_rig(rig, trajectory, frames, gcps, marks_by_image: dict, crs=None, camera: str | None = None,
-              fix_lever: bool = False, progress: Progress | None = None) -> RigSolution:
+              fix_lever: bool = False, progress: Progress | None = None, frames_path=None) -> RigSolution:
     """Solve every marked camera of `rig` (or only `camera`) from an export and the marks in its frames.
 
     `frames`: the export's frames.csv (a path, or `read_frames_csv`'s dict); `gcps`: a `GcpSet`; `crs`: the
@@ -703,6 +721,7 @@ def solve_rig(rig, trajectory, frames, gcps, marks_by_image: dict, crs=None, cam
     if camera:
         rig.camera(camera)  # an unknown name is an error before any work
     if not isinstance(frames, dict):
+        frames_path = frames_path or frames
         frames = read_frames_csv(frames)
     export_crs = sorted({f.crs for f in frames.values() if f.crs})
     if crs is None:
@@ -715,12 +734,10 @@ def solve_rig(rig, trajectory, frames, gcps, marks_by_image: dict, crs=None, cam
     check_gcps_near_trajectory(gcps, trajectory, projection)
     interpolator = TrajectoryInterpolator(trajectory, projection, max_gap_s=1.0)
     observations, warnings = collect_observations(frames, marks_by_image, gcps.points, [camera] if camera else None)
+    if not observations:  # one error naming the file that does not match (no warnings before it)
+        raise _no_observations(frames, frames_path, marks_by_image, gcps, camera)
     for text in warnings:
         progress.warn(text)
-    if not observations:
-        which = f"camera {camera}" if camera else "any camera"
-        raise GeorigInputError(f"no usable marks in frames of {which} (check that the image names match "
-                               "frames.csv and the point ids the GCP file)")
     gnss_interval = float(np.median(np.diff(trajectory.t_utc))) if len(trajectory) > 1 else 0.2
     solved_cameras = list(rig.cameras)
     solutions: dict[str, RigCameraSolution] = {}
