@@ -66,6 +66,10 @@ class Progress:
         self._emit()
 
     def warn(self, text: str) -> None:
+        """Report a problem that does not stop the work; the same text twice is reported once (e.g. the
+        leap-second table's validity, which every trajectory file of a command would repeat)."""
+        if text in self.warnings:
+            return
         self.warnings.append(text)
         if self.on_warning is not None:
             self.on_warning(text)

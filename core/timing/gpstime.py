@@ -10,6 +10,10 @@ were UTC. So `utc = gpst_reading - (GPST - UTC)`.
 from __future__ import annotations
 
 import calendar
+import datetime as dt
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 
@@ -20,34 +24,107 @@ _LEAP_SECONDS = (
     ((1996, 1, 1), 11), ((1997, 7, 1), 12), ((1999, 1, 1), 13), ((2006, 1, 1), 14), ((2009, 1, 1), 15),
     ((2012, 7, 1), 16), ((2015, 7, 1), 17), ((2017, 1, 1), 18),
 )
-# The table is known to be complete up to this UTC date: the expiry of the IETF/IANA `leap-seconds.list` that
-# carries IERS Bulletin C 70 (July 2025, no leap second at the end of 2025). Times after it are converted with
-# the last offset, and readers say so in a warning; update both when a new Bulletin C is out.
-LEAP_TABLE_VALID_UNTIL_UTC = calendar.timegm((2026, 6, 28, 0, 0, 0))
+# The built-in table is known to be complete up to this UTC date: the expiry of the IETF/IANA `leap-seconds.list`
+# that carries IERS Bulletin C 70 (July 2025, no leap second at the end of 2025). A newer `leap-seconds.list` on
+# the machine (tzdata) takes over when it is valid for longer (`leap_table`).
+BUILTIN_VALID_UNTIL_UTC = calendar.timegm((2026, 6, 28, 0, 0, 0))
 
 GPS_EPOCH_UTC = calendar.timegm((1980, 1, 6, 0, 0, 0))  # POSIX seconds of GPS week 0, second 0
 SECONDS_PER_WEEK = 604800.0
 
-_UTC_STARTS = np.array([calendar.timegm((y, m, d, 0, 0, 0)) for (y, m, d), _ in _LEAP_SECONDS], dtype=np.float64)
-_OFFSETS = np.array([offset for _, offset in _LEAP_SECONDS], dtype=np.float64)
-# The same instants as GPST readings: the new offset starts at utc_start + offset.
-_GPST_STARTS = _UTC_STARTS + _OFFSETS
+# Where systems keep the IERS/IANA list (Debian/Ubuntu/Fedora tzdata, some NTP setups).
+LEAP_SECOND_FILES = ("/usr/share/zoneinfo/leap-seconds.list", "/etc/leap-seconds.list",
+                     "/usr/share/zoneinfo-leaps/leap-seconds.list", "/var/lib/ntp/leap-seconds.list")
+_NTP_MINUS_POSIX_S = 2208988800  # 1900-01-01 to 1970-01-01
+_TAI_MINUS_GPST_S = 19
 
 
-def _lookup(starts: np.ndarray, t) -> np.ndarray:
+@dataclass(frozen=True)
+class LeapTable:
+    """GPST - UTC by UTC day (`utc_starts`, POSIX seconds; `offsets`, s), complete up to `valid_until_utc`."""
+
+    utc_starts: np.ndarray
+    offsets: np.ndarray
+    valid_until_utc: float
+    source: str
+
+    @property
+    def gpst_starts(self) -> np.ndarray:
+        """The same instants as GPST readings: the new offset starts at utc_start + offset."""
+        return self.utc_starts + self.offsets
+
+
+def _builtin_table() -> LeapTable:
+    starts = np.array([calendar.timegm((y, m, d, 0, 0, 0)) for (y, m, d), _ in _LEAP_SECONDS], dtype=np.float64)
+    offsets = np.array([offset for _, offset in _LEAP_SECONDS], dtype=np.float64)
+    return LeapTable(starts, offsets, float(BUILTIN_VALID_UNTIL_UTC), "built-in table (IERS Bulletin C 70)")
+
+
+def read_leap_seconds_list(path: str | Path) -> LeapTable | None:
+    """The IETF/IANA `leap-seconds.list` (NTP seconds, TAI - UTC; `#@` the expiry), or None when unreadable.
+
+    Its format is three kinds of line, so it is read here rather than through a library: data lines
+    `NTP_SECONDS TAI_MINUS_UTC # date`, `#@ NTP_SECONDS` (the expiry) and comments.
+    """
+    try:
+        text = Path(path).read_text(encoding="ascii", errors="replace")
+    except OSError:
+        return None
+    starts, offsets, expiry = [], [], None
+    for line in text.splitlines():
+        if line.startswith("#@"):
+            fields = line[2:].split()
+            expiry = float(fields[0]) - _NTP_MINUS_POSIX_S if fields and fields[0].isdigit() else None
+            continue
+        fields = line.split("#", 1)[0].split()
+        if len(fields) >= 2 and fields[0].isdigit() and fields[1].lstrip("-").isdigit():
+            gps_minus_utc = int(fields[1]) - _TAI_MINUS_GPST_S
+            if gps_minus_utc > 0:  # TAI - UTC was 10..18 s before GPS time began
+                starts.append(float(fields[0]) - _NTP_MINUS_POSIX_S)
+                offsets.append(float(gps_minus_utc))
+    if expiry is None or not starts:
+        return None
+    return LeapTable(np.array(starts), np.array(offsets), expiry, str(path))
+
+
+@lru_cache(maxsize=1)
+def leap_table() -> LeapTable:
+    """The table valid for longest: the built-in one, or a newer `leap-seconds.list` installed on the machine."""
+    best = _builtin_table()
+    for path in LEAP_SECOND_FILES:
+        table = read_leap_seconds_list(path)
+        if table is not None and table.valid_until_utc > best.valid_until_utc:
+            best = table
+    return best
+
+
+def leap_table_warning(t_utc) -> str | None:
+    """The warning for times after the table's validity (one text for every file, so a command says it once)."""
+    table = leap_table()
+    if not np.any(np.asarray(t_utc, dtype=np.float64) > table.valid_until_utc):
+        return None
+    last = float(table.offsets[-1])
+    until = dt.datetime.fromtimestamp(table.valid_until_utc, dt.timezone.utc).date().isoformat()
+    return (f"GPST epochs after {until}, the date up to which the leap-second table ({table.source}) is known "
+            f"complete: GPST - UTC taken as {last:g} s (install a newer tzdata or check IERS Bulletin C)")
+
+
+def _lookup(starts: np.ndarray, offsets: np.ndarray, t) -> np.ndarray:
     index = np.searchsorted(starts, np.asarray(t, dtype=np.float64), side="right") - 1
-    return np.where(index >= 0, _OFFSETS[np.clip(index, 0, None)], 0.0)
+    return np.where(index >= 0, offsets[np.clip(index, 0, None)], 0.0)
 
 
 def gps_minus_utc_s(t_utc):
     """GPST - UTC (s) at UTC instants `t_utc` (POSIX seconds); 0 before 1981-07-01."""
-    return _lookup(_UTC_STARTS, t_utc)
+    table = leap_table()
+    return _lookup(table.utc_starts, table.offsets, t_utc)
 
 
 def utc_from_gpst(t_gpst):
     """UTC POSIX seconds from GPST readings (calendar time in GPST counted as if UTC), arrays or scalars."""
     t_gpst = np.asarray(t_gpst, dtype=np.float64)
-    return t_gpst - _lookup(_GPST_STARTS, t_gpst)
+    table = leap_table()
+    return t_gpst - _lookup(table.gpst_starts, table.offsets, t_gpst)
 
 
 def gpst_from_utc(t_utc):
@@ -67,8 +144,3 @@ def week_seconds_from_gpst(t_gpst) -> tuple[np.ndarray, np.ndarray]:
     elapsed = np.asarray(t_gpst, dtype=np.float64) - GPS_EPOCH_UTC
     week = np.floor(elapsed / SECONDS_PER_WEEK)
     return week.astype(np.int64), elapsed - week * SECONDS_PER_WEEK
-
-
-def beyond_leap_table(t_utc) -> bool:
-    """True if any time is after the date up to which the leap-second table is known to be complete."""
-    return bool(np.any(np.asarray(t_utc, dtype=np.float64) > LEAP_TABLE_VALID_UNTIL_UTC))

@@ -18,15 +18,13 @@ from __future__ import annotations
 
 import math
 import re
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
 
 from core.errors import GeorigInputError
 from core.progress import Progress
-from core.timing.gpstime import (LEAP_TABLE_VALID_UNTIL_UTC, beyond_leap_table, gps_minus_utc_s,
-                                 gpst_from_week_seconds, utc_from_gpst)
+from core.timing.gpstime import gpst_from_week_seconds, leap_table_warning, utc_from_gpst
 from core.trajectory.ecef import R_ecef_enu, ecef_from_geodetic, geodetic_from_ecef
 from core.trajectory.model import Quality, Trajectory
 from core.trajectory.parsing import BadLines, check_lat_lon, finite_float, posix_from_calendar, strict_int
@@ -37,9 +35,6 @@ _LOCAL_MINUS_UTC_S = {"JST": 9 * 3600.0, "BJT": 8 * 3600.0}
 _GPST_MINUS_BDT_S = 14.0
 _LEGEND = re.compile(r"lat/lon/height=([A-Za-z0-9]+)/([A-Za-z]+)")
 
-
-def iso_date(t_utc: float) -> str:
-    return datetime.fromtimestamp(t_utc, tz=timezone.utc).date().isoformat()
 
 # Column names (lower case, units dropped) -> canonical names, per position type.
 _POSITION_COLUMNS = {
@@ -238,11 +233,9 @@ def read_pos(path: Path, text: str, gnss_time: str | None = None, progress: Prog
     t_scale = data[:, 0]
     if scale == "GPST":
         t_utc = utc_from_gpst(t_scale)
-        if beyond_leap_table(t_utc):
-            last = float(gps_minus_utc_s(LEAP_TABLE_VALID_UNTIL_UTC))
-            warnings.append(f"{path}: epochs after {iso_date(LEAP_TABLE_VALID_UNTIL_UTC)}, the date up to which the "
-                            f"leap-second table is known complete: GPST - UTC taken as {last:g} s (check IERS "
-                            "Bulletin C)")
+        leap_warning = leap_table_warning(t_utc)
+        if leap_warning:
+            warnings.append(leap_warning)
     elif scale in _LOCAL_MINUS_UTC_S:
         t_utc = t_scale - _LOCAL_MINUS_UTC_S[scale]
     elif scale in ("BDST", "BDT"):

@@ -186,7 +186,12 @@ def test_enu_without_reference_position_is_an_error(tmp_path, real_data):
         read_trajectory(path)
 
 
-def test_gpst_after_the_leap_table_is_converted_with_a_warning(tmp_path):
+def test_gpst_after_the_leap_table_is_converted_with_a_warning(tmp_path, monkeypatch, request):
+    from core.timing import gpstime
+
+    monkeypatch.setattr(gpstime, "LEAP_SECOND_FILES", ())  # the built-in table only, whatever tzdata says
+    gpstime.leap_table.cache_clear()
+    request.addfinalizer(gpstime.leap_table.cache_clear)
     known = read_trajectory(write_rtklib_pos(tmp_path / "2024.pos", straight_drive(1.7e9, n=5)))
     assert not any("leap-second table" in w for w in known.warnings)
     drive = straight_drive(calendar.timegm((2027, 3, 1, 0, 0, 0)), n=5)
