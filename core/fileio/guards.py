@@ -32,6 +32,7 @@ def check_outputs(inputs: Iterable[str | Path], outputs: Iterable[Output]) -> No
     inputs = [Path(p) for p in inputs if p is not None and str(p) != ""]
     outputs = list(outputs)
     for number, output in enumerate(outputs):
+        check_name_lengths(output.path)
         _check_not_an_input(output, inputs)
         for other in outputs[:number]:
             if _same_path(output.path, other.path):
@@ -82,6 +83,7 @@ def check_writable(path: str | Path, kind: str = FILE) -> None:
     """Refuse a path that cannot be written: a file where a folder is needed on the way, a folder where a file
     is expected (or the reverse), a name longer than the filesystem allows, a read-only or forbidden folder."""
     path = Path(path).absolute()
+    check_name_lengths(path)
     if path.exists():
         if kind == FILE and path.is_dir():
             raise GeorigOutputError("is a folder, expected a file name", path)
@@ -90,17 +92,30 @@ def check_writable(path: str | Path, kind: str = FILE) -> None:
     ancestor = _nearest_existing(path.parent if kind == FILE or path.exists() else path)
     if ancestor.exists() and not ancestor.is_dir():
         raise GeorigOutputError(f"cannot be created: {ancestor} is a file, not a folder", path)
+    target = path if path.exists() and kind == FOLDER else ancestor
+    if not os.access(target, os.W_OK | os.X_OK):
+        raise GeorigOutputError(f"cannot write in {target}: {_why_not_writable(target)}", path)
+
+
+def check_name_lengths(path: str | Path) -> None:
+    """Refuse a path with a name longer than its filesystem allows (ENAMETOOLONG), before anything touches it."""
+    path = Path(path).absolute()
+    probe = path.parent
+    while True:
+        try:
+            if probe.exists() or probe == probe.parent:
+                break
+        except OSError:
+            pass
+        probe = probe.parent
     try:
-        name_max = os.pathconf(ancestor, "PC_NAME_MAX")
+        name_max = os.pathconf(probe, "PC_NAME_MAX")
     except (OSError, ValueError):
         name_max = 255
     for part in path.parts:
         if len(os.fsencode(part)) > name_max:
             raise GeorigOutputError(f"a name in this path is {len(os.fsencode(part))} bytes long; the "
                                     f"filesystem allows {name_max}", path)
-    target = path if path.exists() and kind == FOLDER else ancestor
-    if not os.access(target, os.W_OK | os.X_OK):
-        raise GeorigOutputError(f"cannot write in {target}: {_why_not_writable(target)}", path)
 
 
 def _why_not_writable(folder: Path) -> str:
