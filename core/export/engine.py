@@ -116,6 +116,8 @@ def _out_of_space(outdir: Path, stage: StagedFolder, planned: int, done: int) ->
 
 
 def _megabytes(n_bytes: float) -> str:
+    if n_bytes < 1e6:
+        return f"{n_bytes / 1e3:.0f} kB"
     return f"{n_bytes / 1e6:.1f} MB" if n_bytes < 1e9 else f"{n_bytes / 1e9:.2f} GB"
 
 
