@@ -41,7 +41,8 @@ def register(subparsers) -> None:
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
     parser.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, outputs={"output": "folder"},
+                        ranges={"fps": "positive", "max_gap": "positive", "quality": (1, 100)})
 
 
 def run(args) -> int:

@@ -49,14 +49,17 @@ def parse_time_offset(text) -> float | str:
     """`--time-offset`: seconds, or 'auto'."""
     from core.errors import GeorigInputError
 
+    from core.checks import check_finite
+
     if isinstance(text, (int, float)):
-        return float(text)
+        return check_finite(float(text), "--time-offset")
     if str(text).strip().lower() == "auto":
         return "auto"
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
+    return check_finite(value, "--time-offset")
 
 
 def clip_line(clip) -> str | None:
