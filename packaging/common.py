@@ -10,10 +10,12 @@ from PyInstaller.utils.hooks import collect_data_files, collect_submodules
 
 def analysis_inputs(repo: Path) -> dict:
     hidden = (collect_submodules("cli") + collect_submodules("core") + collect_submodules("app")
-              + ["piexif", "scipy.optimize", "scipy.stats", "scipy.interpolate"])  # pyqtgraph: its own hook
+              + ["pyexiv2", "scipy.optimize", "scipy.stats", "scipy.interpolate"])  # pyqtgraph: its own hook
     datas = [(str(repo / "resources"), "resources")]
     datas += [(str(p), str(p.parent.relative_to(repo))) for p in (repo / "core").rglob("*.proto")]
+    datas += [(str(p), str(p.parent.relative_to(repo))) for p in (repo / "core").rglob("*.npz")]  # geoid grid
     datas += collect_data_files("pyproj")
+    datas += collect_data_files("pyexiv2")  # libexiv2 and its binding, which pyexiv2 loads by path
     return {
         "scripts": [str(repo / "packaging" / "georig_entry.py")],
         "pathex": [str(repo)],

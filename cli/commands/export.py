@@ -37,6 +37,12 @@ def register(subparsers) -> None:
                              "(the paper's; cuts the chord of a turn)")
     parser.add_argument("--max-gap", type=float, default=1.0, metavar="S",
                         help="never interpolate across trajectory gaps longer than S seconds (default 1)")
+    parser.add_argument("--vertical-datum", choices=("egm96", "egm2008", "ellipsoid"), default="egm96",
+                        help="heights in EXIF GPSAltitude and the sidecars: above the EGM96 geoid (default, what "
+                             "EXIF and Pix4D mean), EGM2008 (pip install 'georig[egm2008]') or WGS84 ellipsoidal")
+    parser.add_argument("--xmp-angles", action="store_true",
+                        help="also write yaw/pitch/roll into the XMP and geo.txt (OpenSfM and ODM misread them: "
+                             "see IMPORT.md)")
     parser.add_argument("--quality", type=int, default=95, help="JPEG quality 1..100 (default 95)")
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
@@ -75,7 +81,8 @@ def run(args) -> int:
                                camera=args.camera, time_source=args.time_source, tz=args.tz,
                                time_offset_s=offset, start=args.start, end=args.end, quality=args.quality,
                                undistort=args.undistort, overwrite=args.overwrite, interp=args.interp,
-                               max_gap_s=args.max_gap, progress=progress)
+                               max_gap_s=args.max_gap, progress=progress, vertical=args.vertical_datum,
+                               xmp_angles=args.xmp_angles)
     for clip in result.clips:
         budget = clip.sync_budget
         if budget:
@@ -84,5 +91,6 @@ def run(args) -> int:
                   f"{budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
                   f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
                   f"{clip.expected_sigma_h_m * 100:.1f} cm")
+    print(f"import guide: {Path(args.output) / 'IMPORT.md'}")
     summary(result.summary())
     return 0

@@ -18,10 +18,13 @@ from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.export.clips import Clip, discover_clips
 from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
+from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
 from core.fileio import atomic_write_json, prepare_output_dir
 from core.geo.crs import ProjectedCRS
+from core.geo.geoid import DEFAULT_VERTICAL_DATUM, vertical_datum
 from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
 from core.rig import Rig
@@ -112,6 +115,24 @@ def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) ->
     return CameraModel(model.model, (width, height), K, model.dist)
 
 
+def _exported_cameras(plans: list[ClipPlan]) -> dict[str, ExportedCamera]:
+    """The calibrated cameras of an export, by rig camera name, as their JPEGs describe them."""
+    cameras = {}
+    for plan in plans:
+        job = plan.job
+        if job.lens is not None and job.image_model is not None and job.records:
+            cameras.setdefault(job.camera, ExportedCamera(job.make, job.model, job.image_size, job.lens,
+                                                          job.image_model))
+    return cameras
+
+
+def _wkt(crs: str) -> str:
+    """The CRS as WKT1 (what Metashape's CoordinateSystem reads), e.g. 'EPSG:32617+5773' as a COMPD_CS."""
+    import pyproj
+
+    return pyproj.CRS.from_user_input(crs).to_wkt("WKT1_GDAL")
+
+
 def _make_names_unique(plans: list[ClipPlan]) -> None:
     """Clips with the same file name in different folders: prefix the later ones' images with their clip number."""
     seen: set[str] = set()
@@ -140,14 +161,16 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
                   camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None,
+                  vertical: str = DEFAULT_VERTICAL_DATUM, xmp_angles: bool = False) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
     `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
-    and reported.
+    and reported. `vertical`: the datum of the exported heights (core.geo.geoid: egm96, egm2008, ellipsoid).
+    `xmp_angles`: also write yaw/pitch/roll into the XMP and geo.txt, where OpenSfM and ODM misread them.
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
@@ -157,6 +180,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         raise GeorigInputError(f"JPEG quality must be 1..100, not {quality}")
     if fps <= 0:
         raise GeorigInputError(f"--fps must be positive, not {fps}")
+    datum = vertical_datum(vertical)
     discovery_warnings: list[str] = []
     clips = discover_clips(sources, rig, camera, discovery_warnings)
     for text in discovery_warnings:
@@ -197,7 +221,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                           f"{info.height}")
         plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
-                         undistort, model, offset_sigma)
+                         undistort, model, offset_sigma, datum=datum, include_angles=xmp_angles)
         for warning in plan.warnings:
             progress.warn(warning)
         plans.append(plan)
@@ -237,10 +261,20 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if stale:
         progress.warn(f"{outdir}: {len(stale)} JPEGs from an earlier export are not part of this one (not in "
                       "frames.csv); remove them before importing the folder into SfM software")
-    files = write_sidecars(outdir, written, projected.name)
+    if xmp_angles:
+        progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
+                      "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
+    compound = projected.name if datum.is_ellipsoidal else f"{projected.name}+{datum.epsg.split(':')[1]}"
+    cameras = _exported_cameras(plans)
+    files = write_sidecars(outdir, written, projected.name, datum, _wkt(compound), xmp_angles)
+    files += write_sfm_handoff(outdir, written, list(cameras.values()))
+    files.append(write_import_guide(outdir, GuideFacts(
+        crs=projected.name, crs_compound=compound, datum=datum, records=written,
+        camera_ids={name: sfm_camera_id(camera) for name, camera in cameras.items()}, include_angles=xmp_angles)))
     files.append(atomic_write_json(outdir / "export.json", {
         "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
-        "interpolation": interp, "frames_written": len(written),
+        "vertical_datum": {"name": datum.name, "label": datum.label, "epsg": datum.epsg, "crs_compound": compound},
+        "xmp_angles": bool(xmp_angles), "interpolation": interp, "frames_written": len(written),
         "clips": [r.as_dict() for r in reports],
         "skipped": [s.__dict__ for s in skipped]}))
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,

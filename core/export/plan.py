@@ -13,6 +13,7 @@ import numpy as np
 
 from core.camera import CameraModel
 from core.export.tags import FrameTags, LensTags, lens_tags
+from core.geo.geoid import EGM96, VerticalDatum, to_datum
 from core.georef.camera_pose import camera_poses
 from core.georef.interpolate import TrajectoryInterpolator
 from core.rig import RigCamera
@@ -25,7 +26,8 @@ FRAMES_CSV_COLUMNS = (
     "image", "camera", "video", "frame_index", "video_time_s", "utc", "lat", "lon", "height_m", "easting",
     "northing", "crs", "heading_deg", "omega_deg", "phi_deg", "kappa_deg", "yaw_deg", "pitch_deg", "roll_deg",
     "sigma_h_m", "sigma_v_m", "gnss_q", "img_direction_deg", "heading_grid_deg", "vehicle_pitch_deg", "speed_mps",
-    "antenna_easting", "antenna_northing", "antenna_height_m", "time_source", "time_offset_s", "utc_s")
+    "antenna_easting", "antenna_northing", "antenna_height_m", "time_source", "time_offset_s", "utc_s",
+    "height_exported_m", "vertical_datum")
 
 
 
@@ -41,7 +43,7 @@ class FrameRecord:
     utc_s: float
     lat: float
     lon: float
-    height_m: float
+    height_m: float             # WGS84 ellipsoidal (what every Georig computation uses)
     easting: float
     northing: float
     crs: str
@@ -62,6 +64,8 @@ class FrameRecord:
     antenna: tuple[float, float, float]
     time_source: str
     time_offset_s: float
+    height_exported_m: float    # the camera centre's height in `vertical_datum`: EXIF GPSAltitude, the sidecars' z
+    vertical_datum: str         # core.geo.geoid VerticalDatum.name
 
     def csv_row(self) -> list:
         values = {"utc": iso_utc_ms(self.utc_s), "antenna_easting": self.antenna[0],
@@ -117,14 +121,18 @@ class ClipJob:
     lens: LensTags | None
     image_size: tuple[int, int]
     undistort_model: CameraModel | None = None
+    image_model: CameraModel | None = None    # the lens of the written JPEGs (pinhole without distortion if
+                                              # undistorted): what the SfM hand-off files give
+    include_angles: bool = False              # XMP Camera:Yaw/Pitch/Roll (core/export/tags.py says why not)
 
     def frame_tags(self, record: FrameRecord) -> FrameTags:
-        return FrameTags(utc_s=record.utc_s, lat=record.lat, lon=record.lon, height_m=record.height_m,
+        return FrameTags(utc_s=record.utc_s, lat=record.lat, lon=record.lon, altitude_m=record.height_exported_m,
                          img_direction_true_deg=record.img_direction_deg, sigma_h_m=record.sigma_h_m,
                          sigma_v_m=record.sigma_v_m, yaw_deg=record.yaw_deg, pitch_deg=record.pitch_deg,
                          roll_deg=record.roll_deg, image_size=self.image_size, make=self.make, model=self.model,
                          lens=self.lens,
-                         differential=record.gnss_q in (Quality.FIX, Quality.FLOAT, Quality.DGPS, Quality.SBAS))
+                         differential=record.gnss_q in (Quality.FIX, Quality.FLOAT, Quality.DGPS, Quality.SBAS),
+                         include_angles=self.include_angles)
 
 
 @dataclass
@@ -148,8 +156,10 @@ def image_name(video: Path, camera: str, frame_index: int) -> str:
 def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_offset_s: float,
               interpolator: TrajectoryInterpolator, outdir: Path, fps: float, window_utc=(None, None),
               quality: int = 95, undistort: bool = False, camera_model: CameraModel | None = None,
-              offset_sigma_s: float = 0.0) -> ClipPlan:
-    """Choose frames at `fps` by PTS inside `window_utc`, time them, pose them; frames without a pose skipped."""
+              offset_sigma_s: float = 0.0, datum: VerticalDatum = EGM96, include_angles: bool = False) -> ClipPlan:
+    """Choose frames at `fps` by PTS inside `window_utc`, time them, pose them; frames without a pose skipped.
+
+    Each frame's exported height is its ellipsoidal height in `datum` (one vectorised geoid lookup per clip)."""
     total_offset = float(time_offset_s) + float(rig_camera.time_offset_s)
     times_all = frame_times_utc(info, timing, total_offset)
     start_s = None if window_utc[0] is None else window_utc[0] - (timing.start_utc + total_offset)
@@ -158,6 +168,7 @@ def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_o
     t = times_all[indices]
     vehicle = interpolator.vehicle_poses(t)
     poses = camera_poses(vehicle, rig_camera)
+    exported_height = to_datum(datum, poses.lat, poses.lon, poses.height)
     crs_name = interpolator.crs.name
     sigma_h, sigma_v, defaulted = _sigmas_or_defaults(vehicle.sigma_h, vehicle.sigma_v, vehicle.quality)
     warnings = list(timing.warnings)
@@ -182,7 +193,7 @@ def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_o
             img_direction_deg=float(poses.img_direction_true_deg[k]), sigma_h_m=float(sigma_h[k]),
             sigma_v_m=float(sigma_v[k]), gnss_q=int(vehicle.quality[k]),
             antenna=tuple(float(v) for v in vehicle.position[k]), time_source=timing.source,
-            time_offset_s=total_offset))
+            time_offset_s=total_offset, height_exported_m=float(exported_height[k]), vertical_datum=datum.name))
     lens = None
     if camera_model is not None:
         lens = lens_tags(camera_model.fx, camera_model.fy, (info.width, info.height),
@@ -190,11 +201,19 @@ def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_o
     job = ClipJob(video=info.path, camera=rig_camera.name, outdir=outdir, records=records, quality=int(quality),
                   make=str(rig_camera.extra.get("make", "Georig")),
                   model=str(rig_camera.extra.get("model", f"rig camera {rig_camera.name}")), lens=lens,
-                  image_size=(info.width, info.height), undistort_model=camera_model if undistort else None)
+                  image_size=(info.width, info.height), undistort_model=camera_model if undistort else None,
+                  image_model=_image_model(camera_model, undistort), include_angles=include_angles)
     budget, expected = _budget(info, interpolator, vehicle, sigma_h, offset_sigma_s)
     return ClipPlan(job=job, skipped=skipped, timing=timing, time_offset_s=total_offset,
                     span_utc=(float(times_all[0]), float(times_all[-1])), budget=budget,
                     expected_sigma_h_m=expected, warnings=warnings)
+
+
+def _image_model(camera_model: CameraModel | None, undistort: bool) -> CameraModel | None:
+    """The lens of the exported JPEGs: the calibration, or its pinhole without distortion when undistorted."""
+    if camera_model is None or not undistort:
+        return camera_model
+    return CameraModel("pinhole", camera_model.image_size, camera_model.K, np.zeros(5))
 
 
 def _budget(info: VideoInfo, interpolator: TrajectoryInterpolator, vehicle, sigma_h: np.ndarray,

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from core.geo.crs import ProjectedCRS
+from core.geo.geoid import egm96_grid
 from core.geo.rotations import R_world_cv_from_opk, optical_axis_azimuth_true
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
@@ -17,9 +18,9 @@ CONVENTIONS_TAGS = (
     "EXIF:GPSLatitude", "EXIF:GPSLatitudeRef", "EXIF:GPSLongitude", "EXIF:GPSLongitudeRef", "EXIF:GPSAltitude",
     "EXIF:GPSAltitudeRef", "EXIF:GPSDateStamp", "EXIF:GPSTimeStamp", "EXIF:GPSImgDirection",
     "EXIF:GPSImgDirectionRef", "EXIF:GPSHPositioningError", "EXIF:DateTimeOriginal", "EXIF:SubSecTimeOriginal",
-    "EXIF:OffsetTimeOriginal", "EXIF:FocalLength", "EXIF:FocalLengthIn35mmFormat", "EXIF:Make", "EXIF:Model",
-    "EXIF:ExifImageWidth", "EXIF:ExifImageHeight", "XMP:Yaw", "XMP:Pitch", "XMP:Roll", "XMP:GPSXYAccuracy",
-    "XMP:GPSZAccuracy")
+    "EXIF:OffsetTimeOriginal", "EXIF:SubSecTime", "EXIF:OffsetTime", "EXIF:FocalLength",
+    "EXIF:FocalPlaneXResolution", "EXIF:FocalPlaneYResolution", "EXIF:FocalPlaneResolutionUnit", "EXIF:Make",
+    "EXIF:Model", "EXIF:ExifImageWidth", "EXIF:ExifImageHeight", "XMP:GPSXYAccuracy", "XMP:GPSZAccuracy")
 
 
 def _frames(exported):
@@ -51,7 +52,8 @@ def test_camera_centres_from_exif_within_3cm_horizontal_5cm_vertical(exported_tu
     e, n = crs.to_projected(lat, lon)
     C_true = truth.cameras["front"].C_world
     horizontal = np.hypot(e - C_true[:, 0], n - C_true[:, 1])
-    vertical = np.abs(alt - C_true[:, 2])
+    # GPSAltitude is the height above EGM96 (tests/export/test_sfm_geoid.py checks the geoid itself).
+    vertical = np.abs(alt - (C_true[:, 2] - egm96_grid().undulation(lat, lon)))
     assert horizontal.max() < 0.03, horizontal.max()
     assert vertical.max() < 0.05, vertical.max()
     # The antenna alone (no lever arm) would be ~1.9 m away: the figure tests the lever arm.
@@ -91,7 +93,8 @@ def test_every_conventions_tag_is_found_by_exiftool(exported_turn):
         missing = [tag for tag in CONVENTIONS_TAGS if tag not in record]
         assert not missing, f"{name}: {missing}"
         assert record["EXIF:GPSImgDirectionRef"] == "T"
-        assert record["EXIF:OffsetTimeOriginal"] == "+00:00"
+        assert record["EXIF:OffsetTimeOriginal"] == record["EXIF:OffsetTime"] == "+00:00"
+        assert "EXIF:FocalLengthIn35mmFormat" not in record and "XMP:Yaw" not in record
         assert record["File:ImageWidth"] == 320 and record["EXIF:ExifImageWidth"] == 320
 
 
@@ -100,7 +103,10 @@ def test_omega_phi_kappa_put_the_optical_axis_on_the_heading(exported_turn):
     truth = exported_turn.truth.truth_at(_true_times(exported_turn, rows))
     crs = ProjectedCRS("EPSG:32617")
     with open(exported_turn.outdir / "pix4d_geolocation.csv", newline="") as handle:
-        pix4d = {r["imagename"]: r for r in csv.DictReader(handle)}
+        # PIX4Dmapper's file: a `#` comment line, then image,X,Y,Z,omega,phi,kappa,accuracy_horz,accuracy_vert.
+        names = ["imagename", "X", "Y", "Z", "omega", "phi", "kappa", "accuracy_horz", "accuracy_vert"]
+        pix4d = {r["imagename"]: r for r in csv.DictReader((line for line in handle if not line.startswith("#")),
+                                                           fieldnames=names)}
     for row, heading_true, R_true in zip(rows, truth.heading_true_deg, truth.cameras["front"].R_world_cv):
         p = pix4d[row["image"]]
         R = R_world_cv_from_opk(float(p["omega"]), float(p["phi"]), float(p["kappa"]))
