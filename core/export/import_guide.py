@@ -175,7 +175,7 @@ def guide_text(facts: GuideFacts) -> str:
         f"--alignment_max_error {alignment_error:.2f}",
         "```",
         "",
-        f"(`--alignment_max_error` is 3 x the 95th percentile of the horizontal 1-sigma.) Without "
+        "(`--alignment_max_error` is 3 x the 95th percentile of the horizontal 1-sigma.) Without "
         "`--ref_images_path`, COLMAP 3.10+ stores the EXIF GPS (latitude, longitude, GPSAltitude) as position "
         "priors when it extracts features (used by `colmap pose_prior_mapper`).",
         "",
