@@ -164,11 +164,16 @@ def summary_html(result) -> str:
         np.any(np.isfinite(sigma_h)) else "unknown"
     files = ", ".join(html.escape(p.name) for p in result.files if p.suffix != ".jpg")
     warnings = "".join(f"<li>{html.escape(w)}</li>" for w in result.warnings[:10])
+    guide = result.import_guide
+    guide_html = (f"<p><b>Import guide</b>: <a href='{html.escape(guide.resolve().as_uri())}'>{html.escape(guide.name)}"
+                  "</a>: CRS, vertical datum, accuracies and the steps for PIX4Dmatic, PIX4Dmapper, Metashape, "
+                  "OpenDroneMap, OpenSfM and COLMAP</p>") if guide is not None else ""
     return (f"<h3>{result.frames_written} frames written, {len(result.skipped)} skipped</h3>"
-            f"<p>Folder: <b>{html.escape(str(result.outdir))}</b><br>CRS {html.escape(result.crs)}; GNSS horizontal "
+            f"<p>Folder: <b>{html.escape(str(result.outdir))}</b><br>CRS {html.escape(result.crs)}, heights "
+            f"{html.escape(result.vertical_datum)}; GNSS horizontal "
             f"1-sigma: {sigma_text}; the expected camera-centre 1-sigma, with time synchronisation, is per clip "
             f"below</p>"
             f"<table border='1' cellspacing='0' cellpadding='3'><tr><th>video</th><th>camera</th><th>written</th>"
             f"<th>skipped</th><th>start (UTC)</th><th>offset</th><th>expected 1-sigma (h)</th></tr>{clips}</table>"
-            f"<p><b>Skipped</b></p><ul>{skipped}</ul><p><b>Sidecars</b>: {files}</p>"
+            f"{guide_html}<p><b>Skipped</b></p><ul>{skipped}</ul><p><b>Sidecars</b>: {files}</p>"
             + (f"<p><b>Warnings</b></p><ul>{warnings}</ul>" if warnings else ""))

@@ -381,6 +381,7 @@ class SummaryPage(_Page):
         super().__init__(wizard, "Summary", "What was written, what was skipped and why, the accuracy to expect.")
         self.text = QTextBrowser()
         self.text.setObjectName("export_summary")
+        self.text.setOpenExternalLinks(True)  # the import guide's link opens in the desktop's viewer
         self.open_button = QPushButton("Open the output folder")
         self.open_button.clicked.connect(self._open)
         layout = QVBoxLayout(self)

@@ -70,6 +70,8 @@ class ExportResult:
     clips: list[ClipReport]
     files: list[Path]
     warnings: list[str] = field(default_factory=list)
+    vertical_datum: str = ""             # the exported heights' datum, as the sidecars state it
+    import_guide: Path | None = None     # IMPORT.md of this export
 
     @property
     def frames_written(self) -> int:
@@ -268,9 +270,10 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     cameras = _exported_cameras(plans)
     files = write_sidecars(outdir, written, projected.name, datum, _wkt(compound), xmp_angles)
     files += write_sfm_handoff(outdir, written, list(cameras.values()))
-    files.append(write_import_guide(outdir, GuideFacts(
+    guide = write_import_guide(outdir, GuideFacts(
         crs=projected.name, crs_compound=compound, datum=datum, records=written,
-        camera_ids={name: sfm_camera_id(camera) for name, camera in cameras.items()}, include_angles=xmp_angles)))
+        camera_ids={name: sfm_camera_id(camera) for name, camera in cameras.items()}, include_angles=xmp_angles))
+    files.append(guide)
     files.append(atomic_write_json(outdir / "export.json", {
         "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
         "vertical_datum": {"name": datum.name, "label": datum.label, "epsg": datum.epsg, "crs_compound": compound},
@@ -278,4 +281,5 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         "clips": [r.as_dict() for r in reports],
         "skipped": [s.__dict__ for s in skipped]}))
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
-                        files=files, warnings=list(progress.warnings))
+                        files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
+                        import_guide=guide)

@@ -36,6 +36,9 @@ def test_export_through_the_wizard_writes_tagged_jpegs(window, qtbot):
     assert len(jpegs) == result.frames_written >= 8  # 6 s at 2 frames/s, less frames outside the trajectory
     assert f"{result.frames_written} frames written" in wizard.summary_page.text.toPlainText()
     assert (out / "frames.csv").exists() and (out / "geo.txt").exists()
+    # The summary links the export's import guide.
+    assert "Import guide: IMPORT.md" in wizard.summary_page.text.toPlainText() and (out / "IMPORT.md").is_file()
+    assert (out / "IMPORT.md").resolve().as_uri() in wizard.summary_page.text.toHtml()
     exif = piexif.load(str(jpegs[0]))
     assert piexif.GPSIFD.GPSLatitude in exif["GPS"] and b"<x:xmpmeta" in jpegs[0].read_bytes()
     assert "exported" in panel.caption.toPlainText() and panel.frames_model.rowCount() == result.frames_written
