@@ -16,6 +16,9 @@ def register(subparsers) -> None:
     parser.add_argument("--truth", metavar="CHECKPOINTS.csv",
                         help="id,easting,northing,height (CRS of the points) or id,lat,lon,height; optional "
                              "sigma_h, sigma_v columns (m)")
+    parser.add_argument("--truth-datum", choices=("ellipsoid", "egm96", "egm2008"),
+                        help="vertical datum of the check points' heights (default WGS84 ellipsoidal, or the file's "
+                             "vertical_datum column); converted to ellipsoidal before comparing")
     parser.add_argument("--gcps", metavar="GCPS.csv", help="leave-one-out mode: the PnP's control points")
     parser.add_argument("--marks", metavar="MARKS.csv", help="leave-one-out mode: the marks of the control points")
     parser.add_argument("--calib", metavar="CALIB.json", help="PnP leave-one-out: the camera calibration")
@@ -81,7 +84,7 @@ def run(args) -> int:
         crs = args.crs or (names.pop() if names else None)
         if crs is None:
             raise GeorigInputError("POINTS.csv names no CRS: give --crs", args.measured)
-        result, mode = assess(points, read_checkpoints_csv(args.truth, crs)), ""
+        result, mode = assess(points, read_checkpoints_csv(args.truth, crs, args.truth_datum)), ""
     for line in result.statements():
         print(line)
     s = result.stats

@@ -1,5 +1,8 @@
 """Check-point truth CSV: `id,easting,northing,height` (in the CRS of the measured points) or `id,lat,lon,height`
-(WGS84, ellipsoidal). Optional 1-sigma columns of the survey itself: `sigma_h` (horizontal RMS, m: E and N each
+(WGS84). Heights are WGS84 ellipsoidal, like everything Georig measures, unless the file has a `vertical_datum`
+column (per point: egm96, egm2008 or ellipsoid) or the caller names the file's datum (`georig accuracy
+--truth-datum egm96`): such heights are converted to ellipsoidal (h = H + N, core.geo.geoid) before any
+comparison, never compared as they are. Optional 1-sigma columns of the survey itself: `sigma_h` (horizontal RMS, m: E and N each
 sigma_h / sqrt 2, as GNSS receivers and the trajectory readers state it) and `sigma_v` (m); they enter the NEES
 as the reference covariance (seed 002, eq. 5).
 
@@ -16,6 +19,7 @@ import numpy as np
 
 from core.errors import GeorigInputError
 from core.geo.crs import ProjectedCRS
+from core.geo.geoid import ELLIPSOID, from_datum, vertical_datum
 
 
 @dataclass
@@ -38,8 +42,9 @@ def _number(row: dict, name: str, path: Path, line: int, required: bool = True) 
         raise GeorigInputError(f"column {name!r} is not a number: {text!r}", path, line=line) from None
 
 
-def read_checkpoints_csv(path: str | Path, crs: str) -> dict[str, CheckPoint]:
-    """Check points by id; lat/lon files are projected into `crs`."""
+def read_checkpoints_csv(path: str | Path, crs: str, height_datum: str | None = None) -> dict[str, CheckPoint]:
+    """Check points by id, heights ellipsoidal; lat/lon files are projected into `crs`. `height_datum`: the
+    datum of the file's heights where it has no `vertical_datum` column (default ellipsoidal)."""
     path = Path(path)
     try:
         handle = path.open("r", encoding="utf-8", newline="")
@@ -56,7 +61,8 @@ def read_checkpoints_csv(path: str | Path, crs: str) -> dict[str, CheckPoint]:
         if "id" not in header or height is None or not (projected or geographic):
             raise GeorigInputError("expected the header id,easting,northing,height or id,lat,lon,height", path,
                                    line=1)
-        transform = None if projected else ProjectedCRS(crs)
+        transform = ProjectedCRS(crs)
+        file_datum = ELLIPSOID if height_datum is None else vertical_datum(height_datum)
         for line, row in enumerate(reader, start=2):
             point_id = (row.get("id") or "").strip()
             if not point_id:
@@ -66,11 +72,18 @@ def read_checkpoints_csv(path: str | Path, crs: str) -> dict[str, CheckPoint]:
             h = _number(row, height, path, line)
             if projected:
                 e, n = _number(row, "easting", path, line), _number(row, "northing", path, line)
+                lat, lon = (float(v) for v in transform.to_geographic(e, n))
             else:
                 lat, lon = _number(row, "lat", path, line), _number(row, "lon", path, line)
                 if not (-90 <= lat <= 90 and -180 <= lon <= 180):
                     raise GeorigInputError(f"lat/lon out of range: {lat}, {lon}", path, line=line)
                 e, n = (float(v) for v in transform.to_projected(lat, lon))
+            stated = (row.get("vertical_datum") or "").strip()
+            try:
+                datum = vertical_datum(stated) if stated else file_datum
+            except GeorigInputError as exc:
+                raise GeorigInputError(exc.message, path, line=line) from None
+            h = float(from_datum(datum, lat, lon, h))
             sigma_h = _number(row, "sigma_h", path, line, required=False)
             sigma_v = _number(row, "sigma_v", path, line, required=False)
             sigma_h = 0.0 if math.isnan(sigma_h) else sigma_h
