@@ -104,7 +104,9 @@ def guide_text(facts: GuideFacts) -> str:
         "",
         "## PIX4Dmatic",
         "",
-        "1. Add the JPEGs. Image positions come from EXIF; PIX4Dmatic takes image heights as EGM96 by default.",
+        f"1. Add the JPEGs. Image positions come from EXIF, heights {datum.label}"
+        + (" (PIX4Dmatic's default for images)." if datum.name == "egm96" else
+           ": set the images' vertical coordinate system to it (PIX4Dmatic assumes EGM96)."),
         f"2. File > Import image geolocations and orientations... > `{sidecars.PIX4DMATIC_CSV}` (its first line "
         "is a `#` comment; columns image, X, Y, Z, yaw, pitch, roll, accuracy horizontal, accuracy vertical).",
         f"3. Coordinate system: `{facts.crs}` (axes X = easting, Y = northing), vertical: {datum.label}.",
