@@ -76,22 +76,25 @@ def write_odm_geo(outdir: Path, records: list[FrameRecord], crs_name: str, datum
     return atomic_write_text(outdir / ODM_GEO_TXT, "\n".join(lines) + "\n")
 
 
-def write_pix4dmatic_csv(outdir: Path, records: list[FrameRecord], crs_name: str, datum: VerticalDatum) -> Path:
-    comment = (f"#imagename,X,Y,Z,yaw,pitch,roll,accuracy_horz,accuracy_vert ({_where(crs_name, datum)}; "
+def _write_pix4d(path: Path, records: list[FrameRecord], crs_name: str, datum: VerticalDatum,
+                 angle_names: tuple[str, str, str], angles) -> Path:
+    """A Pix4D image geolocation file: one `#` comment line, then image,X,Y,Z,3 angles,accuracy_horz,accuracy_vert."""
+    comment = (f"#imagename,X,Y,Z,{','.join(angle_names)},accuracy_horz,accuracy_vert ({_where(crs_name, datum)}; "
                "angles deg; accuracies 1-sigma m)\n")
     rows = [[r.image, _number(r.easting, 4), _number(r.northing, 4), _number(r.height_exported_m, 4),
-             _number(r.yaw_deg, 6), _number(r.pitch_deg, 6), _number(r.roll_deg, 6), _number(r.sigma_h_m, 4),
-             _number(r.sigma_v_m, 4)] for r in records]
-    return atomic_write_text(outdir / PIX4DMATIC_CSV, comment + _csv_text(None, rows))
+             *(_number(a, 6) for a in angles(r)), _number(r.sigma_h_m, 4), _number(r.sigma_v_m, 4)]
+            for r in records]
+    return atomic_write_text(path, comment + _csv_text(None, rows))
+
+
+def write_pix4dmatic_csv(outdir: Path, records: list[FrameRecord], crs_name: str, datum: VerticalDatum) -> Path:
+    return _write_pix4d(outdir / PIX4DMATIC_CSV, records, crs_name, datum, ("yaw", "pitch", "roll"),
+                        lambda r: (r.yaw_deg, r.pitch_deg, r.roll_deg))
 
 
 def write_pix4d_csv(outdir: Path, records: list[FrameRecord], crs_name: str, datum: VerticalDatum) -> Path:
-    comment = (f"#imagename,X,Y,Z,omega,phi,kappa,accuracy_horz,accuracy_vert ({_where(crs_name, datum)}; "
-               "angles deg; accuracies 1-sigma m)\n")
-    rows = [[r.image, _number(r.easting, 4), _number(r.northing, 4), _number(r.height_exported_m, 4),
-             _number(r.omega_deg, 6), _number(r.phi_deg, 6), _number(r.kappa_deg, 6), _number(r.sigma_h_m, 4),
-             _number(r.sigma_v_m, 4)] for r in records]
-    return atomic_write_text(outdir / PIX4D_CSV, comment + _csv_text(None, rows))
+    return _write_pix4d(outdir / PIX4D_CSV, records, crs_name, datum, ("omega", "phi", "kappa"),
+                        lambda r: (r.omega_deg, r.phi_deg, r.kappa_deg))
 
 
 def write_metashape_csv(outdir: Path, records: list[FrameRecord], crs_name: str, datum: VerticalDatum) -> Path:

@@ -74,6 +74,21 @@ def _frac(value) -> float:
     return float(value.num) / float(value.den)
 
 
+def upstream_focal_ratio(tags, width: int, default: float) -> float:
+    """FocalLength / sensor width as opensfm/exif.py `extract_sensor_width` + `compute_focal` and
+    opendm/photo.py `extract_focal` compute it (the same code): FocalLengthIn35mmFilm / 36 when present, else
+    FocalLength / (width / FocalPlaneXResolution x mm per unit); `default` without either (0 / 0.85)."""
+    sensor_width = None
+    if "EXIF FocalPlaneResolutionUnit" in tags and "EXIF FocalPlaneXResolution" in tags:
+        mm_per_unit = {2: 25.4, 3: 10, 4: 1, 5: 0.001}.get(int(tags["EXIF FocalPlaneResolutionUnit"].values[0]))
+        sensor_width = width * (1 / _frac(tags["EXIF FocalPlaneXResolution"].values[0])) * mm_per_unit
+    focal_35 = float(tags["EXIF FocalLengthIn35mmFilm"].values[0]) if "EXIF FocalLengthIn35mmFilm" in tags else None
+    focal = _frac(tags["EXIF FocalLength"].values[0]) if "EXIF FocalLength" in tags else None
+    if focal_35 is not None and focal_35 > 0:
+        return focal_35 / 36.0
+    return focal / sensor_width if sensor_width and focal else default
+
+
 def opensfm_ecef_from_lla(lat, lon, alt):
     """opensfm/geo.py `ecef_from_lla`."""
     a2, b2 = WGS84_A ** 2, WGS84_B ** 2
@@ -116,18 +131,7 @@ def opensfm_extract_exif(path: Path) -> dict:
     width, height = int(tags["EXIF ExifImageWidth"].values[0]), int(tags["EXIF ExifImageLength"].values[0])
     make = tags["EXIF LensMake"].values if "EXIF LensMake" in tags else tags["Image Make"].values
     model = tags["EXIF LensModel"].values if "EXIF LensModel" in tags else tags["Image Model"].values
-    # extract_focal -> compute_focal(focal_35, focal, extract_sensor_width(), ...)
-    sensor_width = None
-    if "EXIF FocalPlaneResolutionUnit" in tags and "EXIF FocalPlaneXResolution" in tags:
-        mm_per_unit = {2: 25.4, 3: 10, 4: 1, 5: 0.001}.get(tags["EXIF FocalPlaneResolutionUnit"].values[0])
-        pixels_per_unit = _frac(tags["EXIF FocalPlaneXResolution"].values[0])
-        sensor_width = width * (1 / pixels_per_unit) * mm_per_unit
-    focal_35 = float(tags["EXIF FocalLengthIn35mmFilm"].values[0]) if "EXIF FocalLengthIn35mmFilm" in tags else None
-    focal = _frac(tags["EXIF FocalLength"].values[0]) if "EXIF FocalLength" in tags else None
-    if focal_35 is not None and focal_35 > 0:
-        focal_ratio = focal_35 / 36.0
-    else:
-        focal_ratio = focal / sensor_width if sensor_width and focal else 0.0
+    focal_ratio = upstream_focal_ratio(tags, width, 0.0)   # extract_focal
     # extract_geo
     reflat, reflon = tags["GPS GPSLatitudeRef"].values, tags["GPS GPSLongitudeRef"].values
     lat = (1 if reflat in "NE" else -1) * sum(_frac(v) / 60 ** i for i, v in enumerate(tags["GPS GPSLatitude"].values))
@@ -202,19 +206,9 @@ def odm_photo(path: Path, geo_entry: tuple | None = None) -> OdmPhoto:
         yaw = float(x["@Camera:Yaw"]) if "@Camera:Yaw" in x else yaw
         pitch = float(x["@Camera:Pitch"]) if "@Camera:Pitch" in x else pitch
         roll = float(x["@Camera:Roll"]) if "@Camera:Roll" in x else roll
-    # extract_focal
     width = int(tags["EXIF ExifImageWidth"].values[0])
     height = int(tags["EXIF ExifImageLength"].values[0])
-    sensor_width = None
-    if "EXIF FocalPlaneResolutionUnit" in tags and "EXIF FocalPlaneXResolution" in tags:
-        mm_per_unit = {2: 25.4, 3: 10, 4: 1, 5: 0.001}[int(tags["EXIF FocalPlaneResolutionUnit"].values[0])]
-        sensor_width = width * (1 / _frac(tags["EXIF FocalPlaneXResolution"].values[0])) * mm_per_unit
-    focal_35 = float(tags["EXIF FocalLengthIn35mmFilm"].values[0]) if "EXIF FocalLengthIn35mmFilm" in tags else None
-    focal = _frac(tags["EXIF FocalLength"].values[0]) if "EXIF FocalLength" in tags else None
-    if focal_35 is not None and focal_35 > 0:
-        focal_ratio = focal_35 / 36.0
-    else:
-        focal_ratio = focal / sensor_width if sensor_width and focal else 0.85
+    focal_ratio = upstream_focal_ratio(tags, width, 0.85)   # extract_focal
     if geo_entry is not None:   # update_with_geo_entry
         lat, lon, altitude, g_yaw, g_pitch, g_roll, xy, z = geo_entry
         if None not in (g_yaw, g_pitch, g_roll):
