@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 
-
 def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
 
@@ -37,6 +36,12 @@ def register(subparsers) -> None:
                              "(the paper's; cuts the chord of a turn)")
     parser.add_argument("--max-gap", type=float, default=1.0, metavar="S",
                         help="never interpolate across trajectory gaps longer than S seconds (default 1)")
+    parser.add_argument("--vertical-datum", choices=("egm96", "egm2008", "ellipsoid"), default="egm96",
+                        help="heights in EXIF GPSAltitude and the sidecars: above the EGM96 geoid (default, what "
+                             "EXIF and Pix4D mean), EGM2008 (pip install 'georig[egm2008]') or WGS84 ellipsoidal")
+    parser.add_argument("--xmp-angles", action="store_true",
+                        help="also write yaw/pitch/roll into the XMP and geo.txt (OpenSfM and ODM misread them: "
+                             "see IMPORT.md)")
     parser.add_argument("--quality", type=int, default=95, help="JPEG quality 1..100 (default 95)")
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
@@ -54,7 +59,8 @@ def run(args) -> int:
         gnss_time=args.gnss_time, min_quality=args.min_quality, camera=args.camera, fps=args.fps, crs=args.crs,
         time_source=args.time_source, tz=args.tz, start=args.start, end=args.end,
         time_offset_s=parse_time_offset(args.time_offset), interp=args.interp, max_gap_s=args.max_gap,
-        quality=args.quality, undistort=args.undistort, overwrite=args.overwrite)
+        quality=args.quality, undistort=args.undistort, overwrite=args.overwrite,
+        vertical_datum=args.vertical_datum, xmp_angles=args.xmp_angles)
     with terminal_progress() as progress:
         result = run_export(options, progress)
     report(result)

@@ -6,7 +6,8 @@ microsecond, preferred when present), the camera centre (`lat, lon` WGS84 degree
 `easting, northing` in `crs`), the camera attitude (Pix4D `omega/phi/kappa_deg` in `crs`, `yaw/pitch/roll_deg`
 of the XMP), the vehicle (`heading_deg` true, `heading_grid_deg`, `vehicle_pitch_deg`, `speed_mps`, the antenna
 position), the GNSS 1-sigma (`sigma_h_m`, `sigma_v_m`, `gnss_q`) and the clock (`time_source`, `time_offset_s`:
-the total offset the export applied). Optional columns, written only when some row has them:
+the total offset the export applied), and the exported height (`height_exported_m` in `vertical_datum`, the
+height EXIF and the sidecars carry; `height_m` stays ellipsoidal). Optional columns, written only when some row has them:
 `sigma_attitude_deg` (1-sigma of each camera axis) and `sigma_time_s` (1-sigma of the video's clock offset).
 
 Columns are read by name; an absent column reads as NaN / "" (a number / a text), so files from older exports
@@ -31,7 +32,8 @@ FRAMES_CSV_COLUMNS = (
     "image", "camera", "video", "frame_index", "video_time_s", "utc", "lat", "lon", "height_m", "easting",
     "northing", "crs", "heading_deg", "omega_deg", "phi_deg", "kappa_deg", "yaw_deg", "pitch_deg", "roll_deg",
     "sigma_h_m", "sigma_v_m", "gnss_q", "img_direction_deg", "heading_grid_deg", "vehicle_pitch_deg", "speed_mps",
-    "antenna_easting", "antenna_northing", "antenna_height_m", "time_source", "time_offset_s", "utc_s")
+    "antenna_easting", "antenna_northing", "antenna_height_m", "time_source", "time_offset_s", "utc_s",
+    "height_exported_m", "vertical_datum")
 OPTIONAL_COLUMNS = ("sigma_attitude_deg", "sigma_time_s")
 NAN = math.nan
 
@@ -77,6 +79,8 @@ class FrameRecord:
     time_offset_s: float = NAN       # the total clock offset already in `utc_s`
     sigma_attitude_deg: float = NAN
     sigma_time_s: float = NAN
+    height_exported_m: float = NAN   # the camera centre's height in `vertical_datum`: EXIF GPSAltitude, sidecars' z
+    vertical_datum: str = ""         # core.geo.geoid VerticalDatum.name (egm96, egm2008, ellipsoid)
     line: int = field(default=0, compare=False)
 
     def cells(self, columns: Iterable[str]) -> list[str]:

@@ -38,6 +38,8 @@ class ExportOptions:
     quality: int = 95
     undistort: bool = False
     overwrite: bool = False
+    vertical_datum: str = "egm96"   # heights in EXIF and the sidecars (core.geo.geoid: egm96, egm2008, ellipsoid)
+    xmp_angles: bool = False        # also yaw/pitch/roll in the XMP and geo.txt (OpenSfM / ODM misread them)
 
 
 @dataclass
@@ -47,9 +49,8 @@ class ExportWorkflowResult(WorkflowResult):
 
 def parse_time_offset(text) -> float | str:
     """`--time-offset`: seconds, or 'auto'."""
-    from core.errors import GeorigInputError
-
     from core.checks import check_finite
+    from core.errors import GeorigInputError
 
     if isinstance(text, (int, float)):
         return check_finite(float(text), "--time-offset")
@@ -92,7 +93,9 @@ def run_export(options: ExportOptions, progress: Progress | None = None,
                            crs=options.crs, camera=options.camera, time_source=options.time_source, tz=options.tz,
                            time_offset_s=options.time_offset_s, start=options.start, end=options.end,
                            quality=options.quality, undistort=options.undistort, overwrite=options.overwrite,
-                           interp=options.interp, max_gap_s=options.max_gap_s, progress=progress)
+                           interp=options.interp, max_gap_s=options.max_gap_s, progress=progress,
+                           vertical=options.vertical_datum, xmp_angles=options.xmp_angles)
     lines = [line for line in map(clip_line, result.clips) if line]
+    lines.append(f"import guide: {result.import_guide}")
     return ExportWorkflowResult(lines=lines, summary=result.summary(), warnings=list(result.warnings),
                                 export=result)
