@@ -1,8 +1,8 @@
 """Is this calibration good enough? Coverage, health rules, projection differences, cross-validation, verdict.
 
-- `coverage_grid(points, image_size, 3, 3)`: corners per zone of the paper's 3x3 grid; `coverage_percent` is the
-  share of zones holding at least one corner (the paper's score). `heat_map` is the same on a finer grid
-  (default 16 x 12 cells), corner counts per cell, rows top to bottom.
+- `coverage_grid(points, image_size, 3, 3)`: corners per zone of the paper's 3x3 grid; `heat_map` is the same on
+  a finer grid (default 16 x 12 cells), corner counts per cell, rows top to bottom. How full each zone is, how
+  far out the corners reach and where to hold the board next: coverage.py.
 - `projection_difference(a, b, pixels)`: mrcal-style comparison of two camera models. The pixels are unprojected
   with `a`, turned by the rotation that best aligns `a`'s rays with `b`'s (two calibrations may legitimately
   differ by a small rotation, absorbed by the board poses), and projected with `b`; returns |difference| in px.
@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from core.calibration.rays import unit_rays
+from core.calibration.refine import ALL_PARAMS
 from core.camera.model import CameraModel
 
 GOOD_RMSE_PX = 0.5
@@ -30,7 +31,10 @@ MIN_COVERAGE_PERCENT = 50.0
 MIN_VIEWS = 10
 OBLIQUE_DEG = 20.0
 CROSS_VALIDATION_LIMIT_PX = 1.0
-UNCERTAINTY_LIMIT_PX = 0.5
+UNCERTAINTY_LIMIT_PX = 0.25
+PARTIAL_COVERAGE_PERCENT = 80.0
+GOOD_REACH = 0.8
+NOT_WHITE_RATIO = 2.0  # stated 1-sigma (from the splits) this many times the covariance's: correlated errors
 
 
 def coverage_grid(points: np.ndarray, image_size: tuple[int, int], cols: int = 3, rows: int = 3) -> np.ndarray:
@@ -44,12 +48,6 @@ def coverage_grid(points: np.ndarray, image_size: tuple[int, int], cols: int = 3
     r = np.clip((pts[:, 1] + 0.5) / h * rows, 0, rows - 1e-9).astype(int)
     np.add.at(grid, (r, c), 1)
     return grid
-
-
-def coverage_percent(points: np.ndarray, image_size: tuple[int, int]) -> float:
-    """The paper's score: percentage of the 9 zones that hold at least one detected corner."""
-    grid = coverage_grid(points, image_size, 3, 3)
-    return float(100.0 * np.count_nonzero(grid) / grid.size)
 
 
 def heat_map(points: np.ndarray, image_size: tuple[int, int], cols: int = 16, rows: int = 12) -> np.ndarray:
@@ -128,8 +126,7 @@ def _refine_rotation_in_pixels(a, b, pixels, rays_a, R0, iterations: int = 5) ->
     return R
 
 
-_DIST_INDEX = {"pinhole": {"k1": 0, "k2": 1, "p1": 2, "p2": 3, "k3": 4},
-               "fisheye": {"k1": 0, "k2": 1, "k3": 2, "k4": 3}}
+_DIST_INDEX = {model: {name: k - 4 for k, name in enumerate(names) if k >= 4} for model, names in ALL_PARAMS.items()}
 
 
 def perturbed_camera(camera: CameraModel, names: list[str], delta: np.ndarray) -> CameraModel:
@@ -184,8 +181,10 @@ def _issue(code: str, severity: str, message: str) -> dict:
 def health_checks(model: str, dist: np.ndarray, rmse_px: float, coverage: float, n_views: int,
                   rolls_deg: list[float], tilts_deg: list[float], std: dict[str, float],
                   fixed: list[str], cross_validation_px: float | None,
-                  image_size: tuple[int, int], uncertainty_px: float | None = None) -> list[dict]:
-    """The health list of the calibration JSON (see the module docstring)."""
+                  image_size: tuple[int, int], uncertainty_px: float | None = None,
+                  radius_reach: float | None = None, covariance_px: float | None = None) -> list[dict]:
+    """The health list of the calibration JSON (see the module docstring). `coverage` is coverage.py's fill
+    percentage, `uncertainty_px` the stated (honest) projection 1-sigma, `covariance_px` the covariance's own."""
     health: list[dict] = []
     if model == "pinhole" and abs(float(dist[0])) > 1.0:
         health.append(_issue("extreme_distortion", "error",
@@ -193,15 +192,20 @@ def health_checks(model: str, dist: np.ndarray, rmse_px: float, coverage: float,
                              "fisheye or more views"))
     if coverage < MIN_COVERAGE_PERCENT:
         health.append(_issue("low_coverage", "error",
-                             f"the board covers {coverage:.0f} % of the 9 zones (< {MIN_COVERAGE_PERCENT:.0f} %): "
+                             f"the 9 zones are {coverage:.0f} % filled (< {MIN_COVERAGE_PERCENT:.0f} %): "
                              "add views near the edges and corners of the image"))
     elif coverage < OVERFIT_COVERAGE_PERCENT and rmse_px < OVERFIT_RMSE_PX:
         health.append(_issue("overfitting", "warning",
                              f"low RMSE ({rmse_px:.2f} px) with low coverage ({coverage:.0f} %): the model fits the "
                              "views it saw but may be wrong elsewhere"))
-    elif coverage < 100.0:
+    elif coverage < PARTIAL_COVERAGE_PERCENT:
         health.append(_issue("partial_coverage", "warning",
-                             f"the board covers {coverage:.0f} % of the 9 zones; add views in the empty zones"))
+                             f"the 9 zones are {coverage:.0f} % filled (corners relative to a well-covered zone); "
+                             "add views in the emptiest zones"))
+    if radius_reach is not None and radius_reach < GOOD_REACH:
+        health.append(_issue("limited_reach", "warning",
+                             f"the corners reach {100 * radius_reach:.0f} % of the way from the centre to the image "
+                             "corners: the distortion beyond is extrapolated; add views with the board in the corners"))
     if rmse_px > GOOD_RMSE_PX:
         health.append(_issue("high_rmse", "warning",
                              f"RMSE {rmse_px:.2f} px > {GOOD_RMSE_PX} px: blur, a bent board or the wrong model"))
@@ -228,11 +232,18 @@ def health_checks(model: str, dist: np.ndarray, rmse_px: float, coverage: float,
                              "views put data): the calibration is not stable; add views"))
     if uncertainty_px is not None and uncertainty_px > UNCERTAINTY_LIMIT_PX:
         health.append(_issue("uncertain_projection", "warning",
-                             f"projections are uncertain by {uncertainty_px:.2f} px (median 1-sigma where the views "
+                             f"projections are uncertain by {uncertainty_px:.2f} px (1-sigma, RMS where the views "
                              "put data): add views, nearer and more tilted"))
+    if (uncertainty_px is not None and covariance_px is not None
+            and uncertainty_px > NOT_WHITE_RATIO * covariance_px):
+        health.append(_issue("correlated_errors", "warning",
+                             f"the residuals promise {covariance_px:.3f} px but calibrations from halves of the views "
+                             f"disagree as if it were {uncertainty_px:.3f} px: corner errors are correlated (a bent "
+                             "board, blur, rolling shutter) or the model misses something; the stated 1-sigma "
+                             "follows the halves"))
     if fixed:
         health.append(_issue("fixed_parameters", "info",
-                             "held fixed (not significant in these views): " + ", ".join(fixed)))
+                             "held (the F test does not support freeing them in these views): " + ", ".join(fixed)))
     return health
 
 

@@ -33,7 +33,9 @@ from core.calibration import diagnostics as diag
 from core.calibration.board import board_object_points
 from core.calibration.detect import Detection, DetectorSettings, detect_many
 from core.calibration.select import select_diverse, view_features, zone_of
-from core.calibration.solve import Solution, solve
+from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
+from core.calibration.solve import Solution, parameter_report, solve
+from core.calibration.uncertainty import projection_sigma, split_sigmas, stated_sigma
 from core.calibration.sources import count_candidates, expand_sources, iter_gray_frames
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
@@ -87,6 +89,9 @@ class CalibrationResult:
     verdict: str
     model_reason: str = ""
     settings: dict = field(default_factory=dict)
+    parameters: list[dict] = field(default_factory=list)  # solve.parameter_report: value, std, free, reason
+    coverage: dict = field(default_factory=dict)          # see _coverage
+    uncertainty: dict = field(default_factory=dict)       # see _uncertainty
 
     @property
     def n_found(self) -> int:
@@ -132,11 +137,27 @@ class CalibrationResult:
             "verdict": self.verdict, "fixed": self.fixed, "std": self.std,
             "cross_validation_px": self.cross_validation_px, "model_reason": self.model_reason,
             "projection_uncertainty_px": self.uncertainty_px,
+            "parameters": self.parameters,
+            "projection_uncertainty": _jsonable({k: v for k, v in self.uncertainty.items()}),
+            "coverage": _jsonable(self.coverage),
             "board": {"cols": self.board_size[0], "rows": self.board_size[1], "square_m": self.square_m},
             "coverage_3x3": self.coverage_3x3.tolist(), "heat_map": self.heat.tolist(), "frames": frames,
             "dropped_corners": [{"label": self.detections[v].label, "corner": c, "residual_px": round(r, 4)}
                                 for v, c, r in self.solution.dropped_corners],
         }
+
+
+def _jsonable(value):
+    """Arrays to nested lists (NaN to None), recursively, for the calibration JSON."""
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, float) and not np.isfinite(value):
+        return None
+    return value
 
 
 def _reason_key(reason: str) -> str:
@@ -248,25 +269,38 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
     sol = solve(first.model, *points(chosen), image_size, views=chosen, flags=first.flags,
                 initial=(first.K, first.dist))
     sol.dropped_views = search_drops + sol.dropped_views
+    sol.selection = first.selection
     camera = CameraModel(sol.model, image_size, sol.K, sol.dist)
 
     views = _view_records(detections, excluded, chosen, sol, board_size, blurred, limit)
     used_points = np.vstack([detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)])
     grid3 = diag.coverage_grid(used_points, image_size, 3, 3)
-    coverage = diag.coverage_percent(used_points, image_size)
     heat = diag.heat_map(used_points, image_size)
-    cv_px = _cross_validation(sol, detections, obj_board, image_size, heat) if cross_validate else None
-    uncertainty_px, uncertainty_map = _uncertainty(camera, sol, heat)
+    used_features = np.array([view_features(detections[v].corners, board_size, image_size) for v in sol.views])
+    coverage = _coverage(used_points, image_size, grid3, heat, used_features)
+    uncertainty = _uncertainty(camera, sol, detections, obj_board, heat, cross_validate)
     health = diag.health_checks(
-        sol.model, sol.dist, sol.rmse_px, coverage, len(sol.views),
+        sol.model, sol.dist, sol.rmse_px, coverage["percent"], len(sol.views),
         [v.roll_deg for v in views if v.status == "used"], [v.tilt_deg for v in views if v.status == "used"],
-        sol.std, sol.fixed, cv_px, image_size, uncertainty_px)
+        sol.std, sol.fixed, uncertainty["cross_validation_px"], image_size, uncertainty["stated_px"],
+        radius_reach=coverage["radius_reach"], covariance_px=uncertainty["covariance_px"])
     return CalibrationResult(
         model=sol.model, board_size=tuple(board_size), square_m=float(square_m), image_size=tuple(image_size),
         camera=camera, solution=sol, detections=detections, views=views, rmse_px=sol.rmse_px,
-        coverage_percent=coverage, coverage_3x3=grid3, heat=heat, std=sol.std, fixed=sol.fixed,
-        cross_validation_px=cv_px, uncertainty_px=uncertainty_px, uncertainty_map=uncertainty_map, health=health, verdict=diag.verdict(health), model_reason=model_reason,
-        settings={"requested_model": model, "max_views": max_views, "cross_validate": cross_validate})
+        coverage_percent=coverage["percent"], coverage_3x3=grid3, heat=heat, std=sol.std, fixed=sol.fixed,
+        cross_validation_px=uncertainty["cross_validation_px"], uncertainty_px=uncertainty["stated_px"],
+        uncertainty_map=uncertainty["map"], health=health, verdict=diag.verdict(health), model_reason=model_reason,
+        settings={"requested_model": model, "max_views": max_views, "cross_validate": cross_validate},
+        parameters=parameter_report(sol), coverage=coverage, uncertainty=uncertainty)
+
+
+def _coverage(points, image_size, grid3, heat, features) -> dict:
+    """Zone and cell fill, radius reach, ROS-style bars and the next-views hints (coverage.py)."""
+    zone_fill = cell_fill(grid3)
+    reach = radius_reach(points, image_size)
+    bars = view_bars(features)
+    return {"percent": float(100.0 * np.mean(zone_fill)), "zone_fill": zone_fill, "cell_fill": cell_fill(heat),
+            "radius_reach": reach, "bars": bars, "next_views": next_views(zone_fill, reach, bars)}
 
 
 def _solve_auto(obj, img, image_size, chosen) -> tuple[Solution, str]:
@@ -326,45 +360,36 @@ def _view_records(detections, excluded, chosen, sol: Solution, board_size, blurr
     return records
 
 
-def _uncertainty(camera: CameraModel, sol: Solution, heat: np.ndarray) -> tuple[float | None, np.ndarray | None]:
-    """Median projection uncertainty over the pixels with data, and its map on the heat-map grid."""
+def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat: np.ndarray,
+                 cross_validate: bool) -> dict:
+    """The projection 1-sigma where the views put data (uncertainty.py): from the covariance, from repeated half
+    splits, the stated (honest) figure, and its map on the heat-map grid (the covariance map scaled to it)."""
+    out = {"covariance_px": None, "split_px": [], "split_spread_px": None, "cross_validation_px": None,
+           "stated_px": None, "map": None, "distance": "infinity (rotation between calibrations absorbed)"}
     if sol.cov is None or not sol.cov_names:
-        return None, None
-    per_cell = 2
-    pixels = diag.data_pixels(heat, camera.image_size, per_cell=per_cell)
-    values = diag.projection_uncertainty(camera, sol.cov_names, sol.cov, pixels)
+        return out
+    pixels = diag.data_pixels(heat, camera.image_size, per_cell=2)
+    sigma = projection_sigma(camera, sol.cov_names, sol.cov, pixels)
+    covariance_px = float(np.sqrt(np.nanmean(sigma ** 2)))
+    splits = []
+    if cross_validate and sol.fit is not None:
+        obj = [obj_board[m] for m in sol.point_masks]
+        img = [detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)]
+        splits = split_sigmas(sol.fit, obj, img, camera.image_size, pixels)
+    stated = stated_sigma(covariance_px, splits)
     rows, cols = heat.shape
     w, h = camera.image_size
     cell_r = np.clip(((pixels[:, 1] + 0.5) / h * rows).astype(int), 0, rows - 1)
     cell_c = np.clip(((pixels[:, 0] + 0.5) / w * cols).astype(int), 0, cols - 1)
-    total = np.zeros(heat.shape)
-    count = np.zeros(heat.shape)
-    np.add.at(total, (cell_r, cell_c), values)
+    total, count = np.zeros(heat.shape), np.zeros(heat.shape)
+    np.add.at(total, (cell_r, cell_c), np.nan_to_num(sigma) ** 2)
     np.add.at(count, (cell_r, cell_c), 1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        grid = np.where(count > 0, total / count, np.nan)
-    return float(np.median(values)), grid
-
-
-def _cross_validation(sol: Solution, detections, obj_board, image_size, heat) -> float | None:
-    """Median projection difference (px) between calibrations of two halves of the used views (mrcal style)."""
-    if len(sol.views) < 8:
-        return None
-    order = np.random.default_rng(0).permutation(len(sol.views))
-    halves = [order[0::2], order[1::2]]
-    cameras = []
-    for half in halves:
-        obj = [obj_board[sol.point_masks[s]] for s in half]
-        img = [detections[sol.views[s]].corners[sol.point_masks[s]] for s in half]
-        try:
-            part = solve(sol.model, obj, img, image_size, views=[sol.views[s] for s in half], flags=sol.flags,
-                         robust=False, initial=(sol.K, sol.dist))
-        except GeorigInputError:
-            return None
-        cameras.append(CameraModel(sol.model, image_size, part.K, part.dist))
-    pixels = diag.data_pixels(heat, image_size)
-    diff = diag.projection_difference(cameras[0], cameras[1], pixels)
-    return float(np.nanmedian(diff))
+        grid = np.where(count > 0, np.sqrt(total / count), np.nan) * (stated / covariance_px)
+    out.update(covariance_px=covariance_px, split_px=splits, stated_px=stated, map=grid,
+               split_spread_px=float(np.std(splits)) if splits else None,
+               cross_validation_px=float(2.0 * np.mean(splits)) if splits else None)
+    return out
 
 
 def with_excluded(result: CalibrationResult, label: str, exclude: bool = True) -> CalibrationResult:

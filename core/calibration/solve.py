@@ -1,19 +1,25 @@
-"""Solving for the intrinsics: pinhole Brown-Conrady or fisheye Kannala-Brandt, minimal parameter set, robust.
+"""Solving for the intrinsics: pinhole Brown-Conrady (with OpenCV's rational and thin-prism terms) or fisheye
+Kannala-Brandt, with the parameter set the views support, robust.
 
 Inputs are per-view board points (M_i, 3) in metres and their detected pixels (M_i, 2); views may hold different
 numbers of points (corners dropped as outliers).
 
-Pinhole (`solve_pinhole`): start from k1, k2, p1, p2 with k3 fixed (the paper's choice); free k3 only if it is
-significant (|k3| > SIGNIFICANCE * sigma); fix the tangential terms, then k2, when insignificant; fix the aspect
-ratio (fx = fy) when fx - fy is insignificant. 1-sigma of every parameter from the analytic Jacobian of
-`cv2.projectPoints` (the same estimate as `calibrateCameraExtended`, without its cost, which grows with the cube
-of the number of views).
+Parameter selection (`select_groups`), never by a fixed magnitude: nested models are compared by the F test on
+the residuals, F = ((SSR_without - SSR_with) / q) / (SSR_with / dof_with), the corner noise estimated from the
+bigger model's residuals; a group of q parameters is freed when the chance that noise alone improves the fit this
+much is below F_TEST_ALPHA and the views determine it (its covariance is finite). Pinhole: fx = fy, cx, cy, k1
+always free; forward selection over the groups aspect ratio (fx != fy), k2, p1 p2, k3, k4..k6 (rational), s1..s4
+(thin prism). Fisheye: k1, k2 always free; k4, then k3, held at 0 when the test does not support them.
+`Solution.selection` keeps the reason per group (for the calibration JSON's per-parameter report).
 
-Fisheye (`solve_fisheye`): `cv2.fisheye.calibrate` with RECOMPUTE_EXTRINSIC | CHECK_COND | FIX_SKEW. Its known
-failures name a view ("ill-conditioned matrix for input array N") or none (InitExtrinsics assertions,
-divergence): the named view is dropped and the solve retried; an unnamed failure is located by dropping each view
-in turn. k4 then k3 are fixed at 0 when insignificant. 1-sigma from the analytic Jacobian of
-`cv2.fisheye.projectPoints` (intrinsics after eliminating each view's pose: Schur complement).
+The fits: a cold start by `cv2.calibrateCamera` / `cv2.fisheye.calibrate`, then refine.py's Levenberg-Marquardt
+with poses eliminated (OpenCV's residuals and Jacobians), which also gives the covariance of the free intrinsics
+(scaled by the residual variance, as calibrateCameraExtended does, without its cost that grows with the cube of
+the number of views). Warm starts (`initial`) find the poses by PnP and refine.
+
+Fisheye failures: `cv2.fisheye.calibrate`'s known failures name a view ("ill-conditioned matrix for input array
+N") or none (InitExtrinsics assertions, divergence): the named view is dropped and the solve retried; an unnamed
+failure is located by dropping each view in turn.
 
 Robust pass (`solve`): after the first solve, corners with residual > max(CORNER_OUTLIER_FACTOR x median, 0.3 px)
 and views with RMSE > max(VIEW_OUTLIER_FACTOR x median view RMSE, 0.5 px) are dropped, and the solve repeats
@@ -26,14 +32,18 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
+from scipy import stats
 
+from core.calibration.refine import ALL_PARAMS, Fit, full_dist, refine
 from core.errors import GeorigInputError
 
-SIGNIFICANCE = 3.0
+# A parameter group is freed when the F test gives a p-value below this (the chance that the fit improves this
+# much from noise alone).
+F_TEST_ALPHA = 1e-3
+# Each trial starts from the converged smaller (bigger) model: a few Gauss-Newton steps reach its optimum.
+TRIAL_ITERATIONS = 6
 CORNER_OUTLIER_FACTOR = 5.0
 VIEW_OUTLIER_FACTOR = 3.0
-PINHOLE_PARAMS = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")
-FISHEYE_PARAMS = ("fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4")
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
 _FISHEYE_BASE = cv2.fisheye.CALIB_RECOMPUTE_EXTRINSIC | cv2.fisheye.CALIB_CHECK_COND | cv2.fisheye.CALIB_FIX_SKEW
 
@@ -60,6 +70,8 @@ class Solution:
     cov: np.ndarray | None = None
     dropped_views: list[tuple[int, str]] = field(default_factory=list)
     dropped_corners: list[tuple[int, int, float]] = field(default_factory=list)  # (view, corner, residual px)
+    fit: Fit | None = None                # the refinement behind it (normal-equation blocks for the uncertainty)
+    selection: dict[str, str] = field(default_factory=dict)  # parameter group -> why it is free or held
 
     @property
     def rmse_px(self) -> float:
@@ -71,103 +83,227 @@ class Solution:
         return np.array([float(np.sqrt(np.mean(np.sum(r * r, axis=1)))) for r in self.residuals])
 
 
-# --- pinhole ------------------------------------------------------------------------------------------------------
-def _pinhole_fixed_names(flags: int) -> list[str]:
-    names = []
-    if flags & cv2.CALIB_FIX_ASPECT_RATIO:
-        names.append("aspect ratio (fx = fy)")
-    if flags & cv2.CALIB_FIX_K2:
-        names.append("k2")
-    if flags & cv2.CALIB_ZERO_TANGENT_DIST:
-        names += ["p1", "p2"]
-    if flags & cv2.CALIB_FIX_K3:
-        names.append("k3")
+# --- parameter groups ---------------------------------------------------------------------------------------------
+# Pinhole: fx = fy, cx, cy and k1 are always free; each group below is freed only when the F test says so. A group
+# needs the ones in its `after` tuple free first (k3 after k2, the rational terms after k3).
+PINHOLE_GROUPS = {
+    "aspect": {"names": ("fy",), "label": "aspect ratio (fx = fy)", "after": ()},
+    "k2": {"names": ("k2",), "label": "k2", "after": ()},
+    "tangential": {"names": ("p1", "p2"), "label": "p1, p2", "after": ()},
+    "k3": {"names": ("k3",), "label": "k3", "after": ("k2",)},
+    "rational": {"names": ("k4", "k5", "k6"), "label": "k4, k5, k6 (rational)", "after": ("k3",)},
+    "prism": {"names": ("s1", "s2", "s3", "s4"), "label": "s1..s4 (thin prism)", "after": ("tangential",)},
+}
+FISHEYE_GROUPS = {
+    "k3": {"names": ("k3",), "label": "k3", "after": ()},
+    "k4": {"names": ("k4",), "label": "k4", "after": ("k3",)},
+}
+
+
+def _groups_of(model: str, flags: int) -> set[str]:
+    if model == "fisheye":
+        return {g for g, flag in (("k3", cv2.fisheye.CALIB_FIX_K3), ("k4", cv2.fisheye.CALIB_FIX_K4))
+                if not flags & flag}
+    groups = {g for g, flag in (("aspect", cv2.CALIB_FIX_ASPECT_RATIO), ("k2", cv2.CALIB_FIX_K2),
+                                ("tangential", cv2.CALIB_ZERO_TANGENT_DIST), ("k3", cv2.CALIB_FIX_K3))
+              if not flags & flag}
+    if flags & cv2.CALIB_RATIONAL_MODEL and not flags & cv2.CALIB_FIX_K4:
+        groups.add("rational")
+    if flags & cv2.CALIB_THIN_PRISM_MODEL and not flags & cv2.CALIB_FIX_S1_S2_S3_S4:
+        groups.add("prism")
+    return groups
+
+
+def _flags_of(model: str, groups: set[str]) -> int:
+    if model == "fisheye":
+        flags = _FISHEYE_BASE
+        flags |= 0 if "k3" in groups else cv2.fisheye.CALIB_FIX_K3
+        return flags | (0 if "k4" in groups else cv2.fisheye.CALIB_FIX_K4)
+    flags = 0
+    for group, flag in (("aspect", cv2.CALIB_FIX_ASPECT_RATIO), ("k2", cv2.CALIB_FIX_K2),
+                        ("tangential", cv2.CALIB_ZERO_TANGENT_DIST), ("k3", cv2.CALIB_FIX_K3)):
+        flags |= 0 if group in groups else flag
+    if "rational" in groups:
+        flags |= cv2.CALIB_RATIONAL_MODEL
+    if "prism" in groups:
+        flags |= cv2.CALIB_THIN_PRISM_MODEL
+        flags |= 0 if "rational" in groups else cv2.CALIB_FIX_K4 | cv2.CALIB_FIX_K5 | cv2.CALIB_FIX_K6
+    return flags
+
+
+def free_names(model: str, groups: set[str]) -> list[str]:
+    """The free intrinsics (refine.py's names, "f" for a held aspect ratio) of a parameter-group set."""
+    if model == "fisheye":
+        return ["fx", "fy", "cx", "cy", "k1", "k2"] + [g for g in ("k3", "k4") if g in groups]
+    names = ["fx", "fy"] if "aspect" in groups else ["f"]
+    names += ["cx", "cy", "k1"]
+    for group in ("k2", "tangential", "k3", "rational", "prism"):
+        if group in groups:
+            names += list(PINHOLE_GROUPS[group]["names"])
     return names
 
 
-def _pinhole_once(obj, img, image_size, flags, views, masks, initial=None) -> Solution:
-    """One pinhole solve; `initial` (K, dist) warm-starts it (the parameter set in `flags` must be settled)."""
-    K0, d0 = (np.eye(3), np.zeros(5)) if initial is None else (initial[0].copy(), initial[1][:5].copy())
-    guess = 0 if initial is None else cv2.CALIB_USE_INTRINSIC_GUESS
-    try:
-        _, K, dist, rvecs, tvecs = cv2.calibrateCamera(
-            [o.astype(np.float32) for o in obj], [i.astype(np.float32) for i in img], tuple(image_size), K0,
-            d0, flags=flags | guess, criteria=_CRITERIA)
-    except cv2.error as exc:
-        raise GeorigInputError(f"the pinhole solve failed ({_cv_message(exc)}); check the board size and views")
-    dist = dist.ravel()[:5]
+def fixed_labels(model: str, groups: set[str]) -> list[str]:
+    table = FISHEYE_GROUPS if model == "fisheye" else PINHOLE_GROUPS
+    return [spec["label"] for g, spec in table.items() if g not in groups]
+
+
+def dist_length(model: str, groups: set[str]) -> int:
+    """How many OpenCV distortion coefficients the model writes: 4 fisheye; pinhole 5, 8 (rational), 12 (prism)."""
+    if model == "fisheye":
+        return 4
+    return 12 if "prism" in groups else 8 if "rational" in groups else 5
+
+
+def f_test_p(ssr_small: float, ssr_big: float, extra: int, dof_big: int) -> float:
+    """P-value of the F test that `extra` more parameters lower the sum of squared residuals from `ssr_small` to
+    `ssr_big` by chance alone (the corner noise estimated from the bigger model's residuals, `dof_big`)."""
+    if ssr_big <= 0 or dof_big <= 0 or extra <= 0:
+        return 1.0
+    F = max(ssr_small - ssr_big, 0.0) / extra / (ssr_big / dof_big)
+    return float(stats.f.sf(F, extra, dof_big))
+
+
+def _rmse(fit: Fit) -> float:
+    return float(np.sqrt(fit.ssr / max(fit.n_obs / 2, 1)))
+
+
+def _test_group(model, obj, img, fit_small: Fit, fit_big: Fit) -> dict:
+    """The F test between two nested fits, as a record for the parameter report."""
+    extra = len(fit_big.names) - len(fit_small.names)
+    p = f_test_p(fit_small.ssr, fit_big.ssr, extra, fit_big.dof)
+    determined = fit_big.covariance() is not None
+    return {"p_value": p, "determined": determined, "rmse_without_px": _rmse(fit_small),
+            "rmse_with_px": _rmse(fit_big), "free": bool(determined and p < F_TEST_ALPHA)}
+
+
+def _reason(test: dict) -> str:
+    rmse = f"RMSE {test['rmse_without_px']:.4f} -> {test['rmse_with_px']:.4f} px"
+    if test["free"]:
+        return f"free: the fit improves beyond chance (F test p = {test['p_value']:.1e}; {rmse})"
+    if not test["determined"]:
+        return "held: these views do not determine it"
+    return f"held: freeing it improves the fit no more than chance explains (F test p = {test["p_value"]:.2g}; {rmse})"
+
+
+def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[str, str]]:
+    """Forward selection (pinhole) or backward elimination (fisheye) of the parameter groups by F tests.
+
+    Pinhole: from fx = fy, cx, cy, k1 add, one at a time, the group with the smallest p-value while it is below
+    F_TEST_ALPHA and the views determine it. Fisheye: from k1..k4 hold k4, then k3, while holding them does not
+    worsen the fit beyond chance. Returns the groups, the fit, and the reason per group."""
+    table = FISHEYE_GROUPS if model == "fisheye" else PINHOLE_GROUPS
+    reasons: dict[str, str] = {}
+    if model == "fisheye":
+        groups, fit = {"k3", "k4"}, base
+        for group in ("k4", "k3"):
+            held = groups - {group}
+            K, dist = fit.K, fit.dist.copy()
+            dist[("k1", "k2", "k3", "k4").index(group)] = 0.0
+            smaller = refine(model, obj, img, K, dist, fit.rvecs, fit.tvecs, free_names(model, held),
+                             iterations=TRIAL_ITERATIONS)
+            test = _test_group(model, obj, img, smaller, fit)
+            reasons[group] = _reason(test)
+            if test["free"]:
+                break
+            groups, fit = held, smaller
+        return groups, fit, reasons
+    groups, fit = set(), base
+    while True:
+        trials = {}
+        for group, spec in table.items():
+            if group in groups or not all(g in groups for g in spec["after"]):
+                continue
+            bigger = refine(model, obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs,
+                            free_names(model, groups | {group}), iterations=TRIAL_ITERATIONS)
+            trials[group] = (_test_group(model, obj, img, fit, bigger), bigger)
+        for group, (test, _) in trials.items():
+            reasons[group] = _reason(test)
+        best = min((g for g in trials if trials[g][0]["free"]), key=lambda g: trials[g][0]["p_value"], default=None)
+        if best is None:
+            return groups, fit, reasons
+        groups, fit = groups | {best}, trials[best][1]
+
+
+# --- pinhole ------------------------------------------------------------------------------------------------------
+def _solution_from_fit(fit: Fit, obj, img, image_size, flags, views, masks) -> Solution:
+    """A `Solution` from a refined fit: distortion cut to the model's length, residuals, 1-sigma, covariance."""
+    model = fit.model
+    groups = _groups_of(model, flags)
+    dist = fit.dist[:dist_length(model, groups)].copy()
     residuals = []
-    for o, i, r, t in zip(obj, img, rvecs, tvecs):
-        proj, _ = cv2.projectPoints(o, r, t, K, dist)
-        residuals.append(proj.reshape(-1, 2) - i)
-    sol = Solution("pinhole", tuple(image_size), K, dist, list(views), list(rvecs), list(tvecs), residuals,
-                   list(masks), flags, _pinhole_fixed_names(flags))
-    sol.std = pinhole_std(sol, obj)
+    for o, i, r, t in zip(obj, img, fit.rvecs, fit.tvecs):
+        residuals.append(project_view(model, o, r, t, fit.K, dist) - np.asarray(i, dtype=np.float64).reshape(-1, 2))
+    sol = Solution(model, tuple(image_size), fit.K.copy(), dist, list(views), list(fit.rvecs), list(fit.tvecs),
+                   residuals, list(masks), flags, fixed_labels(model, groups), fit=fit)
+    cov = fit.covariance()
+    names = list(ALL_PARAMS[model][:4 + len(dist)])
+    sol.std = {name: 0.0 for name in names}
+    if cov is not None:
+        sol.cov_names, sol.cov = list(fit.names), cov
+        sigma = dict(zip(fit.names, np.sqrt(np.clip(np.diag(cov), 0, None)).tolist()))
+        if "f" in sigma:
+            sigma["fy"] = sigma.pop("f")
+            sigma["fx"] = float(sigma["fy"] * fit.K[0, 0] / fit.K[1, 1])
+        sol.std.update({k: float(v) for k, v in sigma.items() if k in sol.std})
     return sol
 
 
-def pinhole_std(sol: Solution, obj: list[np.ndarray]) -> dict[str, float]:
-    """1-sigma of the pinhole intrinsics (and `sol.cov`, `sol.cov_names`) from the analytic Jacobian of `cv2.projectPoints`, each view's pose
-    eliminated (Schur complement), scaled by the residual variance (as calibrateCameraExtended does).
-
-    Free columns follow the flags: fixed terms are dropped; with a fixed aspect ratio fx = a fy is one parameter."""
-    fixed = sol.fixed
-    aspect = sol.K[0, 0] / sol.K[1, 1]
-    names = ["f" if "aspect ratio (fx = fy)" in fixed else "fx"]
-    names += [] if names[0] == "f" else ["fy"]
-    names += ["cx", "cy"] + [n for n in ("k1", "k2", "p1", "p2", "k3") if n not in fixed]
-    dist_col = {"k1": 10, "k2": 11, "p1": 12, "p2": 13, "k3": 14}
-    S = np.zeros((len(names), len(names)))
-    ssr, n_obs = 0.0, 0
-    for o, r, t, res in zip(obj, sol.rvecs, sol.tvecs, sol.residuals):
-        _, J = cv2.projectPoints(o.astype(np.float64), r, t, sol.K, sol.dist)
-        columns = []
-        for name in names:
-            if name == "f":
-                columns.append(aspect * J[:, 6] + J[:, 7])
-            else:
-                columns.append(J[:, {"fx": 6, "fy": 7, "cx": 8, "cy": 9}.get(name, dist_col.get(name, 0))])
-        A = np.column_stack(columns)
-        B = J[:, :6]
-        S += A.T @ A - A.T @ B @ np.linalg.solve(B.T @ B, B.T @ A)
-        ssr += float(np.sum(res * res))
-        n_obs += res.size
-    sigma2 = ssr / max(n_obs - len(names) - 6 * len(obj), 1)
-    try:
-        cov = np.linalg.inv(S) * sigma2
-    except np.linalg.LinAlgError:
-        return {}
-    sol.cov_names, sol.cov = list(names), cov
-    sigma = dict(zip(names, np.sqrt(np.clip(np.diag(cov), 0, None)).tolist()))
-    if "f" in sigma:
-        sigma["fy"] = sigma.pop("f")
-        sigma["fx"] = float(sigma["fy"] * aspect)
-    return {name: sigma.get(name, 0.0) for name in PINHOLE_PARAMS}
+def project_view(model: str, obj: np.ndarray, rvec, tvec, K, dist) -> np.ndarray:
+    """Pixels (M, 2) of board points (M, 3) seen with pose (rvec, tvec)."""
+    o = np.asarray(obj, dtype=np.float64).reshape(-1, 1, 3)
+    if model == "fisheye":
+        proj, _ = cv2.fisheye.projectPoints(o, rvec, tvec, K, dist)
+    else:
+        proj, _ = cv2.projectPoints(o, rvec, tvec, K, dist)
+    return proj.reshape(-1, 2)
 
 
-def _significant(sol: Solution, name: str) -> bool:
-    value = {"k1": sol.dist[0], "k2": sol.dist[1], "p1": sol.dist[2], "p2": sol.dist[3], "k3": sol.dist[4]}[name]
-    sigma = sol.std.get(name, 0.0)
-    return sigma > 0 and abs(value) > SIGNIFICANCE * sigma
+def poses_for(model: str, obj, img, K, dist) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Each view's board pose (rvec, tvec) for known intrinsics (PnP), to warm-start a refinement."""
+    rvecs, tvecs = [], []
+    for o, i in zip(obj, img):
+        o = np.asarray(o, dtype=np.float64).reshape(-1, 3)
+        i = np.asarray(i, dtype=np.float64).reshape(-1, 2)
+        if model == "fisheye":
+            ok, r, t = cv2.fisheye.solvePnP(o.reshape(-1, 1, 3), i.reshape(-1, 1, 2), K, dist)
+        else:
+            ok, r, t = cv2.solvePnP(o, i, K, dist)
+        if not ok:
+            raise GeorigInputError("a view's board pose cannot be found with the starting intrinsics")
+        rvecs.append(r.reshape(3, 1))
+        tvecs.append(t.reshape(3, 1))
+    return rvecs, tvecs
+
+
+def _pinhole_once(obj, img, image_size, flags, views, masks, initial=None) -> Solution:
+    """One pinhole solve; `initial` (K, dist) warm-starts it (the parameter set in `flags` must be settled):
+    poses by PnP, then the Levenberg-Marquardt refinement of refine.py (OpenCV's residuals and Jacobians)."""
+    names = free_names("pinhole", _groups_of("pinhole", flags))
+    if initial is None:
+        dist0 = np.zeros(dist_length("pinhole", _groups_of("pinhole", flags)))
+        try:
+            _, K, dist, rvecs, tvecs = cv2.calibrateCamera(
+                [o.astype(np.float32) for o in obj], [i.astype(np.float32) for i in img], tuple(image_size),
+                np.eye(3), dist0, flags=flags, criteria=_CRITERIA)
+        except cv2.error as exc:
+            raise GeorigInputError(f"the pinhole solve failed ({_cv_message(exc)}); check the board size and views")
+        fit = refine("pinhole", obj, img, K, dist.ravel(), list(rvecs), list(tvecs), names, iterations=3)
+    else:
+        K, dist = initial[0].copy(), full_dist("pinhole", initial[1])
+        if flags & cv2.CALIB_FIX_ASPECT_RATIO:
+            K[0, 0] = K[1, 1]
+        rvecs, tvecs = poses_for("pinhole", obj, img, K, dist)
+        fit = refine("pinhole", obj, img, K, dist, rvecs, tvecs, names)
+    return _solution_from_fit(fit, obj, img, image_size, flags, views, masks)
 
 
 def choose_pinhole_flags(obj, img, image_size, views, masks) -> Solution:
-    """The minimal significant pinhole parameter set for these views, solved."""
-    flags = cv2.CALIB_FIX_K3
-    sol = _pinhole_once(obj, img, image_size, flags, views, masks)
-    with_k3 = _pinhole_once(obj, img, image_size, flags & ~cv2.CALIB_FIX_K3, views, masks)
-    if _significant(with_k3, "k3") and with_k3.rmse_px < sol.rmse_px * 0.98:
-        flags, sol = flags & ~cv2.CALIB_FIX_K3, with_k3
-    if not _significant(sol, "p1") and not _significant(sol, "p2"):
-        trial = _pinhole_once(obj, img, image_size, flags | cv2.CALIB_ZERO_TANGENT_DIST, views, masks)
-        flags, sol = trial.flags, trial
-    if flags & cv2.CALIB_FIX_K3 and not _significant(sol, "k2"):
-        trial = _pinhole_once(obj, img, image_size, flags | cv2.CALIB_FIX_K2, views, masks)
-        flags, sol = trial.flags, trial
-    sigma_diff = np.hypot(sol.std.get("fx", 0.0), sol.std.get("fy", 0.0))
-    if abs(sol.K[0, 0] - sol.K[1, 1]) < SIGNIFICANCE * sigma_diff:
-        trial = _pinhole_once(obj, img, image_size, flags | cv2.CALIB_FIX_ASPECT_RATIO, views, masks)
-        flags, sol = trial.flags, trial
+    """The pinhole parameter set these views support (F tests, `select_groups`), solved."""
+    base = _pinhole_once(obj, img, image_size, _flags_of("pinhole", set()), views, masks)
+    groups, fit, reasons = select_groups("pinhole", obj, img, base.fit)
+    sol = _solution_from_fit(fit, obj, img, image_size, _flags_of("pinhole", groups), views, masks)
+    sol.selection = reasons
     return sol
 
 
@@ -180,11 +316,6 @@ def _cv_message(exc: cv2.error) -> str:
         return match.group(1).strip().splitlines()[0][:200]
     details = [line[1:].strip() for line in text.splitlines() if line.startswith(">")]
     return (details[0] if details else text.strip().splitlines()[-1])[:200]
-
-
-def _fisheye_fixed_names(flags: int) -> list[str]:
-    return [name for name, flag in (("k3", cv2.fisheye.CALIB_FIX_K3), ("k4", cv2.fisheye.CALIB_FIX_K4))
-            if flags & flag]
 
 
 def _fisheye_calibrate(obj, img, image_size, flags, initial=None):
@@ -217,14 +348,9 @@ def _fisheye_once(obj, img, image_size, flags, views, masks, dropped: list[tuple
         K, D = np.asarray(K), np.asarray(D).ravel()
         if not np.all(np.isfinite(K)) or not np.all(np.isfinite(D)):
             raise GeorigInputError("the fisheye solve diverged (non-finite parameters)")
-        residuals = []
-        for o, i, r, t in zip(obj, img, rvecs, tvecs):
-            proj, _ = cv2.fisheye.projectPoints(o.reshape(-1, 1, 3).astype(np.float64), r, t, K, D)
-            residuals.append(proj.reshape(-1, 2) - i)
-        sol = Solution("fisheye", tuple(image_size), K, D, views, list(rvecs), list(tvecs), residuals, masks,
-                       flags, _fisheye_fixed_names(flags))
-        sol.std = fisheye_std(sol, obj)
-        return sol
+        fit = refine("fisheye", obj, img, K, D, list(rvecs), list(tvecs),
+                     free_names("fisheye", _groups_of("fisheye", flags)), iterations=3)
+        return _solution_from_fit(fit, obj, img, image_size, flags, views, masks)
 
 
 def _find_failing_view(obj, img, image_size, flags) -> int | None:
@@ -241,46 +367,16 @@ def _find_failing_view(obj, img, image_size, flags) -> int | None:
     return best
 
 
-def fisheye_std(sol: Solution, obj: list[np.ndarray]) -> dict[str, float]:
-    """1-sigma of the fisheye intrinsics (and `sol.cov`, `sol.cov_names`) from the analytic Jacobian, view poses eliminated (Schur complement)."""
-    free = [j for j, name in enumerate(FISHEYE_PARAMS) if name not in sol.fixed]
-    S = np.zeros((len(free), len(free)))
-    ssr, n_obs = 0.0, 0
-    for o, r, t, res in zip(obj, sol.rvecs, sol.tvecs, sol.residuals):
-        _, J = cv2.fisheye.projectPoints(o.reshape(-1, 1, 3).astype(np.float64), r, t, sol.K, sol.dist)
-        A = J[:, :8][:, free]
-        B = J[:, 8:14]
-        BtB = B.T @ B
-        S += A.T @ A - A.T @ B @ np.linalg.solve(BtB, B.T @ A)
-        ssr += float(np.sum(res * res))
-        n_obs += res.size
-    dof = n_obs - len(free) - 6 * len(obj)
-    sigma2 = ssr / max(dof, 1)
-    try:
-        cov = np.linalg.inv(S) * sigma2
-    except np.linalg.LinAlgError:
-        return {}
-    sol.cov_names, sol.cov = [FISHEYE_PARAMS[j] for j in free], cov
-    std = {name: 0.0 for name in FISHEYE_PARAMS}
-    for k, j in enumerate(free):
-        std[FISHEYE_PARAMS[j]] = float(np.sqrt(max(cov[k, k], 0.0)))
-    return std
-
-
 def choose_fisheye_flags(obj, img, image_size, views, masks, dropped) -> Solution:
-    """The fisheye solve with k4, then k3, fixed at 0 when insignificant."""
-    flags = _FISHEYE_BASE
-    sol = _fisheye_once(obj, img, image_size, flags, views, masks, dropped)
-    for name, index, flag in (("k4", 3, cv2.fisheye.CALIB_FIX_K4), ("k3", 2, cv2.fisheye.CALIB_FIX_K3)):
-        sigma = sol.std.get(name, 0.0)
-        if sigma > 0 and abs(sol.dist[index]) < SIGNIFICANCE * sigma:
-            keep = [views.index(v) for v in sol.views]
-            trial = _fisheye_once([obj[k] for k in keep], [img[k] for k in keep], image_size, flags | flag,
-                                  sol.views, [masks[k] for k in keep], dropped)
-            flags, sol = trial.flags, trial
-        else:
-            break
-    return sol
+    """The fisheye solve with k4, then k3, held at 0 when the F test does not support them (`select_groups`)."""
+    sol = _fisheye_once(obj, img, image_size, _FISHEYE_BASE, views, masks, dropped)
+    keep = [views.index(v) for v in sol.views]
+    obj, img = [obj[k] for k in keep], [img[k] for k in keep]
+    groups, fit, reasons = select_groups("fisheye", obj, img, sol.fit)
+    chosen = _solution_from_fit(fit, obj, img, image_size, _flags_of("fisheye", groups), sol.views,
+                                [masks[k] for k in keep])
+    chosen.selection = reasons
+    return chosen
 
 
 # --- the robust two-pass solve ------------------------------------------------------------------------------------
@@ -317,6 +413,7 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
     sol.dropped_views = list(dropped)
     if not robust:
         return sol
+    selection = sol.selection
     by_view = {v: k for k, v in enumerate(views)}
     for _ in range(2):
         norms = np.concatenate([np.linalg.norm(r, axis=1) for r in sol.residuals])
@@ -349,4 +446,30 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
                                 (sol.K, sol.dist))
         sol.dropped_views = previous_drops + [d for d in dropped if d not in previous_drops]
         sol.dropped_corners = previous_corners
+    sol.selection = selection
     return sol
+
+
+def parameter_report(sol: Solution) -> list[dict]:
+    """Per parameter: name, value, 1-sigma (0 when held), free, and why it is free or held (`selection`)."""
+    table = FISHEYE_GROUPS if sol.model == "fisheye" else PINHOLE_GROUPS
+    groups = _groups_of(sol.model, sol.flags)
+    values = dict(zip(("fx", "fy", "cx", "cy"), (sol.K[0, 0], sol.K[1, 1], sol.K[0, 2], sol.K[1, 2])))
+    values.update(zip(ALL_PARAMS[sol.model][4:], full_dist(sol.model, sol.dist)))
+    group_of = {name: g for g, spec in table.items() for name in spec["names"]}
+    report = []
+    for name in ALL_PARAMS[sol.model]:
+        group = group_of.get(name)
+        free = group is None or group in groups
+        if group is None:
+            reason = "free: always estimated"
+        elif group in sol.selection:
+            reason = sol.selection[group]
+        else:
+            needs = ", ".join(table[g]["label"] for g in table[group]["after"] if g not in groups)
+            reason = f"held: needs {needs} free first" if needs else ("free" if free else "held")
+        if name == "fy" and not free:
+            reason += "; fy = fx"
+        report.append({"name": name, "value": float(values[name]), "std": float(sol.std.get(name, 0.0)),
+                       "free": bool(free), "reason": reason})
+    return report
