@@ -183,7 +183,7 @@ def _reason(test: dict) -> str:
         return f"free: the fit improves beyond chance (F test p = {test['p_value']:.1e}; {rmse})"
     if not test["determined"]:
         return "held: these views do not determine it"
-    return f"held: freeing it improves the fit no more than chance explains (F test p = {test["p_value"]:.2g}; {rmse})"
+    return f"held: freeing it improves the fit no more than chance explains (F test p = {test['p_value']:.2g}; {rmse})"
 
 
 def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[str, str]]:
