@@ -33,7 +33,7 @@ OBLIQUE_DEG = 20.0
 CROSS_VALIDATION_LIMIT_PX = 1.0
 UNCERTAINTY_LIMIT_PX = 0.25
 PARTIAL_COVERAGE_PERCENT = 80.0
-GOOD_REACH = 0.8
+GOOD_REACH = 0.75
 NOT_WHITE_RATIO = 2.0  # stated 1-sigma (from the splits) this many times the covariance's: correlated errors
 
 

@@ -58,9 +58,13 @@ class Fit:
         """Covariance of the free intrinsics (order of `names`), or None when the views do not determine them."""
         if not self.names:
             return np.zeros((0, 0))
-        if not np.all(np.isfinite(self.S)) or np.linalg.cond(self.S) > 1e14:
+        if not np.all(np.isfinite(self.S)) or np.any(np.diag(self.S) <= 0):
             return None
-        return np.linalg.inv(self.S) * self.sigma2
+        scale = np.sqrt(np.diag(self.S))  # conditioning of the correlation structure, not of the units
+        normalised = self.S / np.outer(scale, scale)
+        if np.linalg.cond(normalised) > 1e12:
+            return None
+        return np.linalg.inv(normalised) / np.outer(scale, scale) * self.sigma2
 
 
 def full_dist(model: str, dist: np.ndarray) -> np.ndarray:

@@ -187,27 +187,11 @@ def _reason(test: dict) -> str:
 
 
 def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[str, str]]:
-    """Forward selection (pinhole) or backward elimination (fisheye) of the parameter groups by F tests.
-
-    Pinhole: from fx = fy, cx, cy, k1 add, one at a time, the group with the smallest p-value while it is below
-    F_TEST_ALPHA and the views determine it. Fisheye: from k1..k4 hold k4, then k3, while holding them does not
-    worsen the fit beyond chance. Returns the groups, the fit, and the reason per group."""
-    table = FISHEYE_GROUPS if model == "fisheye" else PINHOLE_GROUPS
+    """Forward selection of the pinhole parameter groups by F tests: from fx = fy, cx, cy, k1 add, one at a
+    time, the group with the smallest p-value while it is below F_TEST_ALPHA and the views determine it.
+    Returns the groups, the fit, and the reason per group (fisheye: `choose_fisheye_flags`)."""
+    table = PINHOLE_GROUPS
     reasons: dict[str, str] = {}
-    if model == "fisheye":
-        groups, fit = {"k3", "k4"}, base
-        for group in ("k4", "k3"):
-            held = groups - {group}
-            K, dist = fit.K, fit.dist.copy()
-            dist[("k1", "k2", "k3", "k4").index(group)] = 0.0
-            smaller = refine(model, obj, img, K, dist, fit.rvecs, fit.tvecs, free_names(model, held),
-                             iterations=TRIAL_ITERATIONS)
-            test = _test_group(model, obj, img, smaller, fit)
-            reasons[group] = _reason(test)
-            if test["free"]:
-                break
-            groups, fit = held, smaller
-        return groups, fit, reasons
     groups, fit = set(), base
     while True:
         trials = {}
@@ -368,15 +352,30 @@ def _find_failing_view(obj, img, image_size, flags) -> int | None:
 
 
 def choose_fisheye_flags(obj, img, image_size, views, masks, dropped) -> Solution:
-    """The fisheye solve with k4, then k3, held at 0 when the F test does not support them (`select_groups`)."""
-    sol = _fisheye_once(obj, img, image_size, _FISHEYE_BASE, views, masks, dropped)
-    keep = [views.index(v) for v in sol.views]
-    obj, img = [obj[k] for k in keep], [img[k] for k in keep]
-    groups, fit, reasons = select_groups("fisheye", obj, img, sol.fit)
-    chosen = _solution_from_fit(fit, obj, img, image_size, _flags_of("fisheye", groups), sol.views,
-                                [masks[k] for k in keep])
-    chosen.selection = reasons
-    return chosen
+    """The fisheye solve with k4, then k3, held at 0 while the F test does not support them. Each trial is a
+    full OpenCV solve: holding a term can expose a view that breaks the solve (named and dropped, as always);
+    the two fits of a test are then compared on the same views."""
+    flags = _FISHEYE_BASE
+    sol = _fisheye_once(obj, img, image_size, flags, views, masks, dropped)
+    reasons: dict[str, str] = {}
+
+    def subset(sol_views):
+        keep = [views.index(v) for v in sol_views]
+        return [obj[k] for k in keep], [img[k] for k in keep], [masks[k] for k in keep]
+
+    for group, flag in (("k4", cv2.fisheye.CALIB_FIX_K4), ("k3", cv2.fisheye.CALIB_FIX_K3)):
+        sub_obj, sub_img, sub_masks = subset(sol.views)
+        trial = _fisheye_once(sub_obj, sub_img, image_size, flags | flag, sol.views, sub_masks, dropped)
+        if trial.views != sol.views:
+            sub_obj, sub_img, sub_masks = subset(trial.views)
+            sol = _fisheye_once(sub_obj, sub_img, image_size, flags, trial.views, sub_masks, dropped)
+        test = _test_group("fisheye", sub_obj, sub_img, trial.fit, sol.fit)
+        reasons[group] = _reason(test)
+        if test["free"]:
+            break
+        flags, sol = flags | flag, trial
+    sol.selection = reasons
+    return sol
 
 
 # --- the robust two-pass solve ------------------------------------------------------------------------------------

@@ -5,17 +5,32 @@ import numpy as np
 import pytest
 
 from calibration_truth import BOARD, PINHOLE_TRUTH, SQUARE_M
-from core.calibration import calibrate, diagnostics as diag
+from core.calibration import calibrate, coverage, diagnostics as diag
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.camera.model import CameraModel
 from core.synthetic.checkerboard import render_calibration_video
 
 
-def test_coverage_counts_zones_with_corners():
+def test_coverage_weighs_each_zone_against_a_well_covered_one():
     size = (900, 600)
-    assert diag.coverage_percent(np.array([[450.0, 300.0]]), size) == pytest.approx(100 / 9)
+    assert coverage.coverage_percent(np.array([[450.0, 300.0]]), size) == pytest.approx(100 / 9)
     corners = np.array([[10.0, 10.0], [890.0, 590.0], [450.0, 300.0], [460.0, 310.0]])
-    assert diag.coverage_percent(corners, size) == pytest.approx(300 / 9)
+    assert coverage.coverage_percent(corners, size) == pytest.approx(300 / 9)
+    # The case: every zone holds corners, but the top-left one 4 where the others hold 160: not covered.
+    rng = np.random.default_rng(0)
+    zones = [(c, r) for r in range(3) for c in range(3)]
+    points = np.vstack([rng.uniform([c * 300, r * 200], [c * 300 + 299, r * 200 + 199], (4 if (c, r) == (0, 0)
+                                                                                         else 160, 2))
+                        for c, r in zones])
+    fill = coverage.cell_fill(diag.coverage_grid(points, size, 3, 3))
+    assert fill[0, 0] == pytest.approx(4 / 160) and np.all(fill.ravel()[1:] == 1.0)
+    assert coverage.coverage_percent(points, size) == pytest.approx(100 * (8 + 4 / 160) / 9)
+    hints = coverage.next_views(fill, coverage.radius_reach(points, size), {"x": 1.0, "y": 1.0, "size": 0.3,
+                                                                            "skew": 1.0})
+    assert hints[0].startswith("hold the board in the top-left") and any("distance" in h for h in hints)
+    assert coverage.radius_reach(np.array([[450.0, 300.0], [0.0, 0.0]]), size) == pytest.approx(1.0, abs=0.02)
+    assert coverage.radius_reach(np.array([[450.0, 300.0], [450.0, 400.0]]), size) == pytest.approx(
+        100 / np.hypot(450, 300), abs=0.01)
     heat = diag.heat_map(corners, size, cols=9, rows=6)
     assert heat.shape == (6, 9) and heat.sum() == 4 and heat[0, 0] == 1 and heat[5, 8] == 1 and heat[3, 4] == 2
 
@@ -37,6 +52,10 @@ def test_paper_health_rules_and_verdict():
     assert "no_oblique_views" in _health(tilts_deg=[3.0, 12.0])
     assert "cross_validation" in _health(cross_validation_px=2.5)
     assert "few_views" in _health(n_views=6)
+    assert "limited_reach" in _health(radius_reach=0.6) and "limited_reach" not in _health(radius_reach=0.8)
+    assert "partial_coverage" in _health(coverage=70.0)
+    assert "correlated_errors" in _health(uncertainty_px=0.2, covariance_px=0.05)
+    assert "uncertain_projection" in _health(uncertainty_px=0.4)
     assert diag.verdict([]) == "good"
     assert diag.verdict([{"severity": "warning"}]) == "fair"
     assert diag.verdict([{"severity": "warning"}, {"severity": "error"}]) == "poor"

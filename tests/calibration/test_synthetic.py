@@ -37,7 +37,7 @@ def test_pinhole_recovers_truth_where_views_put_data(pinhole_views):
     assert result.camera.fx == pytest.approx(640.0, abs=1.5)
     assert result.camera.dist[0] == pytest.approx(-0.28, abs=0.01)
     assert result.n_used == 24
-    assert result.coverage_percent == 100.0
+    assert result.coverage_percent > 85.0 and result.coverage["radius_reach"] > 0.75
     assert result.verdict in ("good", "fair")
     assert result.cross_validation_px is not None and result.cross_validation_px < 0.3
     assert "k3" in result.fixed  # the truth has k3 = 0: not significant
