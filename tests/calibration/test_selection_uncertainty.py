@@ -1,0 +1,103 @@
+"""Parameter selection by F tests and a stated projection 1-sigma that holds, on corner sets with known truth.
+
+The corners are the true projections of a board in diverse poses (the renderer's pose generator) plus Gaussian
+noise of a known sigma: fast, and the truth is exact. Rendered images and the board video are covered by
+test_synthetic.py and bench/calibrate_video.py."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from calibration_truth import BOARD, PINHOLE_TRUTH, SQUARE_M
+from core.calibration.board import board_object_points
+from core.calibration.detect import Detection
+from core.calibration.diagnostics import data_pixels, projection_difference
+from core.calibration.pipeline import solve_views
+from core.camera.model import CameraModel
+from core.synthetic.checkerboard import CheckerboardRenderer, diverse_poses
+
+# The issue's lens: fx / fy = 1105.0 / 1103.5 = 1.0014 (here on an 800x600 sensor, scaled), and one with k3.
+NON_SQUARE = CameraModel("pinhole", (800, 600), np.array([[640.87, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                         [-0.28, 0.08, 0.0006, -0.0004, 0.0])
+WITH_K3 = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                      [-0.30, 0.12, 0.0, 0.0, -0.06])
+
+
+def _detections(truth: CameraModel, n_views: int, pose_seed: int, noise_px: float, noise_seed: int):
+    renderer = CheckerboardRenderer.__new__(CheckerboardRenderer)  # poses and truth only: no ray map needed
+    renderer.camera, renderer.board_size, renderer.square_m = truth, BOARD, SQUARE_M
+    renderer.object_points = board_object_points(BOARD, SQUARE_M)
+    poses = diverse_poses(renderer, n_views, np.random.default_rng(pose_seed), size_range=(0.3, 0.55))
+    rng = np.random.default_rng(noise_seed)
+    return [Detection(label=f"v{k:02d}", source="synthetic", frame_index=None, t_video_s=None,
+                      image_size=truth.image_size, reason="", edge_width_px=2.0,
+                      corners=renderer.corners_px(R, t) + rng.normal(0.0, noise_px, (len(renderer.object_points), 2)))
+            for k, (R, t) in enumerate(poses)]
+
+
+def _error_to_truth(result, truth):
+    return projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
+
+
+@pytest.fixture(scope="module")
+def non_square():
+    return solve_views(_detections(NON_SQUARE, 40, 3, 0.05, 4), BOARD, SQUARE_M, "pinhole")
+
+
+@pytest.fixture(scope="module")
+def with_k3():
+    return solve_views(_detections(WITH_K3, 40, 5, 0.05, 6), BOARD, SQUARE_M, "pinhole")
+
+
+def test_non_square_pixels_are_freed_and_land_within_0_2_px(non_square):
+    assert "aspect ratio (fx = fy)" not in non_square.fixed
+    assert non_square.camera.fx / non_square.camera.fy == pytest.approx(640.87 / 640.0, abs=3e-4)
+    assert np.nanpercentile(_error_to_truth(non_square, NON_SQUARE), 95) < 0.2
+    fy = next(p for p in non_square.parameters if p["name"] == "fy")
+    assert fy["free"] and "F test p = " in fy["reason"] and fy["std"] > 0
+
+
+def test_significant_k3_is_freed_and_lands_within_0_2_px(with_k3):
+    assert "k3" not in with_k3.fixed
+    assert with_k3.camera.dist[4] == pytest.approx(-0.06, abs=0.02)
+    assert np.nanpercentile(_error_to_truth(with_k3, WITH_K3), 95) < 0.2
+
+
+def test_terms_the_truth_lacks_are_held_with_their_reason():
+    result = solve_views(_detections(PINHOLE_TRUTH, 30, 7, 0.05, 8), BOARD, SQUARE_M, "pinhole",
+                         cross_validate=False)
+    assert {"k3", "k4, k5, k6 (rational)", "s1..s4 (thin prism)"} <= set(result.fixed)
+    report = {p["name"]: p for p in result.parameters}
+    assert not report["k3"]["free"] and "no more than chance" in report["k3"]["reason"]
+    assert report["k3"]["value"] == 0.0 and report["k3"]["std"] == 0.0
+    assert report["k4"]["reason"] == "held: needs k3 free first"
+    assert report["k1"]["free"] and report["k1"]["std"] > 0
+    document = result.to_document()
+    assert [p["name"] for p in document["parameters"]][:5] == ["fx", "fy", "cx", "cy", "k1"]
+
+
+@pytest.mark.parametrize("n_views", [10, 20, 40])
+def test_stated_sigma_matches_the_true_error(n_views):
+    """Over repeated noise draws on the same poses, the RMS of the true error over the data area (one calibration's
+    error is a single draw, dominated by a few modes, so it is compared over draws) lies within 0.5x-2x of the
+    RMS of the stated 1-sigma."""
+    true_sq, stated_sq = [], []
+    for draw in range(6):
+        result = solve_views(_detections(PINHOLE_TRUTH, n_views, 1, 0.1, 100 + draw), BOARD, SQUARE_M, "pinhole")
+        error = _error_to_truth(result, PINHOLE_TRUTH)
+        true_sq.append(np.nanmean(error ** 2))
+        stated_sq.append(result.uncertainty_px ** 2)
+        if n_views >= 20:
+            assert len(result.uncertainty["split_px"]) == 6 and result.uncertainty["split_spread_px"] >= 0
+    ratio = np.sqrt(np.mean(true_sq) / np.mean(stated_sq))
+    assert 0.5 < ratio < 2.0
+
+
+def test_the_map_is_per_region_and_scaled_to_the_stated_figure(non_square):
+    grid = non_square.uncertainty_map
+    assert grid.shape == non_square.heat.shape
+    assert np.all(np.isnan(grid[non_square.heat == 0])) and np.all(grid[non_square.heat > 0] > 0)
+    # Sparse cells near the edges are less certain than the centre.
+    assert np.nanmax(grid) > 1.5 * np.nanmin(grid)
+    stated = non_square.uncertainty["stated_px"]
+    assert stated >= non_square.uncertainty["covariance_px"]
