@@ -18,6 +18,7 @@ from PySide6.QtWidgets import (
 from app.calibration_data import (
     draw_straight_grid, frame_with_corners, make_thumbnails, reopen_calibration, resolve, run_calibration,
     save_calibration, undistortion_preview)
+from app.qt_calibration_quality import QtCalibrationQuality
 from app.qt_calibration_widgets import QtCoverageGrid, QtHeatMap, QtViewListModel
 from app.qt_image_view import QtImageView
 from app.qt_panel import QtPanel
@@ -139,6 +140,8 @@ class QtCalibrationPanel(QtPanel):
         right_layout.setContentsMargins(0, 0, 0, 0)
         right_layout.addWidget(self.results, 3)
         right_layout.addLayout(coverage_row, 2)
+        self.quality = QtCalibrationQuality()  # uncertainty map and next-views hint (issue 15)
+        right_layout.addWidget(self.quality, 2)
         splitter = QSplitter(Qt.Orientation.Horizontal)
         splitter.addWidget(left)
         splitter.addWidget(centre)
@@ -320,6 +323,7 @@ class QtCalibrationPanel(QtPanel):
         self.coverage.set_counts(None if result is None else result.coverage_3x3,
                                  None if result is None else result.image_size)
         self.heat.set_counts(None if result is None else result.heat, None if result is None else result.image_size)
+        self.quality.set_result(result)
         self.save_button.setEnabled(result is not None)
         if result is None:
             self.results.setHtml("<p>No calibration yet. Choose board images or a board video, set the board "

@@ -33,7 +33,8 @@ from core.video.reader import iter_frames  # noqa: E402
 
 BOARD = (9, 6)
 SQUARE_M = 0.03
-TRUTH = CameraModel("pinhole", (1280, 960), np.array([[1000.0, 0, 645.3], [0, 1002.0, 478.1], [0, 0, 1]]),
+# The lens: fx / fy = 1105.0 / 1103.5 = 1.0014 (non-square pixels a calibration must free).
+TRUTH = CameraModel("pinhole", (1280, 960), np.array([[1105.0, 0, 645.3], [0, 1103.5, 478.1], [0, 0, 1]]),
                     [-0.28, 0.08, 0.0005, -0.0003, 0.0])
 
 
@@ -95,6 +96,10 @@ def main() -> int:
     print(f"georig : {georig_s:6.1f} s  {result.n_used} views  RMSE {result.rmse_px:.3f} px  vs truth median "
           f"{np.nanmedian(diff_georig):.3f} px, p95 {np.nanpercentile(diff_georig, 95):.3f} px, "
           f"max {np.nanmax(diff_georig):.3f} px")
+    true_rms = float(np.sqrt(np.nanmean(diff_georig ** 2)))
+    print(f"georig : fx/fy {result.camera.fx / result.camera.fy:.5f} (truth {TRUTH.fx / TRUTH.fy:.5f}); held: "
+          f"{', '.join(result.fixed) or 'none'}; stated 1-sigma {result.uncertainty_px:.3f} px against a true RMS "
+          f"error of {true_rms:.3f} px (ratio {true_rms / result.uncertainty_px:.2f})")
     print(f"decode floor: {decode_s:.1f} s to decode every frame (both methods pay it: H.264 frames depend on "
           "each other)")
     print(f"speed-up {naive_s / georig_s:.1f}x (naive {naive_s:.1f} s / georig {georig_s:.1f} s); accuracy ratio "

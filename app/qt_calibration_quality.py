@@ -1,0 +1,95 @@
+"""How good and how complete a calibration is: the projection 1-sigma map and the "next views" hint.
+
+Shows a `core.calibration.CalibrationResult`'s `uncertainty` (the stated 1-sigma per heat-map cell, px, and where
+it comes from: covariance, repeated half splits and their spread) and its `coverage` (ROS camera_calibration's
+X / Y / Size / Skew bars, the radius the corners reach, and where to hold the board next). Display only: every
+number is computed in core/calibration.
+"""
+from __future__ import annotations
+
+import numpy as np
+from PySide6.QtCore import QRectF, Qt
+from PySide6.QtGui import QColor, QPainter
+from PySide6.QtWidgets import QGridLayout, QLabel, QProgressBar, QVBoxLayout, QWidget
+
+
+class QtUncertaintyMap(QWidget):
+    """The stated projection 1-sigma per image cell (px), green (small) to red (>= `worst_px`); grey: no data."""
+
+    def __init__(self, parent=None, worst_px: float = 0.5):
+        super().__init__(parent)
+        self.grid: np.ndarray | None = None
+        self.worst_px = worst_px
+        self.setMinimumSize(160, 120)
+        self.setObjectName("uncertainty_map")
+
+    def set_grid(self, grid: np.ndarray | None) -> None:
+        self.grid = None if grid is None else np.asarray(grid, dtype=float)
+        self.update()
+
+    def paintEvent(self, event) -> None:  # noqa: N802 (Qt's name)
+        painter = QPainter(self)
+        painter.fillRect(self.rect(), QColor("#eeeeee"))
+        if self.grid is None:
+            return
+        rows, cols = self.grid.shape
+        w, h = self.width() / cols, self.height() / rows
+        for r in range(rows):
+            for c in range(cols):
+                value = self.grid[r, c]
+                if not np.isfinite(value):
+                    continue
+                t = min(1.0, value / self.worst_px)
+                painter.fillRect(QRectF(c * w, r * h, w, h), QColor(int(255 * t), int(200 * (1 - t)) + 40, 60))
+        painter.end()
+
+
+class QtCalibrationQuality(QWidget):
+    """Uncertainty map, its summary line, the coverage bars and the next-views hints of one result."""
+
+    BARS = (("x", "X"), ("y", "Y"), ("size", "Size"), ("skew", "Skew"))
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.map = QtUncertaintyMap()
+        self.summary = QLabel("")
+        self.summary.setWordWrap(True)
+        self.summary.setObjectName("uncertainty_summary")
+        self.bars: dict[str, QProgressBar] = {}
+        bars = QGridLayout()
+        for row, (key, title) in enumerate(self.BARS):
+            bar = QProgressBar()
+            bar.setRange(0, 100)
+            bar.setFormat(f"{title} %p %")
+            bars.addWidget(QLabel(title), row, 0)
+            bars.addWidget(bar, row, 1)
+            self.bars[key] = bar
+        self.hints = QLabel("")
+        self.hints.setWordWrap(True)
+        self.hints.setObjectName("next_views")
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(QLabel("Projection 1-sigma where the views put data"))
+        layout.addWidget(self.map, 1)
+        layout.addWidget(self.summary)
+        layout.addLayout(bars)
+        layout.addWidget(self.hints)
+
+    def set_result(self, result) -> None:
+        uncertainty = getattr(result, "uncertainty", None) or {}
+        coverage = getattr(result, "coverage", None) or {}
+        self.map.set_grid(uncertainty.get("map"))
+        stated = uncertainty.get("stated_px")
+        if stated is None:
+            self.summary.setText("no projection uncertainty")
+        else:
+            splits = uncertainty.get("split_px") or []
+            halves = (f"; halves {np.mean(splits):.3f} &plusmn; {uncertainty['split_spread_px']:.3f} px "
+                      f"({len(splits)} splits)") if splits else "; no split check (fewer than 10 views)"
+            self.summary.setText(f"stated <b>{stated:.3f} px</b> (covariance {uncertainty['covariance_px']:.3f} px"
+                                 f"{halves}); corners reach {100 * coverage.get('radius_reach', 0):.0f} % of the "
+                                 "way to the image corners")
+        for key, bar in self.bars.items():
+            bar.setValue(int(round(100 * coverage.get("bars", {}).get(key, 0.0))))
+        hints = coverage.get("next_views") or []
+        self.hints.setText("<b>Next views:</b> " + ("; ".join(hints) if hints else "the set is complete"))

@@ -1,0 +1,189 @@
+"""Benchmark: Georig, mrcal and the naive OpenCV loop side by side, on the same corners.
+
+Sets: (1) synthetic pinhole with non-square pixels (fx / fy = 1.0014) and k1 = -0.28, 24 rendered 800x600 views,
+truth known; (2) synthetic pinhole with a significant k3 (-0.06), truth known; (3) real OpenCV left01..14
+(tests/data/opencv_left) against a careful OpenCV reference (11x11 windows, fixed aspect ratio, k3 free, without
+left02, the view that recipe mis-refines), as bench/calibration_accuracy.py.
+Georig detects the corners (`core.calibration.calibrate`); mrcal gets exactly those corners (every view Georig
+found, written to a corners file in mrcal's vnl format) and solves LENSMODEL_OPENCV8 with
+`mrcal-calibrate-cameras` (its own seeding, staged solve and outlier rejection); the naive loop is
+`findChessboardCorners` + `cornerSubPix` 11x11 + `calibrateCamera` on every image.
+Reported: distance to the truth / reference (projection difference after the best small rotation, on a pixel grid
+over the image cells the views cover: median, p95, max), RMSE, the stated projection 1-sigma (Georig: the honest
+figure of core/calibration/uncertainty.py; mrcal: `projection_uncertainty` at infinity, worst direction, RMS over
+the same pixels) and the time of each solve (the mrcal time includes its interpreter start).
+
+mrcal runs in another interpreter (it is not in the project's venv). Either
+- Debian's packages (bookworm: mrcal 2.2 for the system python3.11): `apt-get install mrcal python3-mrcal`, then
+  `MRCAL_PYTHON=/usr/bin/python3` (the default when that python imports mrcal); or
+- a venv with Python >= 3.12 (mrcal 2.5 on PyPI needs it; its GUI dependency pyfltk does not build, so):
+  `python3.12 -m venv .venv-mrcal && .venv-mrcal/bin/pip install numpy scipy && .venv-mrcal/bin/pip install
+  --no-deps mrcal`, then `MRCAL_PYTHON=.venv-mrcal/bin/python`.
+The same file is the worker: `MRCAL_PYTHON bench/mrcal_compare.py --worker corners.json result.json` (standard
+library and mrcal only in that mode). Without mrcal the table says so and the other columns still print.
+
+Run: `.venv/bin/python bench/mrcal_compare.py`
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BOARD = (9, 6)
+
+
+# --- the mrcal side (runs under MRCAL_PYTHON) ---------------------------------------------------------------------
+def mrcal_worker(corners_path: str, out_path: str) -> int:
+    """Solve LENSMODEL_OPENCV8 with mrcal-calibrate-cameras on the corners file; write K, dist, RMSE, time and
+    the stated uncertainty over the given pixels."""
+    import shutil
+
+    import mrcal
+    import numpy as np
+
+    data = json.loads(Path(corners_path).read_text())
+    cols, rows = data["board"]
+    work = Path(out_path).parent
+    with open(work / "corners.vnl", "w") as f:
+        f.write("# filename x y level\n")
+        for k, view in enumerate(data["views"]):
+            for x, y in view:
+                f.write(f"view{k:03d}.png {x:.4f} {y:.4f} 0\n")
+    tool = Path(sys.executable).parent / "mrcal-calibrate-cameras"
+    tool = str(tool) if tool.exists() else shutil.which("mrcal-calibrate-cameras")
+    w, h = data["image_size"]
+    t0 = time.perf_counter()
+    run = subprocess.run([sys.executable, tool, "--corners-cache", str(work / "corners.vnl"), "--lensmodel",
+                          "LENSMODEL_OPENCV8", "--focal", str(data["focal_guess"]), "--object-spacing",
+                          str(data["square_m"]), "--object-width-n", str(cols), "--object-height-n", str(rows),
+                          "--imagersize", str(w), str(h), "--outdir", str(work), "view*.png"],
+                         capture_output=True, text=True)
+    seconds = time.perf_counter() - t0
+    if run.returncode != 0:
+        Path(out_path).write_text(json.dumps({"error": (run.stderr or run.stdout).strip()[-400:]}))
+        return 0
+    model = mrcal.cameramodel(str(work / "camera-0.cameramodel"))
+    lensmodel, p = model.intrinsics()
+    pixels = np.array(data["pixels"], dtype=float)
+    sigma = mrcal.projection_uncertainty(mrcal.unproject(pixels, lensmodel, p), model, atinfinity=True,
+                                         what="worstdirection-stdev")
+    optimization = model.optimization_inputs()
+    x = mrcal.optimizer_callback(**optimization)[1]
+    residuals = np.asarray(x[:mrcal.num_measurements_boards(**optimization)]).reshape(-1, 2)
+    inlier = optimization["observations_board"][..., 2].reshape(-1) > 0  # mrcal's outliers have weight <= 0
+    residuals = residuals[inlier]
+    Path(out_path).write_text(json.dumps({
+        "K": [[p[0], 0, p[2]], [0, p[1], p[3]], [0, 0, 1]], "dist": [float(v) for v in p[4:12]],
+        "rmse_px": float(np.sqrt(np.mean(np.sum(residuals ** 2, axis=1)))), "seconds": seconds,
+        "sigma_px": float(np.sqrt(np.nanmean(sigma ** 2))), "version": getattr(mrcal, "__version__", "")}))
+    return 0
+
+
+def mrcal_python() -> str | None:
+    """The interpreter that imports mrcal: MRCAL_PYTHON, else the system python3 when it has Debian's mrcal."""
+    for candidate in [os.environ.get("MRCAL_PYTHON"), "/usr/bin/python3"]:
+        if candidate and subprocess.run([candidate, "-c", "import mrcal"], capture_output=True).returncode == 0:
+            return candidate
+    return None
+
+
+# --- the comparison (runs in the project's venv) ------------------------------------------------------------------
+def run_mrcal(python: str | None, corners: list, image_size, square_m: float, focal_guess: float, pixels):
+    if python is None:
+        return {"error": "mrcal not available (set MRCAL_PYTHON; see the docstring)"}
+    with tempfile.TemporaryDirectory() as tmp:
+        inp, out = Path(tmp) / "corners.json", Path(tmp) / "result.json"
+        inp.write_text(json.dumps({"board": list(BOARD), "square_m": square_m, "image_size": list(image_size),
+                                   "focal_guess": focal_guess, "views": [c.tolist() for c in corners],
+                                   "pixels": pixels.tolist()}))
+        t0 = time.perf_counter()
+        run = subprocess.run([python, __file__, "--worker", str(inp), str(out)], capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+        if run.returncode != 0 or not out.exists():
+            return {"error": (run.stderr or run.stdout).strip()[-400:]}
+        result = json.loads(out.read_text())
+        result["wall_s"] = wall
+        return result
+
+
+def compare(name: str, images: list, square_m: float, reference, folder: Path, python: str | None) -> None:
+    import numpy as np
+
+    from calibration_accuracy import classic_corners, classic_solve
+    from core.calibration import calibrate
+    from core.calibration.diagnostics import data_pixels, projection_difference
+    from core.camera.model import CameraModel
+
+    t0 = time.perf_counter()
+    result = calibrate([folder], BOARD, square_m)
+    georig_s = time.perf_counter() - t0
+    pixels = data_pixels(result.heat, reference.image_size)
+    t0 = time.perf_counter()
+    naive, naive_rms = classic_solve("pinhole", classic_corners(images), reference.image_size, square_m)
+    naive_s = time.perf_counter() - t0
+    corners = [d.corners for d in result.detections if d.found]
+    mrcal = run_mrcal(python, corners, reference.image_size, square_m, float(result.camera.fy), pixels)
+
+    def row(label, camera, rmse, sigma, seconds):
+        d = projection_difference(camera, reference, pixels)
+        sigma_text = f"{sigma:6.3f}" if sigma is not None else "     -"
+        print(f"  {label:<8} median {np.nanmedian(d):.3f}  p95 {np.nanpercentile(d, 95):.3f}  max {np.nanmax(d):.3f}"
+              f"  RMSE {rmse:.3f}  stated 1-sigma {sigma_text}  {seconds:5.2f} s")
+
+    print(name)
+    row("georig", result.camera, result.rmse_px, result.uncertainty_px, georig_s)
+    if "error" in mrcal:
+        print(f"  mrcal    {mrcal['error']}")
+    else:
+        camera = CameraModel("pinhole", reference.image_size, np.array(mrcal["K"]), np.array(mrcal["dist"]))
+        row(f"mrcal{mrcal.get('version', '')[:4]}", camera, mrcal["rmse_px"], mrcal["sigma_px"], mrcal["seconds"])
+    row("naive", naive, naive_rms, None, naive_s)
+    print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}")
+
+
+def main() -> int:
+    if len(sys.argv) == 4 and sys.argv[1] == "--worker":
+        return mrcal_worker(sys.argv[2], sys.argv[3])
+    sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT / "bench"))
+    import cv2
+    import numpy as np
+
+    from calibration_accuracy import classic_corners, classic_solve
+    from core.camera.model import CameraModel
+    from core.synthetic.checkerboard import render_views
+
+    python = mrcal_python()
+    print(f"mrcal interpreter: {python or 'none found'}")
+    cases = [("synthetic, fx/fy = 1.0014, k1 = -0.28 (reference: truth)",
+              CameraModel("pinhole", (800, 600), np.array([[640.9, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                          [-0.28, 0.08, 0.0006, -0.0004, 0.0]), 11),
+             ("synthetic, k3 = -0.06 (reference: truth)",
+              CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                          [-0.30, 0.12, 0.0, 0.0, -0.06]), 13)]
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, truth, seed in cases:
+            views = render_views(truth, BOARD, 0.03, 24, seed=seed, noise_sigma=1.5, blur_sigma=0.7,
+                                 size_range=(0.3, 0.55))
+            folder = Path(tmp) / f"set{seed}"
+            folder.mkdir()
+            for k, image in enumerate(views.images):
+                cv2.imwrite(str(folder / f"view{k:02d}.png"), image)
+            compare(name, views.images, 0.03, truth, folder, python)
+    left = ROOT / "tests" / "data" / "opencv_left"
+    images = {p.name: cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(left.glob("left*.jpg"))}
+    reference, _ = classic_solve("pinhole", classic_corners([im for n, im in images.items() if n != "left02.jpg"]),
+                                 (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
+    compare("real opencv_left (reference: careful OpenCV, without left02)", list(images.values()), 0.025,
+            reference, left, python)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,51 @@
+"""The calibration quality widget shows the stated projection 1-sigma, its sources, the bars and the hints."""
+from __future__ import annotations
+
+import numpy as np
+
+from app.qt_calibration_quality import QtCalibrationQuality
+
+
+def _synthetic_result():
+    from core.calibration.board import board_object_points
+    from core.calibration.detect import Detection
+    from core.calibration.pipeline import solve_views
+    from core.camera.model import CameraModel
+    from core.synthetic.checkerboard import CheckerboardRenderer, diverse_poses
+
+    truth = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 641.5, 297.8], [0, 0, 1]]),
+                        [-0.28, 0.08, 0.0, 0.0, 0.0])
+    renderer = CheckerboardRenderer.__new__(CheckerboardRenderer)  # poses and truth only: no ray map needed
+    renderer.camera, renderer.board_size, renderer.square_m = truth, (9, 6), 0.03
+    renderer.object_points = board_object_points((9, 6), 0.03)
+    rng = np.random.default_rng(2)
+    poses = diverse_poses(renderer, 16, np.random.default_rng(1), size_range=(0.3, 0.55))
+    detections = [Detection(label=f"v{k}", source="synthetic", frame_index=None, t_video_s=None,
+                            image_size=truth.image_size, reason="", edge_width_px=2.0,
+                            corners=renderer.corners_px(R, t) + rng.normal(0, 0.1, (54, 2)))
+                  for k, (R, t) in enumerate(poses)]
+    return solve_views(detections, (9, 6), 0.03, "pinhole")
+
+
+def test_quality_widget_shows_the_numbers(qtbot):
+    result = _synthetic_result()
+    widget = QtCalibrationQuality()
+    qtbot.addWidget(widget)
+    widget.set_result(result)
+    text = widget.summary.text()
+    assert f"{result.uncertainty['stated_px']:.3f} px" in text
+    assert f"{result.uncertainty['covariance_px']:.3f} px" in text and "6 splits" in text
+    for key, bar in widget.bars.items():
+        assert bar.value() == int(round(100 * result.coverage["bars"][key]))
+    assert widget.hints.text().startswith("<b>Next views:</b>")
+    for hint in result.coverage["next_views"]:
+        assert hint in widget.hints.text()
+    assert widget.map.grid.shape == result.heat.shape
+    widget.set_result(None)
+    assert widget.summary.text() == "no projection uncertainty" and widget.map.grid is None
+
+
+def test_the_calibration_panel_shows_the_quality_of_the_reopened_calibration(window):
+    panel = window.panel("calibration")
+    assert f"{panel.result.uncertainty_px:.3f} px" in panel.quality.summary.text()
+    assert panel.quality.map.grid is not None
