@@ -103,17 +103,19 @@ def _run_spec_sheet(args) -> int:
 
 
 def _print_report(result) -> None:
-    cam = result.camera
     print(f"model      {result.model}" + (f" ({result.model_reason})" if result.model_reason else ""))
-    print(f"fx, fy     {cam.fx:.2f}, {cam.fy:.2f} px   (1-sigma {result.std.get('fx', 0):.2f}, "
-          f"{result.std.get('fy', 0):.2f})")
-    print(f"cx, cy     {cam.cx:.2f}, {cam.cy:.2f} px   (1-sigma {result.std.get('cx', 0):.2f}, "
-          f"{result.std.get('cy', 0):.2f})")
-    print("dist       " + ", ".join(f"{d:.5f}" for d in cam.dist))
+    for p in result.parameters:  # value, 1-sigma, and why free or held (core.calibration.solve.parameter_report)
+        sigma = f"+- {p['std']:.4g}" if p["free"] else "held"
+        print(f"{p['name']:<10} {p['value']:12.6g} {sigma:<12} {p['reason']}")
     if result.uncertainty_px is not None:
-        print(f"1-sigma    projection {result.uncertainty_px:.3f} px (median where the views put data)")
-    if result.fixed:
-        print("fixed      " + ", ".join(result.fixed))
+        u = result.uncertainty
+        halves = (f", halves {sum(u['split_px']) / len(u['split_px']):.3f} +- {u['split_spread_px']:.3f} px"
+                  if u.get("split_px") else "")
+        print(f"1-sigma    projection {result.uncertainty_px:.3f} px (RMS where the views put data; covariance "
+              f"{u['covariance_px']:.3f} px{halves})")
+    hints = result.coverage.get("next_views") if result.coverage else None
+    if hints:
+        print("next views " + "; ".join(hints))
     counts = result.rejection_counts()
     if counts:
         print("rejected   " + "; ".join(f"{n} {reason}" for reason, n in sorted(counts.items())))

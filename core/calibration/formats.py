@@ -4,11 +4,13 @@ Pixel conventions differ and are converted here:
 - Georig / OpenCV: origin at the centre of the top-left pixel.
 - COLMAP: origin at the top-left corner of the image, so the centre of the top-left pixel is (0.5, 0.5):
   `cx_colmap = cx + 0.5`. OPENCV is fx, fy, cx, cy, k1, k2, p1, p2; when k3 is not zero FULL_OPENCV is written
-  (fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6); fisheye is OPENCV_FISHEYE (fx, fy, cx, cy, k1, k2, k3, k4).
+  (fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6) when k3 or the rational k4..k6 are not zero; fisheye is
+  OPENCV_FISHEYE (fx, fy, cx, cy, k1, k2, k3, k4). Thin-prism terms have no COLMAP model: refused.
 - Metashape (Agisoft "calibration" XML, frame or fisheye projection): `f` is fy, `b1 = fx - fy`, `cx, cy` are the
   principal point's offset from the image centre in a corner-origin system: `cx_ms = cx + 0.5 - w / 2`.
   Its tangential terms are swapped with respect to OpenCV: `P1 = p2`, `P2 = p1`. The fisheye projection uses the
   equidistant angle theta with the radial polynomial on theta, so k1..k4 are Kannala-Brandt's as they are.
+  The frame model has no rational or thin-prism terms: a pinhole camera using them is refused.
 """
 from __future__ import annotations
 
@@ -74,13 +76,24 @@ def colmap_camera_line(camera: CameraModel, camera_id: int = 1) -> str:
     w, h = camera.image_size
     fx, fy, cx, cy = camera.fx, camera.fy, camera.cx + 0.5, camera.cy + 0.5
     d = camera.dist
+    if camera.model != "fisheye":
+        _refuse_terms(camera, 8, "COLMAP", "thin-prism terms s1..s4")
+        d = np.concatenate([d, np.zeros(max(0, 8 - len(d)))])
     if camera.model == "fisheye":
         name, params = "OPENCV_FISHEYE", [fx, fy, cx, cy, d[0], d[1], d[2], d[3]]
-    elif abs(d[4]) > 0:
-        name, params = "FULL_OPENCV", [fx, fy, cx, cy, d[0], d[1], d[2], d[3], d[4], 0.0, 0.0, 0.0]
+    elif np.any(np.abs(d[4:8]) > 0):
+        name, params = "FULL_OPENCV", [fx, fy, cx, cy, d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7]]
     else:
         name, params = "OPENCV", [fx, fy, cx, cy, d[0], d[1], d[2], d[3]]
     return f"{camera_id} {name} {w} {h} " + " ".join(repr(float(p)) for p in params)
+
+
+def _refuse_terms(camera: CameraModel, keep: int, target: str, what: str) -> None:
+    """A pinhole camera whose distortion terms beyond the first `keep` are not all zero cannot be written."""
+    from core.errors import GeorigInputError
+
+    if np.any(np.abs(np.asarray(camera.dist)[keep:]) > 0):
+        raise GeorigInputError(f"{target} has no {what}; this calibration uses them (export OpenCV YAML instead)")
 
 
 def write_colmap_cameras(path: str | Path, camera: CameraModel) -> Path:
@@ -92,6 +105,8 @@ def write_colmap_cameras(path: str | Path, camera: CameraModel) -> Path:
 
 def metashape_xml_text(camera: CameraModel, date_iso: str | None = None) -> str:
     """The camera as an Agisoft Metashape calibration XML (Tools > Camera Calibration > Load)."""
+    if camera.model != "fisheye":
+        _refuse_terms(camera, 5, "Metashape's frame model", "rational (k4..k6) or thin-prism terms")
     w, h = camera.image_size
     f = camera.fy
     b1 = camera.fx - camera.fy
