@@ -10,10 +10,12 @@
   views put data"), for those comparisons.
 - `health_checks(...)`: the paper's rules (|k1| > 1: extreme distortion; low RMSE with low coverage:
   overfitting; coverage < 50 %) plus: too few views, no 90-degree rotated views, no oblique views, large
-  parameter uncertainty, large projection uncertainty, large cross-validation difference. Each is `{"code", "severity", "message"}` with
+  parameter uncertainty, large projection uncertainty (the stated, honest 1-sigma), correlated errors (stated
+  1-sigma well above the covariance's), large cross-validation difference, corners not reaching the image
+  corners, zones thinly filled (coverage.py). Each is `{"code", "severity", "message"}` with
   severity "error" | "warning" | "info".
-- `projection_uncertainty(camera, names, cov, pixels)`: how far projections move when the intrinsics are drawn
-  from their covariance (mrcal's uncertainty, by sampling, rotation absorbed as above), px RMS per pixel.
+- `perturbed_camera(camera, names, delta)`: a camera with some intrinsics moved (uncertainty.py propagates the
+  covariance with it).
 - `verdict(health)`: "poor" when any error, "fair" when any warning, else "good".
 """
 from __future__ import annotations
@@ -142,20 +144,6 @@ def perturbed_camera(camera: CameraModel, names: list[str], delta: np.ndarray) -
         else:
             dist[_DIST_INDEX[camera.model][name]] += d
     return CameraModel(camera.model, camera.image_size, K, dist)
-
-
-def projection_uncertainty(camera: CameraModel, names: list[str], cov: np.ndarray, pixels: np.ndarray,
-                           samples: int = 16, seed: int = 0) -> np.ndarray:
-    """RMS over intrinsics drawn from N(estimate, cov) of the projection difference to the estimate (px, (N,)),
-    after each draw's best small rotation (Kabsch on the rays: the draws are small): mrcal's projection
-    uncertainty, by sampling."""
-    rng = np.random.default_rng(seed)
-    draws = rng.multivariate_normal(np.zeros(len(names)), cov, size=samples, method="eigh")
-    sq = np.zeros(len(pixels))
-    for delta in draws:
-        diff = projection_difference(camera, perturbed_camera(camera, names, delta), pixels, refine=False)
-        sq += np.nan_to_num(diff, nan=0.0) ** 2
-    return np.sqrt(sq / samples)
 
 
 def board_roll_deg(corners: np.ndarray, board_size: tuple[int, int]) -> float:

@@ -11,14 +11,26 @@ What a `CalibrationResult` keeps for the GUI:
   "not selected" (diversity selection left it out) | "excluded" (by the user) | "dropped" (robust pass or fisheye
   failure)), `reason`, `rmse_px` and `residuals_px` (M, 2) for used views, `roll_deg`, `tilt_deg`;
 - `coverage_3x3` (3, 3) and `heat` (rows, cols) corner counts of the used views, rows top to bottom;
-- `camera` (`CameraModel`), `rmse_px`, `coverage_percent`, `std` (1-sigma per parameter), `fixed`,
-  `cross_validation_px` (median projection difference of two half-calibrations where the views put data),
-  `health`, `verdict`, `model_reason` (why this model, for `auto`);
-- `uncertainty_px`, `uncertainty_map` (rows, cols of `heat`): mrcal-style projection uncertainty (px RMS) from
-  the intrinsics' covariance, median over the data and per heat-map cell (NaN where no corners);
+- `coverage` (coverage.py): `percent` (mean fill of the 3x3 zones, corners relative to a well-covered zone;
+  also `coverage_percent`), `zone_fill` (3, 3), `cell_fill` (rows, cols of `heat`), `radius_reach` (fraction of
+  the half diagonal the corners reach), `bars` (ROS-style x / y / size / skew, 0..1), `next_views` (hints);
+- `camera` (`CameraModel`; pinhole dist has 5, 8 (rational) or 12 (thin prism) OpenCV coefficients),
+  `rmse_px`, `std` (1-sigma per parameter), `fixed` (held parameter groups), `parameters` (per parameter:
+  name, value, std, free, reason: solve.parameter_report), `health`, `verdict`, `model_reason` (for `auto`);
+- `uncertainty` (uncertainty.py): `covariance_px` (RMS over the data of the covariance 1-sigma), `split_px`
+  (one estimate per repeated half split) and `split_spread_px`, `stated_px` (the honest figure: the larger;
+  also `uncertainty_px`, used by the verdict), `map` (stated 1-sigma per heat-map cell, NaN where no corners;
+  also `uncertainty_map`), `cross_validation_px` (RMS difference of two halves, mean over the splits; also
+  the field of that name);
 - `solution.dropped_corners`: (view, corner, residual px) removed by the robust pass (also in the JSON);
 - `to_document()`: the calibration JSON of CONVENTIONS.md (what `formats.write_calibration_json` writes), with
-  the corners of every detection, so that `result_from_document` re-solves a saved calibration without images;
+  the corners of every detection, so that `result_from_document` re-solves a saved calibration without images.
+  Version 1 still; keys added by issue 15, all optional for readers (older files without them load as before,
+  and re-solving one recomputes them): `parameters`, `projection_uncertainty` (the `uncertainty` dict) and
+  `coverage` (the `coverage` dict). Meanings that changed: `coverage_percent` is the zone fill (was: the share of
+  zones with any corner), `projection_uncertainty_px` the stated 1-sigma as an RMS over the data (was: the
+  covariance's median), `cross_validation_px` the RMS difference of two halves over repeated splits (was: the
+  median of one split); `dist` may hold 8 or 12 coefficients;
 - `with_excluded(result, label, exclude)`: exclude or restore one view and solve again.
 """
 from __future__ import annotations
