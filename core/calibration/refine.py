@@ -31,7 +31,7 @@ class Fit:
 
     `names` are the free intrinsics (with "f" for a held aspect ratio); `S` is the Schur complement of the
     normal matrix on them (poses eliminated), `V_inv[i]` (6, 6) and `W[i]` (n, 6) the pose blocks of view i, so
-    that the joint covariance of intrinsics and poses follows (`conditional_pose_draws`)."""
+    that the joint covariance of intrinsics and poses follows (uncertainty.projection_sigma_at_distance)."""
 
     model: str
     K: np.ndarray
@@ -42,8 +42,8 @@ class Fit:
     ssr: float
     n_obs: int
     S: np.ndarray
-    V_inv: list[np.ndarray]
-    W: list[np.ndarray]
+    V_inv: np.ndarray  # (N, 6, 6)
+    W: np.ndarray      # (N, n, 6)
 
     @property
     def dof(self) -> int:
@@ -136,21 +136,21 @@ def _ssr(model, obj, img_flat, K, dist, rvecs, tvecs) -> float:
     return float(e @ e)
 
 
-def _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns):
+def _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns, starts):
+    """U, g (intrinsics), W (N, n, 6), V (N, 6, 6), gb (N, 6) (per view), SSR, observation count; `starts` are
+    the first residual row of each view."""
     proj, J_intr, B_all = _project_all(model, obj, rvecs, tvecs, K, dist)
     e_all = proj - img_flat
     A_all = _intrinsic_jacobian(J_intr, columns)
     U, g = A_all.T @ A_all, A_all.T @ e_all
-    Ws, Vs, gbs = [], [], []
-    start = 0
-    for o in obj:
-        rows = slice(start, start + 2 * len(o))
-        A, B, e = A_all[rows], B_all[rows], e_all[rows]
-        Ws.append(A.T @ B)
-        Vs.append(B.T @ B)
-        gbs.append(B.T @ e)
-        start += 2 * len(o)
-    return U, g, Ws, Vs, gbs, float(e_all @ e_all), e_all.size
+    W = np.add.reduceat(A_all[:, :, None] * B_all[:, None, :], starts, axis=0)
+    V = np.add.reduceat(B_all[:, :, None] * B_all[:, None, :], starts, axis=0)
+    gb = np.add.reduceat(B_all * e_all[:, None], starts, axis=0)
+    return U, g, W, V, gb, float(e_all @ e_all), e_all.size
+
+
+def _schur(U, W, V_inv):
+    return U - np.einsum("inj,ijk,imk->nm", W, V_inv, W)
 
 
 def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarray, dist: np.ndarray,
@@ -161,37 +161,34 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
     and the poses start the iteration. Fixed intrinsics keep their starting values."""
     obj = [np.asarray(o, dtype=np.float64).reshape(-1, 3) for o in obj]
     img_flat = np.concatenate([np.asarray(i, dtype=np.float64).reshape(-1) for i in img])
+    starts = np.concatenate([[0], np.cumsum([2 * len(o) for o in obj])[:-1]]).astype(int)
     K = np.asarray(K, dtype=np.float64).copy()
     dist = full_dist(model, dist)
     rvecs = [np.asarray(r, dtype=np.float64).reshape(3, 1).copy() for r in rvecs]
     tvecs = [np.asarray(t, dtype=np.float64).reshape(3, 1).copy() for t in tvecs]
     aspect = K[0, 0] / K[1, 1]
     columns = _columns(model, names, aspect)
+    n = len(columns)
     lam = 1e-4
-    blocks = _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns)
+    blocks = _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns, starts)
+    eye6 = np.eye(6)
     for _ in range(iterations):
-        U, g, Ws, Vs, gbs, ssr, _ = blocks
-        n = len(columns)
-        S, rhs = U + lam * np.diag(np.diag(U)) if n else U, g.copy()
-        V_damped = [V + lam * np.diag(np.diag(V)) for V in Vs]
-        V_inv = [np.linalg.inv(V) for V in V_damped]
-        for W, Vi, gb in zip(Ws, V_inv, gbs):
-            S = S - W @ Vi @ W.T
-            rhs = rhs - W @ Vi @ gb
+        U, g, W, V, gb, ssr, _ = blocks
+        V_inv = np.linalg.inv(V + lam * V * eye6)  # damped on the diagonal
+        S = _schur(U + lam * U * np.eye(n), W, V_inv)
+        rhs = g - np.einsum("inj,ijk,ik->n", W, V_inv, gb)
         try:
             delta_a = -np.linalg.solve(S, rhs) if n else np.zeros(0)
         except np.linalg.LinAlgError:
             break
         new_K, new_dist = _apply(model, K, dist, names, delta_a, aspect)
-        new_r, new_t = [], []
-        for W, Vi, gb, r, t in zip(Ws, V_inv, gbs, rvecs, tvecs):
-            delta_b = -Vi @ (gb + W.T @ delta_a)
-            new_r.append(r + delta_b[:3, None])
-            new_t.append(t + delta_b[3:, None])
+        delta_b = -np.einsum("ijk,ik->ij", V_inv, gb + np.einsum("inj,n->ij", W, delta_a))
+        new_r = [r + d[:3, None] for r, d in zip(rvecs, delta_b)]
+        new_t = [t + d[3:, None] for t, d in zip(tvecs, delta_b)]
         new_ssr = _ssr(model, obj, img_flat, new_K, new_dist, new_r, new_t)
         if np.isfinite(new_ssr) and new_ssr <= ssr:
             K, dist, rvecs, tvecs = new_K, new_dist, new_r, new_t
-            blocks = _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns)
+            blocks = _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns, starts)
             lam = max(lam / 10, 1e-9)
             if ssr - new_ssr < 1e-10 * ssr:
                 break
@@ -199,19 +196,6 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
             lam *= 10
             if lam > 1e6:
                 break
-    U, g, Ws, Vs, gbs, ssr, n_obs = blocks
-    V_inv = [np.linalg.inv(V) for V in Vs]
-    S = U.copy()
-    for W, Vi in zip(Ws, V_inv):
-        S -= W @ Vi @ W.T
-    return Fit(model, K, dist, rvecs, tvecs, list(names), ssr, n_obs, S, V_inv, Ws)
-
-
-def conditional_pose_draws(fit: Fit, delta_intrinsics: np.ndarray, rng: np.random.Generator) -> list[np.ndarray]:
-    """Pose perturbations (6,) per view drawn jointly with `delta_intrinsics` from the fit's full covariance:
-    given the intrinsics, view i's pose is Gaussian with mean -V_i^-1 W_i^T d and covariance sigma^2 V_i^-1."""
-    out = []
-    for W, Vi in zip(fit.W, fit.V_inv):
-        mean = -Vi @ (W.T @ delta_intrinsics)
-        out.append(rng.multivariate_normal(mean, Vi * fit.sigma2, method="eigh"))
-    return out
+    U, g, W, V, gb, ssr, n_obs = blocks
+    V_inv = np.linalg.inv(V)
+    return Fit(model, K, dist, rvecs, tvecs, list(names), ssr, n_obs, _schur(U, W, V_inv), V_inv, W)

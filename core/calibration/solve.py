@@ -41,7 +41,7 @@ from core.errors import GeorigInputError
 # much from noise alone).
 F_TEST_ALPHA = 1e-3
 # Each trial starts from the converged smaller (bigger) model: a few Gauss-Newton steps reach its optimum.
-TRIAL_ITERATIONS = 6
+TRIAL_ITERATIONS = 4
 CORNER_OUTLIER_FACTOR = 5.0
 VIEW_OUTLIER_FACTOR = 3.0
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
