@@ -27,7 +27,8 @@ def test_screenshots_of_every_panel(demo_project_file, tmp_path):
 def test_a_bad_project_exits_with_status_2_and_one_line(tmp_path):
     bad = tmp_path / "bad.georig.json"
     bad.write_text('{"format": "georig-project", "version": 99}')
-    result = subprocess.run([sys.executable, "-m", "cli.main", "gui", str(bad), "--screenshots", str(tmp_path)],
+    shots = tmp_path / "shots"   # a folder of its own: the one holding the project is refused as an output
+    result = subprocess.run([sys.executable, "-m", "cli.main", "gui", str(bad), "--screenshots", str(shots)],
                             capture_output=True, text=True, timeout=120, cwd=REPO_ROOT)
     assert result.returncode == 2
     assert "newer Georig" in result.stderr and "Traceback" not in result.stderr
