@@ -2,7 +2,7 @@
 clean `Trajectory` (UTC POSIX seconds, sorted, duplicate epochs removed, optionally filtered by quality).
 
 Formats: RTKLIB / Emlid Studio `.pos`, NMEA 0183, GPX 1.0/1.1, plain CSV, and MP4/MOV videos with embedded
-telemetry (delegated to `core.tesla.telemetry.read_sei_trajectory`); the text formats may also be gzip-compressed
+telemetry (a camera's GoPro GPMF or CAMM track via `core.telemetry`, else Tesla SEI via `core.tesla`); the text formats may also be gzip-compressed
 or UTF-16. The file is only ever opened for reading.
 """
 from __future__ import annotations
@@ -93,6 +93,13 @@ def _plain_utf8(path: Path, data: bytes) -> bytes:
 
 
 def _read_video_telemetry(path: Path, progress: Progress | None) -> Trajectory:
+    """A camera's own GNSS (GoPro GPMF, CAMM: `core.telemetry`) where the video has such a track, else the
+    car's track from Tesla SEI (`core.tesla`). The registration point of both: nothing else of them is used."""
+    from core.telemetry.reader import camera_telemetry_trajectory
+
+    trajectory = camera_telemetry_trajectory(path, progress)
+    if trajectory is not None:
+        return trajectory
     try:
         from core.tesla.telemetry import read_sei_trajectory
     except ModuleNotFoundError as exc:
