@@ -14,7 +14,8 @@ def register(subparsers) -> None:
                     "geo.txt (OpenDroneMap), pix4d_geolocation.csv, metashape_reference.csv and colmap_ref_images.txt.")
     parser.add_argument("sources", nargs="+", metavar="VIDEO_OR_FOLDER",
                         help="video files, or folders of them (TeslaCam names are matched to rig cameras)")
-    parser.add_argument("--trajectory", required=True, metavar="FILE", help="GNSS trajectory (.pos, NMEA, GPX, CSV)")
+    parser.add_argument("--trajectory", required=True, metavar="FILE",
+                        help="GNSS trajectory (.pos, NMEA, GPX, CSV), or a clip whose own telemetry has GNSS")
     parser.add_argument("--gnss-time", choices=("gpst", "utc"),
                         help="time scale of a trajectory file that does not state it")
     parser.add_argument("--min-quality", metavar="Q", help="drop trajectory epochs worse than Q (fix, float, ...)")
@@ -22,9 +23,10 @@ def register(subparsers) -> None:
     parser.add_argument("--camera", metavar="NAME", help="export only this rig camera")
     parser.add_argument("--fps", type=float, default=5.0, help="frames per second to keep (default 5)")
     parser.add_argument("--crs", metavar="EPSG:xxxx", help="projected CRS (default: UTM zone of the trajectory)")
-    parser.add_argument("--time-source", choices=TIME_SOURCES, default="mtime",
-                        help="clip start: mtime - duration (default, Eq. 5), TeslaCam file name (needs --tz), "
-                             "container creation_time, or manual (--start or --end)")
+    parser.add_argument("--time-source", choices=TIME_SOURCES, default="auto",
+                        help="clip start: auto (default: the GPS clock of a clip's own telemetry, GoPro GPMF or "
+                             "CAMM, else mtime), mtime - duration (Eq. 5), TeslaCam file name (needs --tz), "
+                             "container creation_time, manual (--start or --end), or telemetry")
     parser.add_argument("--tz", metavar="ZONE", help="time zone of file names and naive times (America/New_York)")
     parser.add_argument("--start", metavar="ISO8601",
                         help="with --time-source manual: the clip's start; otherwise: export from this time on")

@@ -138,12 +138,13 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 
 
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
-                  camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
+                  camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
                   interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
-    `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
+    `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
+    `tz`), container, telemetry or manual; with manual,
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped

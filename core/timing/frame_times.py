@@ -7,7 +7,10 @@
   `t_start = mtime - duration`, `duration` being the end of the last frame;
 - `filename`: a TeslaCam name `YYYY-MM-DD_HH-MM-SS-front.mp4` is the start in local time (needs a time zone);
 - `container`: the container's `creation_time` tag, read as the start of recording;
-- `manual`: a start or an end the user types (ISO 8601; a naive one needs a time zone).
+- `manual`: a start or an end the user types (ISO 8601; a naive one needs a time zone);
+- `telemetry`: the GNSS time in the camera's own telemetry (GoPro GPMF, CAMM: `core.telemetry.clock`), with
+  the container and mtime starts beside it and a warning when they disagree;
+- `auto`: `telemetry` for a clip with GNSS time in its telemetry, else `mtime`.
 
 Times are UTC POSIX seconds.
 """
@@ -37,10 +40,14 @@ class ClipTiming:
     source: str
     warnings: list[str] = field(default_factory=list)
     resolution_s: float = 0.0  # granularity of the source (whole-second names, a FAT file system's 2 s mtime)
+    sigma_s: float | None = None  # a source's own 1-sigma where it states one (the telemetry clock)
+    others: dict[str, float] = field(default_factory=dict)  # the start by other sources, for display
 
     @property
     def clock_sigma_s(self) -> float:
-        """1-sigma of the start from the source's granularity alone (uniform within one step)."""
+        """1-sigma of the start: the source's own, else from its granularity alone (uniform within one step)."""
+        if self.sigma_s is not None:
+            return self.sigma_s
         return self.resolution_s / np.sqrt(12.0)
 
 
@@ -94,6 +101,13 @@ def clip_start_utc(info: VideoInfo, source: str = "mtime", tz: str | dt.tzinfo |
     """The UTC start of a clip by the chosen source (module docstring). `start`/`end` serve `manual` only."""
     if source not in TIME_SOURCES:
         raise GeorigInputError(f"unknown time source {source!r} (one of {', '.join(TIME_SOURCES)})")
+    if source in ("auto", "telemetry"):
+        from core.telemetry.clock import telemetry_clip_timing  # the telemetry time source's registration point
+
+        timing = telemetry_clip_timing(info, required=source == "telemetry")
+        if timing is not None:
+            return timing
+        source = "mtime"
     warnings: list[str] = []
     resolution = 0.0
     named = parse_teslacam_name(info.path.name)

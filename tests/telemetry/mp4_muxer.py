@@ -13,6 +13,9 @@ import struct
 from pathlib import Path
 
 
+_MP4_EPOCH_OFFSET_S = 2082844800  # seconds from 1904-01-01 (the MP4 epoch) to 1970-01-01
+
+
 def _box(kind: bytes, payload: bytes) -> bytes:
     return struct.pack(">I", 8 + len(payload)) + kind + payload
 
@@ -78,7 +81,8 @@ def _trak(track_id: int, codec: bytes, handler_name: str, sizes: list[int], delt
 
 
 def add_data_track(video_mp4: str | Path, out_mp4: str | Path, codec: bytes, samples: list[bytes],
-                   deltas: list[int], timescale: int = 1000, handler_name: str | None = None) -> Path:
+                   deltas: list[int], timescale: int = 1000, handler_name: str | None = None,
+                   creation_time_utc: float | None = None) -> Path:
     """Write `out_mp4`: `video_mp4` plus a track of `samples` (bytes each), sample i lasting `deltas[i]`
     units of `timescale`, the first starting at time 0. `codec` b"gpmd" (handler name 'GoPro MET', as GoPro
     cameras write it) or b"camm" ('CameraMetadataMotionHandler')."""
@@ -104,6 +108,10 @@ def add_data_track(video_mp4: str | Path, out_mp4: str | Path, codec: bytes, sam
                  chunk_offset)
     moov_body = bytearray(data[moov_start + 8:moov_end])
     struct.pack_into(">I", moov_body, next_id_at - moov_start - 8, track_id + 1)
+    if creation_time_utc is not None:
+        if version != 0:
+            raise ValueError("creation_time: only a version 0 mvhd is patched")
+        struct.pack_into(">I", moov_body, mvhd[0] + 12 - moov_start - 8, int(creation_time_utc) + _MP4_EPOCH_OFFSET_S)
     out = data[:moov_start] + mdat + _box(b"moov", bytes(moov_body) + trak)
     Path(out_mp4).write_bytes(out)
     return Path(out_mp4)

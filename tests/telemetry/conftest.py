@@ -1,0 +1,98 @@
+"""Session data for the telemetry tests: a GoPro-like clip (synthetic video + GPMF payloads of a known drive),
+a CAMM clip of the same drive, and MP4s carrying the real GPMF payloads of tests/data/gpmf. Built once."""
+from __future__ import annotations
+
+import calendar
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from mp4_muxer import add_data_track  # noqa: E402
+from telemetry_writers import camm_gps, camm_vector, gps5_payload  # noqa: E402
+
+START_UTC = calendar.timegm((2024, 6, 12, 15, 30, 0)) + 0.25   # true UTC of t_video = 0
+LOCAL_AS_UTC_S = -7 * 3600.0                                    # a camera set to PDT writing it as UTC
+DURATION_S = 6.0
+FPS = 10.0
+GPS_HZ = 18
+LAT0, LON0 = 37.80, -122.40
+RADIUS_M = 60.0
+SPEED_MPS = 12.0
+
+
+def truth(t_video):
+    """The drive: a circle of RADIUS_M at SPEED_MPS, as (lat, lon, height, speed) at video times (s)."""
+    t = np.asarray(t_video, dtype=np.float64)
+    angle = SPEED_MPS / RADIUS_M * t
+    east, north = RADIUS_M * np.sin(angle), RADIUS_M * (1.0 - np.cos(angle))
+    lat = LAT0 + np.degrees(north / 6_378_137.0)
+    lon = LON0 + np.degrees(east / (6_378_137.0 * np.cos(np.radians(LAT0))))
+    return lat, lon, 20.0 + 0.5 * t, np.full_like(t, SPEED_MPS)
+
+
+@dataclass
+class Clip:
+    path: Path
+    start_utc: float     # true UTC of t_video = 0
+    duration_s: float
+
+
+def _video(path: Path) -> Path:
+    from core.video.writer import write_video
+
+    n = int(DURATION_S * FPS)
+    frames = [np.full((48, 64, 3), (i * 5) % 255, np.uint8) for i in range(n)]
+    return write_video(path, frames, np.arange(n) / FPS, FPS)
+
+
+@pytest.fixture(scope="session")
+def gopro_clip(tmp_path_factory) -> Clip:
+    folder = tmp_path_factory.mktemp("gopro")
+    video = _video(folder / "plain.mp4")
+    payloads = []
+    for k in range(int(DURATION_S)):
+        t = k + np.arange(GPS_HZ) / GPS_HZ
+        lat, lon, height, speed = truth(t)
+        angle = SPEED_MPS / RADIUS_M * t
+        cori = np.column_stack([np.cos(angle / 2), np.zeros_like(t), np.zeros_like(t), np.sin(angle / 2)])
+        grav = np.tile([0.0, 0.0, 1.0], (GPS_HZ, 1))
+        payloads.append(gps5_payload(START_UTC + k, lat, lon, height, speed, cori=cori, grav=grav))
+    path = add_data_track(video, folder / "GX010042.MP4", b"gpmd", payloads, [1000] * len(payloads),
+                          creation_time_utc=START_UTC + LOCAL_AS_UTC_S)
+    os.utime(path, (START_UTC + 3 * 86400, START_UTC + 3 * 86400))   # copied days later
+    return Clip(path, START_UTC, DURATION_S)
+
+
+@pytest.fixture(scope="session")
+def camm_clip(tmp_path_factory) -> Clip:
+    folder = tmp_path_factory.mktemp("camm")
+    video = _video(folder / "plain.mp4")
+    samples, deltas = [], []
+    step_ms = 25  # GPS, orientation, acceleration, gyro every 100 ms, 25 ms apart
+    for k in range(int(DURATION_S * 10)):
+        t = k / 10.0
+        lat, lon, height, _ = truth(t)
+        angle = SPEED_MPS / RADIUS_M * t
+        v_east, v_north = SPEED_MPS * np.cos(angle), SPEED_MPS * np.sin(angle)
+        samples += [camm_gps(START_UTC + t, float(lat), float(lon), float(height), v_east, v_north),
+                    camm_vector(0, 0.0, 0.0, -angle), camm_vector(3, 0.0, 0.0, 9.81), camm_vector(2, 0.0, 0.0, 0.2)]
+        deltas += [step_ms] * 4
+    path = add_data_track(video, folder / "VID_20240612_153000.mp4", b"camm", samples, deltas)
+    return Clip(path, START_UTC, DURATION_S)
+
+
+@pytest.fixture(scope="session")
+def real_gpmf_clips(tmp_path_factory, real_data) -> dict[str, Path]:
+    """Each real GPMF payload of tests/data/gpmf (gopro/gpmf-parser samples, MIT/Apache-2.0) as the one
+    payload of a 1 s clip's 'gpmd' track."""
+    folder = tmp_path_factory.mktemp("real_gpmf")
+    video = _video(folder / "plain.mp4")
+    clips = {}
+    for raw in sorted((real_data / "gpmf").glob("*.raw")):
+        clips[raw.stem] = add_data_track(video, folder / f"{raw.stem}.mp4", b"gpmd", [raw.read_bytes()], [1001])
+    return clips
