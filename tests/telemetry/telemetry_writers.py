@@ -34,14 +34,15 @@ def gpsu(t_utc: float) -> bytes:
 
 
 def gps5_payload(t_utc_first: float, lat, lon, alt, speed, fix: int = 3, dop: float = 1.5,
-                 device: str = "HERO9 Black", cori=None, grav=None) -> bytes:
-    """One 1-second GPMF payload: a DEVC with a GPS5 stream (GPSU = UTC of the first sample, GPSF, GPSP) and,
+                 device: str = "HERO9 Black", cori=None, grav=None, with_gpsu: bool = True) -> bytes:
+    """One 1-second GPMF payload: a DEVC with a GPS5 stream (GPSU = UTC of the first sample unless not
+    `with_gpsu`, GPSF, GPSP) and,
     when given, CORI (N, 4 quaternions w x y z) and GRAV (N, 3) streams."""
     scal = np.array([1e7, 1e7, 1e3, 1e3, 1e2])
     values = np.column_stack([lat, lon, alt, speed, speed]) * scal
     rows = np.round(values).astype(">i4")
     gps = nested("STRM", text("STNM", "GPS (Lat., Long., Alt., 2D speed, 3D speed)"),
-                 klv("GPSF", "L", 4, 1, struct.pack(">I", fix)), gpsu(t_utc_first),
+                 klv("GPSF", "L", 4, 1, struct.pack(">I", fix)), gpsu(t_utc_first) if with_gpsu else b"",
                  klv("GPSP", "S", 2, 1, struct.pack(">H", int(round(dop * 100)))),
                  klv("SCAL", "l", 4, 5, scal.astype(">i4").tobytes()),
                  klv("GPS5", "l", 20, len(rows), rows.tobytes()))
