@@ -1,4 +1,5 @@
-"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]`."""
+"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]
+[--attitude]`."""
 from __future__ import annotations
 
 import sys
@@ -22,6 +23,9 @@ def register(subparsers) -> None:
                                                         "sigma_v_m")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as JSON on stdout (the one-line summary then goes to stderr)")
+    parser.add_argument("--attitude", action="store_true",
+                        help="for a clip with its own telemetry (GoPro GPMF, CAMM): the camera's clock against the "
+                             "container time and mtime, and its orientation against the track's heading")
     parser.set_defaults(run=run)
 
 
@@ -38,6 +42,7 @@ def run(args) -> int:
         trajectory = read_trajectory(args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
                                      progress=progress)
     report = summarize(trajectory, max_gap_s=args.max_gap)
+    clip_report = _camera_report(args.file, trajectory) if args.attitude else None
     if args.csv:
         _write_csv(trajectory, args.csv)
     gaps = "gap" if len(report.gaps) == 1 else "gaps"
@@ -54,8 +59,31 @@ def run(args) -> int:
         print(line, file=sys.stderr)
         return 0
     print(report.text())
+    if clip_report:
+        print(clip_report)
     summary(line)
     return 0
+
+
+def _camera_report(path, trajectory) -> str:
+    """The clip's clocks (telemetry, container, mtime) and its orientation against `trajectory`'s heading."""
+    from core.errors import GeorigInputError
+    from core.telemetry.attitude import attitude_prior, compare_with_trajectory
+    from core.telemetry.reader import read_camera_telemetry
+    from core.timing.frame_times import clip_start_utc
+    from core.timing.utc import iso_utc_ms
+    from core.video.reader import probe
+
+    timing = clip_start_utc(probe(path), "telemetry")
+    lines = [f"clock       {timing.source} {iso_utc_ms(timing.start_utc)} (+-{timing.clock_sigma_s * 1000:.0f} ms); "
+             + ", ".join(f"{name} {start - timing.start_utc:+.1f} s" for name, start in timing.others.items())]
+    prior = attitude_prior(read_camera_telemetry(path))
+    if prior is None:
+        raise GeorigInputError("--attitude: the telemetry has no orientation (GPMF CORI, CAMM angle_axis)", path)
+    attitude = compare_with_trajectory(prior, timing.start_utc, trajectory)
+    lines.append(attitude.text() if attitude else f"attitude    {prior.source}: the vehicle does not move in the "
+                                                   "trajectory: nothing to compare with")
+    return "\n".join(lines)
 
 
 def _write_csv(trajectory, path) -> None:

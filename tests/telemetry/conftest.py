@@ -35,6 +35,23 @@ def truth(t_video):
     return lat, lon, 20.0 + 0.5 * t, np.full_like(t, SPEED_MPS)
 
 
+CAMM_BORESIGHT_DEG = {"yaw": 10.0, "pitch": -5.0, "roll": 1.5}   # the 360 camera's mount on the car
+
+
+def camera_rotvec(t: float) -> np.ndarray:
+    """CAMM angle_axis of the camera at video time t: R_world_cv (ENU, OpenCV axes) of a camera mounted with
+    CAMM_BORESIGHT_DEG on the car driving `truth` (heading 90 deg - turned angle, pitch from the climb)."""
+    from scipy.spatial.transform import Rotation
+
+    from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude
+
+    heading = 90.0 - np.degrees(SPEED_MPS / RADIUS_M * t)
+    pitch = np.degrees(np.arctan2(0.5, SPEED_MPS))
+    R_world_cv = R_world_vehicle_from_attitude(heading, pitch) @ R_vehicle_camera_from_boresight(
+        CAMM_BORESIGHT_DEG["yaw"], CAMM_BORESIGHT_DEG["pitch"], CAMM_BORESIGHT_DEG["roll"])
+    return Rotation.from_matrix(R_world_cv).as_rotvec()
+
+
 @dataclass
 class Clip:
     path: Path
@@ -59,7 +76,8 @@ def gopro_clip(tmp_path_factory) -> Clip:
         t = k + np.arange(GPS_HZ) / GPS_HZ
         lat, lon, height, speed = truth(t)
         angle = SPEED_MPS / RADIUS_M * t
-        cori = np.column_stack([np.cos(angle / 2), np.zeros_like(t), np.zeros_like(t), np.sin(angle / 2)])
+        # camera z axis down (GRAV), turning with the car: left, so -angle about down
+        cori = np.column_stack([np.cos(angle / 2), np.zeros_like(t), np.zeros_like(t), -np.sin(angle / 2)])
         grav = np.tile([0.0, 0.0, 1.0], (GPS_HZ, 1))
         payloads.append(gps5_payload(START_UTC + k, lat, lon, height, speed, cori=cori, grav=grav))
     path = add_data_track(video, folder / "GX010042.MP4", b"gpmd", payloads, [1000] * len(payloads),
@@ -80,7 +98,7 @@ def camm_clip(tmp_path_factory) -> Clip:
         angle = SPEED_MPS / RADIUS_M * t
         v_east, v_north = SPEED_MPS * np.cos(angle), SPEED_MPS * np.sin(angle)
         samples += [camm_gps(START_UTC + t, float(lat), float(lon), float(height), v_east, v_north),
-                    camm_vector(0, 0.0, 0.0, -angle), camm_vector(3, 0.0, 0.0, 9.81), camm_vector(2, 0.0, 0.0, 0.2)]
+                    camm_vector(0, *camera_rotvec(t)), camm_vector(3, 0.0, 0.0, 9.81), camm_vector(2, 0.0, 0.0, 0.2)]
         deltas += [step_ms] * 4
     path = add_data_track(video, folder / "VID_20240612_153000.mp4", b"camm", samples, deltas)
     return Clip(path, START_UTC, DURATION_S)
