@@ -89,14 +89,19 @@ def _offset_for(clip: Clip, time_offset_s) -> float | str:
     return time_offset_s
 
 
-def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
+def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
+    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM: `core.telemetry.sync`) where it has it, else
+    from a Tesla clip's SEI (`core.sync.offset`); imported only when asked for."""
     try:
         from core.sync.offset import estimate_clip_offset
+        from core.telemetry.sync import estimate_telemetry_offset
     except ImportError as exc:
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
-    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
+    estimate = estimate_telemetry_offset(info, frame_times, trajectory)
+    if estimate is not None:
+        return estimate
+    return estimate_clip_offset(info.path, frame_times, trajectory, progress=progress)
 
 
 def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:
@@ -179,7 +184,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         offset = _offset_for(clip, time_offset_s)
         method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
         if offset == AUTO:
-            estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
+            estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
                                         trajectory, progress)
             offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
             verdict = estimate.verdict

@@ -262,10 +262,11 @@ def _fit_heading(samples: _Samples, kin: GnssKinematics, center: float, frame_in
                       {"bias_deg": float(fit.x[1]), "yaw_rate_rms_dps": yaw_rms})
 
 
-def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning: bool) -> ChannelFit | None:
+def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning: bool,
+                  bias_sigma_m: float = CAR_GPS_SIGMA_M) -> ChannelFit | None:
     """Offset (and, where the path turns, the car GPS's constant bias) from the fixes. On a straight path a
     bias along it is the same as an offset: then no bias is fitted and the sigma includes
-    `CAR_GPS_SIGMA_M / speed` for it."""
+    `bias_sigma_m / speed` for it (the receiver's 1-sigma, the car's `CAR_GPS_SIGMA_M` by default)."""
     keep = _usable(samples.t, kin, center)
     if keep.sum() < 5:
         return None
@@ -300,7 +301,7 @@ def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning
     parameters = {"bias_e_m": float(fit.x[1]), "bias_n_m": float(fit.x[2])} if free == 3 else {}
     if free == 1:
         speed = float(np.nanmean(kin.motion(t_all[keep] + fit.x[0])["speed"]))
-        sigma = float(np.hypot(sigma, CAR_GPS_SIGMA_M / max(speed, 1.0)))
+        sigma = float(np.hypot(sigma, bias_sigma_m / max(speed, 1.0)))
     return ChannelFit("position", float(fit.x[0]), sigma, n,
                       float(np.sqrt(np.mean(np.sum(residual ** 2, axis=1)))), "m", samples.stepped, False,
                       parameters)
@@ -462,3 +463,52 @@ def _profiles(track: SeiTrack, t_frames: np.ndarray, kin: GnssKinematics, offset
             "gnss_speed_mps": kin.motion(t)["speed"], "sei_heading_deg": track["heading_deg"][frames],
             "gnss_heading_deg": kin.motion(t)["heading"], "fix_t_utc": t_frames[fixes] + offset,
             "fix_lat": track["latitude_deg"][fixes], "fix_lon": track["longitude_deg"][fixes]}
+
+
+def estimate_gnss_offset(video_path: str | Path, sample_times_utc, lat, lon, speed_mps, trajectory: Trajectory,
+                         receiver_sigma_m: float = CAR_GPS_SIGMA_M, max_offset_s: float = MAX_OFFSET_S
+                         ) -> SyncResult:
+    """The clock offset of a clip that carries its own GNSS (a camera's GPMF or CAMM track) against a precise
+    `trajectory`: seconds to add to the clip's times so that its GNSS samples meet the trajectory.
+
+    `sample_times_utc`: (N,) UTC of the camera's GNSS samples on the clip's clock (the frames' time source
+    plus each sample's PTS), `lat`/`lon` their fixes, `speed_mps` their ground speed (NaN where none). The
+    camera's fixes are timed by the clip's own PTS, so (unlike a car's CAN-bus speed and held GPS) its
+    positions are a primary channel: fitted with a constant bias where the path turns, else without one and
+    with `receiver_sigma_m / speed` in the sigma (a bias along a straight path is an offset). Its speed
+    (Doppler) is fitted as in `estimate_clip_offset` and combined where the drive changes speed. Verdicts as
+    `estimate_clip_offset`; the receiver's own latency is in the answer, as it is in the frames' positions.
+    """
+    video_path = Path(video_path)
+    t = np.asarray(sample_times_utc, dtype=np.float64)
+    margin = max_offset_s + FINE_WINDOW_S + 5.0
+    kin = GnssKinematics(trajectory, float(t.min()) - margin, float(t.max()) + margin)
+    fixes = _Samples(t, kin.local_positions(lat, lon), False)
+    speed = np.abs(np.asarray(speed_mps, dtype=np.float64))
+    moving = np.isfinite(speed) & (speed >= MIN_SPEED_MPS)
+    speed_samples = _Samples(t[moving], speed[moving], False)
+    warnings: list[str] = []
+    coarse = _coarse_offset(speed_samples, fixes, kin, t, max_offset_s)
+    interval = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    yaw = kin.motion(t + coarse)["yaw_rate"]
+    turning = bool(np.isfinite(yaw).any() and np.sqrt(np.nanmean(yaw ** 2)) >= MIN_YAW_RATE_RMS)
+    position = _fit_position(fixes, kin, coarse, turning, receiver_sigma_m) if len(t) >= 5 else None
+    fits = [f for f in (_fit_speed(speed_samples, kin, coarse, interval), position) if f is not None]
+    if position is not None:
+        position.informative = True
+    used = [f for f in fits if f.informative and np.isfinite(f.sigma_s)]
+    if used:
+        offset, sigma = _combine(used)
+        method = "+".join(f.name for f in used)
+        verdict = "constrained" if sigma <= SIGMA_CONSTRAINED_S else "weak"
+    else:
+        offset, sigma, method, verdict = 0.0, max_offset_s / np.sqrt(3.0), "none", "unconstrained"
+        warnings.append(f"{video_path}: the camera's GNSS does not overlap the trajectory enough to time the clip")
+    speed_fit = next((f for f in fits if f.name == "speed"), None)
+    scale = speed_fit.parameters["scale"] if speed_fit is not None else float("nan")
+    return SyncResult(time_offset_s=float(offset), sigma_s=float(sigma), method=method, verdict=verdict,
+                      video=video_path, coarse_offset_s=float(coarse), speed_scale=float(scale), frames=len(t),
+                      channels=fits, warnings=warnings,
+                      profiles={"t_utc": t + offset, "sei_speed_mps": speed, "gnss_speed_mps":
+                                kin.motion(t + offset)["speed"], "fix_t_utc": t + offset,
+                                "fix_lat": np.asarray(lat), "fix_lon": np.asarray(lon)})

@@ -114,3 +114,32 @@ def real_gpmf_clips(tmp_path_factory, real_data) -> dict[str, Path]:
     for raw in sorted((real_data / "gpmf").glob("*.raw")):
         clips[raw.stem] = add_data_track(video, folder / f"{raw.stem}.mp4", b"gpmd", [raw.read_bytes()], [1001])
     return clips
+
+
+GPS_CLOCK_ERROR_S = 0.3   # the camera's GPSU runs this far ahead of true UTC (a receiver's timing, or GPSU tie)
+
+
+@pytest.fixture(scope="session")
+def gopro_clip_with_clock_error(tmp_path_factory) -> Clip:
+    """The GoPro-like drive with its GPSU GPS_CLOCK_ERROR_S late, positions true."""
+    folder = tmp_path_factory.mktemp("gopro_late")
+    video = _video(folder / "plain.mp4")
+    payloads = []
+    for k in range(int(DURATION_S)):
+        t = k + np.arange(GPS_HZ) / GPS_HZ
+        lat, lon, height, speed = truth(t)
+        payloads.append(gps5_payload(START_UTC + k + GPS_CLOCK_ERROR_S, lat, lon, height, speed))
+    path = add_data_track(video, folder / "GX010043.MP4", b"gpmd", payloads, [1000] * len(payloads))
+    return Clip(path, START_UTC, DURATION_S)
+
+
+@pytest.fixture(scope="session")
+def ppk_trajectory():
+    """A precise (PPK-like) 10 Hz track of the same drive, true UTC, from 20 s before to 20 s after the clip."""
+    from core.trajectory.model import Quality, Trajectory
+
+    t_video = np.arange(-20.0, DURATION_S + 20.0, 0.1)
+    lat, lon, height, _ = truth(t_video)
+    n = len(t_video)
+    return Trajectory(START_UTC + t_video, lat, lon, height, np.full(n, int(Quality.FIX)), np.full(n, 0.02),
+                      np.full(n, 0.03), format="pos")
