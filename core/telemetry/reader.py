@@ -236,8 +236,12 @@ def trajectory_from_telemetry(telemetry: CameraTelemetry) -> Trajectory:
 
 
 def camera_telemetry_trajectory(path: str | Path, progress: Progress | None = None) -> Trajectory | None:
-    """`trajectory_from_telemetry` for a video with a GPMF or CAMM track; None for one without (a Tesla clip)."""
-    track = read_data_track(path)
+    """`trajectory_from_telemetry` for a video with a GPMF or CAMM track; None for one without (a Tesla clip)
+    or that FFmpeg cannot open (the next reader names the problem)."""
+    try:
+        track = read_data_track(path)
+    except GeorigInputError:
+        return None
     if track is None:
         return None
     if progress is not None:
