@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import struct
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -52,7 +51,8 @@ def parse_sample(payload: bytes) -> tuple[int, tuple]:
     return kind, struct.unpack_from(_FORMATS[kind], payload, 4)
 
 
-def parse_samples(t_s: np.ndarray, payloads: list[bytes], path: Path | None = None) -> CammTelemetry:
+def parse_samples(t_s: np.ndarray, payloads: list[bytes]) -> CammTelemetry:
+    """Every sample of a 'camm' track (`t_s`: their PTS on the video timeline) by type."""
     rows: dict[int, tuple[list[float], list[tuple]]] = {}
     damaged: list[int] = []
     for index, payload in enumerate(payloads):

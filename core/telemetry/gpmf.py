@@ -157,8 +157,7 @@ def _streams(device: Klv):
                 break
 
 
-def parse_payloads(t_s: np.ndarray, duration_s: np.ndarray, payloads: list[bytes],
-                   path: Path | None = None) -> GpmfTelemetry:
+def parse_payloads(t_s: np.ndarray, duration_s: np.ndarray, payloads: list[bytes]) -> GpmfTelemetry:
     """GNSS and IMU samples from a 'gpmd' track's payloads (`t_s`, `duration_s`: the packets' PTS and durations
     on the video timeline). A payload that does not parse is skipped and listed in `damaged_payloads`."""
     devices: dict[int, str] = {}
@@ -256,4 +255,4 @@ def read_gpmf_raw(path: str | Path) -> GpmfTelemetry:
         data = path.read_bytes()
     except OSError as exc:
         raise GeorigInputError(f"cannot read: {exc.strerror or exc}", path) from None
-    return parse_payloads(np.zeros(1), np.ones(1), [data], path)
+    return parse_payloads(np.zeros(1), np.ones(1), [data])

@@ -86,16 +86,22 @@ class CameraTelemetry:
         return GPMF_FORMAT if self.kind == GPMF_KIND else CAMM_FORMAT
 
 
+def _report_damaged(track: DataTrack, damaged: list[int], unit: str, warnings: list[str]) -> None:
+    """All samples damaged: `GeorigInputError`; some: a warning."""
+    if not damaged:
+        return
+    total, name = len(track.payloads), KIND_NAMES[track.kind]
+    if len(damaged) == total:
+        raise GeorigInputError(f"the {name} telemetry is damaged: none of its {total} {unit}s parses", track.path)
+    warnings.append(f"{track.path}: {len(damaged)} of {total} {name} {unit}s are damaged and skipped (first: "
+                    f"{unit} {damaged[0]})")
+
+
 def _gpmf(track: DataTrack, warnings: list[str]) -> tuple[str, CameraGnss | None, dict]:
     from core.telemetry.gpmf import parse_payloads
 
-    parsed = parse_payloads(track.t_s, track.duration_s, track.payloads, track.path)
-    if parsed.damaged_payloads:
-        if len(parsed.damaged_payloads) == len(track.payloads):
-            raise GeorigInputError(f"the GoPro GPMF telemetry is damaged: none of its {len(track.payloads)} "
-                                   "payloads parses", track.path)
-        warnings.append(f"{track.path}: {len(parsed.damaged_payloads)} of {len(track.payloads)} GPMF payloads are "
-                        f"damaged and skipped (first: payload {parsed.damaged_payloads[0]})")
+    parsed = parse_payloads(track.t_s, track.duration_s, track.payloads)
+    _report_damaged(track, parsed.damaged_payloads, "payload", warnings)
     g = parsed.gnss
     if g is not None and parsed.gnss_device_id != CAMERA_DVID:
         warnings.append(f"{track.path}: the GPS comes from the GPMF device {parsed.gnss_device!r} (DVID "
@@ -117,13 +123,8 @@ def _gpmf(track: DataTrack, warnings: list[str]) -> tuple[str, CameraGnss | None
 def _camm(track: DataTrack, warnings: list[str]) -> tuple[str, CameraGnss | None, dict]:
     from core.telemetry.camm import parse_samples
 
-    parsed = parse_samples(track.t_s, track.payloads, track.path)
-    if parsed.damaged:
-        if len(parsed.damaged) == len(track.payloads):
-            raise GeorigInputError(f"the CAMM telemetry is damaged: none of its {len(track.payloads)} samples "
-                                   "parses", track.path)
-        warnings.append(f"{track.path}: {len(parsed.damaged)} of {len(track.payloads)} CAMM samples are damaged "
-                        f"and skipped (first: sample {parsed.damaged[0]})")
+    parsed = parse_samples(track.t_s, track.payloads)
+    _report_damaged(track, parsed.damaged, "sample", warnings)
     imu = {k: v for k, v in parsed.records.items() if k not in ("gps", "min_gps")}
     if "gps" in parsed.records:
         t, v = parsed.records["gps"]

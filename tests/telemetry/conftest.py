@@ -67,19 +67,26 @@ def _video(path: Path) -> Path:
     return write_video(path, frames, np.arange(n) / FPS, FPS)
 
 
-@pytest.fixture(scope="session")
-def gopro_clip(tmp_path_factory) -> Clip:
-    folder = tmp_path_factory.mktemp("gopro")
-    video = _video(folder / "plain.mp4")
+def _gopro_payloads(gpsu_error_s: float = 0.0, orientation: bool = True) -> list[bytes]:
+    """One GPMF payload a second of the `truth` drive at GPS_HZ: GPSU `gpsu_error_s` off true UTC, and with
+    CORI (camera z axis down, turning with the car: left, so -angle about down) and GRAV when `orientation`."""
     payloads = []
     for k in range(int(DURATION_S)):
         t = k + np.arange(GPS_HZ) / GPS_HZ
         lat, lon, height, speed = truth(t)
         angle = SPEED_MPS / RADIUS_M * t
-        # camera z axis down (GRAV), turning with the car: left, so -angle about down
         cori = np.column_stack([np.cos(angle / 2), np.zeros_like(t), np.zeros_like(t), -np.sin(angle / 2)])
         grav = np.tile([0.0, 0.0, 1.0], (GPS_HZ, 1))
-        payloads.append(gps5_payload(START_UTC + k, lat, lon, height, speed, cori=cori, grav=grav))
+        payloads.append(gps5_payload(START_UTC + k + gpsu_error_s, lat, lon, height, speed,
+                                     cori=cori if orientation else None, grav=grav if orientation else None))
+    return payloads
+
+
+@pytest.fixture(scope="session")
+def gopro_clip(tmp_path_factory) -> Clip:
+    folder = tmp_path_factory.mktemp("gopro")
+    video = _video(folder / "plain.mp4")
+    payloads = _gopro_payloads()
     path = add_data_track(video, folder / "GX010042.MP4", b"gpmd", payloads, [1000] * len(payloads),
                           creation_time_utc=START_UTC + LOCAL_AS_UTC_S)
     os.utime(path, (START_UTC + 3 * 86400, START_UTC + 3 * 86400))   # copied days later
@@ -124,11 +131,7 @@ def gopro_clip_with_clock_error(tmp_path_factory) -> Clip:
     """The GoPro-like drive with its GPSU GPS_CLOCK_ERROR_S late, positions true."""
     folder = tmp_path_factory.mktemp("gopro_late")
     video = _video(folder / "plain.mp4")
-    payloads = []
-    for k in range(int(DURATION_S)):
-        t = k + np.arange(GPS_HZ) / GPS_HZ
-        lat, lon, height, speed = truth(t)
-        payloads.append(gps5_payload(START_UTC + k + GPS_CLOCK_ERROR_S, lat, lon, height, speed))
+    payloads = _gopro_payloads(GPS_CLOCK_ERROR_S, orientation=False)
     path = add_data_track(video, folder / "GX010043.MP4", b"gpmd", payloads, [1000] * len(payloads))
     return Clip(path, START_UTC, DURATION_S)
 

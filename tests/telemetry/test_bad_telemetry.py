@@ -45,7 +45,7 @@ def test_one_damaged_payload_among_good_ones_is_a_warning(plain_video, real_data
     path = add_data_track(plain_video, tmp_path / "partly.mp4", b"gpmd", [raw, raw[:3000], raw], [1000] * 3)
     telemetry = read_camera_telemetry(path)
     assert len(telemetry.gnss.lat) == 36
-    assert any("1 of 3 GPMF payloads are damaged" in w for w in telemetry.warnings)
+    assert any("1 of 3 GoPro GPMF payloads are damaged" in w for w in telemetry.warnings)
 
 
 def test_gps_without_time(plain_video, tmp_path, capsys):
