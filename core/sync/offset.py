@@ -51,6 +51,7 @@ FINE_WINDOW_S = 1.0            # the fine fit stays within this of the coarse va
 POSITION_LAG_ALLOWANCE_S = 1.0   # a car GPS fix is held up to 1 s and reported some tenths of a second late
 GEAR_REVERSE = 2
 AGREE_SIGMAS = 5.0
+GNSS_ERROR_CORRELATION_S = 4.0   # one independent camera GNSS error per this (an AR(1) of time constant 2 s)
 
 
 @dataclass
@@ -158,8 +159,9 @@ def _inflation(residuals: np.ndarray) -> float:
     return (1.0 + rho) / (1.0 - rho)
 
 
-def _offset_sigma(fit, samples: int) -> float:
-    """1-sigma of the offset (parameter 0) from the residuals, the Jacobian, and their serial correlation."""
+def _offset_sigma(fit, samples: int, min_inflation: float = 1.0) -> float:
+    """1-sigma of the offset (parameter 0) from the residuals, the Jacobian, and their serial correlation
+    (at least `min_inflation`: errors known to be correlated over a number of samples)."""
     residuals = fit.fun
     dof = max(residuals.size - fit.x.size, 1)
     variance = float(residuals @ residuals) / dof
@@ -171,7 +173,7 @@ def _offset_sigma(fit, samples: int) -> float:
     if not np.isfinite(value) or value < 0:
         return float("inf")
     stacked = residuals.reshape(samples, -1)
-    return float(np.sqrt(value * _inflation(stacked)))
+    return float(np.sqrt(value * max(_inflation(stacked), min_inflation)))
 
 
 def _usable(t: np.ndarray, kin: GnssKinematics, center: float) -> np.ndarray:
@@ -263,7 +265,7 @@ def _fit_heading(samples: _Samples, kin: GnssKinematics, center: float, frame_in
 
 
 def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning: bool,
-                  bias_sigma_m: float = CAR_GPS_SIGMA_M) -> ChannelFit | None:
+                  bias_sigma_m: float = CAR_GPS_SIGMA_M, min_inflation: float = 1.0) -> ChannelFit | None:
     """Offset (and, where the path turns, the car GPS's constant bias) from the fixes. On a straight path a
     bias along it is the same as an offset: then no bias is fitted and the sigma includes
     `bias_sigma_m / speed` for it (the receiver's 1-sigma, the car's `CAR_GPS_SIGMA_M` by default)."""
@@ -297,7 +299,7 @@ def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning
     fit, keep = _robust_refit(run, keep)
     n = int(keep.sum())
     residual = fit.fun.reshape(n, 2)
-    sigma = _offset_sigma(fit, n)
+    sigma = _offset_sigma(fit, n, min_inflation)
     parameters = {"bias_e_m": float(fit.x[1]), "bias_n_m": float(fit.x[2])} if free == 3 else {}
     if free == 1:
         speed = float(np.nanmean(kin.motion(t_all[keep] + fit.x[0])["speed"]))
@@ -475,7 +477,9 @@ def estimate_gnss_offset(video_path: str | Path, sample_times_utc, lat, lon, spe
     plus each sample's PTS), `lat`/`lon` their fixes, `speed_mps` their ground speed (NaN where none). The
     camera's fixes are timed by the clip's own PTS, so (unlike a car's CAN-bus speed and held GPS) its
     positions are a primary channel: fitted with a constant bias where the path turns, else without one and
-    with `receiver_sigma_m / speed` in the sigma (a bias along a straight path is an offset). Its speed
+    with `receiver_sigma_m / speed` in the sigma (a bias along a straight path is an offset). A consumer
+    receiver's errors are correlated over seconds (multipath, its own filter): the position sigma counts at
+    most one independent sample per `GNSS_ERROR_CORRELATION_S`, however fast the samples come. Its speed
     (Doppler) is fitted as in `estimate_clip_offset` and combined where the drive changes speed. Verdicts as
     `estimate_clip_offset`; the receiver's own latency is in the answer, as it is in the frames' positions.
     """
@@ -492,7 +496,8 @@ def estimate_gnss_offset(video_path: str | Path, sample_times_utc, lat, lon, spe
     interval = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
     yaw = kin.motion(t + coarse)["yaw_rate"]
     turning = bool(np.isfinite(yaw).any() and np.sqrt(np.nanmean(yaw ** 2)) >= MIN_YAW_RATE_RMS)
-    position = _fit_position(fixes, kin, coarse, turning, receiver_sigma_m) if len(t) >= 5 else None
+    inflation = max(1.0, GNSS_ERROR_CORRELATION_S / interval) if interval > 0 else 1.0
+    position = _fit_position(fixes, kin, coarse, turning, receiver_sigma_m, inflation) if len(t) >= 5 else None
     fits = [f for f in (_fit_speed(speed_samples, kin, coarse, interval), position) if f is not None]
     if position is not None:
         position.informative = True
