@@ -13,10 +13,11 @@ def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
 
     parser = subparsers.add_parser(
-        "sync", help="measure each Tesla clip's clock offset against a GNSS trajectory (no control points)",
-        description="Match the car's own SEI telemetry (speed, heading, GPS) in every frame with the motion of "
-                    "an external GNSS trajectory and report, per clip, the seconds to add to its frame times "
-                    "to get true UTC, with a 1-sigma and a verdict.")
+        "sync", help="measure each clip's clock offset against a GNSS trajectory (Tesla SEI, or a camera's own "
+                     "GNSS: GoPro GPMF, CAMM; no control points)",
+        description="Match the car's own SEI telemetry (speed, heading, GPS) in every frame, or a camera's own "
+                    "GNSS track (GoPro GPMF, CAMM), with the motion of an external GNSS trajectory and report, per "
+                    "clip, the seconds to add to its frame times to get true UTC, with a 1-sigma and a verdict.")
     parser.add_argument("inputs", nargs="+", metavar="VIDEO_OR_FOLDER", help="clips, or folders to search below")
     parser.add_argument("--trajectory", required=True, metavar="FILE", help="GNSS trajectory (.pos, NMEA, GPX, CSV)")
     parser.add_argument("--gnss-time", choices=("gpst", "utc"),
@@ -54,7 +55,7 @@ def run(args) -> int:
     from cli.terminal import summary, terminal_progress
     from core.errors import GeorigInputError
     from core.fileio import to_json_text
-    from core.sync.offset import estimate_clip_offset
+    from core.telemetry.sync import estimate_video_offset
     from core.timing.frame_times import clip_start_utc, frame_times_utc
     from core.timing.utc import iso_utc_ms
     from core.trajectory import read_trajectory
@@ -76,8 +77,8 @@ def run(args) -> int:
                 for warning in timing.warnings:
                     progress.warn(warning)
                 entry["start_utc"] = iso_utc_ms(timing.start_utc)
-                result = estimate_clip_offset(video, frame_times_utc(info, timing), trajectory, progress=progress,
-                                              max_offset_s=args.max_offset)
+                result = estimate_video_offset(info, frame_times_utc(info, timing), trajectory, progress=progress,
+                                               max_offset_s=args.max_offset)
             except GeorigInputError as exc:
                 if len(videos) == 1:
                     raise

@@ -90,18 +90,14 @@ def _offset_for(clip: Clip, time_offset_s) -> float | str:
 
 
 def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM: `core.telemetry.sync`) where it has it, else
-    from a Tesla clip's SEI (`core.sync.offset`); imported only when asked for."""
+    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM) or a Tesla clip's SEI
+    (`core.telemetry.sync.estimate_video_offset`), imported only when asked for."""
     try:
-        from core.sync.offset import estimate_clip_offset
-        from core.telemetry.sync import estimate_telemetry_offset
+        from core.telemetry.sync import estimate_video_offset
     except ImportError as exc:
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
-    estimate = estimate_telemetry_offset(info, frame_times, trajectory)
-    if estimate is not None:
-        return estimate
-    return estimate_clip_offset(info.path, frame_times, trajectory, progress=progress)
+    return estimate_video_offset(info, frame_times, trajectory, progress)
 
 
 def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:

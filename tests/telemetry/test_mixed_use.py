@@ -52,3 +52,14 @@ def test_offset_sigma_matches_the_error_under_correlated_receiver_noise(ppk_traj
         normalised.append((result.time_offset_s - true_offset) / result.sigma_s)
     rms = float(np.sqrt(np.mean(np.square(normalised))))
     assert 0.7 < rms < 1.4, rms
+
+
+def test_sync_cli_times_a_camera_clip_by_its_gnss(gopro_clip_with_clock_error, ppk_trajectory, tmp_path, capsys):
+    from cli.main import main
+    from core.trajectory.writers import write_rtklib_pos
+
+    pos = write_rtklib_pos(tmp_path / "ppk.pos", ppk_trajectory)
+    assert main(["sync", str(gopro_clip_with_clock_error.path), "--trajectory", str(pos),
+                 "--time-source", "telemetry"]) == 0
+    line = next(l for l in capsys.readouterr().out.splitlines() if "GX010043.MP4: offset" in l)
+    assert "offset -0.300 s" in line and "(position, constrained)" in line
