@@ -39,6 +39,9 @@ def register(subparsers) -> None:
                              "(the paper's; cuts the chord of a turn)")
     parser.add_argument("--max-gap", type=float, default=1.0, metavar="S",
                         help="never interpolate across trajectory gaps longer than S seconds (default 1)")
+    parser.add_argument("--boresight-from-telemetry", action="store_true",
+                        help="camera angles from each clip's own orientation (CAMM) against the trajectory, for a "
+                             "rig whose boresight is not known")
     parser.add_argument("--quality", type=int, default=95, help="JPEG quality 1..100 (default 95)")
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
@@ -77,7 +80,8 @@ def run(args) -> int:
                                camera=args.camera, time_source=args.time_source, tz=args.tz,
                                time_offset_s=offset, start=args.start, end=args.end, quality=args.quality,
                                undistort=args.undistort, overwrite=args.overwrite, interp=args.interp,
-                               max_gap_s=args.max_gap, progress=progress)
+                               max_gap_s=args.max_gap, boresight_from_telemetry=args.boresight_from_telemetry,
+                               progress=progress)
     for clip in result.clips:
         budget = clip.sync_budget
         if budget:

@@ -100,6 +100,17 @@ def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, prog
     return estimate_video_offset(info, frame_times, trajectory, progress)
 
 
+def _camera_with_telemetry_boresight(clip: Clip, start_utc: float, trajectory: Trajectory, progress: Progress):
+    """The clip's rig camera with the boresight its own orientation gives (`--boresight-from-telemetry`)."""
+    from core.telemetry.attitude import boresight_from_telemetry
+
+    boresight, report = boresight_from_telemetry(clip.path, start_utc, trajectory)
+    progress.warn(f"{clip.path.name}: boresight from the camera's own orientation: " + ", ".join(
+        f"{k} {v:+.2f} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
+        + f" (the rig's {clip.camera.name!r} boresight is not used)")
+    return dataclasses.replace(clip.camera, boresight_deg=boresight)
+
+
 def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:
     """The calibration scaled to the video's size when the aspect ratio matches (same lens, resized frames)."""
     sx, sy = width / model.image_size[0], height / model.image_size[1]
@@ -141,7 +152,8 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
                   camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
+                  progress: Progress | None = None) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
     `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
@@ -149,7 +161,8 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
-    and reported.
+    and reported. `boresight_from_telemetry`: each clip's camera angles from its own orientation against the
+    trajectory (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
@@ -198,7 +211,11 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             model = _scaled_to_video(model, info.width, info.height, clip.path)
             progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                           f"{info.height}")
-        plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
+        rig_camera = clip.camera
+        if boresight_from_telemetry:
+            clip_start = timing.start_utc + clip.camera.time_offset_s + float(offset)
+            rig_camera = _camera_with_telemetry_boresight(clip, clip_start, trajectory, progress)
+        plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, outdir, fps, window, quality,
                          undistort, model, offset_sigma)
         for warning in plan.warnings:
             progress.warn(warning)

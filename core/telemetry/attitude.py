@@ -129,3 +129,25 @@ def compare_with_trajectory(prior: AttitudePrior, start_utc: float, trajectory: 
     else:
         rigid = rms < RIGID_SCATTER_DEG
     return AttitudeReport(prior.source, int(moving.sum()), rms, boresight, scatter, rigid)
+
+
+def boresight_from_telemetry(path, start_utc: float, trajectory: Trajectory) -> tuple[dict[str, float], AttitudeReport]:
+    """The mount boresight of a clip's camera from its own absolute orientation (CAMM angle_axis) against
+    `trajectory` (`start_utc`: UTC of t_video = 0 on the clip's clock). `GeorigInputError` when the clip has
+    no absolute orientation, the vehicle does not move, or the camera is not rigid on the vehicle."""
+    from core.errors import GeorigInputError
+    from core.telemetry.reader import read_camera_telemetry
+
+    prior = attitude_prior(read_camera_telemetry(path))
+    if prior is None or prior.R_world_cv is None:
+        what = prior.source + " (relative only)" if prior is not None else "none"
+        raise GeorigInputError(f"--boresight-from-telemetry needs the camera's absolute orientation (CAMM "
+                               f"angle_axis); this clip's is {what}", path)
+    report = compare_with_trajectory(prior, start_utc, trajectory)
+    if report is None or report.boresight_deg is None:
+        raise GeorigInputError("--boresight-from-telemetry: the vehicle does not move inside the trajectory "
+                               "during the clip", path)
+    if not report.rigid:
+        raise GeorigInputError(f"--boresight-from-telemetry: the camera is not rigid on the vehicle (boresight "
+                               f"scatter {max(report.boresight_scatter_deg.values()):.1f} deg)", path)
+    return report.boresight_deg, report

@@ -37,3 +37,29 @@ def test_trajectory_cli_reports_the_attitude(camm_clip, capsys):
     assert "attitude    CAMM angle_axis" in out
     yaw = float(re.search(r"boresight   yaw ([-+0-9.]+)", out).group(1))
     assert yaw == pytest.approx(CAMM_BORESIGHT_DEG["yaw"], abs=0.3)
+
+
+@pytest.mark.slow
+def test_export_angles_from_the_camera_orientation(camm_clip, tmp_path):
+    """`--boresight-from-telemetry` with a rig that knows no boresight: each frame's optical axis points where
+    the CAMM camera looked (within 0.5 deg: the heading from 10 Hz fixes on a 60 m circle is 0.1-0.3 deg off)."""
+    import csv
+
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from conftest import camera_rotvec
+    from core.rig import Rig, RigCamera
+
+    rig = Rig([RigCamera(name="cam")]).save(tmp_path / "rig.json")
+    out = tmp_path / "out"
+    assert main(["export", str(camm_clip.path), "--trajectory", str(camm_clip.path), "--rig", str(rig),
+                 "--boresight-from-telemetry", "-o", str(out)]) == 0
+    with open(out / "frames.csv", newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    errors = []
+    for row in rows:
+        axis = Rotation.from_rotvec(camera_rotvec(float(row["video_time_s"]))).as_matrix()[:, 2]
+        azimuth = np.degrees(np.arctan2(axis[0], axis[1]))
+        errors.append((float(row["img_direction_deg"]) - azimuth + 180.0) % 360.0 - 180.0)
+    assert len(rows) >= 25 and np.max(np.abs(errors)) < 0.5, np.max(np.abs(errors))   # measured 0.30
