@@ -13,10 +13,11 @@ def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
 
     parser = subparsers.add_parser(
-        "sync", help="measure each Tesla clip's clock offset against a GNSS trajectory (no control points)",
-        description="Match the car's own SEI telemetry (speed, heading, GPS) in every frame with the motion of "
-                    "an external GNSS trajectory and report, per clip, the seconds to add to its frame times "
-                    "to get true UTC, with a 1-sigma and a verdict.")
+        "sync", help="measure each clip's clock offset against a GNSS trajectory (Tesla SEI, or a camera's own "
+                     "GNSS: GoPro GPMF, CAMM; no control points)",
+        description="Match the car's own SEI telemetry (speed, heading, GPS) in every frame, or a camera's own "
+                    "GNSS track (GoPro GPMF, CAMM), with the motion of an external GNSS trajectory and report, per "
+                    "clip, the seconds to add to its frame times to get true UTC, with a 1-sigma and a verdict.")
     parser.add_argument("inputs", nargs="+", metavar="VIDEO_OR_FOLDER", help="clips, or folders to search below")
     parser.add_argument("--trajectory", required=True, metavar="FILE", help="GNSS trajectory (.pos, NMEA, GPX, CSV)")
     parser.add_argument("--gnss-time", choices=("gpst", "utc"),

@@ -1,4 +1,5 @@
-"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]`."""
+"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]
+[--attitude]`."""
 from __future__ import annotations
 
 import sys
@@ -22,6 +23,9 @@ def register(subparsers) -> None:
                                                         "sigma_v_m")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as JSON on stdout (the one-line summary then goes to stderr)")
+    parser.add_argument("--attitude", action="store_true",
+                        help="for a clip with its own telemetry (GoPro GPMF, CAMM): the camera's clock against the "
+                             "container time and mtime, and its orientation against the track's heading")
     parser.set_defaults(run=run, outputs={"csv": "file"}, ranges={"max_gap": "positive"})
 
 
@@ -31,7 +35,7 @@ def run(args) -> int:
     from core.workflows.trajectory import TrajectoryOptions, run_trajectory
 
     options = TrajectoryOptions(file=args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
-                                max_gap_s=args.max_gap, csv=args.csv)
+                                max_gap_s=args.max_gap, csv=args.csv, attitude=args.attitude)
     with terminal_progress() as progress:
         result = run_trajectory(options, progress)
     if args.json:

@@ -97,14 +97,26 @@ def _offset_for(clip: Clip, time_offset_s) -> float | str:
     return time_offset_s
 
 
-def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
+def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
+    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM) or a Tesla clip's SEI
+    (`core.telemetry.sync.estimate_video_offset`), imported only when asked for."""
     try:
-        from core.sync.offset import estimate_clip_offset
+        from core.telemetry.sync import estimate_video_offset
     except ImportError as exc:
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
-    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
+    return estimate_video_offset(info, frame_times, trajectory, progress)
+
+
+def _camera_with_telemetry_boresight(clip: Clip, start_utc: float, trajectory: Trajectory, progress: Progress):
+    """The clip's rig camera with the boresight its own orientation gives (`--boresight-from-telemetry`)."""
+    from core.telemetry.attitude import boresight_from_telemetry
+
+    boresight, report = boresight_from_telemetry(clip.path, start_utc, trajectory)
+    progress.warn(f"{clip.path.name}: boresight from the camera's own orientation: " + ", ".join(
+        f"{k} {v:+.2f} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
+        + f" (the rig's {clip.camera.name!r} boresight is not used)")
+    return dataclasses.replace(clip.camera, boresight_deg=boresight)
 
 
 def _out_of_space(outdir: Path, stage: StagedFolder, planned: int, done: int) -> GeorigOutputError:
@@ -171,18 +183,22 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 
 
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
-                  camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
+                  camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None,
-                  vertical: str = DEFAULT_VERTICAL_DATUM, xmp_angles: bool = False) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
+                  progress: Progress | None = None, vertical: str = DEFAULT_VERTICAL_DATUM,
+                  xmp_angles: bool = False) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
-    `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
+    `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
+    `tz`), container, telemetry or manual; with manual,
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
     and reported. `vertical`: the datum of the exported heights (core.geo.geoid: egm96, egm2008, ellipsoid).
     `xmp_angles`: also write yaw/pitch/roll into the XMP and geo.txt, where OpenSfM and ODM misread them.
+    `boresight_from_telemetry`: each clip's camera angles from its own orientation against the
+    trajectory (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
@@ -212,7 +228,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         offset = _offset_for(clip, time_offset_s)
         method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
         if offset == AUTO:
-            estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
+            estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
                                         trajectory, progress)
             offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
             verdict = estimate.verdict
@@ -230,7 +246,11 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             model = model.for_image_size(info.width, info.height, clip.path)
             progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                           f"{info.height}")
-        plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
+        rig_camera = clip.camera
+        if boresight_from_telemetry:
+            clip_start = timing.start_utc + clip.camera.time_offset_s + float(offset)
+            rig_camera = _camera_with_telemetry_boresight(clip, clip_start, trajectory, progress)
+        plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, outdir, fps, window, quality,
                          undistort, model, offset_sigma, datum=datum, include_angles=xmp_angles)
         for warning in plan.warnings:
             progress.warn(warning)

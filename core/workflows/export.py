@@ -28,7 +28,8 @@ class ExportOptions:
     camera: str | None = None       # export only this rig camera
     fps: float = 5.0
     crs: str | None = None          # projected CRS (None: the trajectory's UTM zone)
-    time_source: str = "mtime"      # clip clock (`core.timing.frame_times.ClipClock`: the start/end rule)
+    time_source: str = "auto"       # clip clock (`core.timing.frame_times.ClipClock`): auto = the clip's own
+                                    # telemetry GPS clock (GPMF, CAMM) where it has one, else mtime
     tz: str | None = None
     start: str | None = None
     end: str | None = None
@@ -40,6 +41,7 @@ class ExportOptions:
     overwrite: bool = False
     vertical_datum: str = "egm96"   # heights in EXIF and the sidecars (core.geo.geoid: egm96, egm2008, ellipsoid)
     xmp_angles: bool = False        # also yaw/pitch/roll in the XMP and geo.txt (OpenSfM / ODM misread them)
+    boresight_from_telemetry: bool = False  # camera angles from each clip's own orientation (no known boresight)
 
 
 @dataclass
@@ -94,7 +96,8 @@ def run_export(options: ExportOptions, progress: Progress | None = None,
                            time_offset_s=options.time_offset_s, start=options.start, end=options.end,
                            quality=options.quality, undistort=options.undistort, overwrite=options.overwrite,
                            interp=options.interp, max_gap_s=options.max_gap_s, progress=progress,
-                           vertical=options.vertical_datum, xmp_angles=options.xmp_angles)
+                           vertical=options.vertical_datum, xmp_angles=options.xmp_angles,
+                           boresight_from_telemetry=options.boresight_from_telemetry)
     lines = [line for line in map(clip_line, result.clips) if line]
     lines.append(f"import guide: {result.import_guide}")
     return ExportWorkflowResult(lines=lines, summary=result.summary(), warnings=list(result.warnings),
