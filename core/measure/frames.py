@@ -42,6 +42,7 @@ class FramePose:
     sigma_time_s: float       # NaN: not in the file
     velocity_world: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m/s, E, N, U
     line: int = 0             # 1-based line in frames.csv
+    frame_index: int = -1     # the frame's index in its video (-1 if the column is absent)
     # A pose solved on its own (PnP): the 6x6 covariance of (C_world (m), small rotation theta in camera axes
     # (rad), `R_world_cv' = R_world_cv @ Exp(theta)`). When set it replaces the GNSS / attitude / sync / rig
     # error model for this frame, and the frame shares no error with any other.
@@ -121,7 +122,8 @@ def read_frames_csv(path: str | Path) -> FrameTable:
                 t_utc=_frame_time(row, path, line), C_world=C, R_world_cv=R, sigma_h_m=sigma_h,
                 sigma_v_m=sigma_v,
                 sigma_attitude_deg=_float(row, "sigma_attitude_deg", path, line, default=math.nan),
-                sigma_time_s=_float(row, "sigma_time_s", path, line, default=math.nan), line=line))
+                sigma_time_s=_float(row, "sigma_time_s", path, line, default=math.nan), line=line,
+                frame_index=int(_float(row, "frame_index", path, line, default=-1.0))))
     if not frames:
         raise GeorigInputError("frames.csv has no frames", path)
     crs_names.discard("")

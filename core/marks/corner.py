@@ -1,0 +1,95 @@
+"""Sub-pixel X-corner refinement: the saddle point of the smoothed image, with the fit's own 1-sigma.
+
+A checker target's centre is point-symmetric: after an isotropic Gaussian blur the intensity has a saddle there
+(gradient zero, Hessian determinant negative), under any affine or mild perspective distortion. We fit
+`f = a x^2 + b xy + c y^2 + d x + e y + g` (weighted least squares, Gaussian weights) to the blurred image around
+the current estimate, move to the fitted saddle `-H^-1 [d, e]`, resample there and repeat until the step is below
+`TOL_PX`. Centred on the true corner the odd terms vanish by symmetry, so the fixed point is unbiased.
+
+The 1-sigma (px) is propagated from the fit's residual variance through the saddle's Jacobian: it grows with
+noise, blur and a weak or foreshortened corner. It is floored at `SIGMA_FLOOR_PX` (interpolation, JPEG).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+TOL_PX = 0.005
+MAX_ITERATIONS = 12
+SIGMA_FLOOR_PX = 0.04
+MIN_CONTRAST_DN = 6.0    # the saddle's curvature times the window radius squared: below this, no corner
+
+
+@dataclass(frozen=True)
+class CornerFit:
+    uv: np.ndarray      # (2,) distorted pixel
+    sigma_px: float     # 1-sigma of each coordinate
+    ok: bool
+    reason: str = ""
+
+
+def _design(radius: int):
+    r = np.arange(-radius, radius + 1, dtype=np.float64)
+    x, y = np.meshgrid(r, r)
+    x, y = x.ravel(), y.ravel()
+    A = np.column_stack([x * x, x * y, y * y, x, y, np.ones_like(x)])
+    w = np.exp(-(x * x + y * y) / (2.0 * (0.6 * radius) ** 2))
+    return A, w
+
+
+def _saddle(p: np.ndarray) -> np.ndarray:
+    a, b, c, d, e = p[:5]
+    H = np.array([[2 * a, b], [b, 2 * c]])
+    return -np.linalg.solve(H, [d, e])
+
+
+def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float | None = None) -> CornerFit:
+    """Refine an X-corner near `uv0` in a gray image (uint8 or float). `radius` (px) of the fitting window: about a
+    third of the target's smallest image dimension. Fails (ok False, with a reason) if there is no saddle."""
+    radius = int(max(2, radius))
+    blur = float(blur_sigma_px if blur_sigma_px is not None else max(1.0, 0.4 * radius))
+    uv = np.asarray(uv0, dtype=np.float64).reshape(2).copy()
+    h, w = image.shape[:2]
+    margin = radius + int(math.ceil(3 * blur)) + 2
+    A, weights = _design(radius)
+    sw = np.sqrt(weights)
+    Aw = A * sw[:, None]
+    normal_inv = np.linalg.inv(Aw.T @ Aw)
+    size = 2 * radius + 1
+    for _ in range(MAX_ITERATIONS):
+        if not (margin <= uv[0] < w - margin and margin <= uv[1] < h - margin):
+            return CornerFit(uv, math.nan, False, "too close to the image edge")
+        crop_size = size + 2 * int(math.ceil(3 * blur)) + 2
+        crop = cv2.getRectSubPix(np.asarray(image, np.float32), (crop_size, crop_size), (float(uv[0]), float(uv[1])))
+        smooth = cv2.GaussianBlur(crop, (0, 0), blur)
+        k = (crop_size - size) // 2
+        z = smooth[k:k + size, k:k + size].astype(np.float64).ravel()
+        p = normal_inv @ (Aw.T @ (z * sw))
+        a, b, c = p[:3]
+        det = 4 * a * c - b * b
+        if det >= 0:
+            return CornerFit(uv, math.nan, False, "no saddle point (not an X-corner)")
+        curvature = math.sqrt(-det) * radius * radius
+        if curvature < MIN_CONTRAST_DN:
+            return CornerFit(uv, math.nan, False, f"weak corner (contrast {curvature:.0f} DN)")
+        step = _saddle(p)
+        if not np.all(np.isfinite(step)) or np.linalg.norm(step) > radius:
+            return CornerFit(uv, math.nan, False, "the saddle lies outside the window")
+        uv = uv + step
+        if np.linalg.norm(step) < TOL_PX:
+            break
+    residual = (z - A @ p) * sw
+    dof = max(len(z) - 6, 1)
+    s2 = float(residual @ residual) / dof
+    cov_p = s2 * normal_inv
+    J = np.zeros((2, 6))
+    for j in range(5):
+        dp = np.zeros(6)
+        dp[j] = 1e-6 * max(1.0, abs(p[j]))
+        J[:, j] = (_saddle(p + dp) - _saddle(p - dp)) / (2 * dp[j])
+    cov_uv = J @ cov_p @ J.T
+    sigma = math.sqrt(max(float(np.trace(cov_uv)) / 2.0, 0.0))
+    return CornerFit(uv, max(sigma, SIGMA_FLOOR_PX), True)

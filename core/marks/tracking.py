@@ -1,0 +1,305 @@
+"""Propagation of points without coordinates: tracking through the video, checked against the rays so far.
+
+All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to frame at the full frame rate:
+- pyramidal Lucas-Kanade (OpenCV) on a crop around each track, started from the track's last velocity, of a
+  small constellation (the point and four neighbours) so that the local affine motion is known;
+- a forward-backward check: the point tracked back must land within `fb_max_px` of where it came from, else the
+  track ends ("lost");
+- at every exported frame: the X-corner refinement when the seed is one (which also removes the drift), then
+  the template re-anchoring test: the patch of the last accepted frame, warped by the constellation's affine,
+  must match (NCC) at the new mark; a low score ends the track (occlusion, blur, another feature);
+- the mark must agree with the rays of the marks accepted so far: its distance from the epipolar line of the
+  seed's ray while the rays are nearly parallel, then from the reprojection of their intersection. The limit is
+  four times the residual spread measured on the accepted marks (at least 2 px). Two disagreements in a row end
+  the track ("drifted").
+Tracks run forward from the seed as the video is decoded and backward through a buffer of the last decoded
+frames (`buffer_frames`); without the video the exported frames themselves are the sequence.
+"""
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from core.errors import GeorigInputError
+from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
+from core.marks.template import View
+from core.marks.with_coordinates import (NCC_SIGMA_PX, PointReport, PropagationOptions, refine, seed_reference,
+                                        too_small)
+from core.measure.intersect import closest_point_to_rays
+from core.measure.rays import RayObservation
+
+_CONSTELLATION = np.array([[0.0, 0.0], [4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0]])
+_PATCH_HALF = 10
+_TRACK_END_NCC = 0.5
+_TRACK_ACCEPT_NCC = 0.7
+_LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
+
+
+@dataclass
+class TrackSeed:
+    point_id: str
+    export_index: int     # index into the video's exported frames (time order)
+    uv: tuple[float, float]
+
+
+@dataclass
+class _Track:
+    point_id: str
+    direction: int
+    pts: np.ndarray                    # (5, 2) constellation in the current frame
+    velocity: np.ndarray               # px per frame of the centre
+    anchor_image: np.ndarray           # image of the last accepted exported frame
+    anchor_pts: np.ndarray             # the constellation there
+    corner_radius: float | None
+    rays: list = field(default_factory=list)        # RayObservation of the accepted marks
+    residuals: list = field(default_factory=list)   # ray residuals (px) of the accepted marks
+    disagreements: int = 0
+    done: bool = False
+
+
+def _lk(prev: np.ndarray, nxt: np.ndarray, pts: np.ndarray, guess: np.ndarray, options: PropagationOptions):
+    """(new points (n, 2), ok (n,), forward-backward error (n,)) on a crop around the points."""
+    h, w = prev.shape[:2]
+    both = np.vstack([pts, guess])
+    margin = 2 * options.lk_window_px + 8
+    u0, v0 = (np.floor(both.min(axis=0)) - margin).astype(int)
+    u1, v1 = (np.ceil(both.max(axis=0)) + margin).astype(int)
+    u0, v0, u1, v1 = max(u0, 0), max(v0, 0), min(u1, w), min(v1, h)
+    if u1 - u0 < 16 or v1 - v0 < 16:
+        n = len(pts)
+        return pts, np.zeros(n, bool), np.full(n, np.inf)
+    a, b = prev[v0:v1, u0:u1], nxt[v0:v1, u0:u1]
+    offset = np.array([u0, v0], np.float32)
+    p0 = (pts - offset).astype(np.float32).reshape(-1, 1, 2)
+    g = (guess - offset).astype(np.float32).reshape(-1, 1, 2)
+    win = (options.lk_window_px, options.lk_window_px)
+    p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, g.copy(), winSize=win, maxLevel=3, criteria=_LK_CRITERIA,
+                                          flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, p0.copy(), winSize=win, maxLevel=3, criteria=_LK_CRITERIA,
+                                          flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
+    ok = (st1.ravel() == 1) & (st2.ravel() == 1)
+    return p1.reshape(-1, 2) + offset, ok, fb
+
+
+def _affine(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
+    """2x3 least-squares affine taking `src` points to `dst` points (translation only with fewer than 3)."""
+    if len(src) < 3:
+        return np.hstack([np.eye(2), (dst.mean(axis=0) - src.mean(axis=0))[:, None]])
+    A = np.hstack([src, np.ones((len(src), 1))])
+    M, *_ = np.linalg.lstsq(A, dst, rcond=None)
+    return M.T
+
+
+def _warped_anchor(anchor_image, anchor_pts, pts, ok, uv) -> np.ndarray:
+    """The anchor frame's patch around the mark as it should look at `uv` now (the constellation's affine)."""
+    M = _affine(anchor_pts[ok], pts[ok])
+    M = M.copy()
+    M[:, 2] += np.asarray(uv) - (M[:, :2] @ anchor_pts[0] + M[:, 2])  # the centre onto the mark
+    size = 2 * _PATCH_HALF + 1
+    shift = np.array([[1.0, 0.0, _PATCH_HALF - uv[0]], [0.0, 1.0, _PATCH_HALF - uv[1]]])
+    to_patch = shift @ np.vstack([M, [0.0, 0.0, 1.0]])
+    return cv2.warpAffine(anchor_image, to_patch, (size, size), flags=cv2.INTER_LINEAR,
+                          borderMode=cv2.BORDER_REPLICATE).astype(np.float32)
+
+
+def _ncc_at(image, warped: np.ndarray, uv) -> float:
+    """NCC of `warped` with the image patch of the same size centred at `uv`."""
+    size = warped.shape[0]
+    current = cv2.getRectSubPix(image, (size, size), (float(uv[0]), float(uv[1]))).astype(np.float32)
+    if warped.std() < 1e-3 or current.std() < 1e-3:
+        return 0.0
+    return float(cv2.matchTemplate(current, warped, cv2.TM_CCOEFF_NORMED)[0, 0])
+
+
+def _ray_residual_px(track: _Track, observation: RayObservation, camera) -> tuple[float, str]:
+    """Distance (px) of a new mark from what the accepted rays allow, and the test used."""
+    f = camera.fx
+    if len(track.rays) >= 2:
+        dirs = np.array([o.direction_world for o in track.rays])
+        spread = math.degrees(math.acos(float(np.clip((dirs @ dirs.T).min(), -1.0, 1.0))))
+        if spread >= 0.5:
+            X = closest_point_to_rays(track.rays)
+            if all(o.in_front(X) for o in track.rays):
+                r = observation.residual(X)
+                return float(np.linalg.norm(r)) * f, "intersection"
+    seed = track.rays[0]
+    # epipolar: the angle between the new ray and the plane through both centres and the seed ray
+    baseline = observation.frame.C_world - seed.frame.C_world
+    normal = np.cross(seed.direction_world, baseline)
+    if np.linalg.norm(normal) < 1e-9:
+        return 0.0, "epipolar"
+    normal /= np.linalg.norm(normal)
+    return abs(float(observation.direction_world @ normal)) * f, "epipolar"
+
+
+def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, options: PropagationOptions,
+                 reports: dict[str, PointReport], progress=None, buffer_frames: int = 300) -> list[ProposedMark]:
+    """Track the seeds of one video (module docstring). `images(k)` is the View of exported frame k, `frames`
+    the exported frames (FramePose, time order) of the video."""
+    camera = images.camera
+    indices = _sequence_indices(frames, video)
+    export_at = {index: k for k, index in enumerate(indices)}
+    marks: list[ProposedMark] = []
+    seeds_at: dict[int, list[TrackSeed]] = {}
+    for seed in seeds:
+        reports.setdefault(seed.point_id, PointReport(seed.point_id))
+        seeds_at.setdefault(indices[seed.export_index], []).append(seed)
+    tracks: list[_Track] = []
+    buffer: deque = deque(maxlen=buffer_frames)   # (video index, image)
+    last_index = max(indices)
+
+    def exported(k: int, uv, track: _Track, image, pts, ok) -> None:
+        frame = frames[k]
+        view = View(image, camera, frame.C_world, frame.R_world_cv)
+        scale = _scale(track.anchor_pts, pts, ok)
+        if too_small(_Ref(track.corner_radius), scale):
+            track.done = True
+            reports[track.point_id].ended.append(f"{frame.image}: too small to mark")
+            return
+        uv_new, sigma, problem = uv, NCC_SIGMA_PX, ""
+        warped = _warped_anchor(track.anchor_image, track.anchor_pts, pts, ok, uv)
+        uv_new, sigma, problem = refine(view, uv, _Ref(track.corner_radius), scale, options, warped)
+        w, h = camera.image_size
+        if not (0 <= uv_new[0] <= w - 1 and 0 <= uv_new[1] <= h - 1):
+            track.done = True
+            reports[track.point_id].ended.append(f"{frame.image}: left the image")
+            return
+        score = _ncc_at(image, warped, uv_new)
+        if score < _TRACK_END_NCC:
+            marks.append(ProposedMark(frame.image, track.point_id, float(uv_new[0]), float(uv_new[1]), score,
+                                      REJECTED, math.nan, f"track ended: the patch no longer matches (NCC "
+                                      f"{score:.2f}): occlusion, blur or another feature", frame.t_utc))
+            reports[track.point_id].ended.append(f"{frame.image}: appearance changed")
+            track.done = True
+            return
+        observation = RayObservation.from_mark(track.point_id, frame, camera, uv_new)
+        residual, test = _ray_residual_px(track, observation, camera)
+        spread = 1.4826 * float(np.median(track.residuals)) if len(track.residuals) >= 3 else math.nan
+        limit = max(2.0, 4.0 * spread) if math.isfinite(spread) else 3.0
+        status, reason = ACCEPTED, ""
+        if residual > limit:
+            status, reason = NEEDS_REVIEW, f"disagrees with the rays so far ({test}) by {residual:.1f} px"
+            track.disagreements += 1
+        elif problem:
+            status, reason = NEEDS_REVIEW, problem
+        elif score < _TRACK_ACCEPT_NCC:
+            status, reason = NEEDS_REVIEW, f"weak match with the last accepted frame (NCC {score:.2f})"
+        marks.append(ProposedMark(frame.image, track.point_id, float(uv_new[0]), float(uv_new[1]), score, status,
+                                  sigma, reason, frame.t_utc))
+        if status == ACCEPTED:
+            track.disagreements = 0
+            track.rays.append(observation)
+            track.residuals.append(residual)
+            track.anchor_image = image
+            track.pts = np.asarray(uv_new, float) + _CONSTELLATION
+            track.anchor_pts = track.pts.copy()
+            if track.corner_radius is not None:
+                track.corner_radius *= scale
+        elif track.disagreements >= 2:
+            track.done = True
+            reports[track.point_id].ended.append(f"{frame.image}: drifted (disagrees with the rays)")
+
+    def step(track: _Track, prev, image, index) -> None:
+        guess = track.pts + track.velocity
+        pts, ok, fb = _lk(prev, image, track.pts, guess, options)
+        good = ok & (fb <= options.fb_max_px)
+        if not good[0]:
+            track.done = True
+            why = "lost (forward-backward check failed)" if ok[0] else "lost (no flow)"
+            reports[track.point_id].ended.append(f"frame {index}: {why}")
+            return
+        w, h = camera.image_size
+        margin = _PATCH_HALF + options.edge_margin_px
+        if not (margin <= pts[0, 0] <= w - 1 - margin and margin <= pts[0, 1] <= h - 1 - margin):
+            track.done = True
+            reports[track.point_id].ended.append(f"frame {index}: left the image")
+            return
+        track.velocity = pts[0] - track.pts[0]
+        # neighbours that failed follow the centre's motion (they only serve the affine)
+        pts[~good] = track.pts[~good] + track.velocity
+        track.pts = pts
+        if index in export_at:
+            exported(export_at[index], pts[0], track, image, pts, good)
+
+    def start(seed: TrackSeed, image) -> list[_Track]:
+        k = seed.export_index
+        view = images(k)
+        view = View(image, camera, view.C_world, view.R_world_cv)
+        reference, sigma, note = seed_reference(view, seed.uv, options)
+        frame = frames[k]
+        marks.append(ProposedMark(frame.image, seed.point_id, float(reference.uv[0]), float(reference.uv[1]), 1.0,
+                                  ACCEPTED, sigma, note, frame.t_utc))
+        observation = RayObservation.from_mark(seed.point_id, frame, camera, reference.uv)
+        out = []
+        for direction in (1, -1):
+            pts = reference.uv + _CONSTELLATION
+            out.append(_Track(seed.point_id, direction, pts, np.zeros(2), image, pts.copy(),
+                              reference.corner_radius, [observation], []))
+        return out
+
+    def backward(track: _Track) -> None:
+        frames_back = list(buffer)[::-1]   # newest first: the seed frame, then earlier ones
+        for (i_next, img_next), (i_prev, img_prev) in zip(frames_back, frames_back[1:]):
+            if progress is not None:
+                progress.check()
+            step(track, img_next, img_prev, i_prev)
+            if track.done:
+                return
+        if frames_back and frames_back[-1][0] > 0 and len(frames_back) == buffer.maxlen:
+            reports[track.point_id].ended.append("backward: beyond the decoded-frame buffer")
+
+    previous = None
+    for index, image in _sequence(video, indices, images, last_index, progress):
+        if previous is not None:
+            for track in tracks:
+                if track.direction == 1 and not track.done:
+                    step(track, previous, image, index)
+        buffer.append((index, image))
+        for seed in seeds_at.get(index, []):
+            forward_track, backward_track = start(seed, image)
+            tracks.append(forward_track)
+            backward(backward_track)
+        tracks = [t for t in tracks if not t.done]
+        previous = image
+    missing = [s.point_id for s in seeds if not any(m.point_id == s.point_id for m in marks)]
+    if missing:
+        raise GeorigInputError(f"the video ends before the seed frame of {', '.join(missing)}", video)
+    return marks
+
+
+@dataclass(frozen=True)
+class _Ref:
+    corner_radius: float | None
+
+
+def _scale(anchor_pts, pts, ok) -> float:
+    M = _affine(anchor_pts[ok], pts[ok])
+    return float(math.sqrt(abs(np.linalg.det(M[:, :2])))) if ok.sum() >= 3 else 1.0
+
+
+def _sequence_indices(frames, video: Path | None) -> list[int]:
+    """The sequence index of each exported frame: its video frame index, or its rank without the video."""
+    indices = [f.frame_index for f in frames]
+    if video is None or min(indices) < 0 or len(set(indices)) != len(indices):
+        if video is not None:
+            raise GeorigInputError("frames.csv has no usable frame_index column: cannot track through the video")
+        return list(range(len(frames)))
+    return indices
+
+
+def _sequence(video: Path | None, indices: list[int], images, last_index: int, progress):
+    """(sequence index, gray image) in order: the video's frames, or without it the exported frames."""
+    if video is None:
+        for k, index in enumerate(indices):
+            yield index, images(k).image
+        return
+    from core.video.reader import iter_frames
+
+    for decoded in iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress):
+        yield decoded.index, decoded.image
