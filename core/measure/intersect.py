@@ -91,7 +91,8 @@ def linearise(observations: list[RayObservation], X: np.ndarray, model: ErrorMod
     on X).
     """
     r, J, pixel_unit, pose = linearise_parts(observations, X, model, frame_cov)
-    return r, J, model.sigma_mark_px ** 2 * pixel_unit + pose
+    sigma = np.repeat([o.mark_sigma_px(model.sigma_mark_px) for o in observations], 2)
+    return r, J, pixel_unit * np.outer(sigma, sigma) + pose
 
 
 def frame_covariance(observations: list[RayObservation], model: ErrorModel) -> np.ndarray:

@@ -72,7 +72,8 @@ def observations_from_marks(marks: list[Mark], frames: FrameTable, cameras, mark
             _check_image_size(frames, frame.image, camera)
             checked.add(frame.camera)
         grouped.setdefault(mark.point_id, []).append(
-            RayObservation.from_mark(mark.point_id, frame, camera, (mark.u, mark.v), mark.line, marks_path))
+            RayObservation.from_mark(mark.point_id, frame, camera, (mark.u, mark.v), mark.line, marks_path,
+                                     mark.sigma_px))
     return grouped
 
 

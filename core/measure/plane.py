@@ -112,7 +112,7 @@ def intersect_plane(obs: RayObservation, plane: GroundPlane, model: ErrorModel) 
         e[i] = h
         J[:, i] = (_point(obs, plane, e) - _point(obs, plane, -e)) / (2 * h)
     cov_in = np.zeros((11, 11))
-    cov_in[0:2, 0:2] = model.sigma_mark_px ** 2 * np.eye(2)
+    cov_in[0:2, 0:2] = obs.mark_sigma_px(model.sigma_mark_px) ** 2 * np.eye(2)
     cov_in[2:8, 2:8] = pose_covariance([obs.frame], model)
     cov_in[8:11, 8:11] = plane.param_cov()
     return X, J @ cov_in @ J.T

@@ -16,6 +16,7 @@ Perturbations (their Jacobians below):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,10 +54,11 @@ class RayObservation:
     basis: np.ndarray         # (3, 2) perpendicular to d_cam
     d_ray_d_uv: np.ndarray    # (3, 2) Jacobian of the unit ray with respect to the pixel (1/px)
     line: int = 0             # line of the mark in the marks CSV
+    sigma_px: float = math.nan  # the mark's own 1-sigma per coordinate (px); NaN: the error model's applies
 
     @classmethod
     def from_mark(cls, point_id: str, frame: FramePose, camera: CameraModel, uv, line: int = 0,
-                  source=None) -> "RayObservation":
+                  source=None, sigma_px: float = math.nan) -> "RayObservation":
         uv = np.asarray(uv, dtype=np.float64).reshape(2)
         w, h = camera.image_size
         if not (-0.5 <= uv[0] <= w - 0.5 and -0.5 <= uv[1] <= h - 0.5):
@@ -70,7 +72,11 @@ class RayObservation:
                                    line=line or None)
         d = rays[0]
         jac = np.column_stack([(rays[1] - rays[2]) / (2 * _PIXEL_STEP), (rays[3] - rays[4]) / (2 * _PIXEL_STEP)])
-        return cls(point_id, frame, camera, uv, d, perpendicular_basis(d), jac, line)
+        return cls(point_id, frame, camera, uv, d, perpendicular_basis(d), jac, line, float(sigma_px))
+
+    def mark_sigma_px(self, default_px: float) -> float:
+        """The mark's own 1-sigma when it states one, else `default_px` (the error model's)."""
+        return self.sigma_px if math.isfinite(self.sigma_px) else default_px
 
     @property
     def direction_world(self) -> np.ndarray:
