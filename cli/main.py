@@ -11,8 +11,8 @@ import sys
 import traceback
 
 # Order is the order in `georig --help`.
-COMMAND_MODULES = ("demo", "calibrate", "trajectory", "sync", "export", "pnp", "rig", "measure", "accuracy",
-                   "budget", "gui")
+COMMAND_MODULES = ("demo", "calibrate", "trajectory", "sync", "export", "marks", "pnp", "rig", "measure",
+                   "accuracy", "budget", "gui")
 
 
 def build_parser() -> argparse.ArgumentParser:

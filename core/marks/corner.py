@@ -93,3 +93,4 @@ def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float 
     cov_uv = J @ cov_p @ J.T
     sigma = math.sqrt(max(float(np.trace(cov_uv)) / 2.0, 0.0))
     return CornerFit(uv, max(sigma, SIGMA_FLOOR_PX), True)
+

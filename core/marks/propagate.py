@@ -94,6 +94,11 @@ class FrameImages:
         return [f.t_utc for f in self.frames]
 
 
+def seeds_from_marks(marks) -> list[Seed]:
+    """Seeds from marks (`core.records.marks.Mark`), in file order."""
+    return [Seed(m.image, m.point_id, m.u, m.v, m.line) for m in marks]
+
+
 def _video_frames(table: FrameTable, seed_frame: FramePose) -> list[FramePose]:
     same = [f for f in table.frames if f.video == seed_frame.video and f.camera == seed_frame.camera]
     return sorted(same, key=lambda f: (f.t_utc if math.isfinite(f.t_utc) else f.frame_index, f.frame_index))

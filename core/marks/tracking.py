@@ -55,7 +55,8 @@ class _Track:
     velocity: np.ndarray               # px per frame of the centre
     anchor_image: np.ndarray           # image of the last accepted exported frame
     anchor_pts: np.ndarray             # the constellation there
-    corner_radius: float | None
+    seed_radius: float | None         # the seed's corner window (px), None: not an X-corner
+    anchor_scale: float = 1.0          # the point's image size in the anchor frame over that in the seed frame
     rays: list = field(default_factory=list)        # RayObservation of the accepted marks
     residuals: list = field(default_factory=list)   # ray residuals (px) of the accepted marks
     disagreements: int = 0
@@ -158,13 +159,17 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
         frame = frames[k]
         view = View(image, camera, frame.C_world, frame.R_world_cv)
         scale = _scale(track.anchor_pts, pts, ok)
-        if too_small(_Ref(track.corner_radius), scale):
+        seed_scale = _scale_from_rays(track, frame)
+        if not math.isfinite(seed_scale):
+            seed_scale = track.anchor_scale * scale
+        scale = seed_scale / track.anchor_scale
+        if too_small(_Ref(track.seed_radius), seed_scale):
             track.done = True
             reports[track.point_id].ended.append(f"{frame.image}: too small to mark")
             return
         uv_new, sigma, problem = uv, NCC_SIGMA_PX, ""
         warped = _warped_anchor(track.anchor_image, track.anchor_pts, pts, ok, uv)
-        uv_new, sigma, problem = refine(view, uv, _Ref(track.corner_radius), scale, options, warped)
+        uv_new, sigma, problem = refine(view, uv, _Ref(track.seed_radius), seed_scale, options, warped)
         w, h = camera.image_size
         if not (0 <= uv_new[0] <= w - 1 and 0 <= uv_new[1] <= h - 1):
             track.done = True
@@ -199,8 +204,7 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
             track.anchor_image = image
             track.pts = np.asarray(uv_new, float) + _CONSTELLATION
             track.anchor_pts = track.pts.copy()
-            if track.corner_radius is not None:
-                track.corner_radius *= scale
+            track.anchor_scale = seed_scale
         elif track.disagreements >= 2:
             track.done = True
             reports[track.point_id].ended.append(f"{frame.image}: drifted (disagrees with the rays)")
@@ -240,7 +244,7 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
         for direction in (1, -1):
             pts = reference.uv + _CONSTELLATION
             out.append(_Track(seed.point_id, direction, pts, np.zeros(2), image, pts.copy(),
-                              reference.corner_radius, [observation], []))
+                              reference.corner_radius, rays=[observation]))
         return out
 
     def backward(track: _Track) -> None:
@@ -276,6 +280,20 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
 @dataclass(frozen=True)
 class _Ref:
     corner_radius: float | None
+
+
+def _scale_from_rays(track: _Track, frame) -> float:
+    """The point's image size here over that in the seed frame, from the ranges to the intersection of the rays
+    so far (NaN while they do not determine a point)."""
+    if len(track.rays) < 2:
+        return math.nan
+    dirs = np.array([o.direction_world for o in track.rays])
+    if math.degrees(math.acos(float(np.clip((dirs @ dirs.T).min(), -1.0, 1.0)))) < 0.5:
+        return math.nan
+    X = closest_point_to_rays(track.rays)
+    if not all(o.in_front(X) for o in track.rays):
+        return math.nan
+    return float(np.linalg.norm(X - track.rays[0].frame.C_world) / np.linalg.norm(X - frame.C_world))
 
 
 def _scale(anchor_pts, pts, ok) -> float:

@@ -41,8 +41,11 @@ class PropagationOptions:
     lk_window_px: int = 15            # tracking: Lucas-Kanade window
 
 
-MIN_CORNER_RADIUS_PX = 1.6   # a corner window this small (the target's scale) is too small to mark
-MIN_TEMPLATE_SCALE = 0.3     # nor a point without a corner seen at this fraction of its reference's size
+# A point seen at less than half its size in the seed frame is not marked: a small target's corner fit draws in
+# its background and the pole (biases of 0.5-1 px on the rendered drive below 10 px). With the seed's corner
+# window of 4 px, that is a window below 2 px.
+MIN_CORNER_RADIUS_PX = 2.0
+MIN_TEMPLATE_SCALE = 0.5
 
 
 @dataclass
