@@ -7,7 +7,9 @@ the current estimate, move to the fitted saddle `-H^-1 [d, e]`, resample there a
 `TOL_PX`. Centred on the true corner the odd terms vanish by symmetry, so the fixed point is unbiased.
 
 The 1-sigma (px) is propagated from the fit's residual variance through the saddle's Jacobian: it grows with
-noise, blur and a weak or foreshortened corner. It is floored at `SIGMA_FLOOR_PX` (interpolation, JPEG).
+noise, blur and a weak or foreshortened corner. `SIGMA_FLOOR_PX` is added in quadrature: what the fit does not
+see (interpolation, JPEG, the asymmetry of the background), set from the rendered drive of core.synthetic.targets
+(bench/mark_propagation.py, another seed than the tests').
 """
 from __future__ import annotations
 
@@ -19,7 +21,7 @@ import numpy as np
 
 TOL_PX = 0.005
 MAX_ITERATIONS = 12
-SIGMA_FLOOR_PX = 0.04
+SIGMA_FLOOR_PX = 0.1
 MIN_CONTRAST_DN = 6.0    # the saddle's curvature times the window radius squared: below this, no corner
 
 
@@ -92,5 +94,5 @@ def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float 
         J[:, j] = (_saddle(p + dp) - _saddle(p - dp)) / (2 * dp[j])
     cov_uv = J @ cov_p @ J.T
     sigma = math.sqrt(max(float(np.trace(cov_uv)) / 2.0, 0.0))
-    return CornerFit(uv, max(sigma, SIGMA_FLOOR_PX), True)
+    return CornerFit(uv, math.hypot(sigma, SIGMA_FLOOR_PX), True)
 

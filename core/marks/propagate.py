@@ -18,6 +18,7 @@ import numpy as np
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
+from core.marks.pose_correction import PoseCorrection, fit_pose_correction
 from core.marks.template import View
 from core.marks.with_coordinates import PointReport, PropagationOptions, propagate_with_coordinates
 from core.measure.frames import FramePose, FrameTable
@@ -40,12 +41,14 @@ class PropagationResult:
     marks: list[ProposedMark]
     reports: dict[str, PointReport] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    corrections: dict[str, PoseCorrection] = field(default_factory=dict)   # per video
 
     def count(self, status: str) -> int:
         return sum(1 for m in self.marks if m.status == status)
 
     def prediction_error_px(self) -> tuple[float, float]:
-        """(median, 90th percentile) of |found - predicted| over the accepted marks of points with coordinates."""
+        """(median, 90th percentile) of |found - predicted from frames.csv| (px) over the accepted marks of the
+        points with coordinates: the prediction's own error (pose, rig, clock), measured."""
         values = [v for r in self.reports.values() for v in r.prediction_offsets_px]
         if not values:
             return math.nan, math.nan
@@ -58,6 +61,8 @@ class PropagationResult:
         median, p90 = self.prediction_error_px()
         if math.isfinite(median):
             text += f"; prediction error {median:.1f} px median, {p90:.1f} px p90 (measured)"
+        for video, correction in self.corrections.items():
+            text += f"; {video or 'video'}: {correction.describe()}"
         return text
 
 
@@ -66,6 +71,7 @@ class FrameImages:
 
     def __init__(self, table: FrameTable, frames: list[FramePose], camera: CameraModel):
         self.table, self.frames, self.camera = table, frames, camera
+        self.correction = PoseCorrection()   # applied to every frame's pose (core.marks.pose_correction)
         self._load = lru_cache(maxsize=64)(self._read)
 
     def _read(self, index: int) -> np.ndarray:
@@ -83,7 +89,7 @@ class FrameImages:
     def __call__(self, index: int, header_only: bool = False) -> View:
         frame = self.frames[index]
         image = None if header_only else self._load(index)
-        return View(image, self.camera, frame.C_world, frame.R_world_cv)
+        return View(image, self.camera, *self.correction.apply(frame.C_world, frame.R_world_cv))
 
     @property
     def names(self) -> list[str]:
@@ -108,17 +114,19 @@ def propagate_marks(table: FrameTable, camera: CameraModel, seeds: list[Seed], p
                     videos: dict[str, Path] | None = None, options: PropagationOptions | None = None,
                     progress: Progress | None = None, seeds_path: Path | None = None) -> PropagationResult:
     """Proposals for every seed (see the module docstring). `points_world`: id -> (E, N, h) in frames.csv's CRS
-    (the GCPs and check points); `videos`: video name (frames.csv's `video` column) -> path of the clip."""
-    from core.marks.tracking import TrackSeed, track_points
+    (the GCPs and check points); `videos`: video name (frames.csv's `video` column) -> path of the clip.
+
+    Points with coordinates are propagated twice per video: with the pose correction fitted to their seeds, then
+    with the one fitted to every mark accepted in that first pass (`core.marks.pose_correction`)."""
+    from core.marks.tracking import TrackSeed, track_points, tracking_work
 
     options = options or PropagationOptions()
     progress = ensure_progress(progress)
     points_world = points_world or {}
     videos = videos or {}
     result = PropagationResult([])
+    groups: dict[tuple[str, str], dict] = {}
     seen: set[str] = set()
-    to_track: dict[tuple[str, str], list] = {}
-    progress.start(len(seeds), "propagating marks")
     for seed in seeds:
         if seed.point_id in seen:
             raise GeorigInputError(f"point {seed.point_id!r} has more than one seed mark (give one per point)",
@@ -127,30 +135,69 @@ def propagate_marks(table: FrameTable, camera: CameraModel, seeds: list[Seed], p
         frame = table.find(seed.image)
         if frame is None:
             raise GeorigInputError(f"image {seed.image!r} is not in {table.path.name}", seeds_path, line=seed.line)
-        frames = _video_frames(table, frame)
-        images = FrameImages(table, frames, camera)
-        index = frames.index(frame)
         w, h = camera.image_size
         if not (0 <= seed.u <= w - 1 and 0 <= seed.v <= h - 1):
             raise GeorigInputError(f"seed of {seed.point_id!r} at ({seed.u:.1f}, {seed.v:.1f}) is outside the "
                                    f"{w}x{h} image", seeds_path, line=seed.line)
+        key = (frame.video, frame.camera)
+        if key not in groups:
+            frames = _video_frames(table, frame)
+            groups[key] = {"frames": frames, "known": [], "track": []}
+        group = groups[key]
+        index = group["frames"].index(frame)
         if seed.point_id in points_world:
-            marks, report = propagate_with_coordinates(seed.point_id, np.asarray(points_world[seed.point_id]),
-                                                       index, (seed.u, seed.v), images, images.names, images.times,
-                                                       options, progress)
+            group["known"].append((seed, index, np.asarray(points_world[seed.point_id], dtype=np.float64)))
         else:
-            group = to_track.setdefault((frame.video, frame.camera), [images, frames])
-            group.append(TrackSeed(seed.point_id, index, (seed.u, seed.v)))
-            continue
-        result.marks.extend(marks)
-        result.reports[seed.point_id] = report
-        progress.advance()
-    for (video_name, _), (images, frames, *track_seeds) in to_track.items():
-        video = videos.get(video_name)
-        if video is None:
-            result.warnings.append(f"video {video_name!r} not given: points without coordinates tracked between "
-                                   "the exported frames only")
-        result.marks.extend(track_points(track_seeds, images, frames, video, options, result.reports, progress))
-        for _ in track_seeds:
-            progress.advance()
+            group["track"].append(TrackSeed(seed.point_id, index, (seed.u, seed.v)))
+    total = sum(2 * len(g["known"]) + (tracking_work(g["frames"], videos.get(key[0])) if g["track"] else 0)
+                for key, g in groups.items())
+    progress.start(total, "propagating marks")
+    for (video_name, _), group in groups.items():
+        frames = group["frames"]
+        if group["known"]:
+            images = FrameImages(table, frames, camera)
+            images.correction = fit_pose_correction(
+                [(frames[i].C_world, frames[i].R_world_cv, X, np.array([s.u, s.v])) for s, i, X in group["known"]],
+                camera)
+            marks = _propagate_known(group["known"], images, options, progress)
+            accepted = [(frames[images.names.index(m.image)], m) for m in marks if m.accepted]
+            X_of = {s.point_id: X for s, _, X in group["known"]}
+            images.correction = fit_pose_correction(
+                [(f.C_world, f.R_world_cv, X_of[m.point_id], np.array([m.u, m.v])) for f, m in accepted], camera)
+            marks = _propagate_known(group["known"], images, options, progress)
+            result.corrections[video_name] = images.correction
+            result.marks.extend(marks)
+            for seed, _, X in group["known"]:
+                result.reports[seed.point_id] = _prediction_report(seed.point_id, X, marks, images)
+        if group["track"]:
+            video = videos.get(video_name)
+            if video is None:
+                result.warnings.append(f"video {video_name!r} not given: points without coordinates tracked "
+                                       "between the exported frames only")
+            images = FrameImages(table, frames, camera)
+            result.marks.extend(track_points(group["track"], images, frames, video, options, result.reports,
+                                             progress))
     return result
+
+
+def _propagate_known(known, images: FrameImages, options, progress) -> list[ProposedMark]:
+    marks = []
+    for seed, index, X in known:
+        point_marks = propagate_with_coordinates(seed.point_id, X, index, (seed.u, seed.v), images, images.names,
+                                                    images.times, options, progress)
+        marks.extend(point_marks)
+        progress.advance()
+    return marks
+
+
+def _prediction_report(point_id: str, X: np.ndarray, marks: list[ProposedMark], images: FrameImages) -> PointReport:
+    """|accepted mark - projection through the pose of frames.csv| of one point (px): the prediction's error."""
+    report = PointReport(point_id)
+    names = images.names
+    for mark in marks:
+        if mark.point_id != point_id or not mark.accepted:
+            continue
+        frame = images.frames[names.index(mark.image)]
+        predicted = images.camera.project_world(X[None], frame.R_world_cv.T, frame.C_world)[0]
+        report.prediction_offsets_px.append(float(np.hypot(mark.u - predicted[0], mark.v - predicted[1])))
+    return report

@@ -4,8 +4,8 @@ The neighbourhood is taken to be a plane through the point's world position `X` 
 the ground: up; a board on a post or a wall: facing the source camera). For every pixel of a square around the
 predicted position in the destination frame, its ray meets the plane; that plane point, projected into the
 source frame, is where the template samples the source image (the plane-induced homography, through both
-lenses' distortion, exact rather than linearised). Positions are relative: the source mark maps onto the
-prediction, so a constant pose error shifts the template, not its shape. Where the source is minified, it is
+lenses' distortion, exact rather than linearised). Positions are relative: the plane point seen at the
+prediction maps onto the source mark, so a pose error shifts the template, not its centre. Where the source is minified, it is
 blurred first (a Gaussian of the footprint) so that the template does not alias.
 
 `search` correlates the template over a window (OpenCV `TM_CCOEFF_NORMED`, normalized cross-correlation), and
@@ -55,9 +55,9 @@ def plane_map(src: View, src_uv, dst: View, dst_uv, X, normal, half: int):
     Q = dst.C_world + t[:, None] * rays_world
     Q[~(t > 0)] = np.nan
     R_cam_world = np.asarray(src.R_world_cv).T
-    both = np.vstack([Q, np.asarray(X, float)[None]])
-    projected = src.camera.project((both - src.C_world) @ R_cam_world.T)
-    src_pixels = projected[:-1] - projected[-1] + np.asarray(src_uv, float)
+    projected = src.camera.project((Q - src.C_world) @ R_cam_world.T)
+    centre = projected[len(projected) // 2]   # the plane point seen at `dst_uv` goes onto the source mark
+    src_pixels = projected - centre + np.asarray(src_uv, float)
     shape = du.shape
     return (src_pixels[:, 0].reshape(shape).astype(np.float32), src_pixels[:, 1].reshape(shape).astype(np.float32))
 
@@ -95,9 +95,9 @@ def search(image: np.ndarray, template: np.ndarray, centre, radius: int, exclusi
     half = template.shape[0] // 2
     h, w = image.shape[:2]
     cu, cv_ = int(round(centre[0])), int(round(centre[1]))
-    u0, v0 = cu - radius - half, cv_ - radius - half
-    u1, v1 = cu + radius + half + 1, cv_ + radius + half + 1
-    if u0 < 0 or v0 < 0 or u1 > w or v1 > h:
+    u0, v0 = max(cu - radius - half, 0), max(cv_ - radius - half, 0)
+    u1, v1 = min(cu + radius + half + 1, w), min(cv_ + radius + half + 1, h)   # clipped at the image edge
+    if u1 - u0 < 2 * half + 1 or v1 - v0 < 2 * half + 1:
         return None
     window = np.asarray(image[v0:v1, u0:u1], dtype=np.float32)
     if float(template.std()) < 1e-3:

@@ -7,13 +7,18 @@ All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to f
   track ends ("lost");
 - at every exported frame: the X-corner refinement when the seed is one (which also removes the drift), then
   the template re-anchoring test: the patch of the last accepted frame, warped by the constellation's affine,
-  must match (NCC) at the new mark; a low score ends the track (occlusion, blur, another feature);
+  must match (NCC) at the new mark; a low score ends the track (occlusion, blur, another feature). Once the
+  rays meet, the anchor patch is warped through the plane of their intersection instead (as for points with
+  coordinates), which also aligns a target without a corner fit (ECC);
 - the mark must agree with the rays of the marks accepted so far: its distance from the epipolar line of the
   seed's ray while the rays are nearly parallel, then from the reprojection of their intersection. The limit is
   four times the residual spread measured on the accepted marks (at least 2 px). Two disagreements in a row end
   the track ("drifted").
 Tracks run forward from the seed as the video is decoded and backward through a buffer of the last decoded
-frames (`buffer_frames`); without the video the exported frames themselves are the sequence.
+frames (`buffer_frames`). Without the video the exported frames themselves are the sequence; the steps are then
+large enough to jump to a look-alike, so a mark with a rival of nearly the same NCC within the search radius
+(a repeated pattern) is only proposed for review, and so is one that only the epipolar line checks (a look-alike
+along the road passes it): without the video, marks are accepted once accepted rays intersect.
 """
 from __future__ import annotations
 
@@ -27,9 +32,9 @@ import numpy as np
 
 from core.errors import GeorigInputError
 from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
-from core.marks.template import View
-from core.marks.with_coordinates import (NCC_SIGMA_PX, PointReport, PropagationOptions, refine, seed_reference,
-                                        too_small)
+from core.marks.template import View, search, warp_template
+from core.marks.with_coordinates import (PointReport, PropagationOptions, Reference, candidate_normals, refine,
+                                        seed_reference, too_small)
 from core.measure.intersect import closest_point_to_rays
 from core.measure.rays import RayObservation
 
@@ -37,6 +42,7 @@ _CONSTELLATION = np.array([[0.0, 0.0], [4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0
 _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
+MIN_SPREAD_DEG = 0.5   # rays spanning less do not locate the point (the epipolar test applies)
 _LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
 
 
@@ -121,14 +127,9 @@ def _ncc_at(image, warped: np.ndarray, uv) -> float:
 def _ray_residual_px(track: _Track, observation: RayObservation, camera) -> tuple[float, str]:
     """Distance (px) of a new mark from what the accepted rays allow, and the test used."""
     f = camera.fx
-    if len(track.rays) >= 2:
-        dirs = np.array([o.direction_world for o in track.rays])
-        spread = math.degrees(math.acos(float(np.clip((dirs @ dirs.T).min(), -1.0, 1.0))))
-        if spread >= 0.5:
-            X = closest_point_to_rays(track.rays)
-            if all(o.in_front(X) for o in track.rays):
-                r = observation.residual(X)
-                return float(np.linalg.norm(r)) * f, "intersection"
+    X = _intersection(track)
+    if X is not None:
+        return float(np.linalg.norm(observation.residual(X))) * f, "intersection"
     seed = track.rays[0]
     # epipolar: the angle between the new ray and the plane through both centres and the seed ray
     baseline = observation.frame.C_world - seed.frame.C_world
@@ -159,7 +160,8 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
         frame = frames[k]
         view = View(image, camera, frame.C_world, frame.R_world_cv)
         scale = _scale(track.anchor_pts, pts, ok)
-        seed_scale = _scale_from_rays(track, frame)
+        X = _intersection(track)
+        seed_scale = _scale_from_rays(track, frame, X)
         if not math.isfinite(seed_scale):
             seed_scale = track.anchor_scale * scale
         scale = seed_scale / track.anchor_scale
@@ -167,8 +169,11 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
             track.done = True
             reports[track.point_id].ended.append(f"{frame.image}: too small to mark")
             return
-        uv_new, sigma, problem = uv, NCC_SIGMA_PX, ""
         warped = _warped_anchor(track.anchor_image, track.anchor_pts, pts, ok, uv)
+        if X is not None:
+            planar, planar_score = _plane_template(track, camera, view, uv, X)
+            if planar is not None and planar_score >= _ncc_at(image, warped, uv):
+                warped = planar
         uv_new, sigma, problem = refine(view, uv, _Ref(track.seed_radius), seed_scale, options, warped)
         w, h = camera.image_size
         if not (0 <= uv_new[0] <= w - 1 and 0 <= uv_new[1] <= h - 1):
@@ -188,7 +193,14 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
         spread = 1.4826 * float(np.median(track.residuals)) if len(track.residuals) >= 3 else math.nan
         limit = max(2.0, 4.0 * spread) if math.isfinite(spread) else 3.0
         status, reason = ACCEPTED, ""
-        if residual > limit:
+        rival = _rival(image, warped, uv_new, options) if video is None else -1.0
+        if rival >= score - options.ambiguity_margin:
+            status, reason = NEEDS_REVIEW, f"repeated pattern: a second candidate scores {rival:.2f}"
+            track.disagreements += 1
+        elif video is None and test == "epipolar":
+            status, reason = NEEDS_REVIEW, ("checked against the seed's epipolar line only, along which a look-alike "
+                                            "passes: confirm it, or give the video")
+        elif residual > limit:
             status, reason = NEEDS_REVIEW, f"disagrees with the rays so far ({test}) by {residual:.1f} px"
             track.disagreements += 1
         elif problem:
@@ -260,6 +272,8 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
 
     previous = None
     for index, image in _sequence(video, indices, images, last_index, progress):
+        if progress is not None:
+            progress.advance()
         if previous is not None:
             for track in tracks:
                 if track.direction == 1 and not track.done:
@@ -282,23 +296,59 @@ class _Ref:
     corner_radius: float | None
 
 
-def _scale_from_rays(track: _Track, frame) -> float:
+def _rival(image, template, uv, options: PropagationOptions) -> float:
+    """The best NCC of another candidate for `template` within three search radii of `uv` (-1 if none)."""
+    match = search(image, template, uv, 3 * options.initial_radius_px, exclusion_px=max(3.0, _PATCH_HALF / 2.0))
+    return -1.0 if match is None else match.second
+
+
+def _intersection(track: _Track) -> np.ndarray | None:
+    """The point where the accepted rays meet, once they span at least `MIN_SPREAD_DEG` (else None)."""
+    if len(track.rays) < 2:
+        return None
+    dirs = np.array([o.direction_world for o in track.rays])
+    if math.degrees(math.acos(float(np.clip((dirs @ dirs.T).min(), -1.0, 1.0)))) < MIN_SPREAD_DEG:
+        return None
+    X = closest_point_to_rays(track.rays)
+    return X if all(o.in_front(X) for o in track.rays) else None
+
+
+def _scale_from_rays(track: _Track, frame, X) -> float:
     """The point's image size here over that in the seed frame, from the ranges to the intersection of the rays
     so far (NaN while they do not determine a point)."""
-    if len(track.rays) < 2:
-        return math.nan
-    dirs = np.array([o.direction_world for o in track.rays])
-    if math.degrees(math.acos(float(np.clip((dirs @ dirs.T).min(), -1.0, 1.0)))) < 0.5:
-        return math.nan
-    X = closest_point_to_rays(track.rays)
-    if not all(o.in_front(X) for o in track.rays):
+    if X is None:
         return math.nan
     return float(np.linalg.norm(X - track.rays[0].frame.C_world) / np.linalg.norm(X - frame.C_world))
+
+
+def _plane_template(track: _Track, camera, view: View, uv, X):
+    """The anchor patch warped into this frame through the plane of the point (as for points with coordinates,
+    the point being the rays' intersection), the better of the two candidate normals; None if it does not fit."""
+    anchor = track.rays[-1].frame
+    reference = Reference(View(track.anchor_image, camera, anchor.C_world, anchor.R_world_cv), track.anchor_pts[0],
+                          None)
+    best, best_score = None, -1.0
+    for normal in candidate_normals(X, reference):
+        template, _ = warp_template(reference.view, reference.uv, view, uv, X, normal, _PATCH_HALF)
+        if template is None:
+            continue
+        match = search(view.image, template, uv, 2, exclusion_px=3.0)
+        if match is not None and match.score > best_score:
+            best, best_score = template, match.score
+    return best, best_score
 
 
 def _scale(anchor_pts, pts, ok) -> float:
     M = _affine(anchor_pts[ok], pts[ok])
     return float(math.sqrt(abs(np.linalg.det(M[:, :2])))) if ok.sum() >= 3 else 1.0
+
+
+def tracking_work(frames, video: Path | None) -> int:
+    """Units of progress `track_points` reports: one per frame of the sequence it decodes."""
+    indices = [f.frame_index for f in frames]
+    if video is None or min(indices) < 0:
+        return len(frames)
+    return max(indices) + 1
 
 
 def _sequence_indices(frames, video: Path | None) -> list[int]:

@@ -34,18 +34,18 @@ class PropagationOptions:
     reject_score: float = 0.5
     ambiguity_margin: float = 0.08    # a second peak within this NCC of the best is a rival
     max_range_m: float = 60.0
-    edge_margin_px: float = 6.0
+    edge_margin_px: float = 6.0       # tracking: a track this close to the image edge (beyond its patch) ends
     corner_radii_px: tuple[int, ...] = (4, 3, 2)
     max_corner_shift_px: float = 2.5  # the corner must lie this close to the NCC peak
     fb_max_px: float = 0.7            # tracking: forward-backward disagreement that ends a track
     lk_window_px: int = 15            # tracking: Lucas-Kanade window
 
 
-# A point seen at less than half its size in the seed frame is not marked: a small target's corner fit draws in
-# its background and the pole (biases of 0.5-1 px on the rendered drive below 10 px). With the seed's corner
-# window of 4 px, that is a window below 2 px.
-MIN_CORNER_RADIUS_PX = 2.0
-MIN_TEMPLATE_SCALE = 0.5
+# A point seen at less than 0.4 times its size in the seed frame is not marked: a small target's corner fit draws
+# in its background and the pole (biases of 0.5-1 px on the rendered drive below 10 px). With the seed's corner
+# window of 4 px, that is a window below 1.6 px.
+MIN_CORNER_RADIUS_PX = 1.6
+MIN_TEMPLATE_SCALE = 0.4
 
 
 @dataclass
@@ -158,18 +158,16 @@ def offset_spread_px(offsets: list[np.ndarray]) -> float:
 
 
 def propagate_with_coordinates(point_id: str, X: np.ndarray, seed_index: int, seed_uv, views, names, times,
-                               options: PropagationOptions, progress=None) -> tuple[list[ProposedMark], PointReport]:
+                               options: PropagationOptions, progress=None) -> list[ProposedMark]:
     """Marks of one point in the frames `views` (a callable index -> View, lazily loaded), `names` and `times`
     (UTC) in time order; `seed_index` is the seed's frame. See the module docstring."""
     X = np.asarray(X, dtype=np.float64)
     seed_view = views(seed_index)
     reference, sigma, note = seed_reference(seed_view, seed_uv, options)
-    report = PointReport(point_id)
     marks = [ProposedMark(names[seed_index], point_id, float(reference.uv[0]), float(reference.uv[1]), 1.0, ACCEPTED,
                           sigma, note, times[seed_index])]
     seed_pred = _project(seed_view, X)
     seed_offset = reference.uv - seed_pred if np.all(np.isfinite(seed_pred)) else np.zeros(2)
-    report.prediction_offsets_px.append(float(np.linalg.norm(seed_offset)))
     for direction in (1, -1):
         ref = reference
         offsets = [seed_offset]
@@ -187,12 +185,11 @@ def propagate_with_coordinates(point_id: str, X: np.ndarray, seed_index: int, se
                     marks.append(mark)
                     if mark.accepted:
                         offsets.append(offset)
-                        report.prediction_offsets_px.append(float(np.linalg.norm(offset)))
                         ref = Reference(dst, np.array([mark.u, mark.v]), None if ref.corner_radius is None
                                         else ref.corner_radius * magnification)
             k += direction
     marks.sort(key=lambda m: m.frame_time_s)
-    return marks, report
+    return marks
 
 
 def _project(view: View, X: np.ndarray) -> np.ndarray:
@@ -203,7 +200,7 @@ def _visible(view: View, X, pred, options: PropagationOptions) -> bool:
     if not np.all(np.isfinite(pred)):
         return False
     w, h = view.camera.image_size
-    margin = options.template_half_px + options.edge_margin_px
+    margin = options.template_half_px + 2
     if not (margin <= pred[0] <= w - 1 - margin and margin <= pred[1] <= h - 1 - margin):
         return False
     return float(np.linalg.norm(X - view.C_world)) <= options.max_range_m

@@ -274,7 +274,8 @@ def visibility(camera: CameraModel, target: Target, scene: TargetScene, C_world,
     if any(not np.all(np.isfinite(p)) for p in corners):
         return False, "behind"
     q = np.array(corners)
-    area = 0.5 * abs(float(np.cross(q[2] - q[0], q[3] - q[1])))
+    d1, d2 = q[2] - q[0], q[3] - q[1]
+    area = 0.5 * abs(float(d1[0] * d2[1] - d1[1] * d2[0]))
     diagonal = max(np.linalg.norm(q[2] - q[0]), np.linalg.norm(q[3] - q[1]))
     if math.sqrt(area) < MIN_VISIBLE_SIZE_PX or area / diagonal < MIN_VISIBLE_THIN_PX:
         return False, "small"
@@ -351,3 +352,55 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
     atomic_write_text(folder / "truth.csv", rows.getvalue())
     return TargetDrive(folder, video, pos, rig_json, calibration, gcps, camera, scene, poses.C_world,
                        poses.R_world_cv, frame_utc, fps)
+
+
+# --- scoring proposals against the truth (tests and bench) -------------------------------------------------------
+FOUND_PX = 1.5   # an accepted mark within this of the true pixel is on the target; farther, it is a false mark
+
+
+@dataclass
+class MarkScore:
+    visible_pairs: int
+    found: int                 # visible pairs with an accepted mark within FOUND_PX
+    errors_px: np.ndarray      # pixel errors of those marks
+    accepted: int
+    false: int                 # accepted marks farther than FOUND_PX, or where the target is hidden
+    false_marks: list = field(default_factory=list)
+
+    @property
+    def found_fraction(self) -> float:
+        return self.found / self.visible_pairs if self.visible_pairs else math.nan
+
+    @property
+    def false_fraction(self) -> float:
+        return self.false / self.accepted if self.accepted else 0.0
+
+    def within(self, px: float) -> float:
+        return float(np.mean(self.errors_px <= px)) if len(self.errors_px) else math.nan
+
+    def line(self) -> str:
+        p50, p90 = (np.percentile(self.errors_px, [50, 90]) if len(self.errors_px) else (math.nan, math.nan))
+        return (f"found {self.found}/{self.visible_pairs} visible pairs ({100 * self.found_fraction:.1f} %), "
+                f"{100 * self.within(0.6):.1f} % within 0.6 px, error p50 {p50:.2f} px p90 {p90:.2f} px, "
+                f"false {self.false}/{self.accepted} accepted ({100 * self.false_fraction:.1f} %)")
+
+
+def score_marks(drive: TargetDrive, frame_index_of: dict[str, int], marks) -> MarkScore:
+    """Score marks (anything with image, point_id, u, v and `status` or none) against the truth. Marks of targets
+    seen too small or too obliquely to count as visible are neither found nor false when they are on target."""
+    truth = {image: drive.truth_marks(index) for image, index in frame_index_of.items()}
+    visible = sum(1 for marks_here in truth.values() for _, is_visible, _ in marks_here.values() if is_visible)
+    errors, false, accepted, found_pairs = [], [], 0, set()
+    for mark in marks:
+        if getattr(mark, "status", "accepted") != "accepted":
+            continue
+        accepted += 1
+        uv, is_visible, why = truth[mark.image][mark.point_id]
+        error = float(np.hypot(mark.u - uv[0], mark.v - uv[1])) if np.all(np.isfinite(uv)) else math.inf
+        on_target = error <= FOUND_PX and why not in ("occluded", "behind", "outside", "back side")
+        if not on_target:
+            false.append((mark, error, why))
+        elif is_visible and (mark.image, mark.point_id) not in found_pairs:
+            found_pairs.add((mark.image, mark.point_id))
+            errors.append(error)
+    return MarkScore(visible, len(found_pairs), np.array(errors), accepted, len(false), false)
