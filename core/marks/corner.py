@@ -20,7 +20,8 @@ import cv2
 import numpy as np
 
 TOL_PX = 0.005
-MAX_ITERATIONS = 12
+MAX_ITERATIONS = 20
+MAX_TRAVEL_PX = 4.0      # a saddle farther than this from the starting point is not the one asked for
 SIGMA_FLOOR_PX = 0.1
 MIN_CONTRAST_DN = 6.0    # the saddle's curvature times the window radius squared: below this, no corner
 
@@ -54,6 +55,7 @@ def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float 
     radius = int(max(2, radius))
     blur = float(blur_sigma_px if blur_sigma_px is not None else max(1.0, 0.4 * radius))
     uv = np.asarray(uv0, dtype=np.float64).reshape(2).copy()
+    start = uv.copy()
     h, w = image.shape[:2]
     margin = radius + int(math.ceil(3 * blur)) + 2
     A, weights = _design(radius)
@@ -78,11 +80,18 @@ def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float 
         if curvature < MIN_CONTRAST_DN:
             return CornerFit(uv, math.nan, False, f"weak corner (contrast {curvature:.0f} DN)")
         step = _saddle(p)
-        if not np.all(np.isfinite(step)) or np.linalg.norm(step) > radius:
-            return CornerFit(uv, math.nan, False, "the saddle lies outside the window")
+        if not np.all(np.isfinite(step)):
+            return CornerFit(uv, math.nan, False, "no saddle point (not an X-corner)")
+        length = float(np.linalg.norm(step))
+        if length > 0.5 * radius:  # far from the window's centre the fit is rough: move part way and refit
+            step = step * (0.5 * radius / length)
         uv = uv + step
-        if np.linalg.norm(step) < TOL_PX:
+        if np.linalg.norm(uv - start) > MAX_TRAVEL_PX:
+            return CornerFit(uv, math.nan, False, "the saddle lies outside the window")
+        if length < TOL_PX:
             break
+    else:
+        return CornerFit(uv, math.nan, False, "the saddle fit did not converge")
     residual = (z - A @ p) * sw
     dof = max(len(z) - 6, 1)
     s2 = float(residual @ residual) / dof
