@@ -57,20 +57,21 @@ def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float 
     uv = np.asarray(uv0, dtype=np.float64).reshape(2).copy()
     start = uv.copy()
     h, w = image.shape[:2]
-    margin = radius + int(math.ceil(3 * blur)) + 2
     A, weights = _design(radius)
     sw = np.sqrt(weights)
     Aw = A * sw[:, None]
     normal_inv = np.linalg.inv(Aw.T @ Aw)
     size = 2 * radius + 1
+    # blur once, around the start, wide enough for every window the iterations may visit
+    reach = int(math.ceil(MAX_TRAVEL_PX + radius + 3 * blur)) + 2
+    if not (reach <= uv[0] < w - reach and reach <= uv[1] < h - reach):
+        return CornerFit(uv, math.nan, False, "too close to the image edge")
+    x0, y0 = int(round(uv[0])) - reach, int(round(uv[1])) - reach
+    smooth = cv2.GaussianBlur(np.asarray(image[y0:y0 + 2 * reach + 1, x0:x0 + 2 * reach + 1], np.float32), (0, 0),
+                              blur)
     for _ in range(MAX_ITERATIONS):
-        if not (margin <= uv[0] < w - margin and margin <= uv[1] < h - margin):
-            return CornerFit(uv, math.nan, False, "too close to the image edge")
-        crop_size = size + 2 * int(math.ceil(3 * blur)) + 2
-        crop = cv2.getRectSubPix(np.asarray(image, np.float32), (crop_size, crop_size), (float(uv[0]), float(uv[1])))
-        smooth = cv2.GaussianBlur(crop, (0, 0), blur)
-        k = (crop_size - size) // 2
-        z = smooth[k:k + size, k:k + size].astype(np.float64).ravel()
+        window = cv2.getRectSubPix(smooth, (size, size), (float(uv[0] - x0), float(uv[1] - y0)))
+        z = window.astype(np.float64).ravel()
         p = normal_inv @ (Aw.T @ (z * sw))
         a, b, c = p[:3]
         det = 4 * a * c - b * b

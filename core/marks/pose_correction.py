@@ -37,9 +37,12 @@ class PoseCorrection:
     n_marks: int = 0
     rms_px: float = math.nan              # residual RMS after the correction
 
+    def __post_init__(self):
+        object.__setattr__(self, "_rotation", _exp_so3(np.asarray(self.dtheta_cam, dtype=np.float64)))
+
     def apply(self, C_world: np.ndarray, R_world_cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         R = np.asarray(R_world_cv)
-        return np.asarray(C_world) + R @ self.dt_cam, R @ _exp_so3(self.dtheta_cam)
+        return np.asarray(C_world) + R @ self.dt_cam, R @ self._rotation
 
     def describe(self) -> str:
         if self.n_marks == 0:

@@ -66,13 +66,16 @@ class PropagationResult:
         return text
 
 
+IMAGE_CACHE = 160   # decoded exported frames kept (gray; 1.2 MB each at 1280x960): a 20 s clip at 6 fps and more
+
+
 class FrameImages:
     """Views of the frames of one video in time order, images read on demand (gray) from next to frames.csv."""
 
     def __init__(self, table: FrameTable, frames: list[FramePose], camera: CameraModel):
         self.table, self.frames, self.camera = table, frames, camera
         self.correction = PoseCorrection()   # applied to every frame's pose (core.marks.pose_correction)
-        self._load = lru_cache(maxsize=64)(self._read)
+        self._load = lru_cache(maxsize=IMAGE_CACHE)(self._read)
 
     def _read(self, index: int) -> np.ndarray:
         path = self.table.path.parent / self.frames[index].image
@@ -116,8 +119,9 @@ def propagate_marks(table: FrameTable, camera: CameraModel, seeds: list[Seed], p
     """Proposals for every seed (see the module docstring). `points_world`: id -> (E, N, h) in frames.csv's CRS
     (the GCPs and check points); `videos`: video name (frames.csv's `video` column) -> path of the clip.
 
-    Points with coordinates are propagated twice per video: with the pose correction fitted to their seeds, then
-    with the one fitted to every mark accepted in that first pass (`core.marks.pose_correction`)."""
+    Points with coordinates are propagated with the pose correction fitted to their seeds, then again with the one
+    fitted to every mark accepted in that first pass when it moves a prediction by more than `REPROPAGATE_PX`
+    (`core.marks.pose_correction`)."""
     from core.marks.tracking import TrackSeed, track_points, tracking_work
 
     options = options or PropagationOptions()
@@ -162,9 +166,14 @@ def propagate_marks(table: FrameTable, camera: CameraModel, seeds: list[Seed], p
             marks = _propagate_known(group["known"], images, options, progress)
             accepted = [(frames[images.names.index(m.image)], m) for m in marks if m.accepted]
             X_of = {s.point_id: X for s, _, X in group["known"]}
-            images.correction = fit_pose_correction(
+            refit = fit_pose_correction(
                 [(f.C_world, f.R_world_cv, X_of[m.point_id], np.array([m.u, m.v])) for f, m in accepted], camera)
-            marks = _propagate_known(group["known"], images, options, progress)
+            if _moves_predictions(images.correction, refit, accepted, X_of, camera):
+                images.correction = refit
+                marks = _propagate_known(group["known"], images, options, progress)
+            else:
+                images.correction = refit
+                progress.advance(len(group["known"]))
             result.corrections[video_name] = images.correction
             result.marks.extend(marks)
             for seed, _, X in group["known"]:
@@ -178,6 +187,20 @@ def propagate_marks(table: FrameTable, camera: CameraModel, seeds: list[Seed], p
             result.marks.extend(track_points(group["track"], images, frames, video, options, result.reports,
                                              progress))
     return result
+
+
+REPROPAGATE_PX = 0.5   # a refitted pose correction moving a prediction by more than this is worth a second pass
+
+
+def _moves_predictions(before: PoseCorrection, after: PoseCorrection, accepted, X_of, camera) -> bool:
+    """True if the refitted correction moves the prediction of some accepted mark by more than REPROPAGATE_PX."""
+    for frame, mark in accepted:
+        X = X_of[mark.point_id][None]
+        uv = [camera.project_world(X, R.T, C)[0] for C, R in (before.apply(frame.C_world, frame.R_world_cv),
+                                                              after.apply(frame.C_world, frame.R_world_cv))]
+        if float(np.hypot(*(uv[0] - uv[1]))) > REPROPAGATE_PX:
+            return True
+    return False
 
 
 def _propagate_known(known, images: FrameImages, options, progress) -> list[ProposedMark]:

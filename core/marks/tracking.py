@@ -35,8 +35,7 @@ from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
 from core.marks.template import View, search, warp_template
 from core.marks.with_coordinates import (PointReport, PropagationOptions, Reference, candidate_normals, refine,
                                         seed_reference, too_small)
-from core.measure.intersect import closest_point_to_rays
-from core.measure.rays import RayObservation
+from core.measure.rays import RayObservation, closest_point_to_rays
 
 _CONSTELLATION = np.array([[0.0, 0.0], [4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0]])
 _PATCH_HALF = 10
@@ -369,5 +368,5 @@ def _sequence(video: Path | None, indices: list[int], images, last_index: int, p
         return
     from core.video.reader import iter_frames
 
-    for decoded in iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress):
+    for decoded in iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress, luma=True):
         yield decoded.index, decoded.image

@@ -56,6 +56,7 @@ class Reference:
     view: View
     uv: np.ndarray
     corner_radius: float | None
+    normal: np.ndarray | None = None   # the target plane's normal once a match has chosen it (world)
 
 
 @dataclass
@@ -88,17 +89,18 @@ def candidate_normals(X: np.ndarray, ref: Reference) -> list[np.ndarray]:
 
 
 def find_in_view(X, ref: Reference, dst: View, centre, radius: int, options: PropagationOptions):
-    """(best Match or None, its magnification, its template) of the reference template around `centre`."""
-    best, best_mag, best_template = None, math.nan, None
+    """(best Match or None, its magnification, its template, the plane normal used) of the reference template
+    around `centre`: through the reference's plane once chosen, else the better of the candidate planes."""
+    best, best_mag, best_template, best_normal = None, math.nan, None, None
     half = options.template_half_px
-    for normal in candidate_normals(X, ref):
+    for normal in ([ref.normal] if ref.normal is not None else candidate_normals(X, ref)):
         template, magnification = warp_template(ref.view, ref.uv, dst, centre, X, normal, half)
         if template is None:
             continue
         match = search(dst.image, template, centre, radius, exclusion_px=max(3.0, half / 2.0))
         if match is not None and (best is None or match.score > best.score):
-            best, best_mag, best_template = match, magnification, template
-    return best, best_mag, best_template
+            best, best_mag, best_template, best_normal = match, magnification, template, normal
+    return best, best_mag, best_template, best_normal
 
 
 def too_small(ref: Reference, magnification: float) -> bool:
@@ -177,16 +179,16 @@ def propagate_with_coordinates(point_id: str, X: np.ndarray, seed_index: int, se
                 progress.check()
             dst = views(k, header_only=True)
             pred = _project(dst, X)
-            if _visible(dst, X, pred, options):
+            if _visible(dst, X, pred, options) and not _far_beyond(seed_view, dst, X, reference):
                 dst = views(k)
-                mark, offset, magnification = _one_frame(point_id, X, ref, dst, pred, offsets, names[k], times[k],
-                                                         options)
+                mark, offset, magnification, normal = _one_frame(point_id, X, ref, dst, pred, offsets, names[k],
+                                                                 times[k], options)
                 if mark is not None:
                     marks.append(mark)
                     if mark.accepted:
                         offsets.append(offset)
                         ref = Reference(dst, np.array([mark.u, mark.v]), None if ref.corner_radius is None
-                                        else ref.corner_radius * magnification)
+                                        else ref.corner_radius * magnification, normal)
             k += direction
     marks.sort(key=lambda m: m.frame_time_s)
     return marks
@@ -194,6 +196,13 @@ def propagate_with_coordinates(point_id: str, X: np.ndarray, seed_index: int, se
 
 def _project(view: View, X: np.ndarray) -> np.ndarray:
     return view.camera.project_world(X[None], np.asarray(view.R_world_cv).T, view.C_world)[0]
+
+
+def _far_beyond(seed: View, view: View, X, reference: Reference) -> bool:
+    """True if the point is so much farther than from the seed that it must be too small (checked before any
+    image work; the image size shrinks at least as fast as the range grows)."""
+    ratio = float(np.linalg.norm(X - seed.C_world) / max(np.linalg.norm(X - view.C_world), 1e-9))
+    return too_small(Reference(seed, reference.uv, reference.corner_radius), ratio)
 
 
 def _visible(view: View, X, pred, options: PropagationOptions) -> bool:
@@ -214,9 +223,9 @@ def _one_frame(point_id, X, ref: Reference, dst: View, pred, offsets, name, t, o
     else:
         radius, limit = options.initial_radius_px, float(options.initial_radius_px)
     centre = pred + offsets[-1]
-    match, magnification, template = find_in_view(X, ref, dst, centre, radius, options)
+    match, magnification, template, normal = find_in_view(X, ref, dst, centre, radius, options)
     if match is None or too_small(ref, magnification):
-        return None, None, None  # not visible: off the image or too small to mark
+        return None, None, None, None  # not visible: off the image or too small to mark
     uv, sigma, problem = refine(dst, match.uv, ref, magnification, options, template)
     deviation = float(np.linalg.norm(uv - centre))
     rival = match.second
@@ -228,4 +237,4 @@ def _one_frame(point_id, X, ref: Reference, dst: View, pred, offsets, name, t, o
     if status == REJECTED:
         uv = centre
     return (ProposedMark(name, point_id, float(uv[0]), float(uv[1]), float(match.score), status,
-                         sigma if status != REJECTED else math.nan, reason, t), uv - pred, magnification)
+                         sigma if status != REJECTED else math.nan, reason, t), uv - pred, magnification, normal)

@@ -24,7 +24,7 @@ from scipy.stats import chi2
 from core.measure.covariance import pose_covariance
 from core.measure.errors import ErrorModel
 from core.measure.frames import FramePose
-from core.measure.rays import RayObservation
+from core.measure.rays import RayObservation, closest_point_to_rays
 
 REJECT_PROBABILITY = 0.999
 MIN_RAY_ANGLE_DEG = 1e-3
@@ -56,18 +56,6 @@ def angle_spread_deg(observations: list[RayObservation], X: np.ndarray) -> float
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
     cosines = np.clip(dirs @ dirs.T, -1.0, 1.0)
     return float(np.degrees(np.arccos(cosines.min()))) if len(dirs) > 1 else 0.0
-
-
-def closest_point_to_rays(observations: list[RayObservation]) -> np.ndarray:
-    """The point nearest (least squares, unweighted) to the world lines of the rays: the starting value."""
-    A = np.zeros((3, 3))
-    b = np.zeros(3)
-    for obs in observations:
-        D = obs.direction_world
-        P = np.eye(3) - np.outer(D, D)
-        A += P
-        b += P @ obs.frame.C_world
-    return np.linalg.lstsq(A, b, rcond=None)[0]
 
 
 def _distinct_frames(observations: list[RayObservation]) -> tuple[list[FramePose], list[int]]:

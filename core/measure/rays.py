@@ -99,3 +99,15 @@ class RayObservation:
         du_dp = (np.eye(3) - np.outer(u, u)) / rng
         dr_dp = self.basis.T @ du_dp
         return dr_dp @ R_cv_world, dr_dp @ skew(p), -self.basis.T @ self.d_ray_d_uv
+
+
+def closest_point_to_rays(observations: list["RayObservation"]) -> np.ndarray:
+    """The point nearest (least squares, unweighted) to the world lines of the rays: the starting value."""
+    A = np.zeros((3, 3))
+    b = np.zeros(3)
+    for obs in observations:
+        D = obs.direction_world
+        P = np.eye(3) - np.outer(D, D)
+        A += P
+        b += P @ obs.frame.C_world
+    return np.linalg.lstsq(A, b, rcond=None)[0]

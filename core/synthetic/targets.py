@@ -193,8 +193,8 @@ class TargetRenderer:
             u1 = max(b[2] for _, b in boxes)
             v1 = max(b[3] for _, b in boxes)
             shape = (v1 - v0, u1 - u0, len(self._sub))
-            depth = np.full(shape, np.inf)
-            value = np.zeros(shape)
+            depth = np.full(shape, np.inf, dtype=np.float32)
+            value = np.zeros(shape, dtype=np.float32)
             for item, (a0, b0, a1, b1) in boxes:
                 sl = (slice(b0 - v0, b1 - v0), slice(a0 - u0, a1 - u0))
                 rays = self._sub_rays(a0, b0, a1, b1)                       # (h, w, S, 3) camera axes
@@ -312,9 +312,11 @@ class TargetDrive:
 
 
 def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float = 36.0, video_size=(640, 480),
-                       n_targets: int = 8, speed_mps: float = 10.0, crf: int = 18, seed: int = 0) -> TargetDrive:
+                       n_targets: int = 8, speed_mps: float = 10.0, crf: int = 18, seed: int = 0,
+                       reuse_video: bool = False) -> TargetDrive:
     """Render the drive's clip (H.264, file mtime = end of recording) and write trajectory.pos, rig.json,
-    the calibration, gcps.csv (the targets' true centres) and truth.csv (every frame's true camera pose)."""
+    the calibration, gcps.csv (the targets' true centres) and truth.csv (every frame's true camera pose).
+    `reuse_video`: keep a clip already rendered there with the same arguments (benchmarks)."""
     from core.trajectory.writers import write_rtklib_pos
     from core.video.reader import probe
     from core.video.writer import write_video
@@ -329,9 +331,11 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
     frame_utc = truth.video_start_utc + pts
     rig_camera = truth.rig.cameras[0]
     poses = camera_truth(truth.truth_at(frame_utc), rig_camera)
-    renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
-    frames = (renderer.render(poses.C_world[i], poses.R_world_cv[i]) for i in range(len(pts)))
-    video = write_video(folder / f"{rig_camera.name}.mp4", frames, pts, fps=fps, crf=crf)
+    video = folder / f"{rig_camera.name}.mp4"
+    if not (reuse_video and video.is_file()):
+        renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
+        frames = (renderer.render(poses.C_world[i], poses.R_world_cv[i]) for i in range(len(pts)))
+        write_video(video, frames, pts, fps=fps, crf=crf)
     end = truth.video_start_utc + probe(video).duration_s
     os.utime(video, (end, end))
     calibration = folder / f"{rig_camera.name}.calib.json"

@@ -118,8 +118,11 @@ def _creation_time(container, stream) -> dt.datetime | None:
 
 
 def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool = False,
-                progress: Progress | None = None, threads: bool = True) -> Iterator[DecodedFrame]:
+                progress: Progress | None = None, threads: bool = True, luma: bool = False) -> Iterator[DecodedFrame]:
     """Decode a video once and yield the frames whose presentation index is in `keep` (all when None).
+
+    `luma`: yield the decoded Y plane as it is (video range, no conversion: the fastest gray, for tracking) when
+    the stream is YUV; other streams give `gray`.
 
     Frames are yielded in presentation order with their PTS time. A damaged stream ends the iteration after the
     last good frame with a warning on `progress` (the frames before the damage are kept).
@@ -142,8 +145,9 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
                 if frame.pts is None:
                     continue
                 if wanted is None or index in wanted:
+                    image = _luma(frame) if luma else None
                     yield DecodedFrame(index=index, t_video_s=(frame.pts - start) * tb,
-                                       image=frame.to_ndarray(format=fmt))
+                                       image=image if image is not None else frame.to_ndarray(format=fmt))
                 index += 1
                 progress.check()
                 if last_wanted is not None and index > last_wanted:
@@ -152,6 +156,15 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
             progress.warn(f"{path}: video damaged after frame {index} ({_short(exc)}); later frames skipped")
     finally:
         container.close()
+
+
+def _luma(frame) -> np.ndarray | None:
+    """The Y plane of a YUV frame as an (h, w) uint8 array (a copy), None for other pixel formats."""
+    if not frame.format.name.startswith(("yuv", "yuvj")):
+        return None
+    plane = frame.planes[0]
+    rows = np.frombuffer(plane, dtype=np.uint8).reshape(-1, plane.line_size)
+    return np.ascontiguousarray(rows[:frame.height, :frame.width])
 
 
 def frame_indices_at_rate(frame_times_s: np.ndarray, fps: float, start_s: float | None = None,

@@ -1,0 +1,129 @@
+"""Mark propagation against marking every frame from the truth, and its speed against the export of the clip.
+
+Data: a rendered drive (core.synthetic.targets, seed 11: not the tests' scene), 20 s of 36 fps 1280x960 H.264
+past 25 checker targets on the ground and on posts (one twin, parked vans hiding some), exported at 6 fps with
+`georig export`. One seed mark per target (in the middle of the exported frames where it is visible, clicked with
+0.7 px noise). Three ways to mark the points:
+- clicked: every visible (frame, target) pair marked from the truth with 0.7 px click noise (the baseline: a
+  person marking every frame);
+- propagated with coordinates: `georig marks propagate --gcps` (prediction, template, X-corner fit);
+- propagated by tracking: `georig marks propagate --video` (Lucas-Kanade at 36 fps, no coordinates).
+For each: found fraction of the visible pairs, pixel error percentiles, false marks, and the points measured
+from the marks (median 3D error, mean NEES; 3 for an honest covariance). Speed: wall time of the propagate
+processes over the wall time of the `georig export` process of the same clip (whole processes, run alternately
+`--repeat` times, each one's best kept).
+
+    .venv/bin/python bench/mark_propagation.py [--seconds 20] [--targets 25] [--size 1280x960] [--keep DIR]
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+CLICK_SIGMA_PX = 0.7
+
+
+def _georig(*args) -> float:
+    """Wall time (s) of one `georig` process."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "cli", *map(str, args)], check=True, cwd=REPO, stdout=subprocess.PIPE)
+    return time.perf_counter() - start
+
+
+def _measured(marks, table, camera, truth):
+    from core.measure import ErrorModel, measure_points
+
+    points = measure_points(marks, table, camera, ErrorModel(sigma_mark_px=CLICK_SIGMA_PX))
+    errors, nees = [], []
+    for point in points:
+        if not point.has_position:
+            continue
+        e = point.X - truth[point.point_id]
+        errors.append(np.linalg.norm(e))
+        nees.append(float(e @ np.linalg.solve(point.cov, e)))
+    return np.array(errors), np.array(nees), len(points)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--targets", type=int, default=25)
+    parser.add_argument("--size", default="1280x960")
+    parser.add_argument("--keep", type=Path, help="render into this folder (and reuse it if it holds a render)")
+    parser.add_argument("--repeat", type=int, default=3, help="runs of each process, alternating (best kept)")
+    args = parser.parse_args()
+    width, height = (int(v) for v in args.size.lower().split("x"))
+
+    from core.camera import CameraModel
+    from core.measure import read_frame_table
+    from core.records.marks import Mark, read_marks
+    from core.synthetic.targets import score_marks, write_target_drive
+
+    folder = args.keep or Path(tempfile.mkdtemp(prefix="georig-marks-bench-"))
+    t0 = time.perf_counter()
+    drive = write_target_drive(folder / "drive", duration_s=args.seconds, fps=36.0, video_size=(width, height),
+                               n_targets=args.targets, seed=11, reuse_video=args.keep is not None)
+    print(f"rendered {args.seconds:g} s at 36 fps, {width}x{height}, {len(drive.scene.targets)} targets in "
+          f"{time.perf_counter() - t0:.0f} s")
+    export_dir = folder / "export"
+    if export_dir.exists():
+        import shutil
+        shutil.rmtree(export_dir)
+    export_args = ("export", drive.video, "--trajectory", drive.trajectory_pos, "--rig", drive.rig_json, "--fps", 6,
+                   "--overwrite", "-o", export_dir)
+    export_s = _georig(*export_args)
+    table = read_frame_table(export_dir / "frames.csv")
+    camera = CameraModel.load(drive.calibration)
+    frame_index_of = {f.image: f.frame_index for f in table.frames}
+    truth = {t.id: t.position for t in drive.scene.targets}
+    rng = np.random.default_rng(1)
+    seeds, clicked = ["image,id,u,v"], []
+    for target in drive.scene.targets:
+        visible = [f for f in table.frames if drive.truth_marks(f.frame_index)[target.id][1]]
+        for f in visible:
+            uv = drive.truth_marks(f.frame_index)[target.id][0] + rng.normal(0.0, CLICK_SIGMA_PX, 2)
+            clicked.append(Mark(f.image, target.id, float(uv[0]), float(uv[1])))
+        if visible:
+            f = visible[len(visible) // 2]
+            uv = drive.truth_marks(f.frame_index)[target.id][0] + rng.normal(0.0, CLICK_SIGMA_PX, 2)
+            seeds.append(f"{f.image},{target.id},{uv[0]:.2f},{uv[1]:.2f}")
+    seeds_csv = folder / "seeds.csv"
+    seeds_csv.write_text("\n".join(seeds) + "\n", encoding="utf-8")
+    common = ["marks", "propagate", "--frames", export_dir / "frames.csv", "--calib", drive.calibration, "--marks",
+              seeds_csv]
+    runs = {"export": export_args, "gcps": (*common, "--gcps", drive.gcps_csv, "-o", folder / "marks_gcps.csv"),
+            "tracked": (*common, "--video", drive.video, "-o", folder / "marks_tracked.csv")}
+    best = {"export": export_s, "gcps": math.inf, "tracked": math.inf}
+    for _ in range(args.repeat):  # alternate the processes; keep each one's best wall time
+        for name, run_args in runs.items():
+            best[name] = min(best[name], _georig(*run_args))
+    export_s, with_gcps_s, tracked_s = best["export"], best["gcps"], best["tracked"]
+    print(f"{len(seeds) - 1} seeds, {len(clicked)} visible (frame, target) pairs in {len(table.frames)} frames")
+    print(f"{'marks':<28}{'found %':>8}{'<=0.6px %':>10}{'p50 px':>8}{'p90 px':>8}{'false %':>8}"
+          f"{'pts':>5}{'med cm':>8}{'NEES':>7}")
+    for name, marks in (("clicked every frame (truth)", clicked),
+                        ("propagated with GCPs", read_marks(folder / "marks_gcps.csv")),
+                        ("propagated by tracking", read_marks(folder / "marks_tracked.csv"))):
+        score = score_marks(drive, frame_index_of, marks)
+        errors, nees, n = _measured(marks, table, camera, truth)
+        p50, p90 = np.percentile(score.errors_px, [50, 90])
+        print(f"{name:<28}{100 * score.found_fraction:8.1f}{100 * score.within(0.6):10.1f}{p50:8.2f}{p90:8.2f}"
+              f"{100 * score.false_fraction:8.1f}{n:5d}{100 * np.median(errors):8.2f}{nees.mean():7.2f}")
+    print(f"speed (whole processes): export {export_s:.1f} s; propagate with GCPs {with_gcps_s:.1f} s "
+          f"({with_gcps_s / export_s:.2f}x the export); propagate by tracking through all {math.ceil(args.seconds * 36)}"
+          f" video frames {tracked_s:.1f} s ({tracked_s / export_s:.2f}x the export)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
