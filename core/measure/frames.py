@@ -40,6 +40,7 @@ class FramePose:
     sigma_time_s: float       # NaN: not in the file
     velocity_world: np.ndarray = field(default_factory=lambda: np.zeros(3))  # m/s, E, N, U
     line: int = 0             # 1-based line in frames.csv
+    frame_index: int = -1     # the frame's index in its video (-1 if the column is absent)
     # A pose solved on its own (PnP): the 6x6 covariance of (C_world (m), small rotation theta in camera axes
     # (rad), `R_world_cv' = R_world_cv @ Exp(theta)`). When set it replaces the GNSS / attitude / sync / rig
     # error model for this frame, and the frame shares no error with any other.
@@ -75,7 +76,7 @@ def frame_table(records: list[FrameRecord], path: Path) -> FrameTable:
             C_world=np.array([row.easting, row.northing, row.height_m]),
             R_world_cv=R_world_cv_from_opk(row.omega_deg, row.phi_deg, row.kappa_deg), sigma_h_m=sigma_h,
             sigma_v_m=sigma_v, sigma_attitude_deg=row.sigma_attitude_deg, sigma_time_s=row.sigma_time_s,
-            line=row.line))
+            line=row.line, frame_index=row.frame_index))
     crs_names.discard("")
     if len(crs_names) != 1:
         raise GeorigInputError(f"frames.csv must use one CRS (found {sorted(crs_names) or 'none'})", path)
