@@ -11,11 +11,27 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from core import schema
 from core.errors import GeorigInputError
 from core.fileio import read_json
 
 CALIBRATION_FORMAT = "georig-calibration"
 CALIBRATION_VERSION = 1
+
+# The calibration JSON (CONVENTIONS.md): the model itself, then the report blocks `calibrate` writes (free-form).
+_REPORT_NUMBER = schema.number(allow_nan=True)
+CALIBRATION_SCHEMA = schema.obj({
+    "format": schema.string(), "version": schema.integer(1), "model": schema.string(nullable=False),
+    "image_size": schema.array(schema.integer(1, 100000), length=2),
+    "K": schema.array(schema.array(schema.number(), length=3), length=3),
+    "dist": schema.array(schema.number()),
+    "rmse_px": _REPORT_NUMBER, "coverage_percent": _REPORT_NUMBER, "cross_validation_px": _REPORT_NUMBER,
+    "projection_uncertainty_px": _REPORT_NUMBER, "health": schema.array(), "verdict": schema.string(),
+    "fixed": schema.array(), "std": schema.obj(), "model_reason": schema.string(), "board": schema.obj(),
+    "coverage_3x3": schema.array(), "heat_map": schema.array(), "frames": schema.array(),
+    "dropped_corners": schema.array(), "source": schema.string(), "spec_sheet": schema.obj(),
+    "parameters": schema.array(), "projection_uncertainty": schema.obj(), "coverage": schema.obj(),
+}, required=("image_size", "K", "dist"))
 MODELS = ("pinhole", "fisheye")
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
 
@@ -96,6 +112,22 @@ class CameraModel:
         rays = np.column_stack([xy, np.ones(len(xy))])
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
+    def for_image_size(self, width: int, height: int, video: str | Path | None = None) -> "CameraModel":
+        """This calibration for frames of `width` x `height` px: itself, or scaled when the aspect ratio matches
+        (same lens, resized frames). Another aspect ratio is a `GeorigInputError` naming `video`. Every command
+        that puts a calibration on a video (export, budget, the app) asks this one question."""
+        if tuple(self.image_size) == (width, height):
+            return self
+        sx, sy = width / self.image_size[0], height / self.image_size[1]
+        if abs(sx / sy - 1.0) > 0.002:
+            raise GeorigInputError(f"the calibration is for {self.image_size[0]}x{self.image_size[1]} images, the "
+                                   f"video is {width}x{height} (another aspect ratio): calibrate this camera's "
+                                   "video", video)
+        K = self.K.copy()
+        K[0, :] *= sx
+        K[1, :] *= sy
+        return CameraModel(self.model, (width, height), K, self.dist)
+
     # --- files ------------------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         return {"model": self.model, "image_size": list(self.image_size), "K": self.K.tolist(),
@@ -112,4 +144,4 @@ class CameraModel:
     @classmethod
     def load(cls, path: str | Path) -> "CameraModel":
         """Read the camera model from a calibration JSON (CONVENTIONS.md)."""
-        return cls.from_dict(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION), path)
+        return cls.from_dict(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA), path)

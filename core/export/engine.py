@@ -9,20 +9,25 @@ and `export.json` are written from the frames actually written.
 from __future__ import annotations
 
 import dataclasses
+import errno
+import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from core.camera import CameraModel
-from core.errors import GeorigInputError
+from core.errors import GeorigInputError, GeorigOutputError
 from core.export.clips import Clip, discover_clips
+from core.export.import_guide import GuideFacts, write_import_guide
 from core.export.plan import ClipPlan, SkippedFrame, plan_clip
+from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
 from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
-from core.fileio import atomic_write_json, prepare_output_dir
+from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
+from core.fileio.staging import StagedFolder
 from core.geo.crs import ProjectedCRS
+from core.geo.geoid import DEFAULT_VERTICAL_DATUM, vertical_datum
 from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
 from core.rig import Rig
@@ -68,6 +73,8 @@ class ExportResult:
     clips: list[ClipReport]
     files: list[Path]
     warnings: list[str] = field(default_factory=list)
+    vertical_datum: str = ""             # the exported heights' datum, as the sidecars state it
+    import_guide: Path | None = None     # IMPORT.md of this export
 
     @property
     def frames_written(self) -> int:
@@ -90,27 +97,64 @@ def _offset_for(clip: Clip, time_offset_s) -> float | str:
     return time_offset_s
 
 
-def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
+def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
+    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM) or a Tesla clip's SEI
+    (`core.telemetry.sync.estimate_video_offset`), imported only when asked for."""
     try:
-        from core.sync.offset import estimate_clip_offset
+        from core.telemetry.sync import estimate_video_offset
     except ImportError as exc:
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
-    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
+    return estimate_video_offset(info, frame_times, trajectory, progress)
 
 
-def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:
-    """The calibration scaled to the video's size when the aspect ratio matches (same lens, resized frames)."""
-    sx, sy = width / model.image_size[0], height / model.image_size[1]
-    if abs(sx / sy - 1.0) > 0.002:
-        raise GeorigInputError(f"the calibration is for {model.image_size[0]}x{model.image_size[1]} images, the "
-                               f"video is {width}x{height} (another aspect ratio): calibrate this camera's video",
-                               path)
-    K = model.K.copy()
-    K[0, :] *= sx
-    K[1, :] *= sy
-    return CameraModel(model.model, (width, height), K, model.dist)
+def _camera_with_telemetry_boresight(clip: Clip, start_utc: float, trajectory: Trajectory, progress: Progress):
+    """The clip's rig camera with the boresight its own orientation gives (`--boresight-from-telemetry`)."""
+    from core.telemetry.attitude import boresight_from_telemetry
+
+    boresight, report = boresight_from_telemetry(clip.path, start_utc, trajectory)
+    progress.warn(f"{clip.path.name}: boresight from the camera's own orientation: " + ", ".join(
+        f"{k} {v:+.2f} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
+        + f" (the rig's {clip.camera.name!r} boresight is not used)")
+    return dataclasses.replace(clip.camera, boresight_deg=boresight)
+
+
+def _out_of_space(outdir: Path, stage: StagedFolder, planned: int, done: int) -> GeorigOutputError:
+    """The full-disk error: what the run wrote before it stopped, and the space the whole export needs."""
+    wrote = stage.bytes_written()
+    needed = wrote * planned / done if done else wrote
+    try:
+        free = shutil.disk_usage(stage.path).free
+    except OSError:
+        free = 0
+    return GeorigOutputError(
+        f"no space left on the device after {done} of {planned} frames: the export needs about "
+        f"{_megabytes(needed)} ({_megabytes(free)} free); nothing was written, the folder is as it was",
+        outdir, errno=errno.ENOSPC)
+
+
+def _megabytes(n_bytes: float) -> str:
+    if n_bytes < 1e6:
+        return f"{n_bytes / 1e3:.0f} kB"
+    return f"{n_bytes / 1e6:.1f} MB" if n_bytes < 1e9 else f"{n_bytes / 1e9:.2f} GB"
+
+
+def _exported_cameras(plans: list[ClipPlan]) -> dict[str, ExportedCamera]:
+    """The calibrated cameras of an export, by rig camera name, as their JPEGs describe them."""
+    cameras = {}
+    for plan in plans:
+        job = plan.job
+        if job.lens is not None and job.image_model is not None and job.records:
+            cameras.setdefault(job.camera, ExportedCamera(job.make, job.model, job.image_size, job.lens,
+                                                          job.image_model))
+    return cameras
+
+
+def _wkt(crs: str) -> str:
+    """The CRS as WKT1 (what Metashape's CoordinateSystem reads), e.g. 'EPSG:32617+5773' as a COMPD_CS."""
+    import pyproj
+
+    return pyproj.CRS.from_user_input(crs).to_wkt("WKT1_GDAL")
 
 
 def _make_names_unique(plans: list[ClipPlan]) -> None:
@@ -139,16 +183,22 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 
 
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
-                  camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
+                  camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
+                  progress: Progress | None = None, vertical: str = DEFAULT_VERTICAL_DATUM,
+                  xmp_angles: bool = False) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
-    `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
+    `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
+    `tz`), container, telemetry or manual; with manual,
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
-    and reported.
+    and reported. `vertical`: the datum of the exported heights (core.geo.geoid: egm96, egm2008, ellipsoid).
+    `xmp_angles`: also write yaw/pitch/roll into the XMP and geo.txt, where OpenSfM and ODM misread them.
+    `boresight_from_telemetry`: each clip's camera angles from its own orientation against the
+    trajectory (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
@@ -158,6 +208,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         raise GeorigInputError(f"JPEG quality must be 1..100, not {quality}")
     if fps <= 0:
         raise GeorigInputError(f"--fps must be positive, not {fps}")
+    datum = vertical_datum(vertical)
     discovery_warnings: list[str] = []
     clips = discover_clips(sources, rig, camera, discovery_warnings)
     for text in discovery_warnings:
@@ -177,7 +228,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         offset = _offset_for(clip, time_offset_s)
         method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
         if offset == AUTO:
-            estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
+            estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
                                         trajectory, progress)
             offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
             verdict = estimate.verdict
@@ -192,11 +243,15 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         if undistort and model is None:
             raise GeorigInputError(f"--undistort needs a calibration for rig camera {clip.camera.name!r}", rig.path)
         if model is not None and tuple(model.image_size) != (info.width, info.height):
-            model = _scaled_to_video(model, info.width, info.height, clip.path)
+            model = model.for_image_size(info.width, info.height, clip.path)
             progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                           f"{info.height}")
-        plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
-                         undistort, model, offset_sigma)
+        rig_camera = clip.camera
+        if boresight_from_telemetry:
+            clip_start = timing.start_utc + clip.camera.time_offset_s + float(offset)
+            rig_camera = _camera_with_telemetry_boresight(clip, clip_start, trajectory, progress)
+        plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, outdir, fps, window, quality,
+                         undistort, model, offset_sigma, datum=datum, include_angles=xmp_angles)
         for warning in plan.warnings:
             progress.warn(warning)
         plans.append(plan)
@@ -204,8 +259,9 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         progress.advance()
     _check_overlap(plans, trajectory)
     _make_names_unique(plans)
-    prepare_output_dir(outdir, overwrite)
-    earlier_jpegs = {p.name for p in outdir.iterdir() if p.suffix.lower() in (".jpg", ".jpeg")}
+    prepare_output_dir(outdir, overwrite, create=False)
+    earlier_jpegs = ({p.name for p in outdir.iterdir() if p.suffix.lower() in (".jpg", ".jpeg")}
+                     if outdir.is_dir() else set())
     for plan in plans:
         if not plan.job.records and plan.skipped:
             progress.warn(f"{plan.job.video.name}: no frame inside the trajectory; clip skipped")
@@ -216,31 +272,59 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     written: list[FrameRecord] = []
     skipped: list[SkippedFrame] = []
     reports: list[ClipReport] = []
-    progress.start(sum(len(p.job.records) for p in plans), "exporting")
-    for plan, (method, offset_sigma, verdict) in zip(plans, methods):
-        outcome = export_clip(plan.job, progress)
-        if outcome.skipped:
-            progress.warn(f"{plan.job.video.name}: {len(outcome.skipped)} planned frames not decoded "
-                          f"({outcome.skipped[0].reason}); the frames before them were exported")
-        written.extend(outcome.written)
-        clip_skipped = plan.skipped + outcome.skipped
-        skipped.extend(clip_skipped)
-        reports.append(ClipReport(
-            video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
-            start_utc=plan.timing.start_utc, time_offset_s=plan.time_offset_s, offset_method=method,
-            frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
-            frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
-            sync_budget=plan.budget.as_dict() if plan.budget else {}, warnings=plan.warnings + outcome.warnings,
-            offset_sigma_s=float(offset_sigma), offset_verdict=verdict))
-    stale = earlier_jpegs - {r.image for r in written}
+    planned = sum(len(p.job.records) for p in plans)
+    progress.start(planned, "exporting")
+    # Everything is written into a staging folder beside `outdir` and moved into place at the end: a failure, a
+    # full disk, a cancel or a signal leaves `outdir` exactly as it was.
+    with StagedFolder(outdir) as stage:
+        try:
+            for plan, (method, offset_sigma, verdict) in zip(plans, methods):
+                outcome = export_clip(dataclasses.replace(plan.job, outdir=stage.path), progress)
+                if outcome.skipped:
+                    progress.warn(f"{plan.job.video.name}: {len(outcome.skipped)} planned frames not decoded "
+                                  f"({outcome.skipped[0].reason}); the frames before them were exported")
+                written.extend(outcome.written)
+                clip_skipped = plan.skipped + outcome.skipped
+                skipped.extend(clip_skipped)
+                reports.append(ClipReport(
+                    video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
+                    start_utc=plan.timing.start_utc, time_offset_s=plan.time_offset_s, offset_method=method,
+                    frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
+                    frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
+                    sync_budget=plan.budget.as_dict() if plan.budget else {},
+                    warnings=plan.warnings + outcome.warnings, offset_sigma_s=float(offset_sigma),
+                    offset_verdict=verdict))
+            compound = projected.name if datum.is_ellipsoidal else f"{projected.name}+{datum.epsg.split(':')[1]}"
+            cameras = _exported_cameras(plans)
+            staged = write_sidecars(stage.path, written, projected.name, datum, _wkt(compound), xmp_angles)
+            staged += write_sfm_handoff(stage.path, written, list(cameras.values()))
+            staged.append(write_import_guide(stage.path, GuideFacts(
+                crs=projected.name, crs_compound=compound, datum=datum, records=written,
+                camera_ids={name: sfm_camera_id(camera) for name, camera in cameras.items()},
+                include_angles=xmp_angles)))
+            staged.append(atomic_write_json(stage.path / "export.json", {
+                "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
+                "vertical_datum": {"name": datum.name, "label": datum.label, "epsg": datum.epsg,
+                                   "crs_compound": compound},
+                "xmp_angles": bool(xmp_angles), "interpolation": interp, "frames_written": len(written),
+                "clips": [r.as_dict() for r in reports],
+                "skipped": [s.__dict__ for s in skipped]}))
+        except GeorigOutputError as exc:
+            if exc.errno == errno.ENOSPC:
+                raise _out_of_space(outdir, stage, planned, progress.done) from None
+            raise GeorigOutputError(exc.message, outdir, errno=exc.errno) from None
+        stale = earlier_jpegs - {r.image for r in written}
+        if overwrite:
+            remove_temporaries(outdir)  # `.name.xxxx.part` files of runs killed before this staging existed
+        stage.commit()
+    files = [outdir / Path(path).relative_to(stage.path) for path in staged]
     if stale:
         progress.warn(f"{outdir}: {len(stale)} JPEGs from an earlier export are not part of this one (not in "
                       "frames.csv); remove them before importing the folder into SfM software")
-    files = write_sidecars(outdir, written, projected.name)
-    files.append(atomic_write_json(outdir / "export.json", {
-        "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
-        "interpolation": interp, "frames_written": len(written),
-        "clips": [r.as_dict() for r in reports],
-        "skipped": [s.__dict__ for s in skipped]}))
+    if xmp_angles:
+        progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
+                      "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
+    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
-                        files=files, warnings=list(progress.warnings))
+                        files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
+                        import_guide=guide)

@@ -25,6 +25,7 @@ class AccuracyOptions:
     mark_sigma_px: float | None = None
     crs: str | None = None
     output: Path | None = None        # report folder
+    truth_datum: str | None = None    # vertical datum of the check points' heights (None: ellipsoidal or the file's)
 
 
 @dataclass
@@ -78,7 +79,7 @@ def run_accuracy(options: AccuracyOptions, progress: Progress | None = None,
         crs = options.crs or (names.pop() if names else None)
         if crs is None:
             raise GeorigInputError("POINTS.csv names no CRS: give --crs", options.measured)
-        result, mode = assess(points, read_checkpoints_csv(options.truth, crs)), ""
+        result, mode = assess(points, read_checkpoints_csv(options.truth, crs, options.truth_datum)), ""
     lines = list(result.statements())
     s = result.stats
     lines.append(f"RMSE E {s['E'].rmse:.3f}  N {s['N'].rmse:.3f}  U {s['U'].rmse:.3f}  2D {s['2D'].rmse:.3f}  "

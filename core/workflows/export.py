@@ -28,7 +28,8 @@ class ExportOptions:
     camera: str | None = None       # export only this rig camera
     fps: float = 5.0
     crs: str | None = None          # projected CRS (None: the trajectory's UTM zone)
-    time_source: str = "mtime"      # clip clock (`core.timing.frame_times.ClipClock`: the start/end rule)
+    time_source: str = "auto"       # clip clock (`core.timing.frame_times.ClipClock`): auto = the clip's own
+                                    # telemetry GPS clock (GPMF, CAMM) where it has one, else mtime
     tz: str | None = None
     start: str | None = None
     end: str | None = None
@@ -38,6 +39,9 @@ class ExportOptions:
     quality: int = 95
     undistort: bool = False
     overwrite: bool = False
+    vertical_datum: str = "egm96"   # heights in EXIF and the sidecars (core.geo.geoid: egm96, egm2008, ellipsoid)
+    xmp_angles: bool = False        # also yaw/pitch/roll in the XMP and geo.txt (OpenSfM / ODM misread them)
+    boresight_from_telemetry: bool = False  # camera angles from each clip's own orientation (no known boresight)
 
 
 @dataclass
@@ -47,16 +51,18 @@ class ExportWorkflowResult(WorkflowResult):
 
 def parse_time_offset(text) -> float | str:
     """`--time-offset`: seconds, or 'auto'."""
+    from core.checks import check_finite
     from core.errors import GeorigInputError
 
     if isinstance(text, (int, float)):
-        return float(text)
+        return check_finite(float(text), "--time-offset")
     if str(text).strip().lower() == "auto":
         return "auto"
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
+    return check_finite(value, "--time-offset")
 
 
 def clip_line(clip) -> str | None:
@@ -89,7 +95,10 @@ def run_export(options: ExportOptions, progress: Progress | None = None,
                            crs=options.crs, camera=options.camera, time_source=options.time_source, tz=options.tz,
                            time_offset_s=options.time_offset_s, start=options.start, end=options.end,
                            quality=options.quality, undistort=options.undistort, overwrite=options.overwrite,
-                           interp=options.interp, max_gap_s=options.max_gap_s, progress=progress)
+                           interp=options.interp, max_gap_s=options.max_gap_s, progress=progress,
+                           vertical=options.vertical_datum, xmp_angles=options.xmp_angles,
+                           boresight_from_telemetry=options.boresight_from_telemetry)
     lines = [line for line in map(clip_line, result.clips) if line]
+    lines.append(f"import guide: {result.import_guide}")
     return ExportWorkflowResult(lines=lines, summary=result.summary(), warnings=list(result.warnings),
                                 export=result)
