@@ -88,6 +88,25 @@ def test_container_and_manual_sources():
         parse_tz("Mars/Olympus")
 
 
+def test_one_rule_for_a_typed_start_or_end():
+    """ClipClock, what the CLI and the app both use: with manual, start or end times the clip (exactly one);
+    otherwise they are the window to keep and the clip is timed by its source."""
+    from core.timing.frame_times import ClipClock
+
+    info = _info()
+    assert ClipClock("manual", start="2024-06-12T15:30:00.137Z", end="").timing(info).start_utc == \
+        pytest.approx(START)
+    assert ClipClock("manual", end="2024-06-12T15:30:20.137Z").timing(info).start_utc == \
+        pytest.approx(START + 20.0 - info.duration_s)
+    with pytest.raises(GeorigInputError, match="exactly one"):
+        ClipClock("manual", start="2024-06-12T15:30:00.137Z", end="2024-06-12T15:30:20.137Z").timing(info)
+    assert ClipClock("manual", start="2024-06-12T15:30:00.137Z").window_utc() == (None, None)
+    window = ClipClock("mtime", start="2024-06-12T15:30:05Z", end="").window_utc()
+    assert window[0] == pytest.approx(START + 5.0 - 0.137) and window[1] is None
+    assert ClipClock("mtime", start="2024-06-12T15:30:05Z").timing(info).start_utc == \
+        pytest.approx(clip_start_utc(info, "mtime").start_utc)
+
+
 def test_sync_budget():
     # Frames are timed by their own PTS: the frame interval is reported but adds no timing error.
     budget = sync_uncertainty(1 / 36, 0.2, 11.2, lateral_accel_mps2=0.0)
