@@ -68,7 +68,7 @@ def camera_report(path, trajectory) -> str:
 def run_trajectory(options: TrajectoryOptions, progress: Progress | None = None,
                    cancel: CancelToken | None = None) -> TrajectoryWorkflowResult:
     from core.errors import GeorigInputError
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
     from core.trajectory.summary import summarize
 
     progress = progress_for(progress, cancel)

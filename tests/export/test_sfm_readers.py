@@ -24,7 +24,7 @@ import pytest
 
 from core.export import export_frames
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_cv_from_opk
+from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_camera_from_opk
 from core.rig import Rig
 from core.timing.utc import iso_utc_ms
 
@@ -408,9 +408,9 @@ def _rotation_error_deg(row, omega, phi, kappa) -> float:
     convention) and the true one (frames.csv's grid omega/phi/kappa turned by the meridian convergence)."""
     crs = ProjectedCRS(row["crs"])
     gamma = crs.meridian_convergence_deg(float(row["lat"]), float(row["lon"]))
-    R_true = R_enu_true_from_grid(gamma) @ R_world_cv_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
+    R_true = R_enu_true_from_grid(gamma) @ R_world_camera_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
                                                                 float(row["kappa_deg"])) @ R_CV_PATB
-    R_reader = R_world_cv_from_opk(omega, phi, kappa) @ R_CV_PATB
+    R_reader = R_world_camera_from_opk(omega, phi, kappa) @ R_CV_PATB
     cos = (np.trace(R_reader.T @ R_true) - 1.0) / 2.0
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 

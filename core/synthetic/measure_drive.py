@@ -5,7 +5,8 @@ speed; a front camera (pinhole with distortion) takes frames at `fps`; points st
 written to frames.csv carry the *estimated* poses (truth + errors drawn exactly as the error model describes:
 time-correlated GNSS, one clock offset per video, one lever-arm and boresight error per camera, per-frame
 attitude), the marks are projections of the true points through the *true* poses plus pixel noise. So the
-measured points should scatter about the truth as their covariances say (NEES ~ chi-square, 3 dof).
+measured points should scatter about the truth as their covariances say (NEES ~ chi-square, 3 dof). The true
+poses and pixels are built with `core.synthetic.independent`, not with the solvers' rotations and projection.
 """
 from __future__ import annotations
 
@@ -21,12 +22,12 @@ import numpy as np
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, atomic_write_text
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import (R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude,
-                                opk_from_R_world_cv, ypr_from_R_world_cv)
+from core.geo.rotations import opk_from_R_world_camera, ypr_from_R_world_camera
 from core.measure.errors import CameraCommonErrors, ErrorModel
 from core.measure.rays import skew
 from core.records.frames_csv import FrameRecord, write_frames_csv
 from core.records.marks import Mark, write_marks
+from core.synthetic.independent import boresight_axes, project_world, vehicle_axes
 
 CRS = "EPSG:32617"
 ORIGIN_EN = (329500.0, 4429500.0)   # near Columbus, Ohio (the paper's campus)
@@ -119,9 +120,9 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     origin = np.array([*ORIGIN_EN, GROUND_HEIGHT_M])
     antenna = origin + np.outer(t * spec.speed_mps, forward) + [0.0, 0.0, spec.camera_height_m]
     velocity = spec.speed_mps * forward
-    R_world_vehicle = R_world_vehicle_from_attitude(spec.heading_grid_deg)
-    R_vehicle_cv = R_vehicle_camera_from_boresight(*spec.boresight_deg)
-    R_world_cv_true = R_world_vehicle @ R_vehicle_cv
+    R_world_vehicle = vehicle_axes(spec.heading_grid_deg)  # truth built apart from core.geo.rotations
+    R_vehicle_camera = boresight_axes(*spec.boresight_deg)
+    R_world_camera_true = R_world_vehicle @ R_vehicle_camera
     C_true = antenna  # the lever arm is folded into the antenna track: the camera centre is what is exported
 
     # Errors of the estimated poses.
@@ -140,7 +141,7 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     bore_theta = np.linalg.cholesky(common.boresight_cov_camera() + 1e-30 * np.eye(3)) @ rng.standard_normal(3)
     C_est = C_true + gnss + np.outer(clock, velocity) + lever_error
     att_sigma = math.radians(spec.sigma_attitude_deg)
-    R_est = [R_world_cv_true @ _exp_so3(att_sigma * rng.standard_normal(3) + bore_theta) for _ in range(n)]
+    R_est = [R_world_camera_true @ _exp_so3(att_sigma * rng.standard_normal(3) + bore_theta) for _ in range(n)]
 
     # Points beside the road.
     truth: dict[str, np.ndarray] = {}
@@ -157,7 +158,7 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
         candidates = [i for i in range(n) if spec.range_m[0] <= ranges[i] <= spec.range_m[1]]
         seen = []
         for i in candidates:
-            uv = camera.project_world(X, R_world_cv_true.T, C_true[i])[0]
+            uv = project_world(camera, X, R_world_camera_true, C_true[i])[0]
             if np.all(np.isfinite(uv)) and 20 <= uv[0] <= w - 20 and 20 <= uv[1] <= h - 20:
                 seen.append((i, uv))
         if len(seen) > spec.max_rays:
@@ -193,8 +194,8 @@ def _frame_records(spec, images, video_of, t, t0, C_est, R_est, crs: ProjectedCR
     for i, image in enumerate(images):
         lat, lon = crs.to_geographic(C_est[i, 0], C_est[i, 1])
         gamma = float(crs.meridian_convergence_deg(lat, lon))
-        omega, phi, kappa = opk_from_R_world_cv(R_est[i])
-        yaw, pitch, roll = ypr_from_R_world_cv(R_est[i], gamma)
+        omega, phi, kappa = opk_from_R_world_camera(R_est[i])
+        yaw, pitch, roll = ypr_from_R_world_camera(R_est[i], gamma)
         video_time_s = float(t[i] - video_of[i] * spec.clip_s)
         sigmas = ({"sigma_attitude_deg": spec.sigma_attitude_deg, "sigma_time_s": spec.sigma_time_s}
                   if spec.write_sigma_columns else {})
