@@ -258,9 +258,10 @@ class OutputPage(_Page):
         browse.clicked.connect(self._browse)
         self.overwrite = QCheckBox("write into a folder that already holds files")
         self.overwrite.toggled.connect(lambda on: self.set("overwrite", bool(on)))
-        self.note = QLabel("Every JPEG carries EXIF GPS (camera centre, UTC with milliseconds, direction, accuracy) "
-                           "and the Pix4D XMP Camera:Yaw/Pitch/Roll and accuracies; frames.csv, geo.txt "
-                           "(OpenDroneMap), a Pix4D CSV and a Metashape reference CSV are written beside them.")
+        self.note = QLabel("Every JPEG carries EXIF GPS (camera centre with its height above EGM96, UTC with "
+                           "milliseconds, direction, accuracy, the calibrated focal length) and the Pix4D XMP "
+                           "accuracies; frames.csv, geo.txt (OpenDroneMap), PIX4Dmatic / PIX4Dmapper, Metashape, "
+                           "COLMAP and OpenSfM files and an import guide (IMPORT.md) are written beside them.")
         self.note.setWordWrap(True)
         folder_row = QHBoxLayout()
         folder_row.addWidget(self.folder, 1)

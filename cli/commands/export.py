@@ -7,11 +7,14 @@ def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
 
     parser = subparsers.add_parser(
-        "export", help="extract frames as geotagged JPEGs (EXIF, Pix4D XMP) with geo.txt / Pix4D / Metashape files",
+        "export", help="extract frames as geotagged JPEGs (EXIF, Pix4D XMP) with the files SfM programs import",
         description="Pick frames at --fps by their PTS, time them (paper Eq. 5: the file mtime is the end of "
                     "recording, or another --time-source), interpolate the trajectory, apply each rig camera's "
-                    "lever arm and boresight, and write JPEGs with EXIF GPS, the Pix4D XMP packet, frames.csv, "
-                    "geo.txt (OpenDroneMap), pix4d_geolocation.csv, metashape_reference.csv and colmap_ref_images.txt.")
+                    "lever arm and boresight, and write JPEGs with EXIF GPS (heights above EGM96 unless "
+                    "--vertical-datum says otherwise), the Pix4D XMP packet, frames.csv, geo.txt (OpenDroneMap), "
+                    "pix4dmatic_geolocation.csv, pix4d_geolocation.csv, metashape_reference.csv (+ import script), "
+                    "colmap_ref_images.txt, the OpenSfM / ODM camera and accuracy files, and IMPORT.md, the import "
+                    "guide for this export.")
     parser.add_argument("sources", nargs="+", metavar="VIDEO_OR_FOLDER",
                         help="video files, or folders of them (TeslaCam names are matched to rig cameras)")
     parser.add_argument("--trajectory", required=True, metavar="FILE", help="GNSS trajectory (.pos, NMEA, GPX, CSV)")

@@ -36,13 +36,13 @@ def test_demo_reaches_the_truth(quick_demo):
 @pytest.mark.slow
 def test_demo_jpegs_read_back_with_exiftool(quick_demo):
     jpegs = sorted(quick_demo.export_dir.glob("*.jpg"))
-    out = subprocess.run(["exiftool", "-n", "-j", "-GPSLatitude", "-GPSLongitude", "-GPSAltitude", "-XMP-Camera:Yaw",
+    out = subprocess.run(["exiftool", "-n", "-j", "-GPSLatitude", "-GPSLongitude", "-GPSAltitude", "-GPSImgDirection",
                           str(jpegs[0]), str(jpegs[-1])], capture_output=True, text=True, check=True)
     tags = json.loads(out.stdout)
     for entry in tags:
         assert 40.0 < entry["GPSLatitude"] < 40.01 and -83.03 < entry["GPSLongitude"] < -83.0
-        assert 150 < entry["GPSAltitude"] < 250
-        assert 0 <= entry["Yaw"] < 360
+        assert 150 < entry["GPSAltitude"] < 250     # above EGM96: ellipsoidal + 34.4 m at the demo site
+        assert 0 <= entry["GPSImgDirection"] < 360
 
 
 @pytest.mark.slow
