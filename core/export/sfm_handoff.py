@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from core.camera import CameraModel
-from core.export.plan import FrameRecord
+from core.records.frames_csv import FrameRecord
 from core.export.tags import FOCAL_PLANE_UNIT_CM, LensTags
 from core.fileio import atomic_write_json
 

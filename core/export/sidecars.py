@@ -3,7 +3,7 @@
 Heights: every sidecar's z is `FrameRecord.height_exported_m`, the camera centre in the export's vertical datum
 (EGM96 by default, core.geo.geoid), as in EXIF GPSAltitude; frames.csv keeps the ellipsoidal `height_m` as well.
 
-- `frames.csv`: one row per JPEG, the columns of CONVENTIONS.md and a few more (`FRAMES_CSV_COLUMNS`).
+- `frames.csv`: one row per JPEG (`core.records.frames_csv`, the format's one owner).
 - `geo.txt` (OpenDroneMap, opendm/geo.py `GeoFile`): first line the CRS (`EPSG:xxxx`), a `#` line with the
   datum (ODM skips `#` lines), then `image x y z`. Fields 4-6 would be read as yaw/pitch/roll and ODM turns them
   into a rotation 40-61 degrees wrong for a forward-looking camera (core/export/tags.py), so they, and with them
@@ -28,11 +28,10 @@ import io
 import math
 from pathlib import Path
 
-from core.export.plan import FRAMES_CSV_COLUMNS, FrameRecord
 from core.fileio import atomic_write_text
 from core.geo.geoid import VerticalDatum
+from core.records.frames_csv import FrameRecord, write_frames_csv
 
-FRAMES_CSV = "frames.csv"
 ODM_GEO_TXT = "geo.txt"
 PIX4DMATIC_CSV = "pix4dmatic_geolocation.csv"
 PIX4D_CSV = "pix4d_geolocation.csv"
@@ -57,10 +56,6 @@ def _csv_text(header, rows) -> str:
 
 def _where(crs_name: str, datum: VerticalDatum) -> str:
     return f"CRS {crs_name}, heights {datum.label}"
-
-
-def write_frames_csv(outdir: Path, records: list[FrameRecord]) -> Path:
-    return atomic_write_text(outdir / FRAMES_CSV, _csv_text(FRAMES_CSV_COLUMNS, [r.csv_row() for r in records]))
 
 
 def write_odm_geo(outdir: Path, records: list[FrameRecord], crs_name: str, datum: VerticalDatum,
