@@ -450,3 +450,22 @@ def test_import_guide_and_export_json_state_crs_datum_and_commands(exported_turn
         script = (outdir / "metashape_import.py").read_text()
         assert "EGM96" in script and 'columns="nxyzabcXYZ"' in script and "skip_rows=2" in script
         compile(script, "metashape_import.py", "exec")
+
+
+def test_a_time_early_in_its_second_reads_right_in_opensfm_and_as_odm_misreads_it(tmp_path):
+    """12:30:00.045: the GPS stamps give OpenSfM the millisecond; ODM's SubSecTime parse gives 0.45 s (the
+    import guide says so). The drives above happen to have no frame in the first 100 ms of a second."""
+    import cv2
+
+    from core.export.tags import FrameTags, exif_bytes, lens_tags, tag_jpeg, xmp_packet
+
+    utc_s = 1718195400.045
+    tags = FrameTags(utc_s=utc_s, lat=40.0, lon=-83.0, altitude_m=224.0, img_direction_true_deg=20.0,
+                     sigma_h_m=0.02, sigma_v_m=0.04, yaw_deg=20.0, pitch_deg=87.0, roll_deg=0.0,
+                     image_size=(320, 240), make="Georig", model="front", lens=lens_tags(275.0, 275.0, (320, 240)),
+                     differential=True)
+    ok, jpeg = cv2.imencode(".jpg", np.zeros((240, 320, 3), np.uint8))
+    path = tmp_path / "early.jpg"
+    path.write_bytes(tag_jpeg(jpeg.tobytes(), exif_bytes(tags), xmp_packet(tags)))
+    assert abs(opensfm_extract_exif(path)["capture_time"] - utc_s) < 1e-6
+    assert abs(odm_photo(path).utc_time_s - (math.floor(utc_s) + 0.45)) < 1e-6
