@@ -22,6 +22,7 @@ CONVENTIONS_TAGS = (
     "EXIF:OffsetTimeOriginal", "EXIF:SubSecTime", "EXIF:OffsetTime", "EXIF:FocalLength",
     "EXIF:FocalPlaneXResolution", "EXIF:FocalPlaneYResolution", "EXIF:FocalPlaneResolutionUnit", "EXIF:Make",
     "EXIF:Model", "EXIF:ExifImageWidth", "EXIF:ExifImageHeight")
+# No XMP:Yaw/Pitch/Roll by default: OpenSfM and ODM misread them (tests/export/test_sfm_readers.py).
 XMP_TAGS = ("XMP:GPSXYAccuracy", "XMP:GPSZAccuracy")
 
 
@@ -102,7 +103,7 @@ def test_every_conventions_xmp_tag_is_found_by_each_xmp_reader(xmp_records):
     for name, record in xmp_records.items():
         missing = [tag for tag in XMP_TAGS if tag not in record]
         assert not missing, f"{name}: {missing}"
-        assert "XMP:Yaw" not in record   # no angles that OpenSfM / ODM misread, unless --xmp-angles
+        assert not any(f"XMP:{a}" in record for a in ("Yaw", "Pitch", "Roll"))
 
 
 def test_omega_phi_kappa_put_the_optical_axis_on_the_heading(exported_turn):
