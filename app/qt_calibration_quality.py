@@ -86,8 +86,10 @@ class QtCalibrationQuality(QWidget):
             splits = uncertainty.get("split_px") or []
             halves = (f"; halves {np.mean(splits):.3f} &plusmn; {uncertainty['split_spread_px']:.3f} px "
                       f"({len(splits)} splits)") if splits else "; no split check (fewer than 10 views)"
+            near = uncertainty.get("at_board_distance")
+            near = f"; at the boards' distance ({near['distance_m']:.2f} m) {near['rms_px']:.3f} px" if near else ""
             self.summary.setText(f"stated <b>{stated:.3f} px</b> (covariance {uncertainty['covariance_px']:.3f} px"
-                                 f"{halves}); corners reach {100 * coverage.get('radius_reach', 0):.0f} % of the "
+                                 f"{halves}{near}); corners reach {100 * coverage.get('radius_reach', 0):.0f} % of the "
                                  "way to the image corners")
         for key, bar in self.bars.items():
             bar.setValue(int(round(100 * coverage.get("bars", {}).get(key, 0.0))))

@@ -111,8 +111,10 @@ def _print_report(result) -> None:
         u = result.uncertainty
         halves = (f", halves {sum(u['split_px']) / len(u['split_px']):.3f} +- {u['split_spread_px']:.3f} px"
                   if u.get("split_px") else "")
+        near = u.get("at_board_distance")
+        near = f"; at the boards' distance {near['distance_m']:.2f} m: {near['rms_px']:.3f} px" if near else ""
         print(f"1-sigma    projection {result.uncertainty_px:.3f} px (RMS where the views put data; covariance "
-              f"{u['covariance_px']:.3f} px{halves})")
+              f"{u['covariance_px']:.3f} px{halves}{near})")
     hints = result.coverage.get("next_views") if result.coverage else None
     if hints:
         print("next views " + "; ".join(hints))

@@ -20,7 +20,8 @@ What a `CalibrationResult` keeps for the GUI:
 - `uncertainty` (uncertainty.py): `covariance_px` (RMS over the data of the covariance 1-sigma), `split_px`
   (one estimate per repeated half split) and `split_spread_px`, `stated_px` (the honest figure: the larger;
   also `uncertainty_px`, used by the verdict), `map` (stated 1-sigma per heat-map cell, NaN where no corners;
-  also `uncertainty_map`), `cross_validation_px` (RMS difference of two halves, mean over the splits; also
+  also `uncertainty_map`), `at_board_distance` (`distance_m`: the median board distance, `rms_px`: mrcal's
+  figure for points there, the camera placed by the board poses), `cross_validation_px` (RMS difference of two halves, mean over the splits; also
   the field of that name);
 - `solution.dropped_corners`: (view, corner, residual px) removed by the robust pass (also in the JSON);
 - `to_document()`: the calibration JSON of CONVENTIONS.md (what `formats.write_calibration_json` writes), with
@@ -47,7 +48,8 @@ from core.calibration.detect import Detection, DetectorSettings, detect_many
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
 from core.calibration.solve import Solution, parameter_report, solve
-from core.calibration.uncertainty import projection_sigma, split_sigmas, stated_sigma
+from core.calibration.uncertainty import (projection_sigma, projection_sigma_at_distance, split_sigmas,
+                                         stated_sigma)
 from core.calibration.sources import count_candidates, expand_sources, iter_gray_frames
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
@@ -389,6 +391,10 @@ def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat
         img = [detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)]
         splits = split_sigmas(sol.fit, obj, img, camera.image_size, pixels)
     stated = stated_sigma(covariance_px, splits)
+    if sol.fit is not None:
+        distance = float(np.median([np.linalg.norm(t) for t in sol.fit.tvecs]))
+        at_distance = projection_sigma_at_distance(sol.fit, camera, pixels, distance)
+        out["at_board_distance"] = {"distance_m": distance, "rms_px": float(np.sqrt(np.nanmean(at_distance ** 2)))}
     rows, cols = heat.shape
     w, h = camera.image_size
     cell_r = np.clip(((pixels[:, 1] + 0.5) / h * rows).astype(int), 0, rows - 1)

@@ -104,6 +104,15 @@ def _project_all(model, obj, rvecs, tvecs, K, dist, jacobian=True):
     return proj.reshape(-1), J_intr, B
 
 
+def point_jacobians(fit: Fit, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For camera-frame points X (P, 3): the pixels' Jacobian on the fit's free intrinsics (P, 2, n) and on the
+    point itself (P, 2, 3)."""
+    zero = np.zeros((3, 1))
+    _, J_intr, B = _project_all(fit.model, [np.asarray(X, dtype=np.float64)], [zero], [zero], fit.K, fit.dist)
+    A = _intrinsic_jacobian(J_intr, _columns(fit.model, fit.names, fit.K[0, 0] / fit.K[1, 1]))
+    return A.reshape(len(X), 2, -1), B[:, 3:6].reshape(len(X), 2, 3)
+
+
 def _columns(model: str, names: list[str], aspect: float) -> list:
     index = {name: k for k, name in enumerate(ALL_PARAMS[model])}
     return [("f", aspect) if name == "f" else (index[name], None) for name in names]

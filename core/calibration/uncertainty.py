@@ -5,6 +5,10 @@
   small rotation between two calibrations absorbed as in `diagnostics.projection_difference` (so the figure is
   that of points far away, "at infinity", compared mrcal style). Linear propagation: the change of each pixel
   per unit of each parameter, rotation refitted, by finite differences; sigma^2 = trace(D C D^T).
+- `projection_sigma_at_distance(fit, camera, pixels, distance_m)`: mrcal's figure for points at a chosen
+  distance: the point fixed in the boards' frames, the camera placed by the mean of the views' poses, intrinsics
+  and poses varying jointly (their full covariance from the fit's normal blocks). The calibration result gives
+  it at the median board distance (`uncertainty["at_board_distance"]`).
 - `split_sigmas(fit, obj, img, pixels, splits)`: repeated random halves of the views, each refined from the full
   solution; two independent halves differ by about 2 x the full set's 1-sigma (each half holds half the data:
   sqrt(2) x the sigma, and their difference another sqrt(2)), so each split gives RMS(difference) / 2 as an
@@ -16,11 +20,12 @@ Units: px.
 """
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from core.calibration.diagnostics import best_rotation, perturbed_camera, projection_difference
 from core.calibration.rays import unit_rays
-from core.calibration.refine import Fit, refine
+from core.calibration.refine import Fit, point_jacobians, refine
 from core.camera.model import CameraModel
 
 SPLITS = 6
@@ -42,6 +47,33 @@ def projection_sigma(camera: CameraModel, names: list[str], cov: np.ndarray, pix
         R = best_rotation(rays[ok], rays_moved[ok])
         D[j] = (moved.project(rays @ R.T) - pixels) / step
     variance = np.einsum("jna,jk,kna->n", D, cov, D)
+    out = np.sqrt(np.clip(variance, 0, None))
+    out[~valid] = np.nan
+    return out
+
+
+def projection_sigma_at_distance(fit: Fit, camera: CameraModel, pixels: np.ndarray, distance_m: float) -> np.ndarray:
+    """1-sigma (px, RMS length) of the projection of the points `distance_m` metres out along each pixel's ray,
+    with the camera placed by the board poses (mrcal's definition: the point is fixed in each board's frame and
+    the camera frame is the mean of the views' mappings), the intrinsics and all poses varying jointly with the
+    fit's covariance. Linear propagation: with J_I the pixel's Jacobian on the intrinsics and J_i on view i's
+    pose, Var = sigma^2 [a M a^T + sum_i J_i V_i^-1 J_i^T], a = J_I - sum_i J_i V_i^-1 W_i^T, M = S^-1."""
+    cov = fit.covariance()
+    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+    rays, valid = unit_rays(camera, pixels)
+    X = rays * float(distance_m)
+    n_px, n_views = len(X), len(fit.rvecs)
+    a, G = point_jacobians(fit, X)  # d pixel / d intrinsics, d pixel / d camera-frame point
+    Q = np.zeros((n_px, 2, 2))
+    for r, t, V_inv, W in zip(fit.rvecs, fit.tvecs, fit.V_inv, fit.W):
+        R, dR = cv2.Rodrigues(r)
+        board = (X - t.reshape(1, 3)) @ R  # R^T (X - t): the point in this board's frame
+        dX = np.concatenate([np.einsum("kab,pb->pak", dR.reshape(3, 3, 3), board),
+                             np.broadcast_to(np.eye(3), (n_px, 3, 3))], axis=2) / n_views
+        J_view = np.einsum("pua,pak->puk", G, dX)
+        a = a - np.einsum("puk,kn->pun", J_view, V_inv @ W.T)
+        Q += np.einsum("puk,kl,pvl->puv", J_view, V_inv, J_view)
+    variance = np.einsum("pun,nm,pum->p", a, cov, a) + fit.sigma2 * np.einsum("puu->p", Q)
     out = np.sqrt(np.clip(variance, 0, None))
     out[~valid] = np.nan
     return out

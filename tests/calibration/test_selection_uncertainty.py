@@ -101,3 +101,44 @@ def test_the_map_is_per_region_and_scaled_to_the_stated_figure(non_square):
     assert np.nanmax(grid) > 1.5 * np.nanmin(grid)
     stated = non_square.uncertainty["stated_px"]
     assert stated >= non_square.uncertainty["covariance_px"]
+
+
+@pytest.mark.parametrize("distance", [0.5, 100.0])
+def test_sigma_at_a_distance_matches_repeated_calibrations(distance):
+    """mrcal's definition (the point fixed in the boards' frames, the camera placed by the mean of the views'
+    poses): the linear propagation against the spread of 30 calibrations from fresh corner noise."""
+    import cv2
+
+    from core.calibration.refine import refine
+    from core.calibration.uncertainty import projection_sigma_at_distance
+
+    truth, n_views, noise = PINHOLE_TRUTH, 15, 0.1
+    renderer = CheckerboardRenderer.__new__(CheckerboardRenderer)
+    renderer.camera, renderer.board_size, renderer.square_m = truth, BOARD, SQUARE_M
+    renderer.object_points = board_object_points(BOARD, SQUARE_M)
+    poses = diverse_poses(renderer, n_views, np.random.default_rng(9), size_range=(0.3, 0.55))
+    clean = [renderer.corners_px(R, t) for R, t in poses]
+    rvecs = [cv2.Rodrigues(R)[0] for R, _ in poses]
+    tvecs = [np.asarray(t, dtype=float).reshape(3, 1) for _, t in poses]
+    names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2"]
+    obj = [renderer.object_points] * n_views
+    pixels = np.array([[400.0, 300.0], [100.0, 80.0], [700.0, 500.0], [650.0, 120.0], [200.0, 450.0]])
+    K_true, camera = truth.K, truth
+    from core.calibration.rays import unit_rays
+
+    X = unit_rays(camera, pixels)[0] * distance
+    boards = [(X - t.reshape(1, 3)) @ cv2.Rodrigues(r)[0] for r, t in zip(rvecs, tvecs)]
+    rng = np.random.default_rng(10)
+    errors, predicted = [], None
+    for _ in range(30):
+        noisy = [c + rng.normal(0, noise, c.shape) for c in clean]
+        fit = refine("pinhole", obj, noisy, K_true, truth.dist, rvecs, tvecs, names)
+        mapped = np.mean([b @ cv2.Rodrigues(r)[0].T + t.reshape(1, 3)
+                          for b, r, t in zip(boards, fit.rvecs, fit.tvecs)], axis=0)
+        moved = CameraModel("pinhole", truth.image_size, fit.K, fit.dist[:5]).project(mapped)
+        errors.append(np.sum((moved - pixels) ** 2, axis=1))
+        if predicted is None:
+            predicted = projection_sigma_at_distance(fit, camera, pixels, distance)
+    observed = np.sqrt(np.mean(errors, axis=0))
+    assert np.all(observed / predicted > 0.7) and np.all(observed / predicted < 1.4)
+    assert np.sqrt(np.mean(observed ** 2)) / np.sqrt(np.mean(predicted ** 2)) == pytest.approx(1.0, abs=0.2)
