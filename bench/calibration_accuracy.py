@@ -9,7 +9,9 @@ Cases (the issue's "done when" kinds):
 Baseline, in the same run: `findChessboardCorners` + `cornerSubPix` 11x11 on every image, then
 `calibrateCamera` / `cv2.fisheye.calibrate` on all of them (no view or corner rejection).
 Figure: projection difference to the truth / reference (mrcal style, after the best small rotation) on a pixel
-grid over the image cells the views cover: median and max, px; and each solve's RMSE.
+grid over the image cells the views cover: median and max, px; and each solve's RMSE; Georig's stated
+projection 1-sigma against its RMS distance to the truth (one calibration is one draw of its error: the ratio
+scatters; tests/calibration/test_selection_uncertainty.py checks it over repeated draws).
 
 Run: `.venv/bin/python bench/calibration_accuracy.py`
 """
@@ -69,6 +71,9 @@ def compare(name: str, result, baseline: CameraModel, baseline_rms: float, refer
           f"max {np.nanmax(theirs):.3f} px")
     print(f"  georig  : RMSE {result.rmse_px:.3f} px, vs reference median {np.nanmedian(ours):.3f} px, "
           f"max {np.nanmax(ours):.3f} px ({result.n_used} views, verdict {result.verdict})")
+    print(f"  georig  : stated 1-sigma {result.uncertainty_px:.3f} px (covariance "
+          f"{result.uncertainty['covariance_px']:.3f} px), RMS distance to the reference "
+          f"{np.sqrt(np.nanmean(ours ** 2)):.3f} px; held: {', '.join(result.fixed) or 'none'}")
     print(f"  ratio (classic / georig, max difference): {np.nanmax(theirs) / np.nanmax(ours):.1f}")
 
 
