@@ -76,17 +76,45 @@ def full_dist(model: str, dist: np.ndarray) -> np.ndarray:
     return d
 
 
+def _skew(w: np.ndarray) -> np.ndarray:
+    """Cross-product matrices (..., 3, 3) of vectors (..., 3)."""
+    out = np.zeros(w.shape[:-1] + (3, 3))
+    out[..., 0, 1], out[..., 0, 2], out[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    out[..., 1, 0], out[..., 2, 0], out[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return out
+
+
+def rodrigues(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation matrices (N, 3, 3) of rotation vectors (N, 3) and their derivatives (N, 3, 3, 3), [n, k] = dR/dv_k
+    (Gallego and Yezzi's closed form, dR/dv_k = (v_k [v]x + [v x (I - R) e_k]x) R / |v|^2; [e_k]x near zero):
+    cv2.Rodrigues for all views at once, without a Python loop."""
+    v = np.asarray(v, dtype=np.float64).reshape(-1, 3)
+    theta = np.linalg.norm(v, axis=1)
+    small = theta < 1e-9
+    safe = np.where(small, 1.0, theta)
+    axis_skew = _skew(v / safe[:, None])
+    s, c = np.sin(theta)[:, None, None], np.cos(theta)[:, None, None]
+    R = np.eye(3) + s * axis_skew + (1 - c) * axis_skew @ axis_skew
+    eye = np.eye(3)
+    V = _skew(v)
+    dR = np.empty((len(v), 3, 3, 3))
+    for k in range(3):
+        w = np.cross(v, (eye - R)[:, :, k])
+        dR[:, k] = (v[:, k, None, None] * V + _skew(w)) @ R / (safe ** 2)[:, None, None]
+        dR[small, k] = _skew(eye[k])
+    return R, dR
+
+
 def _project_all(model, obj, rvecs, tvecs, K, dist, jacobian=True):
     """Residual-order projections (2N,) of every view's points, with the Jacobians on the intrinsics (2N, n_all)
     and on the poses (2N, 6; rows of view i belong to its pose): the points are moved into the camera frame here
-    (one OpenCV call for all views instead of one per view); the chain rule through Rodrigues gives the rotation
-    columns."""
-    Xc, dRs = [], []
-    for o, r, t in zip(obj, rvecs, tvecs):
-        R, dR = cv2.Rodrigues(r)
-        Xc.append(o @ R.T + t.reshape(1, 3))
-        dRs.append(dR.reshape(3, 3, 3))  # [k, a, b] = d R[a, b] / d r_k
-    X = np.vstack(Xc).reshape(-1, 1, 3)
+    (one OpenCV call for all views instead of one per view); the chain rule through `rodrigues` gives the
+    rotation columns."""
+    R, dR = rodrigues(np.hstack(rvecs).T)
+    counts = [len(o) for o in obj]
+    points = np.vstack(obj)
+    R_points = np.repeat(R, counts, axis=0)
+    X = (np.einsum("pab,pb->pa", R_points, points) + np.repeat(np.hstack(tvecs).T, counts, axis=0)).reshape(-1, 1, 3)
     zero = np.zeros(3)
     if model == "pinhole":
         proj, J = cv2.projectPoints(X, zero, zero, K, dist)
@@ -96,9 +124,8 @@ def _project_all(model, obj, rvecs, tvecs, K, dist, jacobian=True):
         J_point, J_intr = J[:, 11:14], J[:, :8]
     if not jacobian:
         return proj.reshape(-1), None, None
-    counts = [len(o) for o in obj]
-    dR_points = np.repeat(np.stack(dRs), counts, axis=0)                          # (N, 3, 3, 3)
-    dXc_dr = np.einsum("nkab,nb->nak", dR_points, np.vstack(obj))                 # (N, 3 axes, 3 components)
+    dR_points = np.repeat(dR, counts, axis=0)                                     # (N, 3, 3, 3)
+    dXc_dr = np.einsum("nkab,nb->nak", dR_points, points)                         # (N, 3 axes, 3 components)
     G = J_point.reshape(-1, 2, 3)
     B = np.concatenate([np.einsum("nua,nak->nuk", G, dXc_dr), G], axis=2).reshape(-1, 6)
     return proj.reshape(-1), J_intr, B

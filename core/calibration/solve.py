@@ -168,7 +168,7 @@ def _rmse(fit: Fit) -> float:
     return float(np.sqrt(fit.ssr / max(fit.n_obs / 2, 1)))
 
 
-def _test_group(model, obj, img, fit_small: Fit, fit_big: Fit) -> dict:
+def _test_group(fit_small: Fit, fit_big: Fit) -> dict:
     """The F test between two nested fits, as a record for the parameter report."""
     extra = len(fit_big.names) - len(fit_small.names)
     p = f_test_p(fit_small.ssr, fit_big.ssr, extra, fit_big.dof)
@@ -200,7 +200,7 @@ def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[
                 continue
             bigger = refine(model, obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs,
                             free_names(model, groups | {group}), iterations=TRIAL_ITERATIONS)
-            trials[group] = (_test_group(model, obj, img, fit, bigger), bigger)
+            trials[group] = (_test_group(fit, bigger), bigger)
         for group, (test, _) in trials.items():
             reasons[group] = _reason(test)
         best = min((g for g in trials if trials[g][0]["free"]), key=lambda g: trials[g][0]["p_value"], default=None)
@@ -369,7 +369,7 @@ def choose_fisheye_flags(obj, img, image_size, views, masks, dropped) -> Solutio
         if trial.views != sol.views:
             sub_obj, sub_img, sub_masks = subset(trial.views)
             sol = _fisheye_once(sub_obj, sub_img, image_size, flags, trial.views, sub_masks, dropped)
-        test = _test_group("fisheye", sub_obj, sub_img, trial.fit, sol.fit)
+        test = _test_group(trial.fit, sol.fit)
         reasons[group] = _reason(test)
         if test["free"]:
             break

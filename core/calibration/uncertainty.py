@@ -92,7 +92,7 @@ def split_sigmas(fit: Fit, obj: list[np.ndarray], img: list[np.ndarray], image_s
         cameras = []
         for half in (order[: n // 2], order[n // 2:]):
             part = refine(fit.model, [obj[k] for k in half], [img[k] for k in half], fit.K, fit.dist,
-                          [fit.rvecs[k] for k in half], [fit.tvecs[k] for k in half], fit.names, iterations=5)
+                          [fit.rvecs[k] for k in half], [fit.tvecs[k] for k in half], fit.names, iterations=3)
             cameras.append(CameraModel(fit.model, image_size, part.K, part.dist))
         diff = projection_difference(cameras[0], cameras[1], pixels, refine=False)
         out.append(float(np.sqrt(np.nanmean(diff ** 2)) / 2.0))
