@@ -69,7 +69,8 @@ class QtCalibrationQuality(QWidget):
         self.hints.setObjectName("next_views")
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        layout.addWidget(QLabel("Projection 1-sigma where the views put data"))
+        layout.addWidget(QLabel(f"Projection 1-sigma where the views put data (green: 0 px, red: "
+                                f"{self.map.worst_px:g} px or more; grey: no corners)"))
         layout.addWidget(self.map, 1)
         layout.addWidget(self.summary)
         layout.addLayout(bars)
