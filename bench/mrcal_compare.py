@@ -3,7 +3,9 @@
 Sets: (1) synthetic pinhole with non-square pixels (fx / fy = 1.0014) and k1 = -0.28, 24 rendered 800x600 views,
 truth known; (2) synthetic pinhole with a significant k3 (-0.06), truth known; (3) real OpenCV left01..14
 (tests/data/opencv_left) against a careful OpenCV reference (11x11 windows, fixed aspect ratio, k3 free, without
-left02, the view that recipe mis-refines), as bench/calibration_accuracy.py.
+left02, the view that recipe mis-refines), as bench/calibration_accuracy.py; (4) OpenCV's right01..14
+(tests/data/opencv_right) against the same recipe on all 13 (a rough reference: the column to read there is the
+stated 1-sigma).
 Georig detects the corners (`core.calibration.calibrate`); mrcal gets exactly those corners (every view Georig
 found, written to a corners file in mrcal's vnl format) and solves LENSMODEL_OPENCV8 with
 `mrcal-calibrate-cameras` (its own seeding, staged solve and outlier rejection); the naive loop is
@@ -182,6 +184,11 @@ def main() -> int:
                                  (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
     compare("real opencv_left (reference: careful OpenCV, without left02)", list(images.values()), 0.025,
             reference, left, python)
+    right = ROOT / "tests" / "data" / "opencv_right"
+    images = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(right.glob("right*.jpg"))]
+    reference, _ = classic_solve("pinhole", classic_corners(images), (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
+    compare("real opencv_right (reference: OpenCV 11x11 on all 13, fixed aspect: a rough one)", images, 0.025,
+            reference, right, python)
     return 0
 
 
