@@ -142,3 +142,23 @@ def test_sigma_at_a_distance_matches_repeated_calibrations(distance):
     observed = np.sqrt(np.mean(errors, axis=0))
     assert np.all(observed / predicted > 0.7) and np.all(observed / predicted < 1.4)
     assert np.sqrt(np.mean(observed ** 2)) / np.sqrt(np.mean(predicted ** 2)) == pytest.approx(1.0, abs=0.2)
+
+
+def test_a_calibration_file_without_the_new_blocks_still_loads_and_re_solves(non_square, tmp_path):
+    """Files written before the per-parameter report, the uncertainty and coverage blocks (same version 1)."""
+    from core.calibration.formats import write_calibration_json
+    from core.calibration.pipeline import result_from_document
+    from core.fileio import read_json
+
+    document = non_square.to_document()
+    for key in ("parameters", "projection_uncertainty", "coverage"):
+        document.pop(key)
+    document["dist"] = document["dist"][:5]
+    path = write_calibration_json(tmp_path / "old.json", document)
+    camera = CameraModel.load(path)
+    assert np.allclose(camera.K, non_square.camera.K)
+    again = result_from_document(read_json(path, "georig-calibration", 1))
+    assert np.allclose(again.camera.K, non_square.camera.K, atol=1e-3) and again.parameters
+    # and the new file reads back through the schema, with its 12-coefficient-capable distortion list
+    new_path = write_calibration_json(tmp_path / "new.json", again.to_document())
+    assert read_json(new_path, "georig-calibration", 1)["parameters"][1]["name"] == "fy"
