@@ -51,10 +51,12 @@ class ClipReport:
     warnings: list[str]
     offset_sigma_s: float = float("nan")   # 1-sigma of the clip clock (time source granularity, or the estimate's)
     offset_verdict: str = "given"          # "given", or core.sync's verdict for --time-offset auto
+    other_starts_utc: dict[str, float] = field(default_factory=dict)  # the start by other time sources (telemetry)
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
         out["start_utc_iso"] = iso_utc_ms(self.start_utc)
+        out["other_starts_utc_iso"] = {name: iso_utc_ms(t) for name, t in self.other_starts_utc.items()}
         return out
 
 
@@ -251,7 +253,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
             frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
             sync_budget=plan.budget.as_dict() if plan.budget else {}, warnings=plan.warnings + outcome.warnings,
-            offset_sigma_s=float(offset_sigma), offset_verdict=verdict))
+            offset_sigma_s=float(offset_sigma), offset_verdict=verdict, other_starts_utc=dict(plan.timing.others)))
     stale = earlier_jpegs - {r.image for r in written}
     if stale:
         progress.warn(f"{outdir}: {len(stale)} JPEGs from an earlier export are not part of this one (not in "

@@ -69,3 +69,6 @@ def test_export_on_its_own_gnss_is_on_the_gps_clock_within_10_cm(fixture, reques
     assert np.max(distance) < 0.10, f"max {np.max(distance) * 100:.1f} cm"
     report = json.loads((out / "export.json").read_text())
     assert report["clips"][0]["time_source"] == "telemetry"
+    if fixture == "gopro_clip":   # the container's creation_time (local time as UTC) shown beside the GPS clock
+        container = report["clips"][0]["other_starts_utc"]["container"]
+        assert container - clip.start_utc == pytest.approx(LOCAL_AS_UTC_S, abs=1.0)
