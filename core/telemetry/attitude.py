@@ -1,7 +1,7 @@
 """The camera's own orientation (GPMF CORI/GRAV, CAMM angle_axis) as a per-sample attitude prior, reported
 against the trajectory's heading: a camera on a bracket is not the car.
 
-- CAMM type 0 (angle_axis, rad) is read as the rotation vector of `R_world_cv`: camera axes as OpenCV (x
+- CAMM type 0 (angle_axis, rad) is read as the rotation vector of `R_world_camera`: camera axes as OpenCV (x
   right, y down, z optical axis), world as local East, North, Up. The CAMM spec leaves the world frame to the
   writer; a camera whose world is rotated about the vertical shows up as a yaw offset, which is what the
   report measures. Against the vehicle attitude from the trajectory at the same instant (heading from its
@@ -33,7 +33,7 @@ MIN_SPEED_MPS = 2.0       # the trajectory's heading below this speed is noise
 class AttitudePrior:
     t_video_s: np.ndarray
     source: str                        # "CAMM angle_axis" or "GPMF CORI/GRAV"
-    R_world_cv: np.ndarray | None      # (N, 3, 3) absolute (CAMM), else None
+    R_world_camera: np.ndarray | None      # (N, 3, 3) absolute (CAMM), else None
     yaw_change_deg: np.ndarray         # (N,) camera heading change since the first sample, clockwise from above
 
 
@@ -114,11 +114,11 @@ def compare_with_trajectory(prior: AttitudePrior, start_utc: float, trajectory: 
     difference = _wrap180(difference - np.median(difference))   # the start's yaw is unknown: a constant
     rms = float(np.sqrt(np.mean(difference ** 2)))
     boresight = scatter = None
-    if prior.R_world_cv is not None:
+    if prior.R_world_camera is not None:
         angles = np.array([[b["yaw"], b["pitch"], b["roll"]] for b in (
             boresight_from_R_vehicle_camera(
                 R_world_vehicle_from_attitude(float(poses.heading_true_deg[k]), float(poses.pitch_deg[k])).T
-                @ prior.R_world_cv[k]) for k in index)])
+                @ prior.R_world_camera[k]) for k in index)])
         centre = np.degrees(np.angle(np.mean(np.exp(1j * np.radians(angles)), axis=0)))
         spread = _wrap180(angles - centre)
         centre = centre + np.median(spread, axis=0)
@@ -139,7 +139,7 @@ def boresight_from_telemetry(path, start_utc: float, trajectory: Trajectory) -> 
     from core.telemetry.reader import read_camera_telemetry
 
     prior = attitude_prior(read_camera_telemetry(path))
-    if prior is None or prior.R_world_cv is None:
+    if prior is None or prior.R_world_camera is None:
         what = prior.source + " (relative only)" if prior is not None else "none"
         raise GeorigInputError(f"--boresight-from-telemetry needs the camera's absolute orientation (CAMM "
                                f"angle_axis); this clip's is {what}", path)
