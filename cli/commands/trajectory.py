@@ -42,7 +42,11 @@ def run(args) -> int:
         trajectory = read_trajectory(args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
                                      progress=progress)
     report = summarize(trajectory, max_gap_s=args.max_gap)
-    clip_report = _camera_report(args.file, trajectory) if args.attitude else None
+    clip_report = None
+    if args.attitude:
+        from core.telemetry.attitude import clip_clock_and_attitude_text
+
+        clip_report = clip_clock_and_attitude_text(args.file, trajectory)
     if args.csv:
         _write_csv(trajectory, args.csv)
     gaps = "gap" if len(report.gaps) == 1 else "gaps"
@@ -63,27 +67,6 @@ def run(args) -> int:
         print(clip_report)
     summary(line)
     return 0
-
-
-def _camera_report(path, trajectory) -> str:
-    """The clip's clocks (telemetry, container, mtime) and its orientation against `trajectory`'s heading."""
-    from core.errors import GeorigInputError
-    from core.telemetry.attitude import attitude_prior, compare_with_trajectory
-    from core.telemetry.reader import read_camera_telemetry
-    from core.timing.frame_times import clip_start_utc
-    from core.timing.utc import iso_utc_ms
-    from core.video.reader import probe
-
-    timing = clip_start_utc(probe(path), "telemetry")
-    lines = [f"clock       {timing.source} {iso_utc_ms(timing.start_utc)} (+-{timing.clock_sigma_s * 1000:.0f} ms); "
-             + ", ".join(f"{name} {start - timing.start_utc:+.1f} s" for name, start in timing.others.items())]
-    prior = attitude_prior(read_camera_telemetry(path))
-    if prior is None:
-        raise GeorigInputError("--attitude: the telemetry has no orientation (GPMF CORI, CAMM angle_axis)", path)
-    attitude = compare_with_trajectory(prior, timing.start_utc, trajectory)
-    lines.append(attitude.text() if attitude else f"attitude    {prior.source}: the vehicle does not move in the "
-                                                   "trajectory: nothing to compare with")
-    return "\n".join(lines)
 
 
 def _write_csv(trajectory, path) -> None:

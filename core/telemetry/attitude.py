@@ -151,3 +151,24 @@ def boresight_from_telemetry(path, start_utc: float, trajectory: Trajectory) -> 
         raise GeorigInputError(f"--boresight-from-telemetry: the camera is not rigid on the vehicle (boresight "
                                f"scatter {max(report.boresight_scatter_deg.values()):.1f} deg)", path)
     return report.boresight_deg, report
+
+
+def clip_clock_and_attitude_text(path, trajectory: Trajectory) -> str:
+    """Two or three lines for people: the clip's clocks (its telemetry's GPS clock, with the container and
+    mtime starts against it) and its orientation against `trajectory`'s heading (`compare_with_trajectory`)."""
+    from core.errors import GeorigInputError
+    from core.telemetry.reader import read_camera_telemetry
+    from core.timing.frame_times import clip_start_utc
+    from core.timing.utc import iso_utc_ms
+    from core.video.reader import probe
+
+    timing = clip_start_utc(probe(path), "telemetry")
+    lines = [f"clock       {timing.source} {iso_utc_ms(timing.start_utc)} (+-{timing.clock_sigma_s * 1000:.0f} ms); "
+             + ", ".join(f"{name} {start - timing.start_utc:+.1f} s" for name, start in timing.others.items())]
+    prior = attitude_prior(read_camera_telemetry(path))
+    if prior is None:
+        raise GeorigInputError("--attitude: the telemetry has no orientation (GPMF CORI, CAMM angle_axis)", path)
+    report = compare_with_trajectory(prior, timing.start_utc, trajectory)
+    lines.append(report.text() if report else f"attitude    {prior.source}: the vehicle does not move in the "
+                                              "trajectory: nothing to compare with")
+    return "\n".join(lines)
