@@ -13,71 +13,14 @@ import numpy as np
 
 from core.camera import CameraModel
 from core.export.tags import FrameTags, LensTags, lens_tags
+from core.geo.geoid import EGM96, VerticalDatum, to_datum
 from core.georef.camera_pose import camera_poses
 from core.georef.interpolate import TrajectoryInterpolator
+from core.records.frames_csv import FrameRecord
 from core.rig import RigCamera
 from core.timing.frame_times import ClipTiming, SyncBudget, frame_times_utc, sync_uncertainty
-from core.timing.utc import iso_utc_ms
 from core.trajectory.model import Quality
 from core.video.reader import VideoInfo, frame_indices_at_rate
-
-FRAMES_CSV_COLUMNS = (
-    "image", "camera", "video", "frame_index", "video_time_s", "utc", "lat", "lon", "height_m", "easting",
-    "northing", "crs", "heading_deg", "omega_deg", "phi_deg", "kappa_deg", "yaw_deg", "pitch_deg", "roll_deg",
-    "sigma_h_m", "sigma_v_m", "gnss_q", "img_direction_deg", "heading_grid_deg", "vehicle_pitch_deg", "speed_mps",
-    "antenna_easting", "antenna_northing", "antenna_height_m", "time_source", "time_offset_s", "utc_s")
-
-
-
-@dataclass(frozen=True)
-class FrameRecord:
-    """One frame to export: its name, times and pose (camera centre in the CRS and WGS84; angles in degrees)."""
-
-    image: str
-    camera: str
-    video: str
-    frame_index: int
-    video_time_s: float
-    utc_s: float
-    lat: float
-    lon: float
-    height_m: float
-    easting: float
-    northing: float
-    crs: str
-    heading_deg: float          # vehicle, true north
-    heading_grid_deg: float
-    vehicle_pitch_deg: float
-    speed_mps: float
-    omega_deg: float
-    phi_deg: float
-    kappa_deg: float
-    yaw_deg: float
-    pitch_deg: float
-    roll_deg: float
-    img_direction_deg: float
-    sigma_h_m: float
-    sigma_v_m: float
-    gnss_q: int
-    antenna: tuple[float, float, float]
-    time_source: str
-    time_offset_s: float
-
-    def csv_row(self) -> list:
-        values = {"utc": iso_utc_ms(self.utc_s), "antenna_easting": self.antenna[0],
-                  "antenna_northing": self.antenna[1], "antenna_height_m": self.antenna[2]}
-        row = []
-        for name in FRAMES_CSV_COLUMNS:
-            value = values[name] if name in values else getattr(self, name)
-            row.append(_format(value))
-        return row
-
-
-def _format(value) -> str:
-    if isinstance(value, float):
-        return "" if not np.isfinite(value) else f"{value:.9f}".rstrip("0").rstrip(".")
-    return str(value)
-
 
 # 1-sigma (horizontal, vertical) in metres assumed per fix quality when the trajectory gives no sigmas (GPX, a
 # car's own GPS, NMEA without GST): typical figures for each kind of solution, said in a warning when used.
@@ -117,14 +60,18 @@ class ClipJob:
     lens: LensTags | None
     image_size: tuple[int, int]
     undistort_model: CameraModel | None = None
+    image_model: CameraModel | None = None    # the lens of the written JPEGs (pinhole without distortion if
+                                              # undistorted): what the SfM hand-off files give
+    include_angles: bool = False              # XMP Camera:Yaw/Pitch/Roll (core/export/tags.py says why not)
 
     def frame_tags(self, record: FrameRecord) -> FrameTags:
-        return FrameTags(utc_s=record.utc_s, lat=record.lat, lon=record.lon, height_m=record.height_m,
+        return FrameTags(utc_s=record.utc_s, lat=record.lat, lon=record.lon, altitude_m=record.height_exported_m,
                          img_direction_true_deg=record.img_direction_deg, sigma_h_m=record.sigma_h_m,
                          sigma_v_m=record.sigma_v_m, yaw_deg=record.yaw_deg, pitch_deg=record.pitch_deg,
                          roll_deg=record.roll_deg, image_size=self.image_size, make=self.make, model=self.model,
                          lens=self.lens,
-                         differential=record.gnss_q in (Quality.FIX, Quality.FLOAT, Quality.DGPS, Quality.SBAS))
+                         differential=record.gnss_q in (Quality.FIX, Quality.FLOAT, Quality.DGPS, Quality.SBAS),
+                         include_angles=self.include_angles)
 
 
 @dataclass
@@ -148,8 +95,10 @@ def image_name(video: Path, camera: str, frame_index: int) -> str:
 def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_offset_s: float,
               interpolator: TrajectoryInterpolator, outdir: Path, fps: float, window_utc=(None, None),
               quality: int = 95, undistort: bool = False, camera_model: CameraModel | None = None,
-              offset_sigma_s: float = 0.0) -> ClipPlan:
-    """Choose frames at `fps` by PTS inside `window_utc`, time them, pose them; frames without a pose skipped."""
+              offset_sigma_s: float = 0.0, datum: VerticalDatum = EGM96, include_angles: bool = False) -> ClipPlan:
+    """Choose frames at `fps` by PTS inside `window_utc`, time them, pose them; frames without a pose skipped.
+
+    Each frame's exported height is its ellipsoidal height in `datum` (one vectorised geoid lookup per clip)."""
     total_offset = float(time_offset_s) + float(rig_camera.time_offset_s)
     times_all = frame_times_utc(info, timing, total_offset)
     start_s = None if window_utc[0] is None else window_utc[0] - (timing.start_utc + total_offset)
@@ -158,6 +107,7 @@ def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_o
     t = times_all[indices]
     vehicle = interpolator.vehicle_poses(t)
     poses = camera_poses(vehicle, rig_camera)
+    exported_height = to_datum(datum, poses.lat, poses.lon, poses.height)
     crs_name = interpolator.crs.name
     sigma_h, sigma_v, defaulted = _sigmas_or_defaults(vehicle.sigma_h, vehicle.sigma_v, vehicle.quality)
     warnings = list(timing.warnings)
@@ -181,8 +131,9 @@ def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_o
             pitch_deg=float(poses.pitch_deg[k]), roll_deg=float(poses.roll_deg[k]),
             img_direction_deg=float(poses.img_direction_true_deg[k]), sigma_h_m=float(sigma_h[k]),
             sigma_v_m=float(sigma_v[k]), gnss_q=int(vehicle.quality[k]),
-            antenna=tuple(float(v) for v in vehicle.position[k]), time_source=timing.source,
-            time_offset_s=total_offset))
+            antenna_easting=float(vehicle.position[k, 0]), antenna_northing=float(vehicle.position[k, 1]),
+            antenna_height_m=float(vehicle.position[k, 2]), time_source=timing.source,
+            time_offset_s=total_offset, height_exported_m=float(exported_height[k]), vertical_datum=datum.name))
     lens = None
     if camera_model is not None:
         lens = lens_tags(camera_model.fx, camera_model.fy, (info.width, info.height),
@@ -190,11 +141,19 @@ def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_o
     job = ClipJob(video=info.path, camera=rig_camera.name, outdir=outdir, records=records, quality=int(quality),
                   make=str(rig_camera.extra.get("make", "Georig")),
                   model=str(rig_camera.extra.get("model", f"rig camera {rig_camera.name}")), lens=lens,
-                  image_size=(info.width, info.height), undistort_model=camera_model if undistort else None)
+                  image_size=(info.width, info.height), undistort_model=camera_model if undistort else None,
+                  image_model=_image_model(camera_model, undistort), include_angles=include_angles)
     budget, expected = _budget(info, interpolator, vehicle, sigma_h, offset_sigma_s)
     return ClipPlan(job=job, skipped=skipped, timing=timing, time_offset_s=total_offset,
                     span_utc=(float(times_all[0]), float(times_all[-1])), budget=budget,
                     expected_sigma_h_m=expected, warnings=warnings)
+
+
+def _image_model(camera_model: CameraModel | None, undistort: bool) -> CameraModel | None:
+    """The lens of the exported JPEGs: the calibration, or its pinhole without distortion when undistorted."""
+    if camera_model is None or not undistort:
+        return camera_model
+    return CameraModel("pinhole", camera_model.image_size, camera_model.K, np.zeros(5))
 
 
 def _budget(info: VideoInfo, interpolator: TrajectoryInterpolator, vehicle, sigma_h: np.ndarray,
