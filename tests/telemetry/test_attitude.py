@@ -5,7 +5,7 @@ import re
 import pytest
 
 from cli.main import main
-from conftest import CAMM_BORESIGHT_DEG
+from telemetry_drive import CAMM_BORESIGHT_DEG
 from core.telemetry.attitude import attitude_prior, compare_with_trajectory
 from core.telemetry.reader import read_camera_telemetry, telemetry_clock, trajectory_from_telemetry
 
@@ -48,7 +48,7 @@ def test_export_angles_from_the_camera_orientation(camm_clip, tmp_path):
     import numpy as np
     from scipy.spatial.transform import Rotation
 
-    from conftest import camera_rotvec
+    from telemetry_drive import camera_rotvec
     from core.rig import Rig, RigCamera
 
     rig = Rig([RigCamera(name="cam")]).save(tmp_path / "rig.json")

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from cli.main import main
-from conftest import START_UTC, truth
+from telemetry_drive import START_UTC, truth
 from mp4_muxer import add_data_track
 from telemetry_writers import gps5_payload
 from core.telemetry.reader import read_camera_telemetry

@@ -9,7 +9,7 @@ import pyproj
 import pytest
 
 from cli.main import main
-from conftest import LOCAL_AS_UTC_S, truth
+from telemetry_drive import LOCAL_AS_UTC_S, truth
 from core.rig import Rig, RigCamera
 from core.telemetry.reader import read_camera_telemetry, telemetry_clock
 from core.timing.frame_times import clip_start_utc

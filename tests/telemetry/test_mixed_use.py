@@ -4,7 +4,7 @@ import numpy as np
 import pyproj
 import pytest
 
-from conftest import GPS_CLOCK_ERROR_S, truth
+from telemetry_drive import GPS_CLOCK_ERROR_S, truth
 from core.export import export_frames
 from core.rig import Rig, RigCamera
 
