@@ -80,3 +80,22 @@ def test_camm_matches_mapillary(camm_clip):
     assert len(motion.accl) == len(t_accel) == 60
     np.testing.assert_allclose(t_accel, [a.time for a in motion.accl], atol=1e-9)
     np.testing.assert_allclose(accel, [[a.x, a.y, a.z] for a in motion.accl])
+
+
+@pytest.mark.parametrize("name", ["hero5", "Fusion"])
+def test_trajectory_cli_reads_every_fix_mapillary_reads(real_gpmf_clips, name, tmp_path):
+    """`georig trajectory CLIP --csv`: one epoch per GPS fix mapillary_tools reads, at its position."""
+    import csv
+
+    from cli.main import main
+
+    with open(real_gpmf_clips[name], "rb") as handle:
+        fixes = [p for p in gpmf_parser.extract_gopro_info(handle).gps if p.fix.value >= 2]
+    out = tmp_path / "track.csv"
+    assert main(["trajectory", str(real_gpmf_clips[name]), "--csv", str(out)]) == 0
+    with open(out, newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == len(fixes) == REAL_FIXES[name]
+    np.testing.assert_allclose([float(r["lat"]) for r in rows], [p.lat for p in fixes], atol=1e-9)  # CSV: 9 decimals
+    np.testing.assert_allclose([float(r["lon"]) for r in rows], [p.lon for p in fixes], atol=1e-9)
+    np.testing.assert_allclose([float(r["height_m"]) for r in rows], [p.alt for p in fixes], atol=1e-4)
