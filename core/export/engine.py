@@ -18,7 +18,7 @@ import numpy as np
 
 from core.errors import GeorigInputError, GeorigOutputError
 from core.export.clips import Clip, discover_clips
-from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.plan import ClipPlan, SkippedFrame, plan_clip
 from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
 from core.records.frames_csv import FrameRecord
@@ -57,10 +57,12 @@ class ClipReport:
     warnings: list[str]
     offset_sigma_s: float = float("nan")   # 1-sigma of the clip clock (time source granularity, or the estimate's)
     offset_verdict: str = "given"          # "given", or core.sync's verdict for --time-offset auto
+    other_starts_utc: dict[str, float] = field(default_factory=dict)  # the start by other time sources (telemetry)
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
         out["start_utc_iso"] = iso_utc_ms(self.start_utc)
+        out["other_starts_utc_iso"] = {name: iso_utc_ms(t) for name, t in self.other_starts_utc.items()}
         return out
 
 
@@ -293,7 +295,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                     frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
                     sync_budget=plan.budget.as_dict() if plan.budget else {},
                     warnings=plan.warnings + outcome.warnings, offset_sigma_s=float(offset_sigma),
-                    offset_verdict=verdict))
+                    offset_verdict=verdict, other_starts_utc=dict(plan.timing.others)))
             compound = projected.name if datum.is_ellipsoidal else f"{projected.name}+{datum.epsg.split(':')[1]}"
             cameras = _exported_cameras(plans)
             staged = write_sidecars(stage.path, written, projected.name, datum, _wkt(compound), xmp_angles)
@@ -324,7 +326,6 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if xmp_angles:
         progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
                       "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
-    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
                         files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
-                        import_guide=guide)
+                        import_guide=outdir / IMPORT_GUIDE)
