@@ -7,7 +7,8 @@ REPO = Path(__file__).resolve().parents[2]
 
 # (package, forbidden imports, why)
 CONTRACTS = [
-    ("core/trajectory", ("core.tesla",), "GNSS readers do not know video telemetry (core.trajectory_input joins them)"),
+    ("core/trajectory", ("core.tesla", "core.telemetry"),
+     "GNSS readers do not know video telemetry (core.trajectory_input joins them)"),
     ("core/measure", ("core.pose",), "point measurement reads marks and frames (core.records), not pose internals"),
     ("core/records", ("core.pose", "core.measure", "core.export", "core.workflows"),
      "the file formats are the lowest layer"),
