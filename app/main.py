@@ -82,8 +82,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--demo", action="store_true")
     parser.add_argument("--screenshots", metavar="DIR")
     args = parser.parse_args(argv)
+    from app.availability import GUI_MISSING, qt_available
     from core.errors import GeorigInputError
 
+    if not qt_available():
+        print(f"georig-gui: error: {GUI_MISSING}", file=sys.stderr)
+        return 2
     try:
         return run_gui(project=args.project, demo=args.demo, screenshots=args.screenshots)
     except GeorigInputError as exc:

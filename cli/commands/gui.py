@@ -8,27 +8,17 @@ def register(subparsers) -> None:
     parser.add_argument("--demo", action="store_true", help="open the demo project (built on the fly)")
     parser.add_argument("--screenshots", metavar="DIR",
                         help="render every panel to DIR/<panel>.png and exit (works offscreen)")
-    parser.set_defaults(run=run, outputs={"screenshots": "folder"})
-
-
-GUI_MISSING = "the desktop app needs Qt, which is not installed: pip install 'georig[gui]'"
+    parser.set_defaults(run=run)
 
 
 def run(args) -> int:
     import sys
 
-    if not (_installed("PySide6") and _installed("pyqtgraph")):
+    from app.availability import GUI_MISSING, qt_available
+
+    if not qt_available():
         print(f"georig: error: {GUI_MISSING}", file=sys.stderr)
         return 2
     from app.main import run_gui  # Qt is imported only here
 
     return run_gui(project=args.project, demo=args.demo, screenshots=args.screenshots)
-
-
-def _installed(name: str) -> bool:
-    import importlib.util
-
-    try:
-        return importlib.util.find_spec(name) is not None
-    except (ImportError, ValueError):
-        return False

@@ -38,6 +38,10 @@ def test_gui_without_qt_says_how_to_install_it():
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and "pip install 'georig[gui]'" in lines[0]
+    script = BLOCK_QT + "import app.main\nsys.exit(app.main.main([]))\n"  # the georig-gui entry point
+    result = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300)
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+    assert "pip install 'georig[gui]'" in result.stderr
 
 
 def test_workflows_and_commands_import_without_qt():
