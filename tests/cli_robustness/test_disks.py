@@ -73,7 +73,7 @@ def test_export_full_disk_monkeypatched(survey, tmp_path, monkeypatch):
     monkeypatch.setattr(core.fileio.os, "fsync", fsync)
     out = tmp_path / "out"
     run = _export(survey, out)
-    assert_one_line_error(run, str(out), "no space left", "after 5 of", "needs about")
+    assert_one_line_error(run, str(out), "no space left", "of 30 frames", "needs about")
     assert not out.exists() and list(tmp_path.iterdir()) == []
 
 
