@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.errors import GeorigInputError, GeorigOutputError
+from core.errors import GeorigInputError, GeorigOutputError, describe_os_error
 from core.export.clips import Clip, discover_clips
 from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
 from core.export.sidecars import write_sidecars
@@ -255,10 +255,11 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                 "interpolation": interp, "frames_written": len(written),
                 "clips": [r.as_dict() for r in reports],
                 "skipped": [s.__dict__ for s in skipped]}))
-        except GeorigOutputError as exc:
+        except (GeorigOutputError, OSError) as exc:  # named after the output folder, not the staging one
             if exc.errno == errno.ENOSPC:
                 raise _out_of_space(outdir, stage, planned, progress.done) from None
-            raise GeorigOutputError(exc.message, outdir, errno=exc.errno) from None
+            message = exc.message if isinstance(exc, GeorigOutputError) else f"cannot write: {describe_os_error(exc)}"
+            raise GeorigOutputError(message, outdir, errno=exc.errno) from None
         stale = earlier_jpegs - {r.image for r in written}
         if overwrite:
             remove_temporaries(outdir)  # `.name.xxxx.part` files of runs killed before this staging existed
