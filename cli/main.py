@@ -57,7 +57,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed on one line: the status, no exit
+        return exc.code if isinstance(exc.code, int) else 2
     debug = getattr(args, "debug", False)
     from core.errors import Cancelled, GeorigError, GeorigInputError, describe_os_error
     try:

@@ -126,14 +126,16 @@ def _check(value, spec: Spec, key_path: str, where: _Where) -> None:
     elif spec.kind == "object":
         if not isinstance(value, dict):
             where.fail(key_path, f"must be an object, not {_json_type(value)}", key)
+        if spec.keys is not None:  # unknown keys first: a misspelt required key is named as the slip it is
+            for name in value:
+                if name not in spec.keys:
+                    where.fail(_join(key_path, name), unknown_key_message(name, spec.keys), name)
         for name in spec.required:
             if name not in value:
                 where.fail(key_path, f"the key {name!r} is missing", key)
         if spec.keys is None:
             return
         for name, item in value.items():
-            if name not in spec.keys:
-                where.fail(_join(key_path, name), unknown_key_message(name, spec.keys), name)
             _check(item, spec.keys[name], _join(key_path, name), where)
 
 

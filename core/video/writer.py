@@ -53,3 +53,18 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], times_s: Iterabl
     if mtime_utc is not None:
         os.utime(path, (mtime_utc, mtime_utc))
     return path
+
+
+def faststart_copy(source: str | Path, target: str | Path) -> Path:
+    """Remux `source` into an MP4 with its index (`moov`) first, as many cameras write: a copy of it cut short
+    still lists every frame (what `core.video.reader.probe` checks a damaged clip against). No re-encoding."""
+    target = Path(target)
+    with av.open(str(source)) as inp, av.open(str(target), "w", options={"movflags": "faststart"}) as out:
+        stream = inp.streams.video[0]
+        out_stream = out.add_stream_from_template(stream)
+        for packet in inp.demux(stream):
+            if packet.dts is None:
+                continue
+            packet.stream = out_stream
+            out.mux(packet)
+    return target

@@ -74,26 +74,13 @@ def test_gap_frames_are_skipped_and_reported(turn_drive, tmp_path):
     assert any("skipped" in w for w in result.warnings)
 
 
-def _faststart_copy(source, target):
-    """Remux with the index first (as many cameras write), so a truncated copy still has its index."""
-    import av
-
-    with av.open(str(source)) as inp, av.open(str(target), "w", options={"movflags": "faststart"}) as out:
-        stream = inp.streams.video[0]
-        out_stream = out.add_stream_from_template(stream)
-        for packet in inp.demux(stream):
-            if packet.dts is None:
-                continue
-            packet.stream = out_stream
-            out.mux(packet)
-
-
 def test_truncated_video_exports_the_frames_before_the_damage(turn_drive, tmp_path):
     truth, paths = turn_drive
     from core.video.reader import probe
+    from core.video.writer import faststart_copy
 
     whole = tmp_path / "whole.mp4"
-    _faststart_copy(paths.videos["front"], whole)
+    faststart_copy(paths.videos["front"], whole)
     cut = tmp_path / "videos" / "front.mp4"
     cut.parent.mkdir()
     data = whole.read_bytes()
