@@ -15,9 +15,10 @@ import numpy as np
 from core.calibration.detect import Detection
 from core.calibration.pipeline import CalibrationResult, calibrate, solve_views
 from core.calibration.sources import read_frame_gray
-from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
+from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_SCHEMA, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
 from core.fileio import atomic_write_json, read_json
+from core.fileio.guards import Output, check_outputs
 from core.progress import Progress, ensure_progress
 
 THUMBNAIL_WIDTH = 112
@@ -65,7 +66,7 @@ def reopen_calibration(path: Path, excluded: set[str], model: str | None = None,
     """Re-solve a saved calibration from its stored corners, with the user's exclusions."""
     progress = ensure_progress(progress)
     progress.start(None, "re-solving the calibration")
-    document = read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION)
+    document = read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA)
     detections, board_size, square_m = detections_from_document(document, path)
     for det in detections:
         det.source = _resolve_source(det.source, path)
@@ -89,7 +90,8 @@ def resolve(result: CalibrationResult, excluded: set[str], progress: Progress | 
 
 
 def save_calibration(result: CalibrationResult, path: Path) -> Path:
-    """Write the calibration JSON (CONVENTIONS.md) atomically."""
+    """Write the calibration JSON (CONVENTIONS.md) atomically; never over one of its board images or videos."""
+    check_outputs([d.source for d in result.detections], [Output(Path(path), label="the calibration")])
     return atomic_write_json(path, result.to_document())
 
 

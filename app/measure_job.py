@@ -30,9 +30,13 @@ def measure_marked_points(images: list[Path], calibration: Path, marks: list[Mar
     from core.measure import measure_points, read_frames_csv, write_points_csv
     from core.measure.marks import Mark as MeasureMark
 
+    from core.fileio.guards import Output, check_outputs
+
     if not marks:
         raise GeorigInputError("no marks to measure: click control points in the frames first")
-    frames = read_frames_csv(frames_csv_for(images))
+    frames_csv = frames_csv_for(images)
+    check_outputs([frames_csv, calibration, *images], [Output(Path(out_csv), label="the points file")])
+    frames = read_frames_csv(frames_csv)
     camera = CameraModel.load(calibration)
     rays = [MeasureMark(m.image, m.gcp_id, m.u, m.v, 0) for m in marks]
     points = measure_points(rays, frames, camera, progress=progress)

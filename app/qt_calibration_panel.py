@@ -340,7 +340,7 @@ class QtCalibrationPanel(QtPanel):
             return
         try:
             saved = save_calibration(self.result, path)
-        except OSError as exc:
+        except (GeorigInputError, OSError) as exc:  # an input's path, a full disk, a read-only folder
             self.context.show_error("Cannot save the calibration", exc)
             return
         if self.project.calibration.result != saved:

@@ -363,13 +363,25 @@ class QtControlPointsPanel(QtPanel):
     def _export_marks(self) -> None:
         path, _ = QFileDialog.getSaveFileName(self, "Export marks", "marks.csv", "CSV (*.csv)")
         if path:
-            from core.pose.marks import Mark as CoreMark, write_marks
+            self.export_marks(Path(path))
 
-            by_image: dict[str, list] = {}
-            for m in self.project.control_points.marks:
-                by_image.setdefault(m.image, []).append(CoreMark(m.gcp_id, m.u, m.v))
+    def export_marks(self, path: Path) -> bool:
+        """Write the marks as CSV; never over the GCP file or a marked image (a dialog says why)."""
+        from core.fileio.guards import Output, check_outputs
+        from core.pose.marks import Mark as CoreMark, write_marks
+
+        cp = self.project.control_points
+        by_image: dict[str, list] = {}
+        for m in cp.marks:
+            by_image.setdefault(m.image, []).append(CoreMark(m.gcp_id, m.u, m.v))
+        try:
+            check_outputs([p for p in (cp.gcps, cp.calibration, *cp.images) if p], [Output(path, label="the marks")])
             write_marks(path, by_image)
-            self.context.status.emit(f"wrote {len(self.project.control_points.marks)} marks to {path}")
+        except (GeorigInputError, OSError) as exc:
+            self.context.show_error("Cannot export the marks", exc)
+            return False
+        self.context.status.emit(f"wrote {len(cp.marks)} marks to {path}")
+        return True
 
     def solve_rig(self) -> None:
         from app.rig_solve_job import start_rig_solve

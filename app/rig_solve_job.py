@@ -39,6 +39,23 @@ def request_from(project: Project) -> RigSolveRequest:
                            tuple((m.image, m.gcp_id, m.u, m.v) for m in cp.marks), project.export.camera or None)
 
 
+def _solved_rig_path(rig: Path, inputs: list[Path]) -> Path:
+    """`<rig>_solved.json` beside the rig (`_solved_2.json`, ... when that name is one of the inputs: re-solving a
+    solved rig never replaces it), checked writable before the solve starts."""
+    from core.fileio.guards import Output, check_outputs
+
+    stem = rig.stem.removesuffix("_solved")
+    for number in range(1, 100):
+        target = rig.with_name(f"{stem}_solved{'' if number == 1 else f'_{number}'}.json")
+        try:
+            check_outputs(inputs, [Output(target, label="the solved rig")])
+        except GeorigInputError:
+            continue
+        return target
+    check_outputs(inputs, [Output(rig.with_name(f"{stem}_solved.json"), label="the solved rig")])  # says why
+    raise GeorigInputError("no free name for the solved rig", rig)
+
+
 def solve(request: RigSolveRequest, progress: Progress | None = None):
     """Run the rig solve and write the solved rig; returns (result, path of the solved rig)."""
     from core.geo.crs import ProjectedCRS
@@ -49,6 +66,7 @@ def solve(request: RigSolveRequest, progress: Progress | None = None):
     from core.rig import Rig
     from core.trajectory.reader import read_trajectory
 
+    target = _solved_rig_path(request.rig, [request.rig, request.frames_csv, request.gcps, request.trajectory])
     rig = Rig.load(request.rig)
     frames = read_frames_csv(request.frames_csv)
     marks: dict[str, list[Mark]] = {}
@@ -60,7 +78,6 @@ def solve(request: RigSolveRequest, progress: Progress | None = None):
                                                                                            trajectory.lon)
     gcps = read_gcps(request.gcps, crs=crs.name)
     result = solve_rig(rig, trajectory, frames, gcps, marks, crs=crs, camera=request.camera, progress=progress)
-    target = request.rig.with_name(request.rig.stem.removesuffix("_solved") + "_solved.json")
     result.rig.save(target)
     return result, target
 

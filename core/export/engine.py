@@ -22,6 +22,7 @@ from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
 from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
+from core.fileio.guards import FOLDER, Output, check_outputs
 from core.fileio.staging import StagedFolder
 from core.geo.crs import ProjectedCRS
 from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
@@ -160,6 +161,9 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
+    inputs = [*(Path(s) for s in ([sources] if isinstance(sources, (str, Path)) else sources)), rig.path,
+              trajectory.source, *(c.calibration for c in rig.cameras)]
+    check_outputs([p for p in inputs if p is not None], [Output(outdir, FOLDER, "the output folder")])
     if outdir.exists():
         prepare_output_dir(outdir, overwrite)  # refuses a non-empty folder before anything else happens
     if not 1 <= int(quality) <= 100:
