@@ -183,6 +183,10 @@ def check_command_paths(args) -> None:
         for item in values:
             if isinstance(item, str):
                 inputs.extend(_existing_paths(item))
+    if outputs and getattr(args, "rig", None):
+        from core.rig import files_named_by
+
+        inputs.extend(files_named_by(args.rig))  # the rig's calibrations are inputs too
     check_outputs(inputs, outputs)
 
 

@@ -75,6 +75,7 @@ PLAUSIBLE = {
     "sigma_h": (0.0, 1e6), "sigma_v": (0.0, 1e6), "sigma_h_m": (0.0, 1e6), "sigma_v_m": (0.0, 1e6),
     "sigma_attitude_deg": (0.0, 180.0), "sigma_time_s": (0.0, 1e6),
     "utc_s": (0.0, 4.2e9), "time_offset_s": (-1e6, 1e6),
+    **{f"cov_{axes}": (-1e8, 1e8) for axes in ("ee", "en", "eu", "nn", "nu", "uu")},  # m^2
 }
 
 

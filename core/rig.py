@@ -25,7 +25,7 @@ RIG_CAMERA_SCHEMA = schema.obj({
     "name": schema.string(nullable=False), "calibration": schema.string(),
     "lever_arm_m": schema.array(schema.number(-100.0, 100.0), length=3),
     "boresight_deg": schema.obj({k: schema.number(-360.0, 360.0) for k in ("yaw", "pitch", "roll")}),
-    "time_offset_s": schema.number(),
+    "time_offset_s": schema.number(-1e6, 1e6),
     "std": schema.obj(),        # 1-sigma of a solved rig (written by the rig solve)
     "rig_solve": schema.obj(),  # the rig solve's report
     # read by the export (EXIF Make/Model, focal length in 35 mm) and the TeslaCam matcher (core.tesla.clips):
@@ -117,3 +117,12 @@ class Rig:
 def _relative_path(target: Path, base: Path) -> str:
     import os
     return Path(os.path.relpath(Path(target).resolve(), base)).as_posix()
+
+
+def files_named_by(path: str | Path) -> list[Path]:
+    """The calibration files a rig file names (inputs of any command given the rig); [] when `path` is not a
+    readable rig (the command that reads it says why)."""
+    try:
+        return [cam.calibration for cam in Rig.load(path).cameras if cam.calibration is not None]
+    except (GeorigInputError, OSError):
+        return []

@@ -37,6 +37,7 @@ class Spec:
     allow_nan: bool = False
     nullable: bool = False
     required: tuple[str, ...] = field(default_factory=tuple)
+    choices: tuple[str, ...] | None = None  # strings: the valid values
 
 
 ANY = Spec()
@@ -53,6 +54,11 @@ def integer(low: float | None = None, high: float | None = None, nullable: bool 
 
 def string(nullable: bool = True) -> Spec:
     return Spec("string", nullable=nullable)
+
+
+def choice(*values: str, nullable: bool = False) -> Spec:
+    """Text that must be one of `values` (a slip names the closest)."""
+    return Spec("string", nullable=nullable, choices=tuple(values))
 
 
 def boolean(nullable: bool = False) -> Spec:
@@ -113,6 +119,10 @@ def _check(value, spec: Spec, key_path: str, where: _Where) -> None:
     elif spec.kind == "string":
         if not isinstance(value, str):
             where.fail(key_path, f"must be text, not {_json_type(value)}", key)
+        if spec.choices is not None and value not in spec.choices:
+            close = difflib.get_close_matches(value, list(spec.choices), n=1, cutoff=0.5)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            where.fail(key_path, f"{value[:40]!r} is not one of {', '.join(spec.choices)}{hint}", key)
     elif spec.kind == "boolean":
         if not isinstance(value, bool):
             where.fail(key_path, f"must be true or false, not {_json_type(value)}", key)

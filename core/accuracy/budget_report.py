@@ -11,6 +11,7 @@ from pathlib import Path
 
 from core.accuracy.budget import Budget, ClipBudget
 from core.fileio import atomic_write_json, atomic_write_text
+from core.fileio.staging import StagedFolder
 
 BUDGET_JSON = "budget.json"
 BUDGET_MD = "budget.md"
@@ -118,12 +119,13 @@ def route_csv_text(budget: Budget) -> str:
 
 
 def write_budget(budget: Budget, out_dir: str | Path) -> dict[str, Path]:
+    """Write the four budget files into `out_dir`, all or none (a staging folder moved into place)."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / BUDGET_JSON, "markdown": out / BUDGET_MD, "html": out / BUDGET_HTML,
-             "route": out / BUDGET_ROUTE}
-    atomic_write_json(paths["json"], budget_document(budget))
-    atomic_write_text(paths["markdown"], markdown_budget(budget))
-    atomic_write_text(paths["html"], html_budget(budget))
-    atomic_write_text(paths["route"], route_csv_text(budget))
-    return paths
+    names = {"json": BUDGET_JSON, "markdown": BUDGET_MD, "html": BUDGET_HTML, "route": BUDGET_ROUTE}
+    with StagedFolder(out) as stage:
+        atomic_write_json(stage.path / BUDGET_JSON, budget_document(budget))
+        atomic_write_text(stage.path / BUDGET_MD, markdown_budget(budget))
+        atomic_write_text(stage.path / BUDGET_HTML, html_budget(budget))
+        atomic_write_text(stage.path / BUDGET_ROUTE, route_csv_text(budget))
+        stage.commit()
+    return {kind: out / name for kind, name in names.items()}

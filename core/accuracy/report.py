@@ -14,6 +14,7 @@ import numpy as np
 from core import schema
 from core.accuracy.assessment import COMPONENTS, Assessment
 from core.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
+from core.fileio.staging import StagedFolder
 
 REPORT_JSON = "accuracy.json"
 REPORT_MD = "report.md"
@@ -170,11 +171,11 @@ def residual_plot_png(a: Assessment) -> bytes:
 def write_report(a: Assessment, out_dir: str | Path, title: str = "Check-point accuracy") -> dict[str, Path]:
     """Write the four report files into `out_dir` (created); returns their paths by kind."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / REPORT_JSON, "markdown": out / REPORT_MD, "html": out / REPORT_HTML,
-             "png": out / REPORT_PNG}
-    atomic_write_bytes(paths["png"], residual_plot_png(a))
-    atomic_write_json(paths["json"], assessment_document(a))
-    atomic_write_text(paths["markdown"], markdown_report(a, title))
-    atomic_write_text(paths["html"], html_report(a, title))
-    return paths
+    names = {"json": REPORT_JSON, "markdown": REPORT_MD, "html": REPORT_HTML, "png": REPORT_PNG}
+    with StagedFolder(out) as stage:  # all four files or none
+        atomic_write_bytes(stage.path / REPORT_PNG, residual_plot_png(a))
+        atomic_write_json(stage.path / REPORT_JSON, assessment_document(a))
+        atomic_write_text(stage.path / REPORT_MD, markdown_report(a, title))
+        atomic_write_text(stage.path / REPORT_HTML, html_report(a, title))
+        stage.commit()
+    return {kind: out / name for kind, name in names.items()}

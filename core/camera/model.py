@@ -21,7 +21,7 @@ CALIBRATION_VERSION = 1
 # The calibration JSON (CONVENTIONS.md): the model itself, then the report blocks `calibrate` writes (free-form).
 _REPORT_NUMBER = schema.number(allow_nan=True)
 CALIBRATION_SCHEMA = schema.obj({
-    "format": schema.string(), "version": schema.integer(1), "model": schema.string(nullable=False),
+    "format": schema.string(), "version": schema.integer(1), "model": schema.choice("pinhole", "fisheye"),
     "image_size": schema.array(schema.integer(1, 100000), length=2),
     "K": schema.array(schema.array(schema.number(), length=3), length=3),
     "dist": schema.array(schema.number()),
@@ -55,6 +55,11 @@ class CameraModel:
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "dist", dist[:expected] if self.model == "fisheye" else dist)
         object.__setattr__(self, "image_size", (int(self.image_size[0]), int(self.image_size[1])))
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
+            raise GeorigInputError("K and dist must be finite numbers")
+        if not (K[0, 0] > 0 and K[1, 1] > 0 and min(self.image_size) > 0):
+            raise GeorigInputError(f"focal lengths (K[0][0] {K[0, 0]:.6g}, K[1][1] {K[1, 1]:.6g}) and the image "
+                                   f"size {self.image_size[0]}x{self.image_size[1]} must be positive")
 
     @property
     def fx(self) -> float:
@@ -139,6 +144,8 @@ class CameraModel:
                        K=np.asarray(document["K"], dtype=np.float64), dist=np.asarray(document["dist"], float))
         except (KeyError, TypeError, ValueError) as exc:
             raise GeorigInputError(f"not a usable camera calibration ({exc})", source) from None
+        except GeorigInputError as exc:
+            raise GeorigInputError(exc.message, source) from None
 
     @classmethod
     def load(cls, path: str | Path) -> "CameraModel":

@@ -115,6 +115,28 @@ def read_text(path: str | Path, what: str = "text") -> str:
                                line=line) from None
 
 
+class _DuplicateKey(ValueError):
+    def __init__(self, key: str):
+        super().__init__(key)
+        self.key = key
+
+
+def _refuse_duplicate_keys(pairs: list) -> dict:
+    document = {}
+    for key, value in pairs:
+        if key in document:
+            raise _DuplicateKey(key)
+        document[key] = value
+    return document
+
+
+def _line_of_second(text: str, key: str) -> int | None:
+    needle = json.dumps(key)
+    first = text.find(needle)
+    second = text.find(needle, first + 1) if first >= 0 else -1
+    return text.count("\n", 0, second) + 1 if second >= 0 else None
+
+
 def read_json(path: str | Path, expected_format: str | None = None, max_version: int | None = None,
               schema=None) -> dict:
     """Read a Georig JSON file; check its `format` and `version` when given, and its keys and values against
@@ -126,7 +148,10 @@ def read_json(path: str | Path, expected_format: str | None = None, max_version:
     path = Path(path)
     text = read_text(path, "JSON")
     try:
-        document = json.loads(text)
+        document = json.loads(text, object_pairs_hook=_refuse_duplicate_keys)
+    except _DuplicateKey as exc:
+        raise GeorigInputError(f"the key {exc.key!r} appears twice in one object (which one counts?)", path,
+                               line=_line_of_second(text, exc.key)) from None
     except json.JSONDecodeError as exc:
         raise GeorigInputError(f"not valid JSON ({exc.msg})", path, line=exc.lineno) from None
     except RecursionError:

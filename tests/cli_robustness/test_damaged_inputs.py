@@ -389,3 +389,24 @@ def test_an_up_to_date_system_leap_table_is_not_warned_about(tmp_path, monkeypat
     pos = write_rtklib_pos(tmp_path / "late.pos", straight_drive(calendar.timegm((2027, 3, 1, 0, 0, 0)), n=50))
     run = georig("trajectory", pos)
     assert run.status == 0 and "leap" not in run.err, run.err
+
+
+def test_a_key_given_twice_is_an_error_naming_its_line(own_survey):
+    text = own_survey.rig.read_text()
+    own_survey.rig.write_text(text.replace('"time_offset_s"', '"time_offset_s": 0.5, "time_offset_s"', 1))
+    run = georig("budget", "--rig", own_survey.rig, "--trajectory", own_survey.pos, "--video", own_survey.video)
+    assert_one_line_error(run, str(own_survey.rig), "'time_offset_s' appears twice")
+
+
+@pytest.mark.parametrize("key, value, needle", [
+    ("model", '"pinhol"', "did you mean 'pinhole'"),
+    ("image_size", "[640]", "image_size: must have 2 values"),
+    ("K", '[[0, 0, 80], [0, 100, 60], [0, 0, 1]]', "focal lengths"),
+])
+def test_a_damaged_calibration_is_one_line_naming_it(own_survey, tmp_path, key, value, needle):
+    document = json.loads(own_survey.calib.read_text())
+    document[key] = json.loads(value)
+    own_survey.calib.write_text(json.dumps(document, indent=1))
+    run = georig("pnp", "--calib", own_survey.calib, "--gcps", own_survey.gcps, "--marks", own_survey.marks, "-o",
+                 tmp_path / "p.json")
+    assert_one_line_error(run, str(own_survey.calib), needle)

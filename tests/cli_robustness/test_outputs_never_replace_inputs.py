@@ -107,3 +107,29 @@ def test_calibrate_refuses_its_output_before_calibrating(survey, monkeypatch, tm
     run = georig("calibrate", survey.video, "--board", "9x6", "--square", "0.025", "-o", out)
     assert_one_line_error(run, str(out))
     assert calls == []
+
+
+def test_an_output_over_the_calibration_a_rig_names_is_refused(own_survey, no_work):
+    """The rig's calibration is an input of every command given the rig, though it is not on the command line."""
+    s = own_survey
+    before = tree_state(s.folder)
+    run = georig(*_commands(s, s.calib)["rig solve"])
+    assert_one_line_error(run, str(s.calib), "input")
+    assert tree_state(s.folder) == before
+
+
+def test_a_report_that_cannot_be_finished_leaves_its_folder_as_it_was(survey, tmp_path, monkeypatch):
+    import core.accuracy.report as report
+
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "accuracy.json").write_text('{"from": "an earlier run"}')
+    before = tree_state(out)
+
+    def broken(*args):
+        raise OSError(28, os.strerror(28))
+
+    monkeypatch.setattr(report, "html_report", broken)
+    run = georig("accuracy", "--measured", survey.points, "--truth", survey.gcps, "-o", out)
+    assert run.status == 2 and len(run.err_lines) == 1, run.err
+    assert tree_state(out) == before and sorted(p.name for p in tmp_path.iterdir()) == ["report"]
