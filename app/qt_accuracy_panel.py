@@ -19,7 +19,7 @@ from PySide6.QtWidgets import (QHBoxLayout, QHeaderView, QLabel, QPushButton, QS
 
 from core.accuracy import assess, read_checkpoints_csv, write_report
 from core.fileio.guards import FOLDER, Output, check_outputs
-from core.accuracy.report import REPORT_HTML
+from core.accuracy.report import REPORT_FILES, REPORT_HTML
 from core.measure import read_points_csv
 from core.measure.ellipse import ELLIPSE_95_SCALE, horizontal_ellipse
 
@@ -123,7 +123,8 @@ class QtAccuracyPanel(QWidget):
         if report_dir is not None:
             report = Path(report_dir) / REPORT_HTML
             if not report.is_file() and self.assessment is not None:
-                check_outputs([points_csv, truth_csv], [Output(Path(report_dir), FOLDER, "the report folder")])
+                check_outputs([points_csv, truth_csv],
+                              [Output(Path(report_dir), FOLDER, "the report folder", REPORT_FILES)])
                 write_report(self.assessment, report_dir)
             self.report_path = report if report.is_file() else None
         self.open_report_button.setEnabled(self.report_path is not None)

@@ -166,8 +166,9 @@ def check_number_options(args) -> None:
 def check_command_paths(args) -> None:
     """Outputs refused before any work: an output that is an input, holds one, or cannot be written.
 
-    A command lists its outputs with `parser.set_defaults(outputs={dest: "file" | "folder"})`; every other
-    argument that names an existing path is an input (`NAME=PATH` values too).
+    A command lists its outputs with `parser.set_defaults(outputs={dest: "file" | "folder" | ("folder", names)})`
+    (names: the files a report folder receives); every other argument that names an existing path is an input
+    (`NAME=PATH` values too), and so are the calibrations the `--rig` names.
     """
     from core.fileio.guards import Output, check_outputs
 
@@ -178,7 +179,8 @@ def check_command_paths(args) -> None:
             continue
         values = value if isinstance(value, (list, tuple)) else [value]
         if dest in kinds:
-            outputs.extend(Output(Path(str(v)), kinds[dest], _option_name(dest)) for v in values)
+            kind, writes = (kinds[dest], None) if isinstance(kinds[dest], str) else kinds[dest]
+            outputs.extend(Output(Path(str(v)), kind, _option_name(dest), writes) for v in values)
             continue
         for item in values:
             if isinstance(item, str):

@@ -30,7 +30,9 @@ def register(subparsers) -> None:
     parser.add_argument("--crs", metavar="EPSG:xxxx", help="CRS of the points if POINTS.csv does not say")
     parser.add_argument("-o", "--output", metavar="REPORT_DIR",
                         help="write accuracy.json, report.md, report.html and residuals.png here")
-    parser.set_defaults(run=run, outputs={"output": "folder"}, ranges={"mark_sigma_px": "positive"})
+    from core.accuracy.report import REPORT_FILES
+
+    parser.set_defaults(run=run, outputs={"output": ("folder", REPORT_FILES)}, ranges={"mark_sigma_px": "positive"})
 
 
 def run(args) -> int:

@@ -17,6 +17,7 @@ BUDGET_JSON = "budget.json"
 BUDGET_MD = "budget.md"
 BUDGET_HTML = "budget.html"
 BUDGET_ROUTE = "budget_route.csv"
+BUDGET_FILES = (BUDGET_JSON, BUDGET_MD, BUDGET_HTML, BUDGET_ROUTE)
 
 
 def _cm_range(low: float, high: float) -> str:

@@ -20,6 +20,7 @@ REPORT_JSON = "accuracy.json"
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
 REPORT_PNG = "residuals.png"
+REPORT_FILES = (REPORT_JSON, REPORT_MD, REPORT_HTML, REPORT_PNG)
 
 # accuracy.json as `assessment_document` writes it; `budget --accuracy` reads the figures it compares with.
 _OPEN = schema.obj()

@@ -20,11 +20,16 @@ FOLDER = "folder"
 
 @dataclass(frozen=True)
 class Output:
-    """A path a command will write: a file, or a folder it writes files into. `label` names the option."""
+    """A path a command will write: a file, or a folder it writes files into. `label` names the option.
+
+    A folder with `writes` (the names of the files it receives, e.g. a report) may hold inputs of other names;
+    a folder without (an export: names made from the data) must not hold any input.
+    """
 
     path: Path
     kind: str = FILE
     label: str = "output"
+    writes: tuple[str, ...] | None = None
 
 
 def check_outputs(inputs: Iterable[str | Path], outputs: Iterable[Output]) -> None:
@@ -63,7 +68,12 @@ def _check_not_an_input(output: Output, inputs: list[Path]) -> None:
         if _same_path(output.path, given):
             raise GeorigOutputError(f"{output.label} names an input of this command ({given}); writing it would "
                                     "replace the input: choose another path", output.path)
-        if output.kind == FOLDER and given.exists() and output.path.exists():
+        if output.kind == FOLDER and output.writes is not None:
+            for name in output.writes:
+                if _same_path(output.path / name, given):
+                    raise GeorigOutputError(f"{output.label} would replace an input of this command ({given}) by "
+                                            f"its {name}: choose another folder", output.path)
+        elif output.kind == FOLDER and given.exists() and output.path.exists():
             folder = _resolved(output.path)
             if folder in _resolved(given).parents:
                 raise GeorigOutputError(f"{output.label} holds an input of this command ({given}): write the "

@@ -66,13 +66,39 @@ def test_an_output_that_is_an_input_is_refused_before_any_work(own_survey, no_wo
     assert tree_state(s.folder) == before
 
 
-@pytest.mark.parametrize("command", ["export", "accuracy", "budget"])
-def test_an_output_folder_that_holds_an_input_is_refused(own_survey, no_work, command):
+def test_an_export_folder_that_holds_an_input_is_refused(own_survey, no_work):
+    """The export's file names come from the data, and `--overwrite` writes into the folder: no input inside."""
     s = own_survey
     before = tree_state(s.folder)
-    run = georig(*_commands(s, s.folder)[command])
-    assert_one_line_error(run, str(s.folder))
+    run = georig(*_commands(s, s.folder)["export"])
+    assert_one_line_error(run, str(s.folder), "holds an input")
     assert tree_state(s.folder) == before
+
+
+@pytest.mark.parametrize("command, name", [("accuracy", "accuracy.json"), ("accuracy", "report.md"),
+                                           ("budget", "budget.json"), ("budget", "budget_route.csv")])
+def test_a_report_folder_may_hold_inputs_but_never_replaces_one(own_survey, no_work, command, name):
+    """A report folder receives fixed names: inputs beside them are fine, an input of one of those names is not."""
+    s = own_survey
+    reports = s.folder / "reports"
+    reports.mkdir()
+    moved = reports / name
+    if command == "accuracy":
+        s.points.rename(moved)
+        s.points = moved
+    else:
+        s.pos.rename(moved)
+        s.pos = moved
+    before = tree_state(s.folder)
+    run = georig(*_commands(s, reports)[command])
+    assert_one_line_error(run, str(reports), f"by its {name}")
+    assert tree_state(s.folder) == before
+
+
+def test_a_report_beside_its_inputs_is_written(own_survey):
+    run = georig("accuracy", "--measured", own_survey.points, "--truth", own_survey.gcps, "-o", own_survey.folder)
+    assert run.status == 0, run.err
+    assert (own_survey.folder / "report.html").is_file()
 
 
 @pytest.mark.parametrize("command", ["trajectory", "pnp", "measure", "rig solve", "calibrate", "export", "accuracy",
