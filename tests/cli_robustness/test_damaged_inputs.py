@@ -410,3 +410,30 @@ def test_a_damaged_calibration_is_one_line_naming_it(own_survey, tmp_path, key, 
     run = georig("pnp", "--calib", own_survey.calib, "--gcps", own_survey.gcps, "--marks", own_survey.marks, "-o",
                  tmp_path / "p.json")
     assert_one_line_error(run, str(own_survey.calib), needle)
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(fraction=st.floats(0.15, 0.97))
+def test_a_video_cut_anywhere_keeps_the_clock_of_the_whole_recording(survey, tmp_path_factory, fraction):
+    """Wherever the copy was cut, the clip's span (budget) is the whole recording's, with one warning naming it."""
+    import os
+
+    from core.video.writer import faststart_copy
+
+    folder = tmp_path_factory.mktemp("cut")
+    whole = faststart_copy(survey.video, folder / "whole.mp4")
+    cut = folder / "cut.mp4"
+    data = whole.read_bytes()
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    mtime = survey.video.stat().st_mtime
+    for video in (whole, cut):
+        os.utime(video, (mtime, mtime))
+    runs = [georig("budget", "--rig", survey.rig, "--trajectory", survey.pos, "--video", v) for v in (whole, cut)]
+    if runs[1].status == 2:  # cut inside the first frames: nothing to read, one line naming the clip
+        assert_one_line_error(runs[1], str(cut))
+        return
+    assert runs[0].status == 0 and runs[1].status == 0, runs[1].err
+    span = [re.search(r"combined ([\d.]+-[\d.]+) cm", r.out).group(1) for r in runs]
+    assert span[0] == span[1]
+    warnings = [line for line in runs[1].err.splitlines() if "truncated" in line]
+    assert len(warnings) == 1 and str(cut) in warnings[0]
