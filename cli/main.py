@@ -167,7 +167,7 @@ def check_command_paths(args) -> None:
     """Outputs refused before any work: an output that is an input, holds one, or cannot be written.
 
     A command lists its outputs with `parser.set_defaults(outputs={dest: "file" | "folder" | ("folder", names)})`
-    (names: the files a report folder receives); every other argument that names an existing path is an input
+    (names: the files a report folder receives, or "module:NAME" of them); every other argument that names an existing path is an input
     (`NAME=PATH` values too), and so are the calibrations the `--rig` names.
     """
     from core.fileio.guards import Output, check_outputs
@@ -180,6 +180,9 @@ def check_command_paths(args) -> None:
         values = value if isinstance(value, (list, tuple)) else [value]
         if dest in kinds:
             kind, writes = (kinds[dest], None) if isinstance(kinds[dest], str) else kinds[dest]
+            if isinstance(writes, str):  # "module:NAME", imported only now (`georig --help` stays instant)
+                module, _, name = writes.partition(":")
+                writes = getattr(importlib.import_module(module), name)
             outputs.extend(Output(Path(str(v)), kind, _option_name(dest), writes) for v in values)
             continue
         for item in values:

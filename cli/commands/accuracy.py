@@ -30,9 +30,8 @@ def register(subparsers) -> None:
     parser.add_argument("--crs", metavar="EPSG:xxxx", help="CRS of the points if POINTS.csv does not say")
     parser.add_argument("-o", "--output", metavar="REPORT_DIR",
                         help="write accuracy.json, report.md, report.html and residuals.png here")
-    from core.accuracy.report import REPORT_FILES
-
-    parser.set_defaults(run=run, outputs={"output": ("folder", REPORT_FILES)}, ranges={"mark_sigma_px": "positive"})
+    parser.set_defaults(run=run, outputs={"output": ("folder", "core.accuracy.report:REPORT_FILES")},
+                        ranges={"mark_sigma_px": "positive"})
 
 
 def run(args) -> int:

@@ -23,9 +23,7 @@ def register(subparsers) -> None:
     parser.add_argument("--range-m", type=float, nargs=2, default=(5.0, 20.0), metavar=("NEAR", "FAR"),
                         help="object ranges for the angular terms (default 5 20)")
     parser.add_argument("-o", "--output", metavar="DIR", help="write budget.json/.md/.html and budget_route.csv")
-    from core.accuracy.budget_report import BUDGET_FILES
-
-    parser.set_defaults(run=run, outputs={"output": ("folder", BUDGET_FILES)}, ranges={
+    parser.set_defaults(run=run, outputs={"output": ("folder", "core.accuracy.budget_report:BUDGET_FILES")}, ranges={
         "readout_ms": "not_negative", "clock_sigma_s": "not_negative", "lever_sigma_m": "not_negative",
         "boresight_sigma_deg": "not_negative", "range_m": "positive"})
 
