@@ -167,7 +167,8 @@ def check_command_paths(args) -> None:
     """Outputs refused before any work: an output that is an input, holds one, or cannot be written.
 
     A command lists its outputs with `parser.set_defaults(outputs={dest: "file" | "folder" | ("folder", names)})`
-    (names: the files a report folder receives, or "module:NAME" of them); every other argument that names an existing path is an input
+    (names: the files a report folder receives, or "module:NAME" of them); every other argument that names an
+    existing path is an input
     (`NAME=PATH` values too), and so are the calibrations the `--rig` names.
     """
     from core.fileio.guards import Output, check_outputs
