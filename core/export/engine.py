@@ -18,18 +18,22 @@ import numpy as np
 
 from core.errors import GeorigInputError, GeorigOutputError, describe_os_error
 from core.export.clips import Clip, discover_clips
-from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
+from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.plan import ClipPlan, SkippedFrame, plan_clip
+from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
+from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
 from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
 from core.fileio.guards import FOLDER, Output, check_outputs
 from core.fileio.staging import StagedFolder
 from core.geo.crs import ProjectedCRS
+from core.geo.geoid import DEFAULT_VERTICAL_DATUM, vertical_datum
 from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
 from core.rig import Rig
 from core.timing.utc import iso_utc_ms
-from core.timing.frame_times import clip_start_utc, frame_times_utc, parse_datetime_utc
+from core.timing.frame_times import ClipClock, frame_times_utc
 from core.trajectory.model import Trajectory
 from core.video.reader import probe
 
@@ -70,6 +74,8 @@ class ExportResult:
     clips: list[ClipReport]
     files: list[Path]
     warnings: list[str] = field(default_factory=list)
+    vertical_datum: str = ""             # the exported heights' datum, as the sidecars state it
+    import_guide: Path | None = None     # IMPORT.md of this export
 
     @property
     def frames_written(self) -> int:
@@ -92,14 +98,26 @@ def _offset_for(clip: Clip, time_offset_s) -> float | str:
     return time_offset_s
 
 
-def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
+def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
+    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM) or a Tesla clip's SEI
+    (`core.telemetry.sync.estimate_video_offset`), imported only when asked for."""
     try:
-        from core.sync.offset import estimate_clip_offset
+        from core.telemetry.sync import estimate_video_offset
     except ImportError as exc:
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
-    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
+    return estimate_video_offset(info, frame_times, trajectory, progress)
+
+
+def _camera_with_telemetry_boresight(clip: Clip, start_utc: float, trajectory: Trajectory, progress: Progress):
+    """The clip's rig camera with the boresight its own orientation gives (`--boresight-from-telemetry`)."""
+    from core.telemetry.attitude import boresight_from_telemetry
+
+    boresight, report = boresight_from_telemetry(clip.path, start_utc, trajectory)
+    progress.warn(f"{clip.path.name}: boresight from the camera's own orientation: " + ", ".join(
+        f"{k} {v:+.2f} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
+        + f" (the rig's {clip.camera.name!r} boresight is not used)")
+    return dataclasses.replace(clip.camera, boresight_deg=boresight)
 
 
 def _out_of_space(outdir: Path, stage: StagedFolder, planned: int, done: int) -> GeorigOutputError:
@@ -120,6 +138,24 @@ def _megabytes(n_bytes: float) -> str:
     if n_bytes < 1e6:
         return f"{n_bytes / 1e3:.0f} kB"
     return f"{n_bytes / 1e6:.1f} MB" if n_bytes < 1e9 else f"{n_bytes / 1e9:.2f} GB"
+
+
+def _exported_cameras(plans: list[ClipPlan]) -> dict[str, ExportedCamera]:
+    """The calibrated cameras of an export, by rig camera name, as their JPEGs describe them."""
+    cameras = {}
+    for plan in plans:
+        job = plan.job
+        if job.lens is not None and job.image_model is not None and job.records:
+            cameras.setdefault(job.camera, ExportedCamera(job.make, job.model, job.image_size, job.lens,
+                                                          job.image_model))
+    return cameras
+
+
+def _wkt(crs: str) -> str:
+    """The CRS as WKT1 (what Metashape's CoordinateSystem reads), e.g. 'EPSG:32617+5773' as a COMPD_CS."""
+    import pyproj
+
+    return pyproj.CRS.from_user_input(crs).to_wkt("WKT1_GDAL")
 
 
 def _make_names_unique(plans: list[ClipPlan]) -> None:
@@ -148,16 +184,22 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 
 
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
-                  camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
+                  camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
+                  progress: Progress | None = None, vertical: str = DEFAULT_VERTICAL_DATUM,
+                  xmp_angles: bool = False) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
-    `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
+    `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
+    `tz`), container, telemetry or manual; with manual,
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
-    and reported.
+    and reported. `vertical`: the datum of the exported heights (core.geo.geoid: egm96, egm2008, ellipsoid).
+    `xmp_angles`: also write yaw/pitch/roll into the XMP and geo.txt, where OpenSfM and ODM misread them.
+    `boresight_from_telemetry`: each clip's camera angles from its own orientation against the
+    trajectory (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
@@ -170,28 +212,27 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         raise GeorigInputError(f"JPEG quality must be 1..100, not {quality}")
     if fps <= 0:
         raise GeorigInputError(f"--fps must be positive, not {fps}")
+    datum = vertical_datum(vertical)
     discovery_warnings: list[str] = []
     clips = discover_clips(sources, rig, camera, discovery_warnings)
     for text in discovery_warnings:
         progress.warn(text)
     projected = ProjectedCRS.for_points(trajectory.lat, trajectory.lon, crs)
     interpolator = TrajectoryInterpolator(trajectory, projected, method=interp, max_gap_s=max_gap_s)
-    manual = time_source == "manual"
-    if manual and len(clips) > 1:
+    clock = ClipClock(time_source, tz, start, end)
+    if clock.manual and len(clips) > 1:
         raise GeorigInputError(f"--time-source manual times one clip; {len(clips)} were given (export them one by "
                                "one, or use mtime / filename)")
-    window = (None, None) if manual else (
-        None if start is None else parse_datetime_utc(start, tz, "--start"),
-        None if end is None else parse_datetime_utc(end, tz, "--end"))
+    window = clock.window_utc()
     plans, methods, models = [], [], {}
     progress.start(len(clips), "planning")
     for clip in clips:
         info = probe(clip.path)
-        timing = clip_start_utc(info, time_source, tz, start if manual else None, end if manual else None)
+        timing = clock.timing(info)
         offset = _offset_for(clip, time_offset_s)
         method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
         if offset == AUTO:
-            estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
+            estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
                                         trajectory, progress)
             offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
             verdict = estimate.verdict
@@ -209,8 +250,12 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             model = model.for_image_size(info.width, info.height, clip.path)
             progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                           f"{info.height}")
-        plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
-                         undistort, model, offset_sigma)
+        rig_camera = clip.camera
+        if boresight_from_telemetry:
+            clip_start = timing.start_utc + clip.camera.time_offset_s + float(offset)
+            rig_camera = _camera_with_telemetry_boresight(clip, clip_start, trajectory, progress)
+        plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, outdir, fps, window, quality,
+                         undistort, model, offset_sigma, datum=datum, include_angles=xmp_angles)
         for warning in plan.warnings:
             progress.warn(warning)
         plans.append(plan)
@@ -253,10 +298,19 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                     sync_budget=plan.budget.as_dict() if plan.budget else {},
                     warnings=plan.warnings + outcome.warnings, offset_sigma_s=float(offset_sigma),
                     offset_verdict=verdict))
-            staged = write_sidecars(stage.path, written, projected.name)
+            compound = projected.name if datum.is_ellipsoidal else f"{projected.name}+{datum.epsg.split(':')[1]}"
+            cameras = _exported_cameras(plans)
+            staged = write_sidecars(stage.path, written, projected.name, datum, _wkt(compound), xmp_angles)
+            staged += write_sfm_handoff(stage.path, written, list(cameras.values()))
+            staged.append(write_import_guide(stage.path, GuideFacts(
+                crs=projected.name, crs_compound=compound, datum=datum, records=written,
+                camera_ids={name: sfm_camera_id(camera) for name, camera in cameras.items()},
+                include_angles=xmp_angles)))
             staged.append(atomic_write_json(stage.path / "export.json", {
                 "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
-                "interpolation": interp, "frames_written": len(written),
+                "vertical_datum": {"name": datum.name, "label": datum.label, "epsg": datum.epsg,
+                                   "crs_compound": compound},
+                "xmp_angles": bool(xmp_angles), "interpolation": interp, "frames_written": len(written),
                 "clips": [r.as_dict() for r in reports],
                 "skipped": [s.__dict__ for s in skipped]}))
         except (GeorigOutputError, OSError) as exc:  # named after the output folder, not the staging one
@@ -272,5 +326,10 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if stale:
         progress.warn(f"{outdir}: {len(stale)} JPEGs from an earlier export are not part of this one (not in "
                       "frames.csv); remove them before importing the folder into SfM software")
+    if xmp_angles:
+        progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
+                      "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
+    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
-                        files=files, warnings=list(progress.warnings))
+                        files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
+                        import_guide=guide)

@@ -20,7 +20,7 @@ from core.measure.errors import ErrorModel
 from core.measure.frames import FrameTable
 from core.measure.intersect import REJECT_PROBABILITY, intersect_rays
 from core.measure.mark_sigma import estimate_mark_sigma
-from core.measure.marks import Mark
+from core.records.marks import Mark
 from core.measure.plane import horizontal_plane, intersect_ground, intersect_plane
 from core.measure.points_csv import MeasuredPoint
 from core.measure.rays import RayObservation
@@ -72,7 +72,8 @@ def observations_from_marks(marks: list[Mark], frames: FrameTable, cameras, mark
             _check_image_size(frames, frame.image, camera)
             checked.add(frame.camera)
         grouped.setdefault(mark.point_id, []).append(
-            RayObservation.from_mark(mark.point_id, frame, camera, (mark.u, mark.v), mark.line, marks_path))
+            RayObservation.from_mark(mark.point_id, frame, camera, (mark.u, mark.v), mark.line, marks_path,
+                                     mark.sigma_px))
     return grouped
 
 

@@ -86,13 +86,13 @@ def _project_marks(frames_csv: Path, calib: Path, gcps_csv: Path, target: Path) 
     """Marks of the true GCPs in the exported frames: each GCP projected with the frame's pose."""
     from core.camera import CameraModel
     from core.geo.rotations import R_world_cv_from_opk
-    from core.pose.marks import Mark, write_marks
+    from core.records.marks import Mark, write_marks
 
     camera = CameraModel.load(calib)
     with open(gcps_csv, newline="") as handle:
         gcps = {row["id"]: np.array([float(row["easting"]), float(row["northing"]), float(row["height"])])
                 for row in csv.DictReader(handle)}
-    marks = {}
+    marks = []
     with open(frames_csv, newline="") as handle:
         for row in csv.DictReader(handle):
             R_world_cv = R_world_cv_from_opk(float(row["omega_deg"]), float(row["phi_deg"]), float(row["kappa_deg"]))
@@ -100,11 +100,11 @@ def _project_marks(frames_csv: Path, calib: Path, gcps_csv: Path, target: Path) 
             ids = list(gcps)
             uv = camera.project_world(np.array([gcps[i] for i in ids]), R_world_cv.T, C)
             width, height = camera.image_size
-            inside = [Mark(i, float(u), float(v)) for i, (u, v) in zip(ids, uv)
+            inside = [Mark(row["image"], i, float(u), float(v)) for i, (u, v) in zip(ids, uv)
                       if np.isfinite(u) and 5 < u < width - 5 and 5 < v < height - 5
                       and np.linalg.norm(gcps[i] - C) < 40.0]
             if len(inside) >= 4:
-                marks[row["image"]] = inside
+                marks.extend(inside)
     write_marks(target, marks)
 
 
