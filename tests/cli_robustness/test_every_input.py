@@ -71,9 +71,7 @@ def test_any_system_error_is_one_line_naming_the_file(survey, monkeypatch, code)
     def fail(path, *args, **kwargs):
         raise OSError(code, os.strerror(code), str(path))
 
-    monkeypatch.setattr(reader, "_read_bytes", fail, raising=False)
     monkeypatch.setattr(reader, "read_trajectory", fail)
-    monkeypatch.setattr("core.trajectory.read_trajectory", fail)
     run = georig("trajectory", survey.pos)
     assert_one_line_error(run, str(survey.pos), os.strerror(code))
 
@@ -82,6 +80,6 @@ def test_a_decoding_error_is_one_line_naming_the_file(survey, monkeypatch):
     def fail(path, *args, **kwargs):
         raise UnicodeDecodeError("utf-8", b"\xe9", 0, 1, "invalid continuation byte")
 
-    monkeypatch.setattr("core.trajectory.read_trajectory", fail)
+    monkeypatch.setattr("core.trajectory.reader.read_trajectory", fail)
     run = georig("trajectory", survey.pos)
     assert_one_line_error(run, str(survey.pos), "not UTF-8")
