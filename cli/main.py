@@ -64,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     debug = getattr(args, "debug", False)
     from core.errors import Cancelled, GeorigError, GeorigInputError, describe_os_error
     try:
-        with _signals_stop_the_run():
+        with _signals_stop_the_run(enabled=not getattr(args, "default_signals", False)):
             check_number_options(args)
             check_command_paths(args)
             status = args.run(args)
@@ -96,12 +96,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 @contextlib.contextmanager
-def _signals_stop_the_run():
+def _signals_stop_the_run(enabled: bool = True):
     """SIGTERM and SIGHUP raise `Stopped` in the main thread, as SIGINT raises KeyboardInterrupt, so every
-    `finally` and `except BaseException` cleanup runs. The previous handlers are restored afterwards."""
+    `finally` and `except BaseException` cleanup runs. The previous handlers are restored afterwards.
+
+    Not for a command that runs an event loop outside Python (`gui`, `set_defaults(default_signals=True)`): a
+    Python handler would only run at its next event, so the system's default (end the process) is kept."""
     import threading
 
-    if threading.current_thread() is not threading.main_thread():
+    if not enabled or threading.current_thread() is not threading.main_thread():
         yield
         return
 
@@ -176,7 +179,8 @@ def check_command_paths(args) -> None:
     kinds = getattr(args, "outputs", None) or {}
     outputs, inputs = [], []
     for dest, value in vars(args).items():
-        if dest in ("run", "outputs", "ranges", "command") or value is None or isinstance(value, bool):
+        if dest in ("run", "outputs", "ranges", "command", "default_signals") or value is None or \
+                isinstance(value, bool):
             continue
         values = value if isinstance(value, (list, tuple)) else [value]
         if dest in kinds:

@@ -8,7 +8,8 @@ def register(subparsers) -> None:
     parser.add_argument("--demo", action="store_true", help="open the demo project (built on the fly)")
     parser.add_argument("--screenshots", metavar="DIR",
                         help="render every panel to DIR/<panel>.png and exit (works offscreen)")
-    parser.set_defaults(run=run, outputs={"screenshots": ("folder", ())})  # <panel>.png only
+    parser.set_defaults(run=run, outputs={"screenshots": ("folder", ())},  # <panel>.png only
+                        default_signals=True)  # Qt's event loop: SIGTERM ends the app as before
 
 
 def run(args) -> int:
