@@ -60,19 +60,19 @@ def test_an_output_that_is_an_input_is_refused_before_any_work(own_survey, no_wo
         out.symlink_to(target)
     elif link == "hard link":
         os.link(target, out)
+    _refused_and_untouched(s, command, out, "input")
+
+
+def _refused_and_untouched(s, command, out, *needles) -> None:
+    """`command` with output `out`: one line naming it (and `needles`), every file of the survey unchanged."""
     before = tree_state(s.folder)
-    run = georig(*_commands(s, out)[command])
-    assert_one_line_error(run, str(out), "input")
+    assert_one_line_error(georig(*_commands(s, out)[command]), str(out), *needles)
     assert tree_state(s.folder) == before
 
 
 def test_an_export_folder_that_holds_an_input_is_refused(own_survey, no_work):
     """The export's file names come from the data, and `--overwrite` writes into the folder: no input inside."""
-    s = own_survey
-    before = tree_state(s.folder)
-    run = georig(*_commands(s, s.folder)["export"])
-    assert_one_line_error(run, str(s.folder), "holds an input")
-    assert tree_state(s.folder) == before
+    _refused_and_untouched(own_survey, "export", own_survey.folder, "holds an input")
 
 
 @pytest.mark.parametrize("command, name", [("accuracy", "accuracy.json"), ("accuracy", "report.md"),
@@ -137,11 +137,7 @@ def test_calibrate_refuses_its_output_before_calibrating(survey, monkeypatch, tm
 
 def test_an_output_over_the_calibration_a_rig_names_is_refused(own_survey, no_work):
     """The rig's calibration is an input of every command given the rig, though it is not on the command line."""
-    s = own_survey
-    before = tree_state(s.folder)
-    run = georig(*_commands(s, s.calib)["rig solve"])
-    assert_one_line_error(run, str(s.calib), "input")
-    assert tree_state(s.folder) == before
+    _refused_and_untouched(own_survey, "rig solve", own_survey.calib, "input")
 
 
 def test_a_report_that_cannot_be_finished_leaves_its_folder_as_it_was(survey, tmp_path, monkeypatch):
