@@ -24,6 +24,11 @@ class StagedFolder:
         self.committed = False
 
     def __enter__(self) -> "StagedFolder":
+        self._created = []  # folders above the target this run creates (removed again if it fails)
+        missing = self.target.parent
+        while not missing.exists() and missing != missing.parent:
+            self._created.append(missing)
+            missing = missing.parent
         remove_stale_staging(self.target)
         try:
             self.target.parent.mkdir(parents=True, exist_ok=True)
@@ -37,6 +42,11 @@ class StagedFolder:
     def __exit__(self, exc_type, exc, tb) -> None:
         if not self.committed:
             shutil.rmtree(self.path, ignore_errors=True)
+            for folder in self._created:  # innermost first; only while empty
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
 
     def bytes_written(self) -> int:
         """Bytes in the staging folder so far (what a failed run had written)."""

@@ -98,4 +98,4 @@ def test_a_failed_export_leaves_no_folder_behind(survey, tmp_path, monkeypatch):
     run = georig("export", survey.video, "--trajectory", survey.pos, "--rig", survey.rig, "-o", out)
     line = assert_one_line_error(run, f"{out}: cannot write: Input/output error")
     assert STAGING_MARK not in line
-    assert not out.exists() and list((tmp_path / "new").iterdir()) == []
+    assert not out.exists() and not (tmp_path / "new").exists(), "the folders this run created are gone"
