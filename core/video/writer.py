@@ -56,10 +56,12 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], times_s: Iterabl
 
 
 def faststart_copy(source: str | Path, target: str | Path) -> Path:
-    """Remux `source` into an MP4 with its index (`moov`) first, as many cameras write: a copy of it cut short
-    still lists every frame (what `core.video.reader.probe` checks a damaged clip against). No re-encoding."""
+    """Remux `source` into `target`'s container with its index first (MP4/MOV `moov` before the data, as many
+    cameras write; Matroska writes its Duration at the front anyway): a copy of it cut short still lists every
+    frame (what `core.video.reader.probe` checks a damaged clip against). No re-encoding."""
     target = Path(target)
-    with av.open(str(source)) as inp, av.open(str(target), "w", options={"movflags": "faststart"}) as out:
+    options = {"movflags": "faststart"} if target.suffix.lower() in (".mp4", ".mov", ".m4v") else {}
+    with av.open(str(source)) as inp, av.open(str(target), "w", options=options) as out:
         stream = inp.streams.video[0]
         out_stream = out.add_stream_from_template(stream)
         for packet in inp.demux(stream):

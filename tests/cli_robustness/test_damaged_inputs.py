@@ -437,3 +437,22 @@ def test_a_video_cut_anywhere_keeps_the_clock_of_the_whole_recording(survey, tmp
     assert span[0] == span[1]
     warnings = [line for line in runs[1].err.splitlines() if "truncated" in line]
     assert len(warnings) == 1 and str(cut) in warnings[0]
+
+
+@pytest.mark.parametrize("suffix", [".mp4", ".mov", ".mkv"])
+@pytest.mark.parametrize("fraction", [0.3, 0.7])
+def test_truncation_is_found_in_every_indexed_container(survey, tmp_path, suffix, fraction):
+    """Frames readable against the container's own index: MP4/MOV frame counts, Matroska's duration."""
+    from core.video.reader import probe
+    from core.video.writer import faststart_copy
+
+    whole = faststart_copy(survey.video, tmp_path / f"whole{suffix}")
+    cut = tmp_path / f"cut{suffix}"
+    data = whole.read_bytes()
+    cut.write_bytes(data[: int(len(data) * fraction)])
+    full, damaged = probe(whole), probe(cut)
+    assert full.damage is None
+    assert damaged.damage and "truncated" in damaged.damage
+    assert damaged.frame_count < full.frame_count
+    assert damaged.duration_s == pytest.approx(full.duration_s, abs=0.002)  # the recording's, for the mtime rule
+    assert damaged.readable_duration_s < full.duration_s
