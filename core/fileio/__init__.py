@@ -5,9 +5,11 @@ which is then renamed over the target. A crash or a cancel leaves the previous v
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +19,35 @@ from core.errors import GeorigInputError, GeorigOutputError
 
 
 TEMPORARY_SUFFIX = ".part"  # `.<name>.<random>.part`: what `remove_temporaries` removes
+
+# Renames held back by `written_together` in this thread: [(temporary, target), ...], or None outside one.
+_held = threading.local()
+
+
+@contextlib.contextmanager
+def written_together():
+    """Files written in this block (this thread's `atomic_write_*`) appear together at its end, or none of
+    them: a command's several outputs (a calibration and its OpenCV/COLMAP copies) are never half-replaced by a
+    run that fails on the third one. The final renames need no space."""
+    outer = getattr(_held, "renames", None)
+    _held.renames = []
+    try:
+        yield
+        renames = _held.renames
+    except BaseException:
+        for temporary, _target in _held.renames:
+            Path(temporary).unlink(missing_ok=True)
+        raise
+    finally:
+        pending, _held.renames = _held.renames, outer
+    if outer is not None:  # nested: the outer block decides
+        outer.extend(pending)
+        return
+    for temporary, target in renames:
+        try:
+            os.replace(temporary, target)
+        except OSError as exc:
+            raise GeorigOutputError.from_os_error(exc, target) from None
 
 
 def current_umask() -> int:
@@ -49,7 +80,11 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
-        os.replace(tmp, path)
+        held = getattr(_held, "renames", None)
+        if held is None:
+            os.replace(tmp, path)
+        else:
+            held.append((tmp, path))
     except OSError as exc:
         if tmp is not None:
             Path(tmp).unlink(missing_ok=True)

@@ -36,6 +36,7 @@ def run_calibrate(options: CalibrateOptions, progress: Progress | None = None,
     from core.calibration import calibrate
     from core.calibration import formats
     from core.errors import GeorigInputError
+    from core.fileio import written_together
 
     if options.spec_sheet is not None:
         return _run_spec_sheet(options)
@@ -47,17 +48,18 @@ def run_calibrate(options: CalibrateOptions, progress: Progress | None = None,
     progress = progress_for(progress, cancel)
     result = calibrate(list(options.sources), options.board, options.square, model=options.model,
                        progress=progress, max_views=options.max_views, sample_fps=options.sample_fps or None)
-    formats.write_calibration_json(options.output, result.to_document())
-    if options.export_opencv:
-        formats.write_opencv_yaml(options.export_opencv, result.camera, result.rmse_px)
-    if options.export_colmap:
-        formats.write_colmap_cameras(options.export_colmap, result.camera)
-    if options.export_metashape:
-        formats.write_metashape_xml(options.export_metashape, result.camera)
-    if options.preview:
-        from core.calibration.preview import write_previews
+    with written_together():  # the calibration, its copies and previews: all or none
+        formats.write_calibration_json(options.output, result.to_document())
+        if options.export_opencv:
+            formats.write_opencv_yaml(options.export_opencv, result.camera, result.rmse_px)
+        if options.export_colmap:
+            formats.write_colmap_cameras(options.export_colmap, result.camera)
+        if options.export_metashape:
+            formats.write_metashape_xml(options.export_metashape, result.camera)
+        if options.preview:
+            from core.calibration.preview import write_previews
 
-        write_previews(options.preview, result, progress=progress)
+            write_previews(options.preview, result, progress=progress)
     lines = report_lines(result)
     found, used = result.n_found, result.n_used
     rejected = sum(v.status in ("rejected", "dropped") for v in result.views)
@@ -74,19 +76,21 @@ def _run_spec_sheet(options: CalibrateOptions) -> CalibrateResult:
     from core.calibration.specsheet import spec_sheet_document
     from core.camera.model import CameraModel
     from core.errors import GeorigInputError
+    from core.fileio import written_together
 
     if options.sources:
         raise GeorigInputError("--spec-sheet takes no images: it is for a camera without calibration images")
     focal, sensor_w, sensor_h, width, height = options.spec_sheet
     document = spec_sheet_document(focal, (sensor_w, sensor_h), (int(width), int(height)))
     camera = CameraModel.from_dict(document)
-    formats.write_calibration_json(options.output, document)
-    if options.export_opencv:
-        formats.write_opencv_yaml(options.export_opencv, camera)
-    if options.export_colmap:
-        formats.write_colmap_cameras(options.export_colmap, camera)
-    if options.export_metashape:
-        formats.write_metashape_xml(options.export_metashape, camera)
+    with written_together():
+        formats.write_calibration_json(options.output, document)
+        if options.export_opencv:
+            formats.write_opencv_yaml(options.export_opencv, camera)
+        if options.export_colmap:
+            formats.write_colmap_cameras(options.export_colmap, camera)
+        if options.export_metashape:
+            formats.write_metashape_xml(options.export_metashape, camera)
     line = (f"spec-sheet pinhole {camera.image_size[0]}x{camera.image_size[1]}: fx {camera.fx:.1f} px, "
             f"fy {camera.fy:.1f} px, no distortion; verdict {document['verdict'].upper()} -> {options.output}")
     return CalibrateResult(lines=[f"warning    {document['health'][0]['message']}"], summary=line, document=document)

@@ -88,3 +88,26 @@ def test_a_read_only_filesystem_is_refused_before_any_work(survey, mount_tmpfs, 
     run = georig(*argv)
     assert_one_line_error(run, str(disk), "Read-only file system")
     assert run.out == ""
+
+
+def test_a_command_with_several_outputs_replaces_all_or_none(tmp_path, monkeypatch):
+    """calibrate -o and its copies: a full disk on the last one leaves the earlier ones as they were."""
+    import core.calibration.formats as formats
+
+    out, colmap, metashape = tmp_path / "cam.json", tmp_path / "cameras.txt", tmp_path / "cam.xml"
+    out.write_text('{"from": "an earlier run"}')
+    before = tree_state(tmp_path)
+
+    def full(path, camera):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC), str(path))
+
+    monkeypatch.setattr(formats, "write_metashape_xml", full)
+    run = georig("calibrate", "--spec-sheet", "4.0", "6.17", "4.55", "4000", "3000", "-o", out, "--export-colmap",
+                 colmap, "--export-metashape", metashape)
+    assert_one_line_error(run, str(metashape), "No space left on device")
+    assert tree_state(tmp_path) == before, "cam.json not replaced, cameras.txt not written, no temporary left"
+    monkeypatch.undo()
+    run = georig("calibrate", "--spec-sheet", "4.0", "6.17", "4.55", "4000", "3000", "-o", out, "--export-colmap",
+                 colmap, "--export-metashape", metashape)
+    assert run.status == 0, run.err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cam.json", "cam.xml", "cameras.txt"]
