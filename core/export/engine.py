@@ -319,8 +319,9 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             message = exc.message if isinstance(exc, GeorigOutputError) else f"cannot write: {describe_os_error(exc)}"
             raise GeorigOutputError(message, outdir, errno=exc.errno) from None
         stale = earlier_jpegs - {r.image for r in written}
-        if overwrite:
-            remove_temporaries(outdir)  # `.name.xxxx.part` files of runs killed before this staging existed
+        # `.name.xxxx.part` files of runs killed before this staging existed (a folder holding only those was
+        # accepted without --overwrite): removed with the commit
+        remove_temporaries(outdir)
         stage.commit()
     files = [outdir / Path(path).relative_to(stage.path) for path in staged]
     if stale:

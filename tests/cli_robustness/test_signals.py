@@ -81,6 +81,7 @@ def test_temporaries_alone_do_not_make_a_folder_non_empty(survey, tmp_path):
     (out / ".frames.csv.abc.part").write_text("x")
     run = georig("export", survey.video, "--trajectory", survey.pos, "--rig", survey.rig, "-o", out)
     assert run.status == 0, run.err
+    assert not (out / ".frames.csv.abc.part").exists()
 
 
 def test_a_failed_export_leaves_no_folder_behind(survey, tmp_path, monkeypatch):
