@@ -363,10 +363,22 @@ class QtControlPointsPanel(QtPanel):
     def _export_marks(self) -> None:
         path, _ = QFileDialog.getSaveFileName(self, "Export marks", "marks.csv", "CSV (*.csv)")
         if path:
-            from core.records.marks import write_marks
+            self.export_marks(Path(path))
 
-            write_marks(path, self.project.control_points.marks)
-            self.context.status.emit(f"wrote {len(self.project.control_points.marks)} marks to {path}")
+    def export_marks(self, path: Path) -> bool:
+        """Write the marks as CSV; never over the GCP file or a marked image (a dialog says why)."""
+        from core.fileio.guards import Output, check_outputs
+        from core.records.marks import write_marks
+
+        cp = self.project.control_points
+        try:
+            check_outputs([p for p in (cp.gcps, cp.calibration, *cp.images) if p], [Output(path, label="the marks")])
+            write_marks(path, cp.marks)
+        except (GeorigInputError, OSError) as exc:
+            self.context.show_error("Cannot export the marks", exc)
+            return False
+        self.context.status.emit(f"wrote {len(cp.marks)} marks to {path}")
+        return True
 
     def solve_rig(self) -> None:
         from app.rig_solve_job import start_rig_solve

@@ -6,6 +6,8 @@ undo stack, so the next export uses it and Edit > Undo goes back to the nominal 
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 from PySide6.QtWidgets import QMessageBox
 
 from app.measure_job import frames_csv_for
@@ -21,10 +23,28 @@ def request_from(project: Project) -> RigSolveOptions:
         raise GeorigInputError("the rig solve needs the rig file, the trajectory and the GCP file in the project")
     if not cp.marks:
         raise GeorigInputError("no marks: click control points in frames of an export first")
-    target = project.rig.with_name(project.rig.stem.removesuffix("_solved") + "_solved.json")
+    target = _solved_rig_path(project.rig, [project.rig, project.trajectory.path, frames_csv_for(cp.images),
+                                            cp.gcps])
     return RigSolveOptions(rig=project.rig, trajectory=project.trajectory.path, frames=frames_csv_for(cp.images),
                            gcps=cp.gcps, marks=tuple(cp.marks), output=target,
                            gnss_time=project.trajectory.gnss_time, camera=project.export.camera or None)
+
+
+def _solved_rig_path(rig: Path, inputs: list[Path]) -> Path:
+    """`<rig>_solved.json` beside the rig (`_solved_2.json`, ... when that name is one of the inputs: re-solving a
+    solved rig never replaces it), checked writable before the solve starts."""
+    from core.fileio.guards import Output, check_outputs
+
+    stem = rig.stem.removesuffix("_solved")
+    for number in range(1, 100):
+        target = rig.with_name(f"{stem}_solved{'' if number == 1 else f'_{number}'}.json")
+        try:
+            check_outputs(inputs, [Output(target, label="the solved rig")])
+        except GeorigInputError:
+            continue
+        return target
+    check_outputs(inputs, [Output(rig.with_name(f"{stem}_solved.json"), label="the solved rig")])  # says why
+    raise GeorigInputError("no free name for the solved rig", rig)
 
 
 def result_text(result: RigSolveResult) -> str:

@@ -464,8 +464,9 @@ def result_from_document(document: dict, model: str | None = None, excluded: set
 def reopen_calibration(path: str | Path, excluded: set[str] | None = None, model: str | None = None,
                        progress: Progress | None = None) -> CalibrationResult:
     """Read a saved calibration JSON and re-solve it from its stored corners (`result_from_document`)."""
+    from core.camera.model import CALIBRATION_SCHEMA
     from core.fileio import read_json
 
     ensure_progress(progress).start(None, "re-solving the calibration")
-    return result_from_document(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION), model, excluded,
-                                path=path)
+    document = read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA)
+    return result_from_document(document, model, excluded, path=path)

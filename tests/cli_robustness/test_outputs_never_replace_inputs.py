@@ -60,19 +60,45 @@ def test_an_output_that_is_an_input_is_refused_before_any_work(own_survey, no_wo
         out.symlink_to(target)
     elif link == "hard link":
         os.link(target, out)
+    _refused_and_untouched(s, command, out, "input")
+
+
+def _refused_and_untouched(s, command, out, *needles) -> None:
+    """`command` with output `out`: one line naming it (and `needles`), every file of the survey unchanged."""
     before = tree_state(s.folder)
-    run = georig(*_commands(s, out)[command])
-    assert_one_line_error(run, str(out), "input")
+    assert_one_line_error(georig(*_commands(s, out)[command]), str(out), *needles)
     assert tree_state(s.folder) == before
 
 
-@pytest.mark.parametrize("command", ["export", "accuracy", "budget"])
-def test_an_output_folder_that_holds_an_input_is_refused(own_survey, no_work, command):
+def test_an_export_folder_that_holds_an_input_is_refused(own_survey, no_work):
+    """The export's file names come from the data, and `--overwrite` writes into the folder: no input inside."""
+    _refused_and_untouched(own_survey, "export", own_survey.folder, "holds an input")
+
+
+@pytest.mark.parametrize("command, name", [("accuracy", "accuracy.json"), ("accuracy", "report.md"),
+                                           ("budget", "budget.json"), ("budget", "budget_route.csv")])
+def test_a_report_folder_may_hold_inputs_but_never_replaces_one(own_survey, no_work, command, name):
+    """A report folder receives fixed names: inputs beside them are fine, an input of one of those names is not."""
     s = own_survey
+    reports = s.folder / "reports"
+    reports.mkdir()
+    moved = reports / name
+    if command == "accuracy":
+        s.points.rename(moved)
+        s.points = moved
+    else:
+        s.pos.rename(moved)
+        s.pos = moved
     before = tree_state(s.folder)
-    run = georig(*_commands(s, s.folder)[command])
-    assert_one_line_error(run, str(s.folder))
+    run = georig(*_commands(s, reports)[command])
+    assert_one_line_error(run, str(reports), f"by its {name}")
     assert tree_state(s.folder) == before
+
+
+def test_a_report_beside_its_inputs_is_written(own_survey):
+    run = georig("accuracy", "--measured", own_survey.points, "--truth", own_survey.gcps, "-o", own_survey.folder)
+    assert run.status == 0, run.err
+    assert (own_survey.folder / "report.html").is_file()
 
 
 @pytest.mark.parametrize("command", ["trajectory", "pnp", "measure", "rig solve", "calibrate", "export", "accuracy",
@@ -107,3 +133,25 @@ def test_calibrate_refuses_its_output_before_calibrating(survey, monkeypatch, tm
     run = georig("calibrate", survey.video, "--board", "9x6", "--square", "0.025", "-o", out)
     assert_one_line_error(run, str(out))
     assert calls == []
+
+
+def test_an_output_over_the_calibration_a_rig_names_is_refused(own_survey, no_work):
+    """The rig's calibration is an input of every command given the rig, though it is not on the command line."""
+    _refused_and_untouched(own_survey, "rig solve", own_survey.calib, "input")
+
+
+def test_a_report_that_cannot_be_finished_leaves_its_folder_as_it_was(survey, tmp_path, monkeypatch):
+    import core.accuracy.report as report
+
+    out = tmp_path / "report"
+    out.mkdir()
+    (out / "accuracy.json").write_text('{"from": "an earlier run"}')
+    before = tree_state(out)
+
+    def broken(*args):
+        raise OSError(28, os.strerror(28))
+
+    monkeypatch.setattr(report, "html_report", broken)
+    run = georig("accuracy", "--measured", survey.points, "--truth", survey.gcps, "-o", out)
+    assert run.status == 2 and len(run.err_lines) == 1, run.err
+    assert tree_state(out) == before and sorted(p.name for p in tmp_path.iterdir()) == ["report"]
