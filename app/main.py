@@ -48,15 +48,15 @@ def run_gui(project: str | Path | None = None, demo: bool = False, screenshots: 
     `screenshots/<panel>.png` and return instead of running the event loop. Returns the exit status."""
     _choose_platform(screenshots is not None)
     app = _application()
-    from app.qt_main_window import QtMainWindow
+    from app.shell.qt_main_window import QtMainWindow
     from core.project import load_project
 
     window = QtMainWindow()
     if screenshots is not None:
-        from app.screenshots import write_screenshots
+        from app.shell.screenshots import write_screenshots
 
         if demo:
-            from app.demo import build_demo_project
+            from app.shell.demo import build_demo_project
             from cli.terminal import terminal_progress
 
             with terminal_progress() as progress:

@@ -41,7 +41,7 @@ if kind == "bare":
 else:
     from app.main import _application
     app = _application()
-    from app.qt_main_window import QtMainWindow
+    from app.shell.qt_main_window import QtMainWindow
     window = QtMainWindow()
     window.resize(1440, 900)
 watcher = FirstPaint()

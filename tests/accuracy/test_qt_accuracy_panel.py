@@ -10,7 +10,7 @@ def test_panel_shows_points_ellipses_and_opens_report(qtbot, close_range, tmp_pa
     from PySide6.QtCore import Qt
     from PySide6.QtGui import QDesktopServices
 
-    from app.qt_accuracy_panel import QtAccuracyPanel
+    from app.panels.qt_accuracy_panel import QtAccuracyPanel
 
     drive, points = close_range
     points_csv = write_points_csv(tmp_path / "points.csv", points)
@@ -32,7 +32,7 @@ def test_panel_shows_points_ellipses_and_opens_report(qtbot, close_range, tmp_pa
 
 
 def test_ellipse_outline_is_the_95_percent_contour():
-    from app.qt_accuracy_panel import ellipse_outline
+    from app.panels.qt_accuracy_panel import ellipse_outline
 
     cov = np.array([[0.04 ** 2, 0.0], [0.0, 0.01 ** 2]])
     outline = ellipse_outline(cov, 2.0)

@@ -21,7 +21,7 @@ def small_demo(tmp_path_factory):
 @pytest.fixture
 def demo_project_file(small_demo, tmp_path) -> Path:
     """A fresh project file over the small demo, in this test's folder (its export goes there too)."""
-    from app.demo import project_for_dataset
+    from app.shell.demo import project_for_dataset
 
     return project_for_dataset(small_demo, tmp_path, export_fps=2.0).path
 
@@ -30,7 +30,7 @@ def demo_project_file(small_demo, tmp_path) -> Path:
 def window(qtbot, demo_project_file):
     """The main window on the small demo project, with every loading job finished."""
     from app.main import _application
-    from app.qt_main_window import QtMainWindow
+    from app.shell.qt_main_window import QtMainWindow
 
     _application()
     main_window = QtMainWindow()

@@ -5,8 +5,8 @@ from PySide6.QtCore import QEvent, QPointF, Qt
 from PySide6.QtGui import QMouseEvent
 from PySide6.QtWidgets import QApplication
 
-from app.qt_control_points_panel import QtMarkItem
-from app.qt_image_view import scene_from_pixel
+from app.panels.qt_control_points_panel import QtMarkItem
+from app.widgets.qt_image_view import scene_from_pixel
 
 
 def _row(panel, gcp_id):

@@ -45,7 +45,7 @@ def test_export_through_the_wizard_writes_tagged_jpegs(window, qtbot):
 def test_cancel_stops_a_running_export(window, qtbot, monkeypatch):
     """Cancel in the middle of writing JPEGs: the export is held after its third frame until Cancel is clicked,
     so the click always lands mid-export; the core then raises Cancelled at its next frame."""
-    from app import export_job
+    from app.jobs import export_job
 
     gate = threading.Event()
     real_run_export = export_job.run_export

@@ -24,7 +24,7 @@ def test_newer_or_damaged_project_is_refused_and_the_open_one_stays(window, tmp_
 def test_recent_projects_live_in_the_test_settings(window, demo_project_file, tmp_path, monkeypatch):
     import os
 
-    from app.qt_settings import app_settings, recent_projects
+    from app.shell.qt_settings import app_settings, recent_projects
 
     assert os.environ["GEORIG_CONFIG_DIR"] in app_settings().fileName()
     assert recent_projects(app_settings())[0] == demo_project_file.resolve()
@@ -51,7 +51,7 @@ def _slow_job(steps: int, release: threading.Event, progress: Progress):
 
 
 def test_job_runner_progress_cancel_and_errors(qtbot):
-    from app.qt_worker import JobRunner
+    from app.jobs.qt_worker import JobRunner
 
     runner = JobRunner()
     seen, done, cancelled, failed = [], [], [], []
@@ -78,7 +78,7 @@ def test_job_runner_progress_cancel_and_errors(qtbot):
 
 
 def test_a_new_job_of_the_same_kind_cancels_the_running_one(qtbot):
-    from app.qt_worker import JobRunner
+    from app.jobs.qt_worker import JobRunner
 
     runner = JobRunner()
     done = []

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from PySide6.QtWidgets import QMessageBox
 
-from app.measure_job import frames_csv_for
+from app.jobs.measure_job import frames_csv_for
 from core.errors import GeorigInputError
 from core.progress import Progress
 from core.project import Project, SetRig

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from PySide6.QtWidgets import QHBoxLayout, QLabel, QProgressBar, QPushButton, QWidget
 
-from app.qt_worker import JobRunner
+from app.jobs.qt_worker import JobRunner
 
 
 class QtJobBar(QWidget):

@@ -14,7 +14,7 @@ from PySide6.QtWidgets import (
     QCheckBox, QComboBox, QDoubleSpinBox, QFileDialog, QFormLayout, QHBoxLayout, QLabel, QLineEdit, QListWidget,
     QPlainTextEdit, QProgressBar, QPushButton, QSpinBox, QTextBrowser, QVBoxLayout, QWizard, QWizardPage)
 
-from app import export_job
+from app.jobs import export_job
 from core.errors import GeorigInputError
 from core.project import SetSetting
 
@@ -187,7 +187,7 @@ class TimePage(_Page):
 
     def _update_sync(self) -> None:
         """With the automatic offset: each clip's sync (offset, 1-sigma, method, verdict), from a job."""
-        from app.trajectory_data import sync_clips
+        from app.models.trajectory_data import sync_clips
 
         project = self.w.context.project
         ex = self.setup
@@ -201,7 +201,7 @@ class TimePage(_Page):
                                   on_failed=lambda exc: self.sync.setText(f"Clock sync not measured: {exc}"))
 
     def _show_sync(self, items) -> None:
-        from app.qt_sync_view import sync_text
+        from app.widgets.qt_sync_view import sync_text
 
         self.sync.setText("<b>Clock sync per clip</b> (seconds to add to the time source's frame times; the "
                           "export measures it again as it runs):<br>"

@@ -10,19 +10,19 @@ from PySide6.QtWidgets import (
     QFileDialog, QHBoxLayout, QLabel, QListWidget, QListWidgetItem, QMainWindow, QMessageBox, QStackedWidget,
     QVBoxLayout, QWidget)
 
-from app.qt_context import QtAppContext
-from app.qt_job_bar import QtJobBar
-from app.qt_settings import GEOMETRY_KEY, add_recent_project, app_settings, recent_projects
-from app.resources import icon_path
+from app.shell.qt_context import QtAppContext
+from app.widgets.qt_job_bar import QtJobBar
+from app.shell.qt_settings import GEOMETRY_KEY, add_recent_project, app_settings, recent_projects
+from app.shell.resources import icon_path
 from core.errors import GeorigInputError
 from core.project import PROJECT_SUFFIX, Project, load_project, save_project
 
 PROJECT_FILTER = f"Georig projects (*{PROJECT_SUFFIX})"
 # (name, sidebar title, module, class) of the workflow steps, in order
-PANELS = (("calibration", "Calibration", "app.qt_calibration_panel", "QtCalibrationPanel"),
-          ("control_points", "Control points", "app.qt_control_points_panel", "QtControlPointsPanel"),
-          ("trajectory", "Trajectory", "app.qt_trajectory_panel", "QtTrajectoryPanel"),
-          ("export", "Export", "app.qt_export_panel", "QtExportPanel"))
+PANELS = (("calibration", "Calibration", "app.panels.qt_calibration_panel", "QtCalibrationPanel"),
+          ("control_points", "Control points", "app.panels.qt_control_points_panel", "QtControlPointsPanel"),
+          ("trajectory", "Trajectory", "app.panels.qt_trajectory_panel", "QtTrajectoryPanel"),
+          ("export", "Export", "app.panels.qt_export_panel", "QtExportPanel"))
 
 
 class QtMainWindow(QMainWindow):
@@ -183,7 +183,7 @@ class QtMainWindow(QMainWindow):
         return True
 
     def open_demo(self) -> None:
-        from app.demo import open_demo_in_background
+        from app.shell.demo import open_demo_in_background
 
         open_demo_in_background(self)
 

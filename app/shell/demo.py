@@ -35,7 +35,7 @@ def build_demo_project(folder: Path | None = None, progress: Progress | None = N
 
 def project_for_dataset(dataset, folder: Path, export_fps: float = 5.0, progress: Progress | None = None) -> Project:
     """A project over a `core.demo.DemoDataset` (or anything with the same fields), saved in `folder`."""
-    from app.control_points_data import marks_from_csv
+    from app.models.control_points_data import marks_from_csv
 
     project = Project(name="Georig demo")
     cal = project.calibration

@@ -6,7 +6,7 @@ from PySide6.QtCore import QAbstractListModel, QModelIndex, QRectF, QSize, Qt
 from PySide6.QtGui import QBrush, QColor, QFont, QIcon, QPainter, QPen, QPixmap
 from PySide6.QtWidgets import QSizePolicy, QWidget
 
-from app.qt_image_view import qimage_from_array
+from app.widgets.qt_image_view import qimage_from_array
 
 VIEW_STATUS_COLOURS = {"used": QColor(210, 240, 210), "excluded": QColor(225, 225, 225),
                        "rejected": QColor(250, 215, 215), "dropped": QColor(250, 225, 190),

@@ -1,7 +1,7 @@
 """Clock sync view: a clip's car speed (Tesla SEI) against the GNSS trajectory's speed over UTC, the car's curve
 shifted by the fitted offset (`core.sync.offset`), with the offset, its 1-sigma, the method and the verdict.
 
-Draws what `app.trajectory_data.CarTelemetry` holds; computes nothing (the panel runs the sync as a job). A clip
+Draws what `app.models.trajectory_data.CarTelemetry` holds; computes nothing (the panel runs the sync as a job). A clip
 without SEI (or without a sync) shows its one-line message instead of the plot.
 """
 from __future__ import annotations
@@ -93,7 +93,7 @@ class QtSyncView(QWidget):
         self.setMaximumHeight(max(self.result.sizeHint().height(), 20) + 8)
 
     def show_telemetry(self, items: list) -> None:
-        """`app.trajectory_data.CarTelemetry` per clip; the first one with a sync is shown."""
+        """`app.models.trajectory_data.CarTelemetry` per clip; the first one with a sync is shown."""
         if not items:
             self.show_message("No video in the project: nothing to sync (Car telemetry... opens a Tesla clip).")
             return

@@ -16,10 +16,10 @@ from PySide6.QtWidgets import (
     QAbstractItemView, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsSimpleTextItem, QHBoxLayout,
     QHeaderView, QLabel, QListWidget, QPushButton, QSplitter, QTableView, QTabWidget, QVBoxLayout, QWidget)
 
-from app.control_points_data import ControlPointBook, marks_from_csv
-from app.qt_image_view import QtImageView, pixel_from_scene, scene_from_pixel
-from app.qt_panel import QtPanel
-from app.qt_table_model import Column, QtRecordTableModel
+from app.models.control_points_data import ControlPointBook, marks_from_csv
+from app.widgets.qt_image_view import QtImageView, pixel_from_scene, scene_from_pixel
+from app.panels.qt_panel import QtPanel
+from app.models.qt_table_model import Column, QtRecordTableModel
 from core.errors import GeorigInputError
 from core.pose.pnp import STATUS_OUTLIER
 from core.project import DeleteMark, Mark, ReplaceMarks, SetMark, SetSetting
@@ -187,9 +187,9 @@ class QtControlPointsPanel(QtPanel):
         backspace.activated.connect(self.delete_selected_mark)
 
     def _add_accuracy_tab(self) -> None:
-        """The measured points (issue 7's `app.qt_accuracy_panel`) as a tab: the marked GCPs intersected from the
+        """The measured points (issue 7's `app.panels.qt_accuracy_panel`) as a tab: the marked GCPs intersected from the
         exported frames' poses and assessed against their surveyed coordinates."""
-        from app.qt_accuracy_panel import QtAccuracyPanel
+        from app.panels.qt_accuracy_panel import QtAccuracyPanel
 
         self.accuracy_panel = QtAccuracyPanel()
         measure = QPushButton("Measure the marked points")
@@ -207,7 +207,7 @@ class QtControlPointsPanel(QtPanel):
         return base / "accuracy"
 
     def measure_points(self) -> None:
-        from app.measure_job import measure_marked_points
+        from app.jobs.measure_job import measure_marked_points
 
         cp = self.project.control_points
         if cp.calibration is None:
@@ -372,7 +372,7 @@ class QtControlPointsPanel(QtPanel):
             self.context.status.emit(f"wrote {len(self.project.control_points.marks)} marks to {path}")
 
     def solve_rig(self) -> None:
-        from app.rig_solve_job import start_rig_solve
+        from app.jobs.rig_solve_job import start_rig_solve
 
         start_rig_solve(self.context)
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from PySide6.QtWidgets import QWidget
 
-from app.qt_context import QtAppContext
+from app.shell.qt_context import QtAppContext
 
 
 class QtPanel(QWidget):

@@ -1,7 +1,7 @@
 """Trajectory panel: plan view coloured by fix quality with the frame positions (the paper's Fig. 4), heading
 and speed against time, the video spans over the GNSS span, gaps highlighted; hover shows time, quality, sigmas.
 Clips that carry Tesla SEI telemetry (the project's videos, or one opened with "Car telemetry...") add the car's
-own track to the plan view and a clock-sync plot (`app.qt_sync_view`): both come from a job after the trajectory.
+own track to the plan view and a clock-sync plot (`app.widgets.qt_sync_view`): both come from a job after the trajectory.
 """
 from __future__ import annotations
 
@@ -14,9 +14,9 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QFileDialog, QHBoxLayout, QLabel, QPushButton, QSplitter, QVBoxLayout)
 
-from app.qt_panel import QtPanel
-from app.qt_sync_view import SEI_COLOUR, QtSyncView
-from app.trajectory_data import QUALITY_COLOURS, CarTelemetry, TrajectoryPlotData, load_car_telemetry, load_plot_data
+from app.panels.qt_panel import QtPanel
+from app.widgets.qt_sync_view import SEI_COLOUR, QtSyncView
+from app.models.trajectory_data import QUALITY_COLOURS, CarTelemetry, TrajectoryPlotData, load_car_telemetry, load_plot_data
 from core.project import SetSetting
 from core.trajectory.model import Quality
 

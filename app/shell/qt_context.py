@@ -9,9 +9,9 @@ from PySide6.QtCore import QObject, Signal
 from PySide6.QtGui import QUndoStack
 from PySide6.QtWidgets import QWidget
 
-from app.qt_errors import show_error
-from app.qt_undo import QtEditCommand
-from app.qt_worker import JobRunner
+from app.shell.qt_errors import show_error
+from app.shell.qt_undo import QtEditCommand
+from app.jobs.qt_worker import JobRunner
 from core.project import EditCommand, Project
 
 

@@ -7,10 +7,10 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QAbstractItemView, QHeaderView, QLabel, QSplitter, QTableView, QTextBrowser, QVBoxLayout, QWidget)
 
-from app.qt_export_wizard import QtExportWizard
-from app.qt_image_view import QtImageView
-from app.qt_panel import QtPanel
-from app.qt_table_model import Column, QtRecordTableModel
+from app.panels.qt_export_wizard import QtExportWizard
+from app.widgets.qt_image_view import QtImageView
+from app.panels.qt_panel import QtPanel
+from app.models.qt_table_model import Column, QtRecordTableModel
 from core.timing.utc import iso_utc_ms
 
 
@@ -94,7 +94,7 @@ class QtExportPanel(QtPanel):
 
     def prepare_screenshot(self) -> None:
         """Run the project's export through the wizard's pages, so the screenshot shows its summary."""
-        from app.screenshots import wait_for_jobs
+        from app.shell.screenshots import wait_for_jobs
 
         self.wizard.restart()
         while self.wizard.currentPage() is not self.wizard.run_page:

@@ -15,12 +15,12 @@ from PySide6.QtWidgets import (
     QComboBox, QDoubleSpinBox, QFileDialog, QHBoxLayout, QLabel, QListView, QPushButton, QSpinBox, QSplitter,
     QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
 
-from app.calibration_data import (
+from app.models.calibration_data import (
     draw_straight_grid, frame_with_corners, make_thumbnails, reopen_calibration, resolve, run_calibration,
     save_calibration, undistortion_preview)
-from app.qt_calibration_widgets import QtCoverageGrid, QtHeatMap, QtViewListModel
-from app.qt_image_view import QtImageView
-from app.qt_panel import QtPanel
+from app.widgets.qt_calibration_widgets import QtCoverageGrid, QtHeatMap, QtViewListModel
+from app.widgets.qt_image_view import QtImageView
+from app.panels.qt_panel import QtPanel
 from core.errors import GeorigInputError
 from core.project import SetSetting, SetViewExcluded
 

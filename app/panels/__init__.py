@@ -1,0 +1,1 @@
+"""The workflow panels (one per sidebar step) and the export wizard."""
