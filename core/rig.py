@@ -102,3 +102,41 @@ class Rig:
 def _relative_path(target: Path, base: Path) -> str:
     import os
     return Path(os.path.relpath(Path(target).resolve(), base)).as_posix()
+
+
+MAX_LEVER_ARM_M = 10.0      # farther than any camera from a car's antenna: a unit slip (cm or mm typed as m)
+MAX_CLOCK_OFFSET_S = 60.0   # a longer offset is a wrong time zone or time source, not a clock offset
+
+
+def rig_problems(rig: Rig, need_calibration: bool = True) -> list[str]:
+    """What is wrong with a rig before it is used, one sentence per problem (empty: it can be used): duplicate
+    or empty names, a missing calibration file (unless `need_calibration` is False: a rig being set up before
+    its cameras are calibrated), a lever arm longer than 10 m, angles out of range, a clock offset over a
+    minute."""
+    problems = []
+    names = [cam.name.strip() for cam in rig.cameras]
+    if not rig.cameras:
+        problems.append("the rig has no camera")
+    for cam, name in zip(rig.cameras, names):
+        label = f"camera {name!r}" if name else "a camera without a name"
+        if not name:
+            problems.append("every camera needs a name")
+        elif names.count(name) > 1:
+            problems.append(f"{label} appears {names.count(name)} times: names must be unique")
+        if cam.calibration is None and need_calibration:
+            problems.append(f"{label} has no calibration: calibrate it or choose its calibration file")
+        elif not Path(cam.calibration).is_file():
+            problems.append(f"{label}: calibration file {cam.calibration} does not exist")
+        length = float(np.linalg.norm(cam.lever_arm_m))
+        if not np.all(np.isfinite(cam.lever_arm_m)) or length > MAX_LEVER_ARM_M:
+            problems.append(f"{label}: lever arm {length:.2f} m is longer than {MAX_LEVER_ARM_M:g} m "
+                            "(metres expected, not cm or mm)")
+        b = cam.boresight_deg
+        if not -180.0 <= b.get("yaw", 0.0) <= 180.0 or not -180.0 <= b.get("roll", 0.0) <= 180.0:
+            problems.append(f"{label}: yaw and roll must be within -180..180 deg")
+        if not -90.0 <= b.get("pitch", 0.0) <= 90.0:
+            problems.append(f"{label}: pitch must be within -90..90 deg")
+        if not abs(cam.time_offset_s) <= MAX_CLOCK_OFFSET_S:
+            problems.append(f"{label}: clock offset {cam.time_offset_s:g} s is over {MAX_CLOCK_OFFSET_S:g} s: "
+                            "check the time source and time zone instead")
+    return problems

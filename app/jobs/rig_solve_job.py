@@ -1,15 +1,14 @@
 """`Solve rig...` from the control-point panel: boresight, lever arm and clock offset of the rig camera from the
 marks in exported frames (`core.pose.rig_solve.solve_rig`, as `georig rig solve`), off the GUI thread.
 
-The solved rig is written beside the nominal one (`<name>_solved.json`) and made the project's rig through the
-undo stack, so the next export uses it and Edit > Undo goes back to the nominal rig.
+The solved rig is written beside the nominal one (`<name>_solved.json`); the review dialog shows it beside the rig
+in use, and Accept makes it the project's rig through the undo stack (the next export uses it, Edit > Undo goes
+back), Keep leaves the rig in use as it is.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-
-from PySide6.QtWidgets import QMessageBox
 
 from app.jobs.measure_job import frames_csv_for
 from core.errors import GeorigInputError
@@ -86,12 +85,13 @@ def start_rig_solve(context) -> None:
 
     def done(outcome) -> None:
         result, path = outcome
-        context.push(SetRig(path))
-        box = QMessageBox(QMessageBox.Icon.Information, "Rig solved",
-                          f"{result_text(result)}\n\nSaved as {path}; the export now uses it (Edit > Undo goes back "
-                          "to the nominal rig).", QMessageBox.StandardButton.Ok, context.dialog_parent)
-        box.setObjectName("georig_rig_result")
-        box.open()
-        context.last_info_dialog = box
+        from app.panels.qt_rig_editor import QtRigSolveReview
+        from core.rig import Rig
+
+        review = QtRigSolveReview(Rig.load(request.rig), result.rig, result, context.dialog_parent)
+        review.accepted.connect(lambda: context.push(SetRig(path)))
+        review.rejected.connect(lambda: context.status.emit(f"kept the rig in use; the solved one is in {path}"))
+        context.last_info_dialog = review
+        review.open()
 
     context.jobs.start("Solving the rig", solve, request, key="rig solve", on_done=done)

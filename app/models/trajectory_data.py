@@ -18,7 +18,6 @@ from core.trajectory.model import Quality, Trajectory
 QUALITY_COLOURS = {Quality.FIX: (0, 170, 0), Quality.FLOAT: (255, 165, 0), Quality.SBAS: (200, 0, 200),
                    Quality.DGPS: (0, 120, 255), Quality.SINGLE: (220, 0, 0), Quality.PPP: (0, 170, 170),
                    Quality.ESTIMATED: (128, 128, 128)}
-GAP_S = 1.0  # the export's default: never interpolate across a longer gap
 
 
 @dataclass
@@ -38,11 +37,13 @@ class TrajectoryPlotData:
     northing: np.ndarray
     heading_true_deg: np.ndarray
     speed_mps: np.ndarray
-    gaps: list[tuple[float, float]]          # (start, end) UTC of intervals longer than GAP_S
+    gaps: list[tuple[float, float]]          # (start, end) UTC of intervals longer than `gap_threshold_s`
+    gap_threshold_s: float                   # core.trajectory.summary.gap_threshold_s of this trajectory
     videos: list[VideoSpan]
     frame_easting: np.ndarray                # planned or exported frame positions (antenna), metres
     frame_northing: np.ndarray
     frames_label: str                        # "planned frames" or "exported frames"
+    min_speed_mps: float = 0.5               # below this speed the heading is undefined (held or none)
 
 
 def _sampling(t_start: float, t_end: float, fps: float) -> np.ndarray:
@@ -73,13 +74,16 @@ def plot_data(trajectory: Trajectory, videos: list[VideoSpan], crs: str = "",
     progress.start(3, "preparing the trajectory plots")
     from core.geo.crs import ProjectedCRS
 
+    from core.trajectory.summary import gap_threshold_s
+
+    threshold = gap_threshold_s(trajectory.t_utc)
     projected = ProjectedCRS.for_points(trajectory.lat, trajectory.lon, crs or None)
-    interpolator = TrajectoryInterpolator(trajectory, projected)
+    interpolator = TrajectoryInterpolator(trajectory, projected, max_gap_s=threshold)
     progress.advance()
     poses = interpolator.vehicle_poses(trajectory.t_utc)
     progress.advance()
     dt = np.diff(trajectory.t_utc)
-    gaps = [(float(trajectory.t_utc[i]), float(trajectory.t_utc[i + 1])) for i in np.flatnonzero(dt > GAP_S)]
+    gaps = [(float(trajectory.t_utc[i]), float(trajectory.t_utc[i + 1])) for i in np.flatnonzero(dt > threshold)]
     if exported_frames is not None:
         frame_e, frame_n = projected.to_projected(exported_frames[0], exported_frames[1])
         label = "exported frames"
@@ -94,7 +98,8 @@ def plot_data(trajectory: Trajectory, videos: list[VideoSpan], crs: str = "",
     progress.advance()
     return TrajectoryPlotData(
         trajectory=trajectory, crs_name=projected.name, easting=poses.position[:, 0], northing=poses.position[:, 1],
-        heading_true_deg=poses.heading_true_deg, speed_mps=poses.speed_mps, gaps=gaps, videos=videos,
+        heading_true_deg=poses.heading_true_deg, speed_mps=poses.speed_mps, gaps=gaps, gap_threshold_s=threshold,
+        min_speed_mps=interpolator.min_speed_mps, videos=videos,
         frame_easting=np.asarray(frame_e, float), frame_northing=np.asarray(frame_n, float), frames_label=label)
 
 

@@ -183,6 +183,10 @@ class QtCalibrationPanel(QtPanel):
         self.selected_label = None
         self._thumbnail_labels = set()
         self.view_model.set_thumbnails([])
+        self.view_model.refresh()
+        for view in (self.frame_view, self.original_view, self.undistorted_view):
+            view.set_image(None)
+        self.frame_caption.setText("")
         self._show_setup()
         self._show_result()
         if self.project.calibration.result is not None and self.project.calibration.result.exists():

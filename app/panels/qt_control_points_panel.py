@@ -257,6 +257,7 @@ class QtControlPointsPanel(QtPanel):
         if self.book.names:
             self.select_image(self._best_first_image())
         else:
+            self.view.set_image(None)
             self._refresh()
 
     def on_project_changed(self, topic: str) -> None:

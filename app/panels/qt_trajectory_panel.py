@@ -6,6 +6,7 @@ own track to the plan view and a clock-sync plot (`app.widgets.qt_sync_view`): b
 from __future__ import annotations
 
 import datetime as dt
+import html
 from pathlib import Path
 
 import numpy as np
@@ -26,6 +27,13 @@ GAP_BRUSH = (220, 0, 0, 70)
 
 def _utc_text(t: float) -> str:
     return dt.datetime.fromtimestamp(t, dt.timezone.utc).strftime("%Y-%m-%d %H:%M:%S.%f")[:-3] + " UTC"
+
+
+def no_heading_text(data: TrajectoryPlotData) -> str:
+    """What the heading plot says when the trajectory gives no heading at all (a static or nearly static file)."""
+    top = float(np.nanmax(data.speed_mps)) if np.any(np.isfinite(data.speed_mps)) else 0.0
+    return (f"Heading: none, the antenna never moves faster than {data.min_speed_mps:g} m/s (top speed "
+            f"{top:.2f} m/s): a static or nearly static file has no direction of travel")
 
 
 def _quality_name(q: int) -> str:
@@ -142,6 +150,10 @@ class QtTrajectoryPanel(QtPanel):
         self._sei_items = []
         for plot in (self.plan, self.heading, self.speed, self.timeline):
             plot.clear()
+        self.plan_legend.clear()
+        self.plan.setLabel("bottom", "easting", units="m")
+        self.plan.setLabel("left", "northing", units="m")
+        self.heading.setTitle("Heading (true north)")
         self.sync_view.show_message("")
         self.header.setText(message)
 
@@ -228,7 +240,10 @@ class QtTrajectoryPanel(QtPanel):
                           symbolBrush=(30, 30, 30), symbolPen=None)
         heading = data.heading_true_deg[np.isfinite(data.heading_true_deg)]
         if heading.size:
+            self.heading.setTitle("Heading (true north)")
             self.heading.setYRange(max(0.0, heading.min() - 15.0), min(360.0, heading.max() + 15.0))
+        else:
+            self.heading.setTitle(no_heading_text(data))
         self.speed.plot(t, data.speed_mps, pen=pg.mkPen((30, 30, 30), width=1.5))
         self.speed.setYRange(0.0, max(1.0, 1.15 * float(np.nanmax(data.speed_mps))))
         self.timeline.addItem(pg.BarGraphItem(x0=[t[0]], x1=[t[-1]], y=[0], height=0.6,
@@ -256,18 +271,18 @@ class QtTrajectoryPanel(QtPanel):
         counts = ", ".join(f"{_quality_name(q)} {int(np.sum(trajectory.quality == q))}"
                            for q in sorted(set(int(v) for v in trajectory.quality)))
         source = trajectory.source.name if trajectory.source else ""
-        videos = "; ".join(f"{v.video.name}: {_utc_text(v.start_utc)[11:23]} - {_utc_text(v.end_utc)[11:23]}, "
+        videos = "; ".join(f"{html.escape(v.video.name)}: {_utc_text(v.start_utc)[11:23]} - {_utc_text(v.end_utc)[11:23]}, "
                            f"{v.frame_times_utc.size} frames" for v in data.videos)
         covered = [v for v in data.videos if v.start_utc >= t[0] and v.end_utc <= t[-1]]
         text = (f"<b>{source}</b> ({trajectory.format}, times in {trajectory.time_scale}): {len(t)} epochs at "
                 f"{rate:.1f} Hz, {_utc_text(t[0])} to {_utc_text(t[-1])[11:]}; quality: {counts}; "
-                f"{len(data.gaps)} gap(s) over {1.0:.0f} s; speed up to {np.nanmax(data.speed_mps):.1f} m/s; "
+                f"{len(data.gaps)} gap(s) over {data.gap_threshold_s:g} s; speed up to {np.nanmax(data.speed_mps):.1f} m/s; "
                 f"CRS {data.crs_name}.")
         if data.videos:
             text += f"<br>Videos ({len(covered)} of {len(data.videos)} inside the GNSS span): {videos}"
         warnings = trajectory.warnings + [w for v in data.videos for w in v.warnings]
         if warnings:
-            text += "<br><span style='color:#b00'>" + "; ".join(warnings[:3]) + "</span>"
+            text += "<br><span style='color:#b00'>" + html.escape("; ".join(warnings[:3])) + "</span>"
         return text
 
     # --- hover --------------------------------------------------------------------------------------------

@@ -1,11 +1,11 @@
-"""The main window: a workflow sidebar over the four panels, File/Edit menus, recent projects, status bar."""
+"""The main window: a workflow sidebar over the five panels, File/Edit menus, recent projects, status bar."""
 from __future__ import annotations
 
 import importlib
 from pathlib import Path
 
 from PySide6.QtCore import QSize, Signal
-from PySide6.QtGui import QAction, QCloseEvent, QIcon, QKeySequence
+from PySide6.QtGui import QAction, QCloseEvent, QGuiApplication, QIcon, QKeySequence
 from PySide6.QtWidgets import (
     QFileDialog, QHBoxLayout, QLabel, QListWidget, QListWidgetItem, QMainWindow, QMessageBox, QStackedWidget,
     QVBoxLayout, QWidget)
@@ -18,8 +18,11 @@ from core.errors import GeorigInputError
 from core.project import PROJECT_SUFFIX, Project, load_project, save_project
 
 PROJECT_FILTER = f"Georig projects (*{PROJECT_SUFFIX})"
+DEFAULT_SIZE = (1440, 900)   # the window's size where the screen has room for it
+SCREEN_MARGIN_PX = 40        # kept free around a window sized to a smaller screen
 # (name, sidebar title, module, class) of the workflow steps, in order
-PANELS = (("calibration", "Calibration", "app.panels.qt_calibration_panel", "QtCalibrationPanel"),
+PANELS = (("survey", "Survey", "app.panels.qt_survey_panel", "QtSurveyPanel"),
+          ("calibration", "Calibration", "app.panels.qt_calibration_panel", "QtCalibrationPanel"),
           ("control_points", "Control points", "app.panels.qt_control_points_panel", "QtControlPointsPanel"),
           ("trajectory", "Trajectory", "app.panels.qt_trajectory_panel", "QtTrajectoryPanel"),
           ("export", "Export", "app.panels.qt_export_panel", "QtExportPanel"))
@@ -73,11 +76,25 @@ class QtMainWindow(QMainWindow):
 
         self._make_menus()
         geometry = self.settings.value(GEOMETRY_KEY)
-        if geometry is not None:
-            self.restoreGeometry(geometry)
-        else:
-            self.resize(1440, 900)
+        if geometry is None or not self.restoreGeometry(geometry):
+            self.fit_to_screen()
         self._update_title()
+
+    def fit_to_screen(self) -> None:
+        """The default size: 1440x900 where the screen has room, else its available geometry (taskbar and
+        panels excluded) less a margin, so the status bar and the verdicts stay on screen (1366x768 laptops)."""
+        screen = self.screen() or QGuiApplication.primaryScreen()
+        width, height = DEFAULT_SIZE
+        if screen is not None:
+            available = screen.availableGeometry()
+            width = min(width, available.width() - SCREEN_MARGIN_PX)
+            height = min(height, available.height() - SCREEN_MARGIN_PX)
+            self.resize(width, height)
+            frame = self.frameGeometry()
+            frame.moveCenter(available.center())
+            self.move(frame.topLeft())
+        else:
+            self.resize(width, height)
 
     # --- panels (built when first shown: start-up pays only for the first) ----------------------------------
     def _on_step_chosen(self, row: int) -> None:
@@ -160,10 +177,14 @@ class QtMainWindow(QMainWindow):
         self.project_label.setText(f"Project: {project.name} ({where})")
 
     def new_project(self) -> None:
-        if self._confirm_discard():
+        """File > New: after Save / Discard / Cancel on unsaved changes, an empty project (every panel cleared)."""
+        if self.confirm_unsaved("start a new project"):
             self.context.set_project(Project())
+            self.show_panel(PANELS[0][0])
 
     def open_project_dialog(self) -> None:
+        if not self.confirm_unsaved("open another project"):
+            return
         path, _ = QFileDialog.getOpenFileName(self, "Open project", "", PROJECT_FILTER)
         if path:
             self.open_project(Path(path))
@@ -209,13 +230,29 @@ class QtMainWindow(QMainWindow):
         self.context.status.emit(f"saved {saved}")
         return True
 
-    def _confirm_discard(self) -> bool:
+    def confirm_unsaved(self, action: str) -> bool:
+        """Ask Save / Discard / Cancel when the project has unsaved changes; True when `action` may go on (saved,
+        or discarded on purpose), False on Cancel or a failed save. The dialog is `self.unsaved_dialog`."""
         if self.context.undo_stack.isClean():
             return True
-        answer = QMessageBox.question(self, "Unsaved changes", "Discard the unsaved changes to this project?")
-        return answer == QMessageBox.StandardButton.Yes
+        box = QMessageBox(QMessageBox.Icon.Warning, "Unsaved changes",
+                          f"The project \"{self.context.project.name}\" has unsaved changes. Save them before you "
+                          f"{action}?", QMessageBox.StandardButton.Save | QMessageBox.StandardButton.Discard
+                          | QMessageBox.StandardButton.Cancel, self)
+        box.setObjectName("georig_unsaved")
+        box.setDefaultButton(QMessageBox.StandardButton.Save)
+        box.setEscapeButton(QMessageBox.StandardButton.Cancel)
+        self.unsaved_dialog = box
+        answer = box.exec()
+        if answer == QMessageBox.StandardButton.Save:
+            return self.save_project()
+        return answer == QMessageBox.StandardButton.Discard
 
     def closeEvent(self, event: QCloseEvent) -> None:
+        """Ctrl+Q, File > Quit and the window's close button: Save / Discard / Cancel first."""
+        if not self.confirm_unsaved("quit"):
+            event.ignore()
+            return
         self.context.jobs.cancel()
         self.context.jobs.wait(5000)
         self.context.jobs.shutdown()

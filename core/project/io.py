@@ -137,7 +137,7 @@ def load_project(path: str | Path) -> Project:
         sources=cal.paths(K.SOURCES), board_cols=cal.integer(K.BOARD_COLS, 9, minimum=2),
         board_rows=cal.integer(K.BOARD_ROWS, 6, minimum=2), square_m=cal.number(K.SQUARE_M, 0.025, minimum=1e-6),
         model=cal.choice(K.MODEL, CAMERA_MODELS, "pinhole"), excluded_views=sorted(set(cal.strings(K.EXCLUDED_VIEWS))),
-        result=cal.path_or_none(K.RESULT))
+        result=cal.path_or_none(K.RESULT), camera=cal.string(K.CALIBRATED_CAMERA))
 
     cp = root.section(K.CONTROL_POINTS)
     marks = []
@@ -145,7 +145,8 @@ def load_project(path: str | Path) -> Project:
         marks.append(Mark(image=entry.required_string(K.MARK_IMAGE), gcp_id=entry.required_string(K.MARK_ID),
                           u=entry.number(K.MARK_U, math.nan), v=entry.number(K.MARK_V, math.nan)))
     control_points = ControlPointSetup(calibration=cp.path_or_none(K.CALIBRATION_FILE), gcps=cp.path_or_none(K.GCPS),
-                                       crs=cp.string(K.CRS), images=cp.paths(K.IMAGES), marks=marks)
+                                       crs=cp.string(K.CRS), images=cp.paths(K.IMAGES), marks=marks,
+                                       check_ids=sorted(set(cp.strings(K.CHECK_IDS))))
 
     tr = root.section(K.TRAJECTORY)
     trajectory = TrajectorySetup(path=tr.path_or_none(K.PATH), gnss_time=tr.choice(K.GNSS_TIME, GNSS_TIME_SCALES, None))
@@ -187,12 +188,14 @@ def project_to_dict(project: Project, base: Path) -> dict:
         K.CALIBRATION: {
             K.SOURCES: [_relative(p, base) for p in cal.sources], K.BOARD_COLS: cal.board_cols,
             K.BOARD_ROWS: cal.board_rows, K.SQUARE_M: cal.square_m, K.MODEL: cal.model,
-            K.EXCLUDED_VIEWS: sorted(set(cal.excluded_views)), K.RESULT: _relative(cal.result, base)},
+            K.EXCLUDED_VIEWS: sorted(set(cal.excluded_views)), K.RESULT: _relative(cal.result, base),
+            K.CALIBRATED_CAMERA: cal.camera},
         K.CONTROL_POINTS: {
             K.CALIBRATION_FILE: _relative(cp.calibration, base), K.GCPS: _relative(cp.gcps, base), K.CRS: cp.crs,
             K.IMAGES: [_relative(p, base) for p in cp.images],
             K.MARKS: [{K.MARK_IMAGE: m.image, K.MARK_ID: m.gcp_id, K.MARK_U: m.u, K.MARK_V: m.v}
-                      for m in sorted(cp.marks, key=lambda m: (m.image, m.gcp_id))]},
+                      for m in sorted(cp.marks, key=lambda m: (m.image, m.gcp_id))],
+            K.CHECK_IDS: sorted(set(cp.check_ids))},
         K.TRAJECTORY: {K.PATH: _relative(tr.path, base), K.GNSS_TIME: tr.gnss_time},
         K.RIG: _relative(project.rig, base),
         K.EXPORT: {

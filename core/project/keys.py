@@ -23,6 +23,7 @@ class K:
     MODEL = "model"
     EXCLUDED_VIEWS = "excluded_views"
     RESULT = "result"
+    CALIBRATED_CAMERA = "camera"
 
     # control points
     CALIBRATION_FILE = "calibration"
@@ -34,6 +35,7 @@ class K:
     MARK_ID = "id"
     MARK_U = "u"
     MARK_V = "v"
+    CHECK_IDS = "check_ids"
 
     # trajectory
     PATH = "path"

@@ -32,7 +32,8 @@ class CalibrationSetup:
     """Intrinsic calibration: board sources (videos, images, folders), the board, and the user's exclusions.
 
     `excluded_views` holds the `source` names of views the user excluded from the solve (calibration JSON
-    `frames[].source`). `result` is the calibration JSON the panel saves to / loads from.
+    `frames[].source`). `result` is the calibration JSON the panel saves to / loads from. `camera` is the rig
+    camera it calibrates: saving links `result` to that camera in the rig file.
     """
 
     sources: list[Path] = field(default_factory=list)
@@ -42,17 +43,23 @@ class CalibrationSetup:
     model: str = "pinhole"
     excluded_views: list[str] = field(default_factory=list)
     result: Path | None = None
+    camera: str = ""
 
 
 @dataclass
 class ControlPointSetup:
-    """Exterior orientation from control points: the calibration, the GCP file and CRS, images and marks."""
+    """Exterior orientation from control points: the calibration, the GCP file and CRS, images and marks.
+
+    `check_ids` are the GCPs with the *check* role: marked and measured, never used to solve a pose or the rig,
+    so the accuracy report assesses them independently. Every other GCP is a control point.
+    """
 
     calibration: Path | None = None
     gcps: Path | None = None
     crs: str = ""
     images: list[Path] = field(default_factory=list)
     marks: list[Mark] = field(default_factory=list)
+    check_ids: list[str] = field(default_factory=list)
 
 
 @dataclass

@@ -17,6 +17,7 @@ from core.timing.utc import iso_utc_ms
 from core.trajectory.model import Quality, Trajectory
 
 DEFAULT_MAX_GAP_S = 1.0
+MISSED_EPOCHS_FACTOR = 1.5   # an interval this many times the file's usual interval has lost an epoch or more
 CSV_COLUMNS = ("utc", "lat", "lon", "height_m", "q", "sigma_h_m", "sigma_v_m")
 
 
@@ -74,6 +75,16 @@ class TrajectorySummary:
         if len(self.gaps) > 20:
             lines.append(f"            ... and {len(self.gaps) - 20} more")
         return "\n".join(lines)
+
+
+def gap_threshold_s(t_utc: np.ndarray, max_gap_s: float = DEFAULT_MAX_GAP_S) -> float:
+    """The longest interval (s) between two epochs that is not a gap: `max_gap_s`, or for a file sampled more
+    slowly (a 0.2 Hz GPX logger) 1.5 times its median interval, so that only lost epochs count as gaps."""
+    dt = np.diff(np.asarray(t_utc, dtype=np.float64))
+    dt = dt[dt > 0]
+    if not dt.size:
+        return float(max_gap_s)
+    return float(max(max_gap_s, MISSED_EPOCHS_FACTOR * float(np.median(dt))))
 
 
 def _median_or_none(values: np.ndarray) -> float | None:

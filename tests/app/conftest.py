@@ -38,9 +38,10 @@ def window(qtbot, demo_project_file):
     main_window.resize(1440, 900)
     main_window.show()
     assert main_window.open_project(demo_project_file)
-    assert len(main_window.panels) == 4  # build every panel (each is built when first shown)
+    assert len(main_window.panels) == 5  # build every panel (each is built when first shown)
     wait_for_jobs(qtbot, main_window)
     yield main_window
+    main_window.context.undo_stack.setClean()  # closing asks Save / Discard / Cancel otherwise
     main_window.context.jobs.cancel()
     assert main_window.context.jobs.wait(30000), "a job did not stop"
     main_window.context.jobs.shutdown()

@@ -164,13 +164,17 @@ def test_rig_solve_from_the_panel_finds_the_rig_and_makes_it_the_projects(window
     qtbot.mouseClick(panel.rig_button, Qt.MouseButton.LeftButton)
     wait_for_jobs(qtbot, window, timeout_ms=120000)
     assert window.context.last_error_dialog is None
+    review = window.context.last_info_dialog
+    assert review.objectName() == "georig_rig_review" and window.context.project.rig == small_demo.rig_json
+    qtbot.mouseClick(review.accept_button, Qt.MouseButton.LeftButton)   # accept the solved values
     solved_path = window.context.project.rig
     assert solved_path.name == "rig_solved.json"
     solved = Rig.load(solved_path).cameras[0]
     assert abs(solved.boresight_deg["pitch"] - (-3.0)) < 0.2
     assert abs(solved.boresight_deg["yaw"]) < 0.2 and abs(solved.boresight_deg["roll"]) < 0.2
     assert np.linalg.norm(solved.lever_arm_m - np.array([1.85, -0.15, -0.40])) < 0.10
-    assert "boresight" in window.context.last_info_dialog.text()
+    pitch_row = [r for r in range(review.table.rowCount()) if review.table.item(r, 1).text() == "pitch (deg)"][0]
+    assert abs(float(review.table.item(pitch_row, 3).text()) - solved.boresight_deg["pitch"]) < 1e-3
     window.undo_action.trigger()
     assert window.context.project.rig == small_demo.rig_json
 

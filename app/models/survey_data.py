@@ -1,0 +1,85 @@
+"""What the survey panel shows, without Qt: each clip's camera, length and UTC span by the chosen time source,
+whether the trajectory covers it, and the time source the clips' clocks suggest (`core.project.survey`).
+
+Run as a job: it probes every video (PyAV) and reads the trajectory once. Times are UTC POSIX seconds.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from core.errors import GeorigInputError
+from core.progress import Progress, ensure_progress
+from core.project.survey import SurveyClip, propose_time_source
+
+
+@dataclass
+class ClipRow:
+    clip: SurveyClip
+    frames: int | None = None
+    duration_s: float | None = None
+    size: str = ""
+    start_utc: float | None = None
+    end_utc: float | None = None
+    covered: bool | None = None      # inside the trajectory's span (None: no trajectory or no times)
+    problem: str = ""
+
+
+@dataclass
+class SurveyOverview:
+    rows: list[ClipRow]
+    proposed_source: str
+    proposed_reason: str
+    gnss_span: tuple[float, float] | None
+    warnings: list[str] = field(default_factory=list)
+
+
+def survey_overview(clips: list[SurveyClip], trajectory: Path | None, gnss_time: str | None, time_source: str,
+                    time_zone: str, start: str, end: str, time_offset_s: float,
+                    progress: Progress | None = None) -> SurveyOverview:
+    """Probe the clips, time them by `time_source` and compare with the trajectory's span."""
+    from core.timing.frame_times import clip_start_utc, frame_times_utc
+    from core.video.reader import probe
+
+    progress = ensure_progress(progress)
+    progress.start(len(clips) + 1, "probing the clips")
+    span = None
+    warnings: list[str] = []
+    if trajectory is not None:
+        from core.trajectory.reader import read_trajectory
+
+        try:
+            t = read_trajectory(trajectory, gnss_time=gnss_time).t_utc
+            span = (float(t[0]), float(t[-1]))
+        except GeorigInputError as exc:
+            warnings.append(exc.one_line())
+    progress.advance()
+    rows, infos = [], []
+    manual = time_source == "manual"
+    for clip in clips:
+        progress.check()
+        row = ClipRow(clip)
+        rows.append(row)
+        if clip.kind != "video":
+            from core.project.survey import IMAGE_SUFFIXES
+
+            row.frames = sum(1 for p in clip.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+            row.problem = "frames to calibrate or click (an export needs the video)"
+            progress.advance()
+            continue
+        try:
+            info = probe(clip.path)
+            infos.append(info)
+            row.frames, row.duration_s, row.size = info.frame_count, info.duration_s, f"{info.width}x{info.height}"
+            timing = clip_start_utc(info, time_source, tz=time_zone or None, start=(start or None) if manual else None,
+                                    end=None if not manual or start else (end or None))
+            times = frame_times_utc(info, timing, time_offset_s)
+            row.start_utc, row.end_utc = float(times[0]), float(times[-1])
+            warnings += timing.warnings
+            if span is not None:
+                row.covered = span[0] <= row.start_utc and row.end_utc <= span[1]
+        except GeorigInputError as exc:
+            row.problem = exc.message
+        progress.advance()
+    source, reason = propose_time_source(infos, any(c.teslacam for c in clips))
+    return SurveyOverview(rows, source, reason, span, warnings)
