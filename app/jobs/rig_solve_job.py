@@ -31,11 +31,13 @@ def request_from(project: Project) -> RigSolveRequest:
     cp = project.control_points
     if project.rig is None or project.trajectory.path is None or cp.gcps is None:
         raise GeorigInputError("the rig solve needs the rig file, the trajectory and the GCP file in the project")
-    if not cp.marks:
-        raise GeorigInputError("no marks: click control points in frames of an export first")
+    if not any(m.gcp_id not in cp.check_ids for m in cp.marks):
+        raise GeorigInputError("no marks of control points (check points are not used): click control points in "
+                               "frames of an export first")
     return RigSolveRequest(project.rig, project.trajectory.path, project.trajectory.gnss_time,
                            frames_csv_for(cp.images), cp.gcps,
-                           tuple((m.image, m.gcp_id, m.u, m.v) for m in cp.marks), project.export.camera or None)
+                           tuple((m.image, m.gcp_id, m.u, m.v) for m in cp.marks if m.gcp_id not in cp.check_ids),
+                           project.export.camera or None)
 
 
 def solve(request: RigSolveRequest, progress: Progress | None = None):

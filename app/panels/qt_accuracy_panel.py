@@ -110,23 +110,43 @@ class QtAccuracyPanel(QWidget):
 
     # --- loading ------------------------------------------------------------------------------------------------
     def load(self, points_csv: str | Path, truth_csv: str | Path | None = None,
-             report_dir: str | Path | None = None) -> None:
-        """Show a POINTS.csv; with check points, assess it; with a report folder, write the report there if it has
-        none yet, and let the button open it. Raises `GeorigInputError` on bad files (the shell shows it)."""
+             report_dir: str | Path | None = None, only: set[str] | None = None,
+             replace_report: bool = False) -> None:
+        """Show a POINTS.csv; with check points, assess it (only the ids in `only` when given: the project's
+        check points); with a report folder, write the report there if it has none yet (or always, with
+        `replace_report`: a new measurement), and let the button open it. Raises `GeorigInputError` on bad
+        files (the shell shows it)."""
         self.points = read_points_csv(points_csv)
         self.assessment = None
         if truth_csv is not None:
             crs = next((p.crs for p in self.points if p.crs), None)
-            self.assessment = assess(self.points, read_checkpoints_csv(truth_csv, crs or "EPSG:4326"))
+            truth = read_checkpoints_csv(truth_csv, crs or "EPSG:4326")
+            if only:
+                truth = {k: v for k, v in truth.items() if k in only}
+            self.assessment = assess(self.points, truth)
         self.report_path = None
         if report_dir is not None:
             report = Path(report_dir) / REPORT_HTML
-            if not report.is_file() and self.assessment is not None:
+            if (replace_report or not report.is_file()) and self.assessment is not None:
                 write_report(self.assessment, report_dir)
             self.report_path = report if report.is_file() else None
         self.open_report_button.setEnabled(self.report_path is not None)
+        self.set_stale(False)
         self._fill_tables()
         self._draw()
+
+    def clear(self) -> None:
+        """Nothing measured (a new or another project)."""
+        self.points, self.assessment, self.report_path = [], None, None
+        self.open_report_button.setEnabled(False)
+        self._fill_tables()
+        self._draw()
+        self.summary.setText("No points measured yet.")
+
+    def set_stale(self, stale: bool) -> None:
+        """Grey the numbers out when the rig or the export changed since they were measured."""
+        self.stale = stale
+        self.summary.setStyleSheet("color: #888;" if stale else "")
 
     def open_report(self) -> bool:
         if self.report_path is None:

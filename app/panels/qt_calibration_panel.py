@@ -36,6 +36,8 @@ class QtCalibrationPanel(QtPanel):
     def __init__(self, context, parent=None):
         super().__init__(context, parent)
         self.result = None
+        self.file_camera = None   # a CameraModel from an existing calibration file (no board views to show)
+        self._survey_frames: dict[tuple[str, float], object] = {}  # (video, mtime) -> its middle frame (BGR)
         self.selected_label: str | None = None
         self.last_rmse: dict[str, float] = {}
         self._chart_labels: list[str] = []
@@ -56,12 +58,25 @@ class QtCalibrationPanel(QtPanel):
         self.run_button.clicked.connect(self.run_detection)
         self.save_button = QPushButton("Save calibration...")
         self.save_button.clicked.connect(self._choose_save)
+        self.camera_box = QComboBox()
+        self.camera_box.setObjectName("calibration_camera")
+        self.camera_box.setToolTip("The rig camera this calibration is for: saving links it to that camera")
+        self.camera_box.activated.connect(lambda _: self._set("camera", self.camera_box.currentData() or ""))
+        use_file = QPushButton("Use a calibration file...")
+        use_file.setToolTip("An existing calibration: Georig JSON or OpenCV YAML (camera_matrix, "
+                            "distortion_coefficients)")
+        use_file.clicked.connect(self._choose_existing)
+        self.link_label = QLabel("")
+        self.link_label.setObjectName("calibration_link")
         self.cols.editingFinished.connect(lambda: self._set("board_cols", self.cols.value()))
         self.rows.editingFinished.connect(lambda: self._set("board_rows", self.rows.value()))
         self.square_mm.editingFinished.connect(lambda: self._set("square_m", self.square_mm.value() / 1000.0))
         self.model_box.activated.connect(lambda _: self._set("model", self.model_box.currentText()))
         self.sources_label.setMinimumWidth(40)
         sources_row = QHBoxLayout()
+        sources_row.addWidget(QLabel("camera"))
+        sources_row.addWidget(self.camera_box)
+        sources_row.addWidget(use_file)
         sources_row.addWidget(add)
         sources_row.addWidget(add_folder)
         sources_row.addWidget(self.sources_label, 1)
@@ -74,7 +89,7 @@ class QtCalibrationPanel(QtPanel):
             settings_row.addWidget(widget)
         settings_row.addWidget(self.run_button)
         settings_row.addWidget(self.save_button)
-        settings_row.addStretch(1)
+        settings_row.addWidget(self.link_label, 1)
         top.addLayout(settings_row)
 
         # --- thumbnails ---
@@ -95,8 +110,18 @@ class QtCalibrationPanel(QtPanel):
         self.original_view = QtImageView()
         self.undistorted_view = QtImageView()
         preview = QWidget()
-        preview_layout = QHBoxLayout(preview)
-        preview_layout.setContentsMargins(0, 0, 0, 0)
+        preview_outer = QVBoxLayout(preview)
+        preview_outer.setContentsMargins(0, 0, 0, 0)
+        self.preview_source = QComboBox()
+        self.preview_source.setObjectName("calibration_preview_source")
+        self.preview_source.addItem("the selected board frame", None)
+        self.preview_source.activated.connect(lambda _: self._update_preview())
+        source_row = QHBoxLayout()
+        source_row.addWidget(QLabel("preview on"))
+        source_row.addWidget(self.preview_source, 1)
+        preview_outer.addLayout(source_row)
+        preview_layout = QHBoxLayout()
+        preview_outer.addLayout(preview_layout, 1)
         for title, view in (("original", self.original_view), ("undistorted", self.undistorted_view)):
             column = QVBoxLayout()
             column.addWidget(QLabel(title))
@@ -163,6 +188,42 @@ class QtCalibrationPanel(QtPanel):
         self.model_box.setCurrentText(cal.model)
         names = ", ".join(p.name for p in cal.sources) or "no board images or video yet"
         self.sources_label.setText(names)
+        self.camera_box.clear()
+        cameras = self._rig_cameras()
+        for name in cameras:
+            self.camera_box.addItem(name, name)
+        if not cameras:
+            self.camera_box.addItem("(no rig yet)", "")
+        self.camera_box.setCurrentIndex(max(self.camera_box.findData(cal.camera), 0))
+        if cameras and cal.camera not in cameras:
+            cal.camera = cameras[0]  # a display default, saved with the next edit
+        self.preview_source.blockSignals(True)
+        current = self.preview_source.currentData()
+        self.preview_source.clear()
+        self.preview_source.addItem("the selected board frame", None)
+        for video in self.project.export.videos:
+            self.preview_source.addItem(f"survey clip {video.name} (middle frame)", str(video))
+        self.preview_source.setCurrentIndex(max(self.preview_source.findData(current), 0))
+        self.preview_source.blockSignals(False)
+        self._show_link()
+
+    def _rig_cameras(self) -> list[str]:
+        from core.rig import Rig
+
+        if self.project.rig is None:
+            return []
+        try:
+            return Rig.load(self.project.rig).names
+        except GeorigInputError:
+            return []
+
+    def _show_link(self) -> None:
+        cal = self.project.calibration
+        linked = self.project.control_points.calibration
+        if linked is None:
+            self.link_label.setText("not linked to a camera yet (save it, or use a file)")
+        else:
+            self.link_label.setText(f"camera <b>{cal.camera or '?'}</b> uses {linked.name}")
 
     def _choose_sources(self) -> None:
         files, _ = QFileDialog.getOpenFileNames(
@@ -179,6 +240,7 @@ class QtCalibrationPanel(QtPanel):
     # --- project ------------------------------------------------------------------------------------------
     def on_project_replaced(self) -> None:
         self.result = None
+        self.file_camera = None
         self.last_rmse = {}
         self.selected_label = None
         self._thumbnail_labels = set()
@@ -189,13 +251,16 @@ class QtCalibrationPanel(QtPanel):
         self.frame_caption.setText("")
         self._show_setup()
         self._show_result()
-        if self.project.calibration.result is not None and self.project.calibration.result.exists():
+        result = self.project.calibration.result
+        if result is not None and result.exists():
             self.reopen()
+        elif self.project.control_points.calibration is not None and self.project.control_points.calibration.exists():
+            self._load_file_camera(self.project.control_points.calibration)
 
     def on_project_changed(self, topic: str) -> None:
         if topic == "calibration.excluded_views":
             self.resolve_now()
-        elif topic.startswith("calibration."):
+        elif topic.startswith("calibration.") or topic in ("rig", "export.videos", "control_points.calibration"):
             self._show_setup()
 
     def reopen(self) -> None:
@@ -276,8 +341,19 @@ class QtCalibrationPanel(QtPanel):
         self._draw_chart()
         self._update_preview()
 
+    @property
+    def camera_model(self):
+        """The camera shown: the solved calibration, else the one of an existing file."""
+        return self.result.camera if self.result is not None else self.file_camera
+
     def _update_preview(self) -> None:
-        if self.result is None or self.centre_tabs.currentIndex() != 1 or self.selected_label is None:
+        if self.centre_tabs.currentIndex() != 1 or self.camera_model is None:
+            return
+        video = self.preview_source.currentData()
+        if video is not None:
+            self._preview_survey_frame(Path(video))
+            return
+        if self.result is None or self.selected_label is None:
             return
         detection = next(d for d in self.result.detections if d.label == self.selected_label)
         from core.calibration.sources import read_frame_gray
@@ -286,9 +362,30 @@ class QtCalibrationPanel(QtPanel):
         gray = read_frame_gray(detection.source, detection.frame_index)
         if gray is None:
             return
-        image = cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR)
+        self._show_preview(cv2.cvtColor(gray, cv2.COLOR_GRAY2BGR))
+
+    def _show_preview(self, image) -> None:
         self.original_view.set_image(draw_straight_grid(image))
-        self.undistorted_view.set_image(draw_straight_grid(undistortion_preview(self.result.camera, image)))
+        self.undistorted_view.set_image(draw_straight_grid(undistortion_preview(self.camera_model, image)))
+
+    def _preview_survey_frame(self, video: Path) -> None:
+        """The undistortion of a survey clip's middle frame: decoded by a job once per file version."""
+        try:
+            key = (str(video), video.stat().st_mtime)
+        except OSError as exc:
+            self.context.show_error("Cannot preview the clip", exc)
+            return
+        if key in self._survey_frames:
+            self._show_preview(self._survey_frames[key])
+            return
+
+        def shown(image) -> None:
+            self._survey_frames[key] = image
+            if self.preview_source.currentData() == str(video):
+                self._show_preview(image)
+
+        self.context.jobs.start("Decoding a survey frame", middle_frame, video, key="calibration preview",
+                                on_done=shown)
 
     # --- results ------------------------------------------------------------------------------------------
     def _draw_chart(self) -> None:
@@ -325,6 +422,10 @@ class QtCalibrationPanel(QtPanel):
                                  None if result is None else result.image_size)
         self.heat.set_counts(None if result is None else result.heat, None if result is None else result.image_size)
         self.save_button.setEnabled(result is not None)
+        if result is None and self.file_camera is not None:
+            self.results.setHtml(camera_html(self.file_camera, self.project.control_points.calibration))
+            self._draw_chart()
+            return
         if result is None:
             self.results.setHtml("<p>No calibration yet. Choose board images or a board video, set the board "
                                  "(inner corners) and square size, and run <b>Detect and calibrate</b>.</p>")
@@ -349,7 +450,63 @@ class QtCalibrationPanel(QtPanel):
             return
         if self.project.calibration.result != saved:
             self.context.push(SetSetting("calibration", "result", saved))
+        self.link(saved)
         self.context.status.emit(f"saved the calibration to {saved}")
+
+    # --- existing files, and the link to the rig camera ---------------------------------------------------
+    def _choose_existing(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(self, "An existing calibration", "",
+                                              "Calibrations (*.json *.yml *.yaml *.xml);;All (*)")
+        if path:
+            self.use_existing(Path(path))
+
+    def use_existing(self, path: Path) -> None:
+        """Use an existing calibration for the selected camera (an OpenCV YAML is converted to Georig JSON
+        beside the project; the original is left as it is)."""
+        from core.calibration.formats import import_calibration
+
+        camera = self.project.calibration.camera or "camera"
+        folder = self.project.path.parent if self.project.path else path.parent
+        target = folder / f"{camera}.calib.json"
+        if target.resolve() == path.resolve():
+            target = folder / f"{camera}.imported.calib.json"
+        try:
+            linked = import_calibration(path, target)
+        except (GeorigInputError, OSError) as exc:
+            self.context.show_error("Cannot use this calibration", exc)
+            return
+        self.result = None
+        self._load_file_camera(linked)
+        self.link(linked)
+
+    def _load_file_camera(self, path: Path) -> None:
+        from core.camera import CameraModel
+
+        try:
+            self.file_camera = CameraModel.load(path)
+        except GeorigInputError as exc:
+            self.file_camera = None
+            self.context.show_error("Cannot read the calibration", exc)
+        self._show_result()
+
+    def link(self, path: Path) -> None:
+        """Make `path` the calibration of the selected rig camera (written into the rig file) and of the
+        control points."""
+        from core.rig import Rig
+
+        camera = self.project.calibration.camera
+        if self.project.rig is not None and camera:
+            try:
+                rig = Rig.load(self.project.rig)
+                rig.camera(camera).calibration = Path(path).resolve()
+                rig.save(self.project.rig)
+            except (GeorigInputError, OSError) as exc:
+                self.context.show_error("Cannot link the calibration to the rig", exc)
+            else:
+                self.project.notify("rig")
+        if self.project.control_points.calibration != path:
+            self.context.push(SetSetting("control_points", "calibration", Path(path)))
+        self._show_link()
 
     def prepare_screenshot(self) -> None:
         """Show the used view whose board covers the most of the image (the clearest corner rows)."""
@@ -361,6 +518,27 @@ class QtCalibrationPanel(QtPanel):
                  if d.label in used}
         if areas:
             self.select_view(max(areas, key=areas.get), force=True)
+
+
+def middle_frame(video: Path, progress=None):
+    """The middle frame of a clip (BGR), for the undistortion preview on the survey's own images."""
+    from core.video.reader import iter_frames, probe
+
+    index = probe(video).frame_count // 2
+    for frame in iter_frames(video, keep=[index], progress=progress):
+        return frame.image
+    raise GeorigInputError("no frame could be decoded", video)
+
+
+def camera_html(camera, path: Path | None) -> str:
+    """An existing calibration file's camera (no board views to show)."""
+    names = ["k1", "k2", "p1", "p2", "k3"] if camera.model == "pinhole" else ["k1", "k2", "k3", "k4"]
+    rows = "".join(f"<tr><td>{n}</td><td align='right'>{v:.5f}</td></tr>" for n, v in zip(names, camera.dist))
+    return (f"<h3 style='margin:0'>Calibration from a file</h3><p>{html.escape(str(path or ''))}<br>"
+            f"<b>{camera.model}</b> {camera.image_size[0]}x{camera.image_size[1]}: fx {camera.fx:.2f}, fy "
+            f"{camera.fy:.2f}, cx {camera.cx:.2f}, cy {camera.cy:.2f}</p><table cellspacing='4'>{rows}</table>"
+            "<p>No board views: the file has no per-view corners. Check the lens on the survey's own frames in "
+            "the undistortion preview.</p>")
 
 
 def results_html(result) -> str:

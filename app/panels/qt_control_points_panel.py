@@ -6,29 +6,34 @@ GCP); drag a mark to move it; select it and press Delete to remove it. Every edi
 """
 from __future__ import annotations
 
+import html
 from pathlib import Path
 
 import cv2
 import numpy as np
-from PySide6.QtCore import QPointF, QRectF, Qt
-from PySide6.QtGui import QBrush, QColor, QFont, QKeySequence, QPainter, QPen, QShortcut
+from PySide6.QtCore import QPointF, QRectF, QSize, Qt
+from PySide6.QtGui import QBrush, QColor, QFont, QFontMetricsF, QIcon, QKeySequence, QPainter, QPen, QPixmap, QShortcut
 from PySide6.QtWidgets import (
     QAbstractItemView, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsSimpleTextItem, QHBoxLayout,
-    QHeaderView, QLabel, QListWidget, QPushButton, QSplitter, QTableView, QTabWidget, QVBoxLayout, QWidget)
+    QHeaderView, QLabel, QListWidget, QListWidgetItem, QPushButton, QSplitter, QTableView, QTabWidget, QVBoxLayout, QWidget)
 
-from app.models.control_points_data import ControlPointBook, marks_from_csv
+from app.models.control_points_data import ControlPointBook, choose_frames, gcp_strip, marks_from_csv
+from app.models.label_layout import place_labels
 from app.widgets.qt_image_view import QtImageView, pixel_from_scene, scene_from_pixel
 from app.panels.qt_panel import QtPanel
 from app.models.qt_table_model import Column, QtRecordTableModel
 from core.errors import GeorigInputError
 from core.pose.pnp import STATUS_OUTLIER
-from core.project import DeleteMark, Mark, ReplaceMarks, SetMark, SetSetting
+from core.project import DeleteMark, Mark, Project, ReplaceMarks, SetMark, SetSetting
 
 RESIDUAL_SCALE = 20.0  # residual vectors are drawn this many times longer than they are
 OK_COLOUR = QColor(0, 200, 0)
 OUTLIER_COLOUR = QColor(255, 40, 40)
 UNSOLVED_COLOUR = QColor(0, 170, 255)
 PREDICTED_COLOUR = QColor(255, 210, 0)
+STRIP_ICON_PX = 96
+STRIP_KEY = "gcp strip"
+BOOK_KEY = "control points"
 
 
 class QtMarkItem(QGraphicsItem):
@@ -77,6 +82,9 @@ class QtControlPointsPanel(QtPanel):
         self.book = ControlPointBook()
         self.current_image: str | None = None
         self.active_gcp: str | None = None
+        self._strip_gcp: str | None = None
+        self.strip_frames: list = []
+        self.measured_from = None   # core.measure.provenance.Provenance of the points shown in the accuracy tab
         self._image_cache: tuple[Path, np.ndarray] | None = None
         self._overlay = []
 
@@ -98,12 +106,17 @@ class QtControlPointsPanel(QtPanel):
         self.messages.setStyleSheet("color: #b00;")
 
         self.gcp_model = QtRecordTableModel([
-            Column("GCP", lambda r: r["id"]), Column("E (m)", lambda r: r["E"], "{:.3f}"),
-            Column("N (m)", lambda r: r["N"], "{:.3f}"), Column("h (m)", lambda r: r["h"], "{:.3f}"),
+            Column("GCP", lambda r: r["id"]), Column("role", lambda r: r["role"],
+                                                     tooltip="control: used for the pose; check: only assessed"),
+            Column("res (px)", lambda r: r["residual"], "{:.2f}",
+                   "distance between the mark and the GCP reprojected by the pose (leave-one-out for outliers; "
+                   "for a check point the independent reprojection error)"),
+            Column("res (m)", lambda r: r["residual_m"], "{:.3f}",
+                   "the pixel residual as metres across the line of sight at the GCP's distance"),
+            Column("status", lambda r: r["status"]),
             Column("u (px)", lambda r: r["u"], "{:.2f}"), Column("v (px)", lambda r: r["v"], "{:.2f}"),
-            Column("residual (px)", lambda r: r["residual"], "{:.2f}",
-                   "distance between the mark and the GCP reprojected by the pose (leave-one-out for outliers)"),
-            Column("status", lambda r: r["status"])], self._gcp_rows, status=lambda r: r["status"])
+            Column("E (m)", lambda r: r["E"], "{:.3f}"), Column("N (m)", lambda r: r["N"], "{:.3f}"),
+            Column("h (m)", lambda r: r["h"], "{:.3f}")], self._gcp_rows, status=lambda r: r["status"])
         self.health_model = QtRecordTableModel([
             Column("point", lambda r: r["id"]), Column("observations", lambda r: r["observations"]),
             Column("mean error (px)", lambda r: r["mean_error_px"], "{:.2f}"),
@@ -138,6 +151,15 @@ class QtControlPointsPanel(QtPanel):
         import_gcps = QPushButton("GCPs...")
         import_gcps.setToolTip("Import control points: id,easting,northing,height or id,lat,lon,height")
         import_gcps.clicked.connect(self._choose_gcps)
+        self.role_button = QPushButton("Control / check")
+        self.role_button.setObjectName("cp_role")
+        self.role_button.setToolTip("Switch the selected GCP between control (used for poses and the rig) and "
+                                    "check (only assessed, in the accuracy report)")
+        self.role_button.clicked.connect(self.toggle_role)
+        frames_button = QPushButton("Frames...")
+        frames_button.setObjectName("cp_frames_button")
+        frames_button.setToolTip("Frames of an export to click: every Nth, or where the GCPs should be in view")
+        frames_button.clicked.connect(self._choose_frames)
         import_marks = QPushButton("Import marks...")
         import_marks.clicked.connect(self._choose_marks)
         export_marks = QPushButton("Export marks...")
@@ -146,7 +168,7 @@ class QtControlPointsPanel(QtPanel):
         self.rig_button.setToolTip("Boresight, lever arm and clock offset from marks in exported frames")
         self.rig_button.clicked.connect(self.solve_rig)
         buttons = QHBoxLayout()
-        for button in (import_gcps, import_marks, export_marks, self.rig_button):
+        for button in (import_gcps, self.role_button, frames_button, import_marks, export_marks, self.rig_button):
             buttons.addWidget(button)
         buttons.addStretch(1)
 
@@ -159,6 +181,18 @@ class QtControlPointsPanel(QtPanel):
         centre_layout = QVBoxLayout(centre)
         centre_layout.setContentsMargins(0, 0, 0, 0)
         centre_layout.addWidget(self.view, 1)
+        self.strip_label = QLabel("")
+        self.strip_label.setObjectName("cp_strip_label")
+        self.strip = QListWidget()
+        self.strip.setObjectName("cp_strip")
+        self.strip.setViewMode(QListWidget.ViewMode.IconMode)
+        self.strip.setFlow(QListWidget.Flow.LeftToRight)
+        self.strip.setWrapping(False)
+        self.strip.setIconSize(QSize(STRIP_ICON_PX, STRIP_ICON_PX))
+        self.strip.setFixedHeight(STRIP_ICON_PX + 40)
+        self.strip.itemClicked.connect(lambda item: self.select_image(item.data(Qt.ItemDataRole.UserRole)))
+        centre_layout.addWidget(self.strip_label)
+        centre_layout.addWidget(self.strip)
         hint = QLabel("Click: place the selected GCP. Drag: move. Delete: remove. Wheel: zoom. Right drag: pan. "
                       f"Residual vectors x{RESIDUAL_SCALE:.0f} (outliers x1).")
         hint.setStyleSheet("color: #555;")
@@ -187,24 +221,43 @@ class QtControlPointsPanel(QtPanel):
         backspace.activated.connect(self.delete_selected_mark)
 
     def _add_accuracy_tab(self) -> None:
-        """The measured points (issue 7's `app.panels.qt_accuracy_panel`) as a tab: the marked GCPs intersected from the
-        exported frames' poses and assessed against their surveyed coordinates."""
+        """The measured points (`app.panels.qt_accuracy_panel`) as a tab: the marked GCPs intersected from the
+        exported frames' poses and assessed against their surveyed coordinates (the check points, when the
+        project has some); a banner says when the rig or the export changed since (the points are stale)."""
         from app.panels.qt_accuracy_panel import QtAccuracyPanel
 
         self.accuracy_panel = QtAccuracyPanel()
-        measure = QPushButton("Measure the marked points")
-        measure.setToolTip("Intersect each marked GCP's rays from the exported frames and compare with the survey")
-        measure.clicked.connect(self.measure_points)
+        self.measure_button = QPushButton("Measure the marked points")
+        self.measure_button.setObjectName("cp_measure")
+        self.measure_button.setToolTip("Intersect each marked GCP's rays from the exported frames and compare "
+                                       "with the survey")
+        self.measure_button.clicked.connect(self.measure_points)
+        self.stale_label = QLabel("")
+        self.stale_label.setObjectName("cp_stale")
+        self.stale_label.setWordWrap(True)
         tab = QWidget()
         tab_layout = QVBoxLayout(tab)
         tab_layout.setContentsMargins(0, 0, 0, 0)
-        tab_layout.addWidget(measure, 0, Qt.AlignmentFlag.AlignLeft)
+        row = QHBoxLayout()
+        row.addWidget(self.measure_button)
+        row.addWidget(self.stale_label, 1)
+        tab_layout.addLayout(row)
         tab_layout.addWidget(self.accuracy_panel, 1)
         self.tabs.addTab(tab, "Measured points")
 
     def _accuracy_folder(self) -> Path:
         base = self.project.path.parent if self.project.path else Path.cwd()
         return base / "accuracy"
+
+    def _provenance_now(self):
+        from app.jobs.measure_job import frames_csv_for
+        from core.measure.provenance import Provenance
+
+        try:
+            frames_csv = frames_csv_for(self.project.control_points.images)
+        except GeorigInputError:
+            frames_csv = None
+        return Provenance.of(self.project.rig, frames_csv)
 
     def measure_points(self) -> None:
         from app.jobs.measure_job import measure_marked_points
@@ -214,9 +267,34 @@ class QtControlPointsPanel(QtPanel):
             self.context.show_error("Cannot measure", GeorigInputError("the project has no calibration"))
             return
         folder = self._accuracy_folder()
+        provenance = self._provenance_now()
+        checks = set(cp.check_ids) or None
+
+        def measured(path: Path) -> None:
+            self.measured_from = provenance
+            self.accuracy_panel.load(path, cp.gcps, folder, only=checks, replace_report=True)
+            self._show_staleness()
+
         self.context.jobs.start("Measuring the marked points", measure_marked_points, list(cp.images),
                                 cp.calibration, list(cp.marks), folder / "points.csv", key="measure",
-                                on_done=lambda path: self.accuracy_panel.load(path, cp.gcps, folder))
+                                on_done=measured)
+
+    def _show_staleness(self) -> None:
+        """Say whether the measured points still match the rig and the export the frames come from."""
+        from core.measure.provenance import stale_reasons
+
+        if self.measured_from is None:
+            self.stale_label.setText("")
+            self.accuracy_panel.set_stale(False)
+            return
+        reasons = stale_reasons(self.measured_from, self._provenance_now())
+        self.accuracy_panel.set_stale(bool(reasons))
+        if reasons:
+            self.stale_label.setText("<b style='color:#c00'>STALE</b>: " + html.escape("; ".join(reasons))
+                                     + ". Export again with the current rig, then measure again.")
+        else:
+            self.stale_label.setText("<span style='color:#0a8a0a'>current: measured from this export and rig"
+                                     "</span>")
 
     @staticmethod
     def _table(model, name: str) -> QTableView:
@@ -246,8 +324,27 @@ class QtControlPointsPanel(QtPanel):
 
     # --- project ------------------------------------------------------------------------------------------
     def on_project_replaced(self) -> None:
-        self.book = ControlPointBook.from_project(self.project)
+        """Load the calibration and GCPs and solve every frame in a job (the panel shows nothing meanwhile)."""
+        import copy
+
+        self.book = ControlPointBook()
         self._image_cache = None
+        self.current_image = None
+        self.image_list.clear()
+        self.strip.clear()
+        self.strip_label.setText("")
+        self.view.set_image(None)
+        self.accuracy_panel.clear()
+        self.measured_from = None
+        self._show_staleness()
+        self._refresh()
+        snapshot = Project(control_points=copy.deepcopy(self.project.control_points))
+        self.context.jobs.start("Loading the control points", load_book, snapshot, key=BOOK_KEY,
+                                on_done=self._book_loaded)
+
+    def _book_loaded(self, book: ControlPointBook) -> None:
+        self.book = book
+        self.book.solve_changed(self.project)   # marks edited while the job ran
         self.image_list.blockSignals(True)
         self.image_list.clear()
         self.image_list.addItems(self.book.names)
@@ -262,15 +359,16 @@ class QtControlPointsPanel(QtPanel):
 
     def on_project_changed(self, topic: str) -> None:
         if topic == "marks":
-            if self.current_image is not None:
-                self.book.solve(self.project, self.current_image)
-                # an undo may touch another image than the one on screen: keep every pose current
-                for name in self.book.names:
-                    if name != self.current_image:
-                        self.book.solve(self.project, name)
+            self.book.solve_changed(self.project)  # only the frames the edit (or undo) touched
+            self._refresh()
+        elif topic == "control_points.check_ids":
+            self.book.check_ids = set(self.project.control_points.check_ids)
+            self.book.solve_all(self.project)
             self._refresh()
         elif topic.startswith("control_points."):
             self.on_project_replaced()
+        elif topic in ("rig", "export.done"):
+            self._show_staleness()
 
     def _best_first_image(self) -> str:
         solved = [s.name for s in self.book.images.values() if s.pose is not None]
@@ -340,13 +438,107 @@ class QtControlPointsPanel(QtPanel):
 
     def _on_gcp_selected(self, current, previous) -> None:
         row = self.gcp_model.row_object(current.row())
-        if row is not None:
+        if row is not None and row["id"] != self._strip_gcp:
             self.active_gcp = row["id"]
+            self.show_strip(row["id"])
+        elif row is not None:
+            self.active_gcp = row["id"]
+
+    # --- the strip of frames that should see the selected GCP ------------------------------------------------
+    def show_strip(self, gcp_id: str) -> None:
+        """Fill the strip (a job) with the frames where `gcp_id` should appear by the exported poses."""
+        cp = self.project.control_points
+        self._strip_gcp = gcp_id
+        if cp.calibration is None or cp.gcps is None or not cp.images:
+            self.strip.clear()
+            self.strip_label.setText("")
+            return
+        self.strip_label.setText(f"Frames that should see <b>{gcp_id}</b>: looking...")
+        self.context.jobs.start("Frames that should see the GCP", gcp_strip, list(cp.images), cp.calibration,
+                                cp.gcps, cp.crs, gcp_id, key=STRIP_KEY,
+                                on_done=lambda frames: self._fill_strip(gcp_id, frames))
+
+    def _fill_strip(self, gcp_id: str, frames) -> None:
+        from app.widgets.qt_image_view import qimage_from_array
+
+        self.strip.clear()
+        self.strip_frames = frames
+        for frame in frames:
+            marked = self.project.find_mark(frame.image, gcp_id) is not None
+            item = QListWidgetItem(f"{frame.image}{' (marked)' if marked else ''}")
+            if frame.crop is not None:
+                item.setIcon(QIcon(QPixmap.fromImage(qimage_from_array(frame.crop))))
+            item.setData(Qt.ItemDataRole.UserRole, frame.image)
+            item.setToolTip(f"{gcp_id} predicted at ({frame.uv[0]:.0f}, {frame.uv[1]:.0f}) px in {frame.image}")
+            self.strip.addItem(item)
+        self.strip_label.setText(f"<b>{gcp_id}</b> should be in {len(frames)} of the frames (predicted position "
+                                 "from the exported pose, centre of each crop); click one to open it")
 
     def _choose_gcps(self) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Import control points", "", "CSV (*.csv *.txt);;All (*)")
         if path:
-            self.context.push(SetSetting("control_points", "gcps", Path(path)))
+            self.import_gcps(Path(path))
+
+    def import_gcps(self, path: Path) -> None:
+        """Set the GCP file, after asking its CRS (projected coordinates) or the CRS to project it into
+        (lat/lon): a picker over pyproj's EPSG database, the trajectory's UTM zone suggested."""
+        from app.widgets.qt_crs_picker import QtCrsPicker
+
+        picker = QtCrsPicker("CRS of the control points",
+                             f"{path.name}: the CRS of its easting/northing columns (or, for latitude/longitude, the "
+                             "projected CRS to work in). Heights: ellipsoidal unless the CRS says otherwise.",
+                             current=self.project.control_points.crs, suggested=self._suggested_crs(), parent=self)
+        self.crs_picker = picker
+
+        def chosen() -> None:
+            code = picker.chosen_code()
+            if code and code != self.project.control_points.crs:
+                self.context.push(SetSetting("control_points", "crs", code))
+            if self.project.control_points.gcps != path:
+                self.context.push(SetSetting("control_points", "gcps", path))
+
+        picker.accepted.connect(chosen)
+        picker.open()
+
+    def _suggested_crs(self) -> str:
+        """The export's CRS, else the UTM zone of the last export's frames (read from its frames.csv)."""
+        if self.project.export.crs:
+            return self.project.export.crs
+        folder = self.project.export.output_dir
+        if folder is not None and (folder / "frames.csv").is_file():
+            import csv
+
+            with open(folder / "frames.csv", newline="", encoding="utf-8") as handle:
+                row = next(csv.DictReader(handle), None)
+            if row and row.get("crs"):
+                return row["crs"]
+        return ""
+
+    def toggle_role(self) -> None:
+        """Switch the selected GCP between control and check (undoable)."""
+        if self.active_gcp is None:
+            self.context.status.emit("select a GCP in the table first")
+            return
+        checks = set(self.project.control_points.check_ids)
+        checks ^= {self.active_gcp}
+        self.context.push(SetSetting("control_points", "check_ids", sorted(checks)))
+
+    def _choose_frames(self) -> None:
+        from app.widgets.qt_frame_chooser import QtFrameChooser
+
+        chooser = QtFrameChooser(self.project.export.output_dir, self)
+        self.frame_chooser = chooser
+        chooser.accepted.connect(lambda: self.take_frames(chooser.folder(), chooser.mode(), chooser.count()))
+        chooser.open()
+
+    def take_frames(self, folder: Path, mode: str, count: int) -> None:
+        """Make the frames to click those of export `folder`: every `count`-th (mode "every"), or those where
+        at least `count` GCPs should be in view (mode "gcps")."""
+        cp = self.project.control_points
+        self.context.jobs.start("Choosing frames to click", choose_frames, folder, mode, count, cp.calibration,
+                                cp.gcps, cp.crs, key="choose frames",
+                                on_done=lambda paths: self.context.push(SetSetting("control_points", "images",
+                                                                                   paths)))
 
     def _choose_marks(self) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Import marks (image,id,u,v)", "", "CSV (*.csv);;All (*)")
@@ -383,14 +575,20 @@ class QtControlPointsPanel(QtPanel):
             return []
         state = self.book.images.get(self.current_image) if self.current_image else None
         results = {p.id: p for p in state.pose.points} if state and state.pose else {}
+        checks = self.book.check_residuals.get(self.current_image, {}) if self.current_image else {}
         rows = []
         for gcp_id, (e, n, h) in self.book.gcps.points.items():
             mark = self.project.find_mark(self.current_image, gcp_id) if self.current_image else None
             result = results.get(gcp_id)
-            rows.append({"id": gcp_id, "E": float(e), "N": float(n), "h": float(h),
-                         "u": mark.u if mark else None, "v": mark.v if mark else None,
-                         "residual": result.residual_px if result else None,
-                         "status": result.status if result else ("marked" if mark else "")})
+            is_check = gcp_id in self.book.check_ids
+            residual = result.residual_px if result else (
+                float(np.hypot(*checks[gcp_id])) if gcp_id in checks else None)
+            status = result.status if result else ("CHECK" if gcp_id in checks else "marked" if mark else "")
+            rows.append({"id": gcp_id, "role": "check" if is_check else "control", "E": float(e), "N": float(n),
+                         "h": float(h), "u": mark.u if mark else None, "v": mark.v if mark else None,
+                         "residual": residual,
+                         "residual_m": self.book.residual_m(self.current_image, gcp_id, residual),
+                         "status": status})
         return rows
 
     def _colour_image_list(self) -> None:
@@ -420,7 +618,8 @@ class QtControlPointsPanel(QtPanel):
 
     def _pose_text(self) -> str:
         if self.current_image is None:
-            return "No frames: import GCPs and marks, or add frames to the project."
+            return ("No frames to click yet: export the survey's frames (Export step), then <b>Frames...</b> takes "
+                    "every Nth of them or those where the GCPs should be in view; import the GCPs with <b>GCPs...</b>.")
         state = self.book.images[self.current_image]
         if state.pose is None:
             return f"<b>{self.current_image}</b>: no pose ({state.problem})"
@@ -446,6 +645,7 @@ class QtControlPointsPanel(QtPanel):
         font = QFont()
         font.setBold(True)
         marked = set()
+        labels: list[tuple[QPointF, str, QColor, str | None]] = []   # (anchor, text, colour, tooltip)
         for mark in self.project.marks_in(self.current_image):
             marked.add(mark.gcp_id)
             result = results.get(mark.gcp_id)
@@ -454,16 +654,8 @@ class QtControlPointsPanel(QtPanel):
             item = QtMarkItem(self, mark, colour)
             scene.addItem(item)
             self._overlay.append(item)
-            label = QGraphicsSimpleTextItem(mark.gcp_id if result is None else
-                                            f"{mark.gcp_id}  {result.residual_px:.1f} px")
-            label.setFont(font)
-            label.setBrush(QBrush(colour))
-            label.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
-            label.setPos(scene_from_pixel(mark.u, mark.v) + QPointF(0, 0))
-            label.setTransform(label.transform().translate(12, -22))
-            label.setZValue(11)
-            scene.addItem(label)
-            self._overlay.append(label)
+            text = mark.gcp_id if result is None else f"{mark.gcp_id}  {result.residual_px:.1f} px"
+            labels.append((scene_from_pixel(mark.u, mark.v), text, colour, None))
             if result is not None and np.all(np.isfinite(result.residual_uv)):
                 du, dv = result.residual_uv
                 # an outlier's vector is drawn at its true length: magnified it would cross the frame
@@ -479,13 +671,28 @@ class QtControlPointsPanel(QtPanel):
         for gcp_id, uv in self.book.predicted_pixels(self.current_image).items():
             if gcp_id in marked:
                 continue
-            item = QGraphicsSimpleTextItem(f"+ {gcp_id}?")
-            item.setBrush(QBrush(PREDICTED_COLOUR))
+            labels.append((scene_from_pixel(*uv), f"+ {gcp_id}?", PREDICTED_COLOUR,
+                           f"{gcp_id} should be here by the current pose"))
+        self._place_labels(scene, labels, font)
+
+    def _place_labels(self, scene, labels, font: QFont) -> None:
+        """Labels that neither pile up nor leave the image (`app.models.label_layout`), in screen-sized text."""
+        scale = self.view.transform().m11() or 1.0
+        metrics = QFontMetricsF(font)
+        sizes = [((metrics.horizontalAdvance(text) + 4) / scale, (metrics.height() + 2) / scale)
+                 for _, text, _, _ in labels]
+        w, h = self.view.image_size()
+        corners = place_labels([(a.x(), a.y()) for a, _, _, _ in labels], sizes, (w, h),
+                               clearance=(QtMarkItem.RADIUS + 3) / scale)
+        for (anchor, text, colour, tooltip), (x, y) in zip(labels, corners):
+            item = QGraphicsSimpleTextItem(text)
+            item.setFont(font)
+            item.setBrush(QBrush(colour))
             item.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
-            item.setPos(scene_from_pixel(*uv))
-            item.setTransform(item.transform().translate(-4, -9))
-            item.setToolTip(f"{gcp_id} should be here by the current pose")
-            item.setZValue(8)
+            item.setPos(QPointF(x, y))
+            item.setZValue(11)
+            if tooltip:
+                item.setToolTip(tooltip)
             scene.addItem(item)
             self._overlay.append(item)
 
@@ -502,3 +709,11 @@ class QtControlPointsPanel(QtPanel):
             rect = QRectF(u.min() - 80, v.min() - 80, np.ptp(u) + 160, np.ptp(v) + 160)
             self.view.fitInView(rect, Qt.AspectRatioMode.KeepAspectRatio)
             self.view._fitted = False
+
+
+def load_book(project: Project, progress=None) -> ControlPointBook:
+    """The job behind opening a project: read the calibration and GCPs and solve every frame."""
+    from core.progress import ensure_progress
+
+    ensure_progress(progress).start(None, "solving the frames' poses")
+    return ControlPointBook.from_project(project)

@@ -140,3 +140,32 @@ def metashape_project(camera: CameraModel, X_cam: np.ndarray) -> np.ndarray:
     u = w * 0.5 + cx + xd * (f + b1) + yd * b2
     v = h * 0.5 + cy + yd * f
     return np.column_stack([u - 0.5, v - 0.5])
+
+
+def read_calibration_file(path: str | Path) -> CameraModel:
+    """A camera from an existing calibration: Georig JSON (`"format": "georig-calibration"`) or OpenCV
+    FileStorage YAML/XML (`camera_matrix`, `distortion_coefficients`, image_width/height). Raises
+    `GeorigInputError` naming the file for anything else."""
+    from core.errors import GeorigInputError
+
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        return CameraModel.load(path)
+    if path.suffix.lower() in (".yml", ".yaml", ".xml"):
+        return read_opencv_yaml(path)
+    raise GeorigInputError("not a calibration file Georig reads (Georig .json, OpenCV .yml/.yaml/.xml)", path)
+
+
+def import_calibration(path: str | Path, target: str | Path) -> Path:
+    """Make an existing calibration usable by the rig: a Georig JSON is used where it is (returned as it is);
+    an OpenCV YAML is converted into a Georig calibration JSON at `target` (the YAML is left untouched), which
+    records where it came from. Returns the Georig JSON's path."""
+    from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION
+
+    path = Path(path).resolve()
+    camera = read_calibration_file(path)
+    if path.suffix.lower() == ".json":
+        return path
+    document = {"format": CALIBRATION_FORMAT, "version": CALIBRATION_VERSION, **camera.to_dict(),
+                "imported_from": str(path)}
+    return write_calibration_json(target, document)

@@ -75,3 +75,16 @@ class ProjectedCRS:
     def scale_factor(self, lat_deg, lon_deg):
         """Point scale factor of the projection (grid distance / ellipsoid distance)."""
         return self._proj.get_factors(lon_deg, lat_deg).meridional_scale
+
+
+def crs_choices() -> list[tuple[str, str]]:
+    """Every EPSG projected, geographic 2D and compound CRS pyproj's database knows, as (code, label) with
+    labels like "WGS 84 / UTM zone 17N — EPSG:32617", sorted by name; deprecated ones left out. For a CRS picker
+    that finds a CRS by name or by code."""
+    from pyproj.database import query_crs_info
+    from pyproj.enums import PJType
+
+    infos = query_crs_info(auth_name="EPSG", pj_types=[PJType.PROJECTED_CRS, PJType.GEOGRAPHIC_2D_CRS,
+                                                        PJType.COMPOUND_CRS], allow_deprecated=False)
+    choices = [(f"EPSG:{info.code}", f"{info.name} \u2014 EPSG:{info.code}") for info in infos]
+    return sorted(choices, key=lambda choice: choice[1].lower())

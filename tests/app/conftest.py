@@ -27,13 +27,16 @@ def demo_project_file(small_demo, tmp_path) -> Path:
 
 
 @pytest.fixture
-def window(qtbot, demo_project_file):
+def window(qtbot, demo_project_file, monkeypatch):
     """The main window on the small demo project, with every loading job finished."""
     from app.main import _application
     from app.shell.qt_main_window import QtMainWindow
 
     _application()
     main_window = QtMainWindow()
+    # qtbot closes the window before this fixture's teardown: no Save / Discard / Cancel question then
+    # (tests/app/test_own_project.py answers the real one)
+    monkeypatch.setattr(main_window, "confirm_unsaved", lambda action: True)
     qtbot.addWidget(main_window)
     main_window.resize(1440, 900)
     main_window.show()
@@ -41,7 +44,6 @@ def window(qtbot, demo_project_file):
     assert len(main_window.panels) == 5  # build every panel (each is built when first shown)
     wait_for_jobs(qtbot, main_window)
     yield main_window
-    main_window.context.undo_stack.setClean()  # closing asks Save / Discard / Cancel otherwise
     main_window.context.jobs.cancel()
     assert main_window.context.jobs.wait(30000), "a job did not stop"
     main_window.context.jobs.shutdown()
