@@ -123,8 +123,9 @@ def rig_problems(rig: Rig, need_calibration: bool = True) -> list[str]:
             problems.append("every camera needs a name")
         elif names.count(name) > 1:
             problems.append(f"{label} appears {names.count(name)} times: names must be unique")
-        if cam.calibration is None and need_calibration:
-            problems.append(f"{label} has no calibration: calibrate it or choose its calibration file")
+        if cam.calibration is None:
+            if need_calibration:
+                problems.append(f"{label} has no calibration: calibrate it or choose its calibration file")
         elif not Path(cam.calibration).is_file():
             problems.append(f"{label}: calibration file {cam.calibration} does not exist")
         length = float(np.linalg.norm(cam.lever_arm_m))

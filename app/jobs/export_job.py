@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import html
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +39,15 @@ def preflight(project: Project) -> GeorigInputError | None:
     if not ex.videos:
         return GeorigInputError("add at least one video to export")
     if project.rig is None:
-        return GeorigInputError("choose the rig file (rig.json) with the camera's lever arm and boresight")
+        return GeorigInputError("no rig yet: set each camera's lever arm and boresight with Rig... (Survey step)")
+    from core.rig import Rig, rig_problems
+
+    try:
+        problems = rig_problems(Rig.load(project.rig), need_calibration=ex.undistort)
+    except GeorigInputError as exc:
+        return exc
+    if problems:
+        return GeorigInputError("the rig is not ready: " + "; ".join(problems), project.rig)
     if project.trajectory.path is None:
         return GeorigInputError("open a GNSS trajectory in the Trajectory step first")
     if ex.output_dir is None:
@@ -56,6 +65,8 @@ def run_export(request: ExportRequest, progress: Progress | None = None):
     from core.trajectory.reader import read_trajectory
 
     ex = request.setup
+    from core.trajectory.summary import gap_threshold_s
+
     trajectory = read_trajectory(request.trajectory, gnss_time=request.gnss_time, progress=progress)
     rig = Rig.load(request.rig)
     manual = ex.time_source == "manual"
@@ -64,10 +75,49 @@ def run_export(request: ExportRequest, progress: Progress | None = None):
         camera=ex.camera or None, time_source=ex.time_source, tz=ex.time_zone or None,
         time_offset_s="auto" if ex.time_offset_auto else ex.time_offset_s,
         start=ex.start or None, end=(ex.end or None) if not manual or not ex.start else None,
-        quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite, progress=progress)
+        quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite,
+        max_gap_s=gap_threshold_s(trajectory.t_utc), progress=progress)
 
 
-# --- what the pages show while the user fills them in ---------------------------------------------------
+# --- what the pages show while the user fills them in (run as jobs; files read once per version) ------------
+def _version(path: Path) -> tuple[str, int, int]:
+    """(path, mtime in ns, size): a file's identity for the caches below (a new version is read again)."""
+    stat = Path(path).stat()
+    return str(path), stat.st_mtime_ns, stat.st_size
+
+
+@lru_cache(maxsize=64)
+def _probe(version: tuple[str, int, int]):
+    from core.video.reader import probe
+
+    return probe(Path(version[0]))
+
+
+@lru_cache(maxsize=4)
+def _trajectory_span(version: tuple[str, int, int], gnss_time: str | None) -> tuple[float, float]:
+    from core.trajectory.reader import read_trajectory
+
+    t = read_trajectory(Path(version[0]), gnss_time=gnss_time).t_utc
+    return float(t[0]), float(t[-1])
+
+
+def probe_cached(video: Path):
+    """`core.video.reader.probe`, cached by path, mtime and size. Raises `GeorigInputError` for a missing file."""
+    try:
+        version = _version(video)
+    except OSError as exc:
+        raise GeorigInputError(f"cannot read the video ({exc.strerror})", video) from None
+    return _probe(version)
+
+
+def trajectory_span(path: Path, gnss_time: str | None) -> tuple[float, float]:
+    """The trajectory's first and last UTC time, cached by path, mtime and size."""
+    try:
+        version = _version(path)
+    except OSError as exc:
+        raise GeorigInputError(f"cannot read the trajectory ({exc.strerror})", path) from None
+    return _trajectory_span(version, gnss_time)
+
 def rig_camera_names(rig_path: Path | None) -> tuple[list[str], str]:
     if rig_path is None:
         return [], ""
@@ -79,13 +129,11 @@ def rig_camera_names(rig_path: Path | None) -> tuple[list[str], str]:
         return [], exc.one_line()
 
 
-def describe_videos(videos: list[Path]) -> list[str]:
-    from core.video.reader import probe
-
+def describe_videos(videos: list[Path], progress: Progress | None = None) -> list[str]:
     lines = []
     for video in videos:
         try:
-            info = probe(video)
+            info = probe_cached(video)
         except GeorigInputError as exc:
             lines.append(f"<span style='color:#b00'>{html.escape(exc.one_line())}</span>")
             continue
@@ -100,25 +148,23 @@ def _utc(t: float) -> str:
     return iso_utc_ms(t)
 
 
-def timing_report(project: Project) -> str:
-    """Each clip's UTC span by the chosen time source, and whether the trajectory covers it."""
+def timing_report(ex: ExportSetup, trajectory: Path | None, gnss_time: str | None,
+                  progress: Progress | None = None) -> str:
+    """Each clip's UTC span by the chosen time source, and whether the trajectory covers it (a job: pass a
+    copy of the export settings)."""
     from core.timing.frame_times import clip_start_utc, frame_times_utc
-    from core.trajectory.reader import read_trajectory
-    from core.video.reader import probe
 
-    ex = project.export
     span = None
     lines = []
-    if project.trajectory.path is not None:
+    if trajectory is not None:
         try:
-            t = read_trajectory(project.trajectory.path, gnss_time=project.trajectory.gnss_time).t_utc
-            span = (float(t[0]), float(t[-1]))
+            span = trajectory_span(trajectory, gnss_time)
             lines.append(f"GNSS: {_utc(span[0])} to {_utc(span[1])}")
         except GeorigInputError as exc:
             lines.append(f"<span style='color:#b00'>{html.escape(exc.one_line())}</span>")
     for video in ex.videos:
         try:
-            info = probe(video)
+            info = probe_cached(video)
             manual = ex.time_source == "manual"
             timing = clip_start_utc(info, ex.time_source, tz=ex.time_zone or None,
                                     start=ex.start or None if manual else None,
@@ -135,16 +181,55 @@ def timing_report(project: Project) -> str:
     return "<br>".join(lines)
 
 
-def frame_count_report(project: Project) -> str:
-    from core.video.reader import frame_indices_at_rate, probe
+def frame_count_report(videos: list[Path], fps: float, progress: Progress | None = None) -> str:
+    from core.video.reader import frame_indices_at_rate
 
     total = 0
-    for video in project.export.videos:
+    for video in videos:
         try:
-            total += len(frame_indices_at_rate(probe(video).frame_times_s, project.export.fps))
+            total += len(frame_indices_at_rate(probe_cached(video).frame_times_s, fps))
         except GeorigInputError as exc:
             return html.escape(exc.one_line())
-    return f"about {total} frames at {project.export.fps:g} frames/s (before the time range and trajectory checks)"
+    return f"about {total} frames at {fps:g} frames/s (before the time range and trajectory checks)"
+
+
+def review_html(project: Project) -> str:
+    """Everything the export will use, on one page, before it starts: clips, rig values, time, rate, outputs."""
+    from core.rig import Rig
+
+    ex = project.export
+    rows = [("clips", "<br>".join(html.escape(str(v)) for v in ex.videos) or "none"),
+            ("rig camera", html.escape(ex.camera or "by file name (every rig camera)")),
+            ("trajectory", html.escape(str(project.trajectory.path or "none"))),
+            ("time source", html.escape(ex.time_source + (f", zone {ex.time_zone}" if ex.time_zone else ""))),
+            ("clock offset", "estimated per clip from its telemetry" if ex.time_offset_auto
+             else f"{ex.time_offset_s:+.3f} s"),
+            ("rate and range", html.escape(f"{ex.fps:g} frames/s, from {ex.start or 'the start'} to "
+                                           f"{ex.end or 'the end'}")),
+            ("CRS", html.escape(ex.crs or "the UTM zone of the trajectory")),
+            ("output", html.escape(f"{ex.output_dir} (JPEG quality {ex.jpeg_quality}"
+                                   f"{', undistorted' if ex.undistort else ''}"
+                                   f"{', may write into a folder with files' if ex.overwrite else ''})"))]
+    rig_rows = ""
+    if project.rig is not None:
+        try:
+            rig = Rig.load(project.rig)
+            rig_rows = "".join(
+                f"<tr><td>{html.escape(c.name)}</td><td>{', '.join(f'{v:+.3f}' for v in c.lever_arm_m)}</td>"
+                f"<td>{c.boresight_deg['yaw']:+.3f} / {c.boresight_deg['pitch']:+.3f} / "
+                f"{c.boresight_deg['roll']:+.3f}</td><td>{1000 * c.time_offset_s:+.1f}</td>"
+                f"<td>{html.escape(c.calibration.name if c.calibration else 'none')}</td></tr>" for c in rig.cameras)
+        except GeorigInputError as exc:
+            rig_rows = f"<tr><td colspan='5' style='color:#b00'>{html.escape(exc.one_line())}</td></tr>"
+    problem = preflight(project)
+    verdict = ("<p style='color:#0a8a0a'><b>Ready.</b> Next starts the export.</p>" if problem is None else
+               f"<p style='color:#b00'><b>Not ready:</b> {html.escape(problem.one_line())}</p>")
+    return ("<table cellspacing='0' cellpadding='3'>"
+            + "".join(f"<tr><td><b>{name}</b></td><td>{value}</td></tr>" for name, value in rows)
+            + "</table><p><b>Rig</b> " + html.escape(project.rig.name if project.rig else "none") + "</p>"
+            "<table border='1' cellspacing='0' cellpadding='3'><tr><th>camera</th><th>lever arm x/y/z (m)</th>"
+            "<th>yaw/pitch/roll (deg)</th><th>clock (ms)</th><th>calibration</th></tr>" + rig_rows + "</table>"
+            + verdict)
 
 
 def summary_html(result) -> str:

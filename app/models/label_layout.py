@@ -1,7 +1,7 @@
 """Where to put the labels of points drawn on an image so that they neither overlap nor leave the image.
 
 Greedy placement, points in the order given (put the important ones first): each label tries the spots
-around its point (right-above, right-below, left-above, left-below, then further up and down) and takes the
+around its point (right, left, right-above, right-below, left-above, left-below, then further up and down) and takes the
 first that overlaps no label placed before and stays inside the image; when none is free it takes the one that
 overlaps least, moved inside the image. Units are those of `bounds` (image pixels); rectangles are
 (x, y, width, height) with y down.
@@ -33,7 +33,7 @@ def place_labels(points, sizes, bounds, clearance: float = 10.0, rings: int = 4)
     placed: list[tuple[float, float, float, float]] = []
     corners = []
     for (x, y), (w, h) in zip(points, sizes):
-        candidates = []
+        candidates = [(x + clearance, y - h / 2), (x - clearance - w, y - h / 2)]   # beside the point
         for ring in range(rings):
             lift = ring * (h + GAP)
             candidates += [(x + clearance, y - h - GAP - lift), (x + clearance, y + GAP + lift),

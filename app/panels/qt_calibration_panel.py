@@ -68,6 +68,7 @@ class QtCalibrationPanel(QtPanel):
         use_file.clicked.connect(self._choose_existing)
         self.link_label = QLabel("")
         self.link_label.setObjectName("calibration_link")
+        self.link_label.setWordWrap(True)
         self.cols.editingFinished.connect(lambda: self._set("board_cols", self.cols.value()))
         self.rows.editingFinished.connect(lambda: self._set("board_rows", self.rows.value()))
         self.square_mm.editingFinished.connect(lambda: self._set("square_m", self.square_mm.value() / 1000.0))

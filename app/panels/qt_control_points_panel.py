@@ -167,10 +167,13 @@ class QtControlPointsPanel(QtPanel):
         self.rig_button = QPushButton("Solve rig...")
         self.rig_button.setToolTip("Boresight, lever arm and clock offset from marks in exported frames")
         self.rig_button.clicked.connect(self.solve_rig)
-        buttons = QHBoxLayout()
-        for button in (import_gcps, self.role_button, frames_button, import_marks, export_marks, self.rig_button):
-            buttons.addWidget(button)
-        buttons.addStretch(1)
+        buttons = QVBoxLayout()
+        for group in ((import_gcps, self.role_button, frames_button), (import_marks, export_marks, self.rig_button)):
+            row = QHBoxLayout()
+            for button in group:
+                row.addWidget(button)
+            row.addStretch(1)
+            buttons.addLayout(row)
 
         left = QWidget()
         left_layout = QVBoxLayout(left)
@@ -183,6 +186,7 @@ class QtControlPointsPanel(QtPanel):
         centre_layout.addWidget(self.view, 1)
         self.strip_label = QLabel("")
         self.strip_label.setObjectName("cp_strip_label")
+        self.strip_label.setWordWrap(True)
         self.strip = QListWidget()
         self.strip.setObjectName("cp_strip")
         self.strip.setViewMode(QListWidget.ViewMode.IconMode)
@@ -684,7 +688,17 @@ class QtControlPointsPanel(QtPanel):
         w, h = self.view.image_size()
         corners = place_labels([(a.x(), a.y()) for a, _, _, _ in labels], sizes, (w, h),
                                clearance=(QtMarkItem.RADIUS + 3) / scale)
-        for (anchor, text, colour, tooltip), (x, y) in zip(labels, corners):
+        for (anchor, text, colour, tooltip), (x, y), (w_label, h_label) in zip(labels, corners, sizes):
+            centre = QPointF(x + w_label / 2, y + h_label / 2)
+            if abs(centre.y() - anchor.y()) > 1.5 * h_label:   # moved off its point: a leader line shows whose
+                near_x = x if centre.x() > anchor.x() else x + w_label
+                leader = QGraphicsLineItem(anchor.x(), anchor.y(), near_x, centre.y())
+                pen = QPen(colour, 1.0)
+                pen.setCosmetic(True)
+                leader.setPen(pen)
+                leader.setZValue(8)
+                scene.addItem(leader)
+                self._overlay.append(leader)
             item = QGraphicsSimpleTextItem(text)
             item.setFont(font)
             item.setBrush(QBrush(colour))

@@ -70,6 +70,7 @@ class QtExportPanel(QtPanel):
     def _on_finished(self, result) -> None:
         self.last_result = result
         self._show_last()
+        self.context.changed.emit("export.done")   # points measured from the frames of an earlier export go stale
         if result.written:
             row = len(result.written) // 2
             self.frames_table.selectRow(row)

@@ -1,11 +1,17 @@
 """The export wizard (QWizard): videos and cameras -> time source and offset -> rate and range -> CRS and outputs
--> run with progress and cancel -> summary with the numbers and a button that opens the folder.
+-> review (everything on one page; Next starts) -> run with progress and cancel -> summary with the numbers and
+a button that opens the folder.
 
 Every field is a project setting (`project.export`), changed through the undo stack; the run page starts the
-core export through the job runner, so Cancel stops it at the next frame and leaves only whole files.
+core export through the job runner, so Cancel stops it at the next frame and leaves only whole files. The
+checks each page shows (video probes, clip spans over the trajectory, frame counts) run as jobs on files read
+once per version (`app.jobs.export_job.probe_cached`). The wizard is a page of the window that never goes away:
+Finish starts it again from the first page (the last export stays on the right), Esc does nothing.
 """
 from __future__ import annotations
 
+import html
+from dataclasses import replace
 from pathlib import Path
 
 from PySide6.QtCore import Qt, QUrl
@@ -52,8 +58,13 @@ class VideosPage(_Page):
         remove = QPushButton("Remove")
         remove.clicked.connect(self._remove)
         self.rig_label = QLabel("")
-        rig = QPushButton("Rig...")
+        rig = QPushButton("Rig file...")
         rig.clicked.connect(self._choose_rig)
+        edit_rig = QPushButton("Edit rig...")
+        edit_rig.clicked.connect(self._edit_rig)
+        self.why = QLabel("")
+        self.why.setObjectName("export_why")
+        self.why.setWordWrap(True)
         self.camera = QComboBox()
         self.camera.activated.connect(lambda _: self.set("camera", self.camera.currentData() or ""))
         self.info = QLabel("")
@@ -64,6 +75,7 @@ class VideosPage(_Page):
         buttons.addStretch(1)
         rig_row = QHBoxLayout()
         rig_row.addWidget(rig)
+        rig_row.addWidget(edit_rig)
         rig_row.addWidget(self.rig_label, 1)
         form = QFormLayout()
         form.addRow("rig camera", self.camera)
@@ -73,6 +85,7 @@ class VideosPage(_Page):
         layout.addLayout(rig_row)
         layout.addLayout(form)
         layout.addWidget(self.info)
+        layout.addWidget(self.why)
 
     def initializePage(self) -> None:
         self.refresh()
@@ -89,12 +102,31 @@ class VideosPage(_Page):
             self.camera.addItem(name, name)
         index = self.camera.findData(self.setup.camera)
         self.camera.setCurrentIndex(max(index, 0))
-        infos = export_job.describe_videos(self.setup.videos)
-        self.info.setText("<br>".join(infos + ([f"<span style='color:#b00'>{problem}</span>"] if problem else [])))
+        self.info.setText("reading the videos...")
+        why = []
+        if not self.setup.videos:
+            why.append("add the survey's videos (here or in the Survey step)")
+        if rig_path is None:
+            why.append("set up the rig (lever arm, boresight) with Edit rig...")
+        self.why.setText("<span style='color:#b00'>Next needs: " + "; ".join(why) + "</span>" if why else "")
+
+        def shown(infos) -> None:
+            self.info.setText("<br>".join(infos + ([f"<span style='color:#b00'>{html.escape(problem)}</span>"]
+                                                   if problem else [])))
+
+        self.w.context.jobs.start("Probing the videos", export_job.describe_videos, list(self.setup.videos),
+                                  key="export videos", on_done=shown)
         self.completeChanged.emit()
 
     def isComplete(self) -> bool:
         return bool(self.setup.videos) and self.w.context.project.rig is not None
+
+    def _edit_rig(self) -> None:
+        survey = self.w.context.dialog_parent.panel("survey") if hasattr(self.w.context.dialog_parent, "panel") \
+            else None
+        if survey is not None:
+            survey.edit_rig()
+            survey.rig_editor.accepted.connect(self.refresh)
 
     def _add(self) -> None:
         files, _ = QFileDialog.getOpenFileNames(self, "Videos", "", "Videos (*.mp4 *.mov *.mkv *.avi *.m4v);;All (*)")
@@ -183,7 +215,11 @@ class TimePage(_Page):
         self._update_sync()
 
     def _update_check(self) -> None:
-        self.check.setText(export_job.timing_report(self.w.context.project))
+        project = self.w.context.project
+        self.check.setText("checking each clip's time span against the trajectory...")
+        self.w.context.jobs.start("Checking the clip times", export_job.timing_report, replace(project.export),
+                                  project.trajectory.path, project.trajectory.gnss_time, key="export timing",
+                                  on_done=self.check.setText)
 
     def _update_sync(self) -> None:
         """With the automatic offset: each clip's sync (offset, 1-sigma, method, verdict), from a job."""
@@ -237,7 +273,9 @@ class RatePage(_Page):
         self._update()
 
     def _update(self) -> None:
-        self.count.setText(export_job.frame_count_report(self.w.context.project))
+        ex = self.setup
+        self.w.context.jobs.start("Counting the frames", export_job.frame_count_report, list(ex.videos), ex.fps,
+                                  key="export count", on_done=self.count.setText)
 
 
 class OutputPage(_Page):
@@ -293,6 +331,26 @@ class OutputPage(_Page):
 
     def isComplete(self) -> bool:
         return self.setup.output_dir is not None
+
+
+class ReviewPage(_Page):
+    def __init__(self, wizard):
+        super().__init__(wizard, "Review", "Everything the export will use. Next starts it; Back changes a setting.")
+        self.text = QTextBrowser()
+        self.text.setObjectName("export_review")
+        layout = QVBoxLayout(self)
+        layout.addWidget(self.text, 1)
+        self.ready = False
+
+    def initializePage(self) -> None:
+        project = self.w.context.project
+        self.ready = export_job.preflight(project) is None
+        self.text.setHtml(export_job.review_html(project))
+        self.setButtonText(QWizard.WizardButton.NextButton, "Start the export")
+        self.completeChanged.emit()
+
+    def isComplete(self) -> bool:
+        return self.ready
 
 
 class RunPage(_Page):
@@ -410,11 +468,23 @@ class QtExportWizard(QWizard):
         self.time_page = TimePage(self)
         self.rate_page = RatePage(self)
         self.output_page = OutputPage(self)
+        self.review_page = ReviewPage(self)
         self.run_page = RunPage(self)
         self.summary_page = SummaryPage(self)
-        for page in (self.videos_page, self.time_page, self.rate_page, self.output_page, self.run_page,
-                     self.summary_page):
+        for page in (self.videos_page, self.time_page, self.rate_page, self.output_page, self.review_page,
+                     self.run_page, self.summary_page):
             self.addPage(page)
+        self.setButtonText(QWizard.WizardButton.FinishButton, "Done: start again")
+
+    def done(self, result: int) -> None:
+        """Finish: back to the first page for the next export, instead of hiding (the wizard is a page of the
+        window; the last export stays shown beside it)."""
+        if self.currentPage() is self.run_page and self.run_page.state == "running":
+            return
+        self.restart()
+
+    def reject(self) -> None:
+        """Esc: nothing (closing would leave the page empty for the rest of the session)."""
 
     def export_finished(self, outcome) -> None:
         if self.on_finished is not None:

@@ -9,7 +9,7 @@ from PySide6.QtWidgets import QApplication
 
 from core.fileio import atomic_write_bytes
 
-SCREENSHOT_SIZE = (1440, 900)
+SCREENSHOT_SIZE = (1366, 768)  # a common laptop screen: what must fit
 JOB_TIMEOUT_S = 300.0
 
 

@@ -23,14 +23,19 @@ def test_export_through_the_wizard_writes_tagged_jpegs(window, qtbot):
     panel = window.panel("export")
     wizard = panel.wizard
     wizard.restart()
-    assert "inside the GNSS span" in wizard.time_page.check.text() or wizard.currentPage() is wizard.videos_page
     _click_next_until(qtbot, wizard, wizard.time_page)
+    wait_for_jobs(qtbot, window)   # the clip spans are checked by a job
     assert "inside the GNSS span" in wizard.time_page.check.text()
     _click_next_until(qtbot, wizard, wizard.run_page)
     wait_for_jobs(qtbot, window)
     assert wizard.run_page.state == "done"
     _click_next_until(qtbot, wizard, wizard.summary_page)
     result = wizard.run_page.outcome
+    # Finish and Esc never take the wizard away: it starts again at its first page
+    qtbot.keyClick(wizard, Qt.Key.Key_Escape)
+    assert wizard.isVisible() and wizard.currentPage() is wizard.summary_page
+    qtbot.mouseClick(wizard.button(QWizard.WizardButton.FinishButton), Qt.MouseButton.LeftButton)
+    assert wizard.isVisible() and wizard.currentPage() is wizard.videos_page
     out = window.context.project.export.output_dir
     jpegs = sorted(out.glob("*.jpg"))
     assert len(jpegs) == result.frames_written >= 8  # 6 s at 2 frames/s, less frames outside the trajectory

@@ -14,11 +14,11 @@ def test_screenshots_of_every_panel(demo_project_file, tmp_path):
     result = subprocess.run([sys.executable, "-m", "cli.main", "gui", str(demo_project_file), "--screenshots",
                              str(out)], capture_output=True, text=True, timeout=300, cwd=REPO_ROOT)
     assert result.returncode == 0, result.stderr
-    for name in ("calibration", "control_points", "trajectory", "export"):
+    for name in ("survey", "calibration", "control_points", "trajectory", "export"):
         image = cv2.imread(str(out / f"{name}.png"))
         assert image is not None, name
         h, w = image.shape[:2]
-        assert w >= 1280 and h >= 800
+        assert (w, h) == (1366, 768)
         assert float(image.std()) > 20.0, f"{name}.png looks empty"
     # the export screenshot shows a finished export: its JPEGs are on disk
     assert len(list((tmp_path / "export-gui").glob("*.jpg"))) > 0
