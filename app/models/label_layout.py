@@ -29,8 +29,9 @@ def _clamp(rect, bounds):
 
 def place_labels(points, sizes, bounds, clearance: float = 10.0, rings: int = 4) -> list[tuple[float, float]]:
     """Top-left corners of the labels of `points` [(x, y)] with `sizes` [(w, h)] inside `bounds` (w, h);
-    `clearance` keeps a label off its own point's marker."""
-    placed: list[tuple[float, float, float, float]] = []
+    `clearance` is the radius of each point's marker, which no label covers."""
+    placed: list[tuple[float, float, float, float]] = [
+        (x - clearance, y - clearance, 2 * clearance, 2 * clearance) for x, y in points]
     corners = []
     for (x, y), (w, h) in zip(points, sizes):
         candidates = [(x + clearance, y - h / 2), (x - clearance - w, y - h / 2)]   # beside the point

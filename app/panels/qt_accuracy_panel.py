@@ -36,6 +36,9 @@ def ellipse_outline(cov_en: np.ndarray, scale: float, segments: int = _ELLIPSE_S
     return circle @ vectors.T
 
 
+NARROW_PX = 900   # narrower than this, the plan goes above the statement and tables
+
+
 class QtAccuracyPanel(QWidget):
     """Plan view + tables of measured points and their check-point assessment, and a button for the report."""
 
@@ -91,6 +94,7 @@ class QtAccuracyPanel(QWidget):
         right_layout.addWidget(self.summary)
         right_layout.addWidget(tabs, 1)
         splitter = QSplitter()
+        self.splitter = splitter
         splitter.addWidget(self.plot)
         splitter.addWidget(right)
         splitter.setStretchFactor(0, 3)
@@ -98,6 +102,13 @@ class QtAccuracyPanel(QWidget):
         layout = QVBoxLayout(self)
         layout.addLayout(controls)
         layout.addWidget(splitter, 1)
+
+    def resizeEvent(self, event) -> None:
+        """Plan beside the numbers where there is room, above them where there is not (a tab at 1366 px)."""
+        super().resizeEvent(event)
+        wanted = Qt.Orientation.Horizontal if self.width() >= NARROW_PX else Qt.Orientation.Vertical
+        if self.splitter.orientation() != wanted:
+            self.splitter.setOrientation(wanted)
 
     @staticmethod
     def _table(header: list[str]) -> QTableWidget:

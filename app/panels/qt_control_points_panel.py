@@ -14,7 +14,7 @@ import numpy as np
 from PySide6.QtCore import QPointF, QRectF, QSize, Qt
 from PySide6.QtGui import QBrush, QColor, QFont, QFontMetricsF, QIcon, QKeySequence, QPainter, QPen, QPixmap, QShortcut
 from PySide6.QtWidgets import (
-    QAbstractItemView, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsSimpleTextItem, QHBoxLayout,
+    QAbstractItemView, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsRectItem, QGraphicsSimpleTextItem, QHBoxLayout,
     QHeaderView, QLabel, QListWidget, QListWidgetItem, QPushButton, QSplitter, QTableView, QTabWidget, QVBoxLayout, QWidget)
 
 from app.models.control_points_data import ControlPointBook, choose_frames, gcp_strip, marks_from_csv
@@ -95,6 +95,7 @@ class QtControlPointsPanel(QtPanel):
         self.image_list.currentTextChanged.connect(self._on_image_chosen)
         self.view = QtImageView()
         self.view.pixel_clicked.connect(self.place_mark)
+        self.view.zoomed.connect(lambda _: self._draw_overlay())   # labels are laid out at the screen's scale
         self.view.pixel_hovered.connect(lambda u, v: self.cursor_label.setText(f"u {u:8.2f}  v {v:8.2f} px"))
         self.pose_label = QLabel("")
         self.pose_label.setWordWrap(True)
@@ -217,6 +218,10 @@ class QtControlPointsPanel(QtPanel):
         splitter.addWidget(centre)
         splitter.addWidget(right)
         splitter.setSizes([170, 760, 510])
+        self.splitter = splitter
+        # the measured points (plan, statement, tables) need room: the image gives some up while they show
+        tabs.currentChanged.connect(lambda index: splitter.setSizes(
+            [150, 520, 700] if tabs.widget(index) is tabs.widget(tabs.count() - 1) else [170, 760, 510]))
         layout = QVBoxLayout(self)
         layout.addWidget(splitter)
         delete = QShortcut(QKeySequence.StandardKey.Delete, self.view)
@@ -354,6 +359,8 @@ class QtControlPointsPanel(QtPanel):
         self.image_list.addItems(self.book.names)
         self.image_list.blockSignals(False)
         self.messages.setText("; ".join(self.book.load_errors))
+        if self.book.gcps is not None and self.book.names:
+            self.strip_label.setText("Select a GCP in the table: the frames that should see it show here.")
         self.current_image = None
         if self.book.names:
             self.select_image(self._best_first_image())
@@ -675,8 +682,16 @@ class QtControlPointsPanel(QtPanel):
         for gcp_id, uv in self.book.predicted_pixels(self.current_image).items():
             if gcp_id in marked:
                 continue
-            labels.append((scene_from_pixel(*uv), f"+ {gcp_id}?", PREDICTED_COLOUR,
-                           f"{gcp_id} should be here by the current pose"))
+            anchor = scene_from_pixel(*uv)
+            cross = QGraphicsSimpleTextItem("+")
+            cross.setBrush(QBrush(PREDICTED_COLOUR))
+            cross.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
+            cross.setPos(anchor)
+            cross.setTransform(cross.transform().translate(-4, -9))
+            cross.setZValue(8)
+            scene.addItem(cross)
+            self._overlay.append(cross)
+            labels.append((anchor, f"{gcp_id}?", PREDICTED_COLOUR, f"{gcp_id} should be here by the current pose"))
         self._place_labels(scene, labels, font)
 
     def _place_labels(self, scene, labels, font: QFont) -> None:
@@ -687,7 +702,7 @@ class QtControlPointsPanel(QtPanel):
                  for _, text, _, _ in labels]
         w, h = self.view.image_size()
         corners = place_labels([(a.x(), a.y()) for a, _, _, _ in labels], sizes, (w, h),
-                               clearance=(QtMarkItem.RADIUS + 3) / scale)
+                               clearance=(QtMarkItem.RADIUS + 2) / scale)
         for (anchor, text, colour, tooltip), (x, y), (w_label, h_label) in zip(labels, corners, sizes):
             centre = QPointF(x + w_label / 2, y + h_label / 2)
             if abs(centre.y() - anchor.y()) > 1.5 * h_label:   # moved off its point: a leader line shows whose
@@ -699,11 +714,17 @@ class QtControlPointsPanel(QtPanel):
                 leader.setZValue(8)
                 scene.addItem(leader)
                 self._overlay.append(leader)
+            backing = QGraphicsRectItem(QRectF(x, y, w_label, h_label))
+            backing.setBrush(QBrush(QColor(0, 0, 0, 120)))   # readable on sky and asphalt alike
+            backing.setPen(QPen(Qt.PenStyle.NoPen))
+            backing.setZValue(10.5)
+            scene.addItem(backing)
+            self._overlay.append(backing)
             item = QGraphicsSimpleTextItem(text)
             item.setFont(font)
             item.setBrush(QBrush(colour))
             item.setFlag(QGraphicsItem.GraphicsItemFlag.ItemIgnoresTransformations)
-            item.setPos(QPointF(x, y))
+            item.setPos(QPointF(x + 2 / scale, y + 1 / scale))
             item.setZValue(11)
             if tooltip:
                 item.setToolTip(tooltip)

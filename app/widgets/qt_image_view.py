@@ -38,6 +38,7 @@ class QtImageView(QGraphicsView):
 
     pixel_clicked = Signal(float, float)
     pixel_hovered = Signal(float, float)
+    zoomed = Signal(float)   # screen pixels per image pixel, after a zoom or a fit
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -75,6 +76,7 @@ class QtImageView(QGraphicsView):
         if not self.pixmap_item.pixmap().isNull():
             self.fitInView(self.pixmap_item, Qt.AspectRatioMode.KeepAspectRatio)
             self._fitted = True
+            self.zoomed.emit(self.zoom_factor())
 
     def zoom_factor(self) -> float:
         return self.transform().m11()
@@ -85,6 +87,7 @@ class QtImageView(QGraphicsView):
         self.scale(factor, factor)
         self.centerOn(scene_from_pixel(u, v))
         self._fitted = False
+        self.zoomed.emit(self.zoom_factor())
 
     # --- interaction --------------------------------------------------------------------------------------
     def wheelEvent(self, event: QWheelEvent) -> None:
@@ -93,6 +96,7 @@ class QtImageView(QGraphicsView):
         factor = max(min(factor, MAX_ZOOM / current), 0.05 / current)
         self.scale(factor, factor)
         self._fitted = False
+        self.zoomed.emit(self.zoom_factor())
 
     def mousePressEvent(self, event) -> None:
         pan = event.button() in (Qt.MouseButton.MiddleButton, Qt.MouseButton.RightButton) or (
