@@ -49,3 +49,19 @@ def terminal_progress(quiet: bool = False):
 def summary(text: str) -> None:
     """The one-line summary every command prints last."""
     print(text, flush=True)
+
+
+def report(result) -> None:
+    """A workflow's result (`core.workflows.base.WorkflowResult`): its lines, then its one-line summary."""
+    for line in result.lines:
+        print(line)
+    summary(result.summary)
+
+
+def report_json(result, document: dict) -> None:
+    """`--json`: the document on stdout, the one-line summary on stderr."""
+    from core.fileio import to_json_text
+
+    sys.stdout.write(to_json_text(document))
+    sys.stdout.flush()
+    print(result.summary, file=sys.stderr)

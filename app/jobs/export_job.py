@@ -13,6 +13,9 @@ import numpy as np
 from core.errors import GeorigInputError
 from core.progress import Progress
 from core.project import ExportSetup, Project
+from core.timing.frame_times import ClipClock
+from core.trajectory.summary import gap_threshold_s
+from core.workflows.export import ExportOptions, run_export as run_export_workflow
 
 
 @dataclass(frozen=True)
@@ -58,25 +61,21 @@ def preflight(project: Project) -> GeorigInputError | None:
     return None
 
 
-def run_export(request: ExportRequest, progress: Progress | None = None):
-    """The export job: read the trajectory and rig, then `export_frames` with the wizard's settings."""
-    from core.export import export_frames
-    from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
-
+def export_options(request: ExportRequest) -> ExportOptions:
+    """The export workflow's options from the wizard's settings (the same rules as `georig export`)."""
     ex = request.setup
-    from core.trajectory.summary import gap_threshold_s
-
-    trajectory = read_trajectory(request.trajectory, gnss_time=request.gnss_time, progress=progress)
-    rig = Rig.load(request.rig)
-    manual = ex.time_source == "manual"
-    return export_frames(
-        [str(v) for v in ex.videos], trajectory, rig, ex.output_dir, fps=ex.fps, crs=ex.crs or None,
-        camera=ex.camera or None, time_source=ex.time_source, tz=ex.time_zone or None,
-        time_offset_s="auto" if ex.time_offset_auto else ex.time_offset_s,
-        start=ex.start or None, end=(ex.end or None) if not manual or not ex.start else None,
+    return ExportOptions(
+        sources=tuple(str(v) for v in ex.videos), trajectory=request.trajectory, rig=request.rig,
+        output=ex.output_dir, gnss_time=request.gnss_time, camera=ex.camera or None, fps=ex.fps,
+        crs=ex.crs or None, time_source=ex.time_source, tz=ex.time_zone or None, start=ex.start or None,
+        end=ex.end or None, time_offset_s="auto" if ex.time_offset_auto else ex.time_offset_s,
         quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite,
-        max_gap_s=gap_threshold_s(trajectory.t_utc), progress=progress)
+        max_gap_s=gap_threshold_s(trajectory_times(request.trajectory, request.gnss_time)))
+
+
+def run_export(request: ExportRequest, progress: Progress | None = None):
+    """The export job: `core.workflows.export.run_export` on the wizard's settings; returns the `ExportResult`."""
+    return run_export_workflow(export_options(request), progress).export
 
 
 # --- what the pages show while the user fills them in (run as jobs; files read once per version) ------------
@@ -94,11 +93,10 @@ def _probe(version: tuple[str, int, int]):
 
 
 @lru_cache(maxsize=4)
-def _trajectory_span(version: tuple[str, int, int], gnss_time: str | None) -> tuple[float, float]:
-    from core.trajectory.reader import read_trajectory
+def _trajectory_times(version: tuple[str, int, int], gnss_time: str | None) -> np.ndarray:
+    from core.trajectory_input import read_trajectory
 
-    t = read_trajectory(Path(version[0]), gnss_time=gnss_time).t_utc
-    return float(t[0]), float(t[-1])
+    return read_trajectory(Path(version[0]), gnss_time=gnss_time).t_utc
 
 
 def probe_cached(video: Path):
@@ -110,13 +108,19 @@ def probe_cached(video: Path):
     return _probe(version)
 
 
-def trajectory_span(path: Path, gnss_time: str | None) -> tuple[float, float]:
-    """The trajectory's first and last UTC time, cached by path, mtime and size."""
+def trajectory_times(path: Path, gnss_time: str | None) -> np.ndarray:
+    """The trajectory's epoch times (UTC POSIX s), read once per version of the file (path, mtime, size)."""
     try:
         version = _version(path)
     except OSError as exc:
         raise GeorigInputError(f"cannot read the trajectory ({exc.strerror})", path) from None
-    return _trajectory_span(version, gnss_time)
+    return _trajectory_times(version, gnss_time)
+
+
+def trajectory_span(path: Path, gnss_time: str | None) -> tuple[float, float]:
+    """The trajectory's first and last UTC time (cached as `trajectory_times`)."""
+    t = trajectory_times(path, gnss_time)
+    return float(t[0]), float(t[-1])
 
 def rig_camera_names(rig_path: Path | None) -> tuple[list[str], str]:
     if rig_path is None:
@@ -152,7 +156,7 @@ def timing_report(ex: ExportSetup, trajectory: Path | None, gnss_time: str | Non
                   progress: Progress | None = None) -> str:
     """Each clip's UTC span by the chosen time source, and whether the trajectory covers it (a job: pass a
     copy of the export settings)."""
-    from core.timing.frame_times import clip_start_utc, frame_times_utc
+    from core.timing.frame_times import frame_times_utc
 
     span = None
     lines = []
@@ -165,10 +169,7 @@ def timing_report(ex: ExportSetup, trajectory: Path | None, gnss_time: str | Non
     for video in ex.videos:
         try:
             info = probe_cached(video)
-            manual = ex.time_source == "manual"
-            timing = clip_start_utc(info, ex.time_source, tz=ex.time_zone or None,
-                                    start=ex.start or None if manual else None,
-                                    end=None if not manual or ex.start else ex.end or None)
+            timing = ClipClock(ex.time_source, ex.time_zone, ex.start, ex.end).timing(info)
             times = frame_times_utc(info, timing, ex.time_offset_s)
         except GeorigInputError as exc:
             lines.append(f"<span style='color:#b00'>{html.escape(exc.one_line())}</span>")
@@ -249,11 +250,16 @@ def summary_html(result) -> str:
         np.any(np.isfinite(sigma_h)) else "unknown"
     files = ", ".join(html.escape(p.name) for p in result.files if p.suffix != ".jpg")
     warnings = "".join(f"<li>{html.escape(w)}</li>" for w in result.warnings[:10])
+    guide = result.import_guide
+    guide_html = (f"<p><b>Import guide</b>: <a href='{html.escape(guide.resolve().as_uri())}'>{html.escape(guide.name)}"
+                  "</a>: CRS, vertical datum, accuracies and the steps for PIX4Dmatic, PIX4Dmapper, Metashape, "
+                  "OpenDroneMap, OpenSfM and COLMAP</p>") if guide is not None else ""
     return (f"<h3>{result.frames_written} frames written, {len(result.skipped)} skipped</h3>"
-            f"<p>Folder: <b>{html.escape(str(result.outdir))}</b><br>CRS {html.escape(result.crs)}; GNSS horizontal "
+            f"<p>Folder: <b>{html.escape(str(result.outdir))}</b><br>CRS {html.escape(result.crs)}, heights "
+            f"{html.escape(result.vertical_datum)}; GNSS horizontal "
             f"1-sigma: {sigma_text}; the expected camera-centre 1-sigma, with time synchronisation, is per clip "
             f"below</p>"
             f"<table border='1' cellspacing='0' cellpadding='3'><tr><th>video</th><th>camera</th><th>written</th>"
             f"<th>skipped</th><th>start (UTC)</th><th>offset</th><th>expected 1-sigma (h)</th></tr>{clips}</table>"
-            f"<p><b>Skipped</b></p><ul>{skipped}</ul><p><b>Sidecars</b>: {files}</p>"
+            f"{guide_html}<p><b>Skipped</b></p><ul>{skipped}</ul><p><b>Sidecars</b>: {files}</p>"
             + (f"<p><b>Warnings</b></p><ul>{warnings}</ul>" if warnings else ""))

@@ -77,7 +77,7 @@ class ControlPointBook:
         state = self.images.setdefault(image, ImageState(image, None))
         all_marks = project.marks_in(image)
         self._solved_marks[image] = tuple(all_marks)
-        marks = [m for m in all_marks if m.gcp_id not in self.check_ids]
+        marks = [m for m in all_marks if m.point_id not in self.check_ids]
         state.pose, state.problem = None, ""
         self.check_residuals.pop(image, None)
         if self.camera is None or self.gcps is None:
@@ -87,23 +87,23 @@ class ControlPointBook:
         else:
             try:
                 state.pose = solve_image_pose(self.camera, self.gcps.points,
-                                              [(m.gcp_id, m.u, m.v) for m in marks], image=image)
+                                              [(m.point_id, m.u, m.v) for m in marks], image=image)
             except GeorigInputError as exc:
                 state.problem = exc.message
             else:
                 if state.pose.status != POSE_OK:
                     state.problem = state.pose.message
-                self._check_residuals(image, [m for m in all_marks if m.gcp_id in self.check_ids])
+                self._check_residuals(image, [m for m in all_marks if m.point_id in self.check_ids])
         return state
 
     def _check_residuals(self, image: str, marks) -> None:
         state = self.images[image]
-        known = [m for m in marks if m.gcp_id in self.gcps.points]
+        known = [m for m in marks if m.point_id in self.gcps.points]
         if state.pose is None or not known:
             return
-        X = self.gcps.array([m.gcp_id for m in known])
-        uv = self.camera.project_world(X, state.pose.R_cam_world, state.pose.position)
-        self.check_residuals[image] = {m.gcp_id: np.array([m.u, m.v]) - p for m, p in zip(known, uv)}
+        X = self.gcps.array([m.point_id for m in known])
+        uv = self.camera.project_world(X, state.pose.R_camera_world, state.pose.position)
+        self.check_residuals[image] = {m.point_id: np.array([m.u, m.v]) - p for m, p in zip(known, uv)}
 
     def solve_all(self, project: Project) -> None:
         for name in self.images:
@@ -143,7 +143,7 @@ class ControlPointBook:
             return {}
         ids = self.gcp_ids()
         X = self.gcps.array(ids)
-        uv = self.camera.project_world(X, state.pose.R_cam_world, state.pose.position)
+        uv = self.camera.project_world(X, state.pose.R_camera_world, state.pose.position)
         distance = np.linalg.norm(X - state.pose.position, axis=1)
         w, h = self.camera.image_size
         return {i: p for i, p, d in zip(ids, uv, distance)
@@ -152,19 +152,19 @@ class ControlPointBook:
 
 def marks_from_csv(path: Path) -> list[Mark]:
     """Read a marks CSV (`image,id,u,v`) into project marks."""
-    from core.pose.marks import read_marks
+    from core.records.marks import read_marks
 
-    return [Mark(image, m.id, m.u, m.v) for image, marks in read_marks(path).items() for m in marks]
+    return read_marks(path)
 
 
 def choose_frames(export_dir: Path, mode: str, count: int, calibration: Path | None, gcps: Path | None,
                   crs: str, progress=None) -> list[Path]:
     """Frames of an export to click: every `count`-th (`mode` "every"), or those where at least `count` GCPs
     should be in view by the exported poses (`mode` "gcps", needs the calibration and the GCP file)."""
-    from core.measure.frames import read_frames_csv
+    from core.measure.frames import read_frame_table
     from core.pose.frame_choice import every_nth, frames_seeing_gcps
 
-    table = read_frames_csv(export_dir / "frames.csv")
+    table = read_frame_table(export_dir / "frames.csv")
     if mode == "every":
         names = every_nth(table, count)
     else:
@@ -196,7 +196,7 @@ def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_i
     the exported poses, each with a crop of the frame around the predicted position (a cross drawn on it)."""
     import cv2
 
-    from core.measure.frames import FramePose, FrameTable, read_frames_csv
+    from core.measure.frames import FramePose, FrameTable, read_frame_table
     from core.pose.frame_choice import frames_seeing
 
     folders = sorted({p.parent for p in images if (p.parent / "frames.csv").is_file()})
@@ -206,7 +206,7 @@ def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_i
     wanted = {p.name: p for p in images}
     strip: list[StripFrame] = []
     for folder in folders:
-        table = read_frames_csv(folder / "frames.csv")
+        table = read_frame_table(folder / "frames.csv")
         points = read_gcps(gcps, crs or table.crs or None)
         if gcp_id not in points.points:
             return []

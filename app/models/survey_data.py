@@ -13,6 +13,17 @@ from core.progress import Progress, ensure_progress
 from core.project.survey import SurveyClip, propose_time_source
 
 
+# What each time source means, as the survey panel and the export wizard show it (core.timing.TIME_SOURCES).
+TIME_SOURCE_TEXT = {
+    "auto": "the clip's own GNSS-timed telemetry if it has some, else the file time",
+    "mtime": "the file's modification time is the end of recording (the paper's Eq. 5)",
+    "filename": "a TeslaCam file name is the start, in local time",
+    "container": "the container's creation_time tag is the start",
+    "manual": "a start or end time you type (ISO 8601, UTC)",
+    "telemetry": "GNSS time in the clip's telemetry (GoPro GPMF, CAMM)",
+}
+
+
 @dataclass
 class ClipRow:
     clip: SurveyClip

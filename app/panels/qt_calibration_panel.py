@@ -16,11 +16,13 @@ from PySide6.QtWidgets import (
     QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
 
 from app.models.calibration_data import (
-    draw_straight_grid, frame_with_corners, make_thumbnails, reopen_calibration, resolve, run_calibration,
-    save_calibration, undistortion_preview)
+    draw_straight_grid, frame_with_corners, make_thumbnails, resolve, run_calibration, save_calibration,
+    undistortion_preview)
+from app.panels.qt_panel import QtPanel
+from app.widgets.qt_calibration_quality import QtCalibrationQuality
 from app.widgets.qt_calibration_widgets import QtCoverageGrid, QtHeatMap, QtViewListModel
 from app.widgets.qt_image_view import QtImageView
-from app.panels.qt_panel import QtPanel
+from core.calibration.pipeline import reopen_calibration
 from core.errors import GeorigInputError
 from core.project import SetSetting, SetViewExcluded
 
@@ -165,6 +167,8 @@ class QtCalibrationPanel(QtPanel):
         right_layout.setContentsMargins(0, 0, 0, 0)
         right_layout.addWidget(self.results, 3)
         right_layout.addLayout(coverage_row, 2)
+        self.quality = QtCalibrationQuality()  # uncertainty map and next-views hint (issue 15)
+        right_layout.addWidget(self.quality, 2)
         splitter = QSplitter(Qt.Orientation.Horizontal)
         splitter.addWidget(left)
         splitter.addWidget(centre)
@@ -422,6 +426,7 @@ class QtCalibrationPanel(QtPanel):
         self.coverage.set_counts(None if result is None else result.coverage_3x3,
                                  None if result is None else result.image_size)
         self.heat.set_counts(None if result is None else result.heat, None if result is None else result.image_size)
+        self.quality.set_result(result)
         self.save_button.setEnabled(result is not None)
         if result is None and self.file_camera is not None:
             self.results.setHtml(camera_html(self.file_camera, self.project.control_points.calibration))

@@ -21,15 +21,11 @@ from PySide6.QtWidgets import (
     QPlainTextEdit, QProgressBar, QPushButton, QSpinBox, QTextBrowser, QVBoxLayout, QWizard, QWizardPage)
 
 from app.jobs import export_job
+from app.models.survey_data import TIME_SOURCE_TEXT
+from core.timing import TIME_SOURCES
 from core.errors import GeorigInputError
 from core.project import SetSetting
 
-TIME_SOURCE_HELP = {
-    "mtime": "the file's modification time is the end of recording (the paper's Eq. 5)",
-    "filename": "a TeslaCam file name is the start, in local time",
-    "container": "the container's creation_time tag is the start",
-    "manual": "a start or end time you type (ISO 8601, UTC)",
-}
 
 
 class _Page(QWizardPage):
@@ -156,8 +152,8 @@ class TimePage(_Page):
         super().__init__(wizard, "Time source and offset",
                          "When each frame was taken, in UTC: frame PTS plus the clip start from the chosen source.")
         self.source = QComboBox()
-        for name, text in TIME_SOURCE_HELP.items():
-            self.source.addItem(f"{name}: {text}", name)
+        for name in TIME_SOURCES:
+            self.source.addItem(f"{name}: {TIME_SOURCE_TEXT.get(name, name)}", name)
         self.source.activated.connect(self._on_source)
         self.manual = QLineEdit()
         self.manual.setPlaceholderText("2024-06-12T15:30:00.000Z (start of the clip)")
@@ -439,6 +435,7 @@ class SummaryPage(_Page):
         super().__init__(wizard, "Summary", "What was written, what was skipped and why, the accuracy to expect.")
         self.text = QTextBrowser()
         self.text.setObjectName("export_summary")
+        self.text.setOpenExternalLinks(True)  # the import guide's link opens in the desktop's viewer
         self.open_button = QPushButton("Open the output folder")
         self.open_button.clicked.connect(self._open)
         layout = QVBoxLayout(self)

@@ -201,7 +201,8 @@ class QtRigEditor(QDialog):
 class QtRigSolveReview(QDialog):
     """What the rig solve found beside the rig in use; Accept makes the solved rig the project's, Keep does not."""
 
-    def __init__(self, current: Rig, solved: Rig, result, parent=None):
+    def __init__(self, current: Rig, solved: Rig, solution, summary_text: str, parent=None):
+        """`solution`: the rig solve's `core.pose.rig_solve.RigSolution` (per camera its 1-sigma)."""
         super().__init__(parent)
         self.setObjectName("georig_rig_review")
         self.setWindowTitle("Rig solve: accept the solved values or keep the current ones?")
@@ -211,8 +212,8 @@ class QtRigSolveReview(QDialog):
                 old = current.camera(cam.name)
             except GeorigInputError:
                 continue
-            solution = result.cameras.get(cam.name)
-            std = solution.std if solution is not None else {}
+            camera_solution = solution.cameras.get(cam.name) if solution is not None else None
+            std = camera_solution.std if camera_solution is not None else {}
             for header, getter, _ in NUMBER_COLUMNS:
                 key = {"yaw (deg)": "yaw_deg", "pitch (deg)": "pitch_deg", "roll (deg)": "roll_deg",
                        "clock offset (ms)": "time_offset_s"}.get(header)
@@ -229,9 +230,7 @@ class QtRigSolveReview(QDialog):
             for j, text in enumerate((name, header, f"{old:.4f}", f"{new:.4f}",
                                       "" if sigma is None else f"{sigma:.4f}")):
                 self.table.setItem(i, j, QTableWidgetItem(text))
-        from app.jobs.rig_solve_job import result_text
-
-        summary = QLabel(result_text(result))
+        summary = QLabel(summary_text)
         summary.setWordWrap(True)
         self.buttons = QDialogButtonBox()
         self.accept_button = self.buttons.addButton("Accept the solved rig", QDialogButtonBox.ButtonRole.AcceptRole)

@@ -14,7 +14,7 @@ from PySide6.QtWidgets import (
     QPushButton, QSplitter, QTableView, QVBoxLayout, QWidget)
 
 from app.models.qt_table_model import Column, QtRecordTableModel
-from app.models.survey_data import SurveyOverview, survey_overview
+from app.models.survey_data import TIME_SOURCE_TEXT, SurveyOverview, survey_overview
 from app.panels.qt_panel import QtPanel
 from core.errors import GeorigInputError
 from core.project import SetRig, SetSetting
@@ -23,8 +23,6 @@ from core.timing import TIME_SOURCES
 from core.timing.utc import iso_utc_ms
 
 OVERVIEW_KEY = "survey overview"
-TIME_SOURCE_TEXT = {"mtime": "file time = end of recording (Eq. 5)", "filename": "TeslaCam name (local time)",
-                    "container": "container creation_time", "manual": "typed start or end (UTC)"}
 
 
 def _clock(t: float | None) -> str:
@@ -80,7 +78,7 @@ class QtSurveyPanel(QtPanel):
         self.source = QComboBox()
         self.source.setObjectName("survey_time_source")
         for name in TIME_SOURCES:
-            self.source.addItem(f"{name}: {TIME_SOURCE_TEXT[name]}", name)
+            self.source.addItem(f"{name}: {TIME_SOURCE_TEXT.get(name, name)}", name)
         self.source.activated.connect(lambda _: self._set("time_source", self.source.currentData()))
         self.proposal = QLabel("")
         self.proposal.setObjectName("survey_proposal")

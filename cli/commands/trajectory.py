@@ -1,7 +1,6 @@
-"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]`."""
+"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]
+[--attitude]`."""
 from __future__ import annotations
-
-import sys
 
 QUALITY_NAMES = ("fix", "float", "sbas", "dgps", "single", "ppp", "estimated")
 
@@ -22,48 +21,22 @@ def register(subparsers) -> None:
                                                         "sigma_v_m")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as JSON on stdout (the one-line summary then goes to stderr)")
-    parser.set_defaults(run=run)
+    parser.add_argument("--attitude", action="store_true",
+                        help="for a clip with its own telemetry (GoPro GPMF, CAMM): the camera's clock against the "
+                             "container time and mtime, and its orientation against the track's heading")
+    parser.set_defaults(run=run, outputs={"csv": "file"}, ranges={"max_gap": "positive"})
 
 
 def run(args) -> int:
-    from cli.terminal import summary, terminal_progress
-    from core.errors import GeorigInputError
-    from core.fileio import to_json_text
-    from core.trajectory import read_trajectory
-    from core.trajectory.summary import summarize
+    from cli.terminal import report, report_json, terminal_progress
+    from core.workflows.trajectory import TrajectoryOptions, run_trajectory
 
-    if not args.max_gap > 0:
-        raise GeorigInputError(f"--max-gap must be a positive number of seconds, not {args.max_gap}")
+    options = TrajectoryOptions(file=args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
+                                max_gap_s=args.max_gap, csv=args.csv, attitude=args.attitude)
     with terminal_progress() as progress:
-        trajectory = read_trajectory(args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
-                                     progress=progress)
-    report = summarize(trajectory, max_gap_s=args.max_gap)
-    if args.csv:
-        _write_csv(trajectory, args.csv)
-    gaps = "gap" if len(report.gaps) == 1 else "gaps"
-    line = (f"trajectory: {report.epochs} epochs ({report.format}, {report.time_scale}) "
-            f"{report.start_utc} .. {report.end_utc}, {len(report.gaps)} {gaps} > {args.max_gap:g} s"
-            + (f", CSV written to {args.csv}" if args.csv else ""))
+        result = run_trajectory(options, progress)
     if args.json:
-        document = {**report.to_dict(), "source_format": report.format, "format": "georig-trajectory-summary",
-                    "version": 1}
-        if args.csv:
-            document["csv"] = args.csv
-        sys.stdout.write(to_json_text(document))
-        sys.stdout.flush()
-        print(line, file=sys.stderr)
-        return 0
-    print(report.text())
-    summary(line)
-    return 0
-
-
-def _write_csv(trajectory, path) -> None:
-    """The clean epochs CSV; for a Tesla clip's own track, every telemetry field of every frame as well."""
-    from core.tesla.telemetry import TESLA_SEI_FORMAT, write_telemetry_csv
-    from core.trajectory.summary import write_trajectory_csv
-
-    if trajectory.format == TESLA_SEI_FORMAT:
-        write_telemetry_csv(trajectory, path)
+        report_json(result, result.document(args.csv))
     else:
-        write_trajectory_csv(trajectory, path)
+        report(result)
+    return 0

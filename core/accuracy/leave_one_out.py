@@ -17,7 +17,7 @@ from core.accuracy.checkpoints import CheckPoint
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_world_cv_from_opk, opk_from_R_world_cv
+from core.geo.rotations import R_world_camera_from_opk, opk_from_R_world_camera
 from core.measure.errors import ErrorModel
 from core.measure.frames import FramePose
 from core.measure.intersect import intersect_rays
@@ -27,17 +27,17 @@ from core.pose.pnp import MIN_POINTS, POSE_OK, solve_image_pose
 from core.progress import Progress, ensure_progress
 
 
-def pose_cov6_from_pnp(covariance_enh_opk: np.ndarray, R_world_cv: np.ndarray) -> np.ndarray:
+def pose_cov6_from_pnp(covariance_enh_opk: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
     """PnP covariance of (E, N, H (m), omega, phi, kappa (deg)) to (C (m), theta in camera axes (rad))."""
-    opk = np.array(opk_from_R_world_cv(R_world_cv))
-    R0 = R_world_cv_from_opk(*opk)
+    opk = np.array(opk_from_R_world_camera(R_world_camera))
+    R0 = R_world_camera_from_opk(*opk)
     M = np.zeros((3, 3))
     step = 1e-4  # deg
     for k in range(3):
         plus, minus = opk.copy(), opk.copy()
         plus[k] += step
         minus[k] -= step
-        Omega = R0.T @ (R_world_cv_from_opk(*plus) - R_world_cv_from_opk(*minus)) / (2 * math.radians(step))
+        Omega = R0.T @ (R_world_camera_from_opk(*plus) - R_world_camera_from_opk(*minus)) / (2 * math.radians(step))
         M[:, k] = [Omega[2, 1], Omega[0, 2], Omega[1, 0]]
     M *= math.pi / 180.0  # per degree of omega/phi/kappa
     T = np.eye(6)
@@ -50,11 +50,11 @@ def pnp_leave_one_out(camera: CameraModel, gcps: Mapping[str, np.ndarray], marks
                       ) -> tuple[list[MeasuredPoint], dict[str, CheckPoint]]:
     """Each GCP measured from poses solved without it; returns (measured points, the GCPs as check points).
 
-    `marks_by_image`: image -> marks with `id, u, v` (`core.pose.marks.read_marks`). `sigma_mark_px`: the mark
+    `marks_by_image`: image -> `Mark`s (`core.records.marks`). `sigma_mark_px`: the mark
     noise of the intersection (default: the median a-posteriori noise of the PnP solutions).
     """
     progress = ensure_progress(progress)
-    ids = [g for g in gcps if any(m.id == g for marks in marks_by_image.values() for m in marks)]
+    ids = [g for g in gcps if any(m.point_id == g for marks in marks_by_image.values() for m in marks)]
     if not ids:
         raise GeorigInputError("no control point is marked in any image")
     progress.start(len(ids), "leave-one-out PnP")
@@ -63,8 +63,8 @@ def pnp_leave_one_out(camera: CameraModel, gcps: Mapping[str, np.ndarray], marks
         others = {k: v for k, v in gcps.items() if k != g}
         entries = []
         for image, marks in marks_by_image.items():
-            mark = next((m for m in marks if m.id == g), None)
-            rest = [m for m in marks if m.id != g and m.id in others]
+            mark = next((m for m in marks if m.point_id == g), None)
+            rest = [m for m in marks if m.point_id != g and m.point_id in others]
             if mark is None or len(rest) < MIN_POINTS:
                 continue
             try:
@@ -75,9 +75,9 @@ def pnp_leave_one_out(camera: CameraModel, gcps: Mapping[str, np.ndarray], marks
             if pose.status != POSE_OK:
                 progress.warn(f"{g} left out: {image}: {pose.message}")
                 continue
-            frame = FramePose(image, "pnp", image, math.nan, np.asarray(pose.position, float), pose.R_world_cv,
+            frame = FramePose(image, "pnp", image, math.nan, np.asarray(pose.position, float), pose.R_world_camera,
                               0.0, 0.0, math.nan, math.nan,
-                              pose_cov6=pose_cov6_from_pnp(pose.covariance, pose.R_world_cv))
+                              pose_cov6=pose_cov6_from_pnp(pose.covariance, pose.R_world_camera))
             entries.append((frame, (mark.u, mark.v), pose.sigma_px))
         solved[g] = entries
         progress.advance()
@@ -122,18 +122,18 @@ def rig_leave_one_out(rig, trajectory, frames_csv, gcps, marks_by_image: Mapping
     """
     from core.georef.interpolate import TrajectoryInterpolator
     from core.measure.errors import camera_errors_from_rig
-    from core.pose.frames_csv import match_image, read_frames_csv
+    from core.records.frames_csv import index_by_image, match_image, read_frames_csv
     from core.pose.gcps import GcpSet
-    from core.pose.rig_solve import solve_rig
+    from core.pose.rig_solve import FRAMES_NEEDED, solve_rig
 
     progress = ensure_progress(progress)
-    frames = read_frames_csv(frames_csv)
+    frames = index_by_image(read_frames_csv(frames_csv, required=FRAMES_NEEDED))
     name = crs or gcps.crs
     if not name:
         raise GeorigInputError("the rig leave-one-out needs the CRS of the control points (--crs)", gcps.source)
     projection = ProjectedCRS(name)
     interpolator = TrajectoryInterpolator(trajectory, projection, max_gap_s=1.0)
-    ids = [g for g in gcps.points if any(m.id == g for marks in marks_by_image.values() for m in marks)]
+    ids = [g for g in gcps.points if any(m.point_id == g for marks in marks_by_image.values() for m in marks)]
     if not ids:
         raise GeorigInputError("no control point is marked in any image")
     progress.start(len(ids), "leave-one-out rig solve")
@@ -142,7 +142,7 @@ def rig_leave_one_out(rig, trajectory, frames_csv, gcps, marks_by_image: Mapping
     for g in ids:
         others = GcpSet({k: v for k, v in gcps.points.items() if k != g}, gcps.crs, gcps.source,
                         gcps.geographic_input)
-        marks_without = {image: [m for m in marks if m.id != g] for image, marks in marks_by_image.items()}
+        marks_without = {image: [m for m in marks if m.point_id != g] for image, marks in marks_by_image.items()}
         solution = solve_rig(rig, trajectory, frames, others, marks_without, crs=projection, camera=camera,
                              fix_lever=fix_lever)
         common = camera_errors_from_rig(solution.rig)
@@ -151,7 +151,7 @@ def rig_leave_one_out(rig, trajectory, frames_csv, gcps, marks_by_image: Mapping
         models[g] = ErrorModel(sigma_mark_px=float(np.median(sigma0)) if sigma0 else 1.0, cameras=common)
         entries = []
         for image, marks in marks_by_image.items():
-            mark = next((m for m in marks if m.id == g), None)
+            mark = next((m for m in marks if m.point_id == g), None)
             record = match_image(image, frames)
             if mark is None or record is None or record.camera not in solution.cameras:
                 continue

@@ -1,7 +1,7 @@
 """A mark in a frame as an observed ray, its residual against a world point and the residual's Jacobians.
 
-The residual of a world point X seen by a camera at `C` with `R_world_cv` is the predicted unit direction
-`u = p / |p|`, `p = R_cv_world (X - C)`, expressed in an orthonormal basis `B` (3x2) of the plane perpendicular
+The residual of a world point X seen by a camera at `C` with `R_world_camera` is the predicted unit direction
+`u = p / |p|`, `p = R_camera_world (X - C)`, expressed in an orthonormal basis `B` (3x2) of the plane perpendicular
 to the observed ray `d` (camera axes): `r = B^T u` (2, radians for small values). It works for any field of
 view (fisheye rays beyond 90 degrees included), unlike x/z, y/z.
 
@@ -11,11 +11,12 @@ through the actual lens model.
 
 Perturbations (their Jacobians below):
 - the camera centre `C` (world, m);
-- a small rotation `theta` of the camera in its own axes, `R_world_cv' = R_world_cv @ Exp(theta)` (rad);
+- a small rotation `theta` of the camera in its own axes, `R_world_camera' = R_world_camera @ Exp(theta)` (rad);
 - the mark's pixel coordinates (px).
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -49,14 +50,15 @@ class RayObservation:
     frame: FramePose
     camera: CameraModel
     uv: np.ndarray            # (2,) distorted pixels
-    d_cam: np.ndarray         # (3,) unit ray, OpenCV camera axes
-    basis: np.ndarray         # (3, 2) perpendicular to d_cam
+    d_camera: np.ndarray         # (3,) unit ray, OpenCV camera axes
+    basis: np.ndarray         # (3, 2) perpendicular to d_camera
     d_ray_d_uv: np.ndarray    # (3, 2) Jacobian of the unit ray with respect to the pixel (1/px)
     line: int = 0             # line of the mark in the marks CSV
+    sigma_px: float = math.nan  # the mark's own 1-sigma per coordinate (px); NaN: the error model's applies
 
     @classmethod
     def from_mark(cls, point_id: str, frame: FramePose, camera: CameraModel, uv, line: int = 0,
-                  source=None) -> "RayObservation":
+                  source=None, sigma_px: float = math.nan) -> "RayObservation":
         uv = np.asarray(uv, dtype=np.float64).reshape(2)
         w, h = camera.image_size
         if not (-0.5 <= uv[0] <= w - 0.5 and -0.5 <= uv[1] <= h - 0.5):
@@ -70,14 +72,18 @@ class RayObservation:
                                    line=line or None)
         d = rays[0]
         jac = np.column_stack([(rays[1] - rays[2]) / (2 * _PIXEL_STEP), (rays[3] - rays[4]) / (2 * _PIXEL_STEP)])
-        return cls(point_id, frame, camera, uv, d, perpendicular_basis(d), jac, line)
+        return cls(point_id, frame, camera, uv, d, perpendicular_basis(d), jac, line, float(sigma_px))
+
+    def mark_sigma_px(self, default_px: float) -> float:
+        """The mark's own 1-sigma when it states one, else `default_px` (the error model's)."""
+        return self.sigma_px if math.isfinite(self.sigma_px) else default_px
 
     @property
     def direction_world(self) -> np.ndarray:
-        return self.frame.R_world_cv @ self.d_cam
+        return self.frame.R_world_camera @ self.d_camera
 
     def residual(self, X: np.ndarray) -> np.ndarray:
-        p = self.frame.R_world_cv.T @ (np.asarray(X) - self.frame.C_world)
+        p = self.frame.R_world_camera.T @ (np.asarray(X) - self.frame.C_world)
         return self.basis.T @ (p / np.linalg.norm(p))
 
     def in_front(self, X: np.ndarray) -> bool:
@@ -86,10 +92,22 @@ class RayObservation:
 
     def jacobians(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(dr/dX (2x3), dr/dtheta (2x3), dr/duv (2x2)) at X; dr/dC = -dr/dX."""
-        R_cv_world = self.frame.R_world_cv.T
-        p = R_cv_world @ (np.asarray(X) - self.frame.C_world)
+        R_camera_world = self.frame.R_world_camera.T
+        p = R_camera_world @ (np.asarray(X) - self.frame.C_world)
         rng = np.linalg.norm(p)
         u = p / rng
         du_dp = (np.eye(3) - np.outer(u, u)) / rng
         dr_dp = self.basis.T @ du_dp
-        return dr_dp @ R_cv_world, dr_dp @ skew(p), -self.basis.T @ self.d_ray_d_uv
+        return dr_dp @ R_camera_world, dr_dp @ skew(p), -self.basis.T @ self.d_ray_d_uv
+
+
+def closest_point_to_rays(observations: list["RayObservation"]) -> np.ndarray:
+    """The point nearest (least squares, unweighted) to the world lines of the rays: the starting value."""
+    A = np.zeros((3, 3))
+    b = np.zeros(3)
+    for obs in observations:
+        D = obs.direction_world
+        P = np.eye(3) - np.outer(D, D)
+        A += P
+        b += P @ obs.frame.C_world
+    return np.linalg.lstsq(A, b, rcond=None)[0]

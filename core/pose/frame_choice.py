@@ -25,12 +25,11 @@ def predicted_pixels(frame: FramePose, camera: CameraModel, gcps: GcpSet,
     if not ids:
         return {}
     X = gcps.array(ids)
-    R_cam_world = frame.R_world_cv.T
-    X_cam = (X - frame.C_world) @ R_cam_world.T
-    uv = camera.project_world(X, R_cam_world, frame.C_world)
+    X_camera = (X - frame.C_world) @ frame.R_world_camera
+    uv = camera.project_world(X, frame.R_world_camera.T, frame.C_world)
     distance = np.linalg.norm(X - frame.C_world, axis=1)
     w, h = camera.image_size
-    inside = ((X_cam[:, 2] > 0) & (distance < max_range_m) & np.all(np.isfinite(uv), axis=1)
+    inside = ((X_camera[:, 2] > 0) & (distance < max_range_m) & np.all(np.isfinite(uv), axis=1)
               & (uv[:, 0] >= EDGE_MARGIN_PX) & (uv[:, 0] <= w - 1 - EDGE_MARGIN_PX)
               & (uv[:, 1] >= EDGE_MARGIN_PX) & (uv[:, 1] <= h - 1 - EDGE_MARGIN_PX))
     return {i: uv[k] for k, i in enumerate(ids) if inside[k]}

@@ -5,13 +5,13 @@ Model, for a mark of GCP X at distorted pixel uv in a frame with nominal UTC t (
 
     vehicle pose at t + dt:  antenna A, R_world_vehicle    (the trajectory interpolator)
     C_world    = A + R_world_vehicle @ lever_arm_m
-    R_world_cv = R_world_vehicle @ R_vehicle_camera,   R_vehicle_camera = exp([delta]x) @ R_vehicle_camera_0
-    uv_pred    = camera.project(R_world_cv.T @ (X - C_world))
+    R_world_camera = R_world_vehicle @ R_vehicle_camera,   R_vehicle_camera = exp([delta]x) @ R_vehicle_camera_0
+    uv_pred    = camera.project(R_world_camera.T @ (X - C_world))
 
 Unknowns per camera: delta (3, rad, a small rotation in the vehicle frame on top of the initial boresight), the
 lever arm (3, m; fixed with `fix_lever`) and dt (s, added to the nominal frame UTC). The initial boresight and
 lever arm come from per-frame PnP (`core.pose.pnp`): R_vehicle_camera ~ chordal mean of
-R_world_vehicle^T R_world_cv, lever ~ median of R_world_vehicle^T (C_pnp - A). The joint solve is robust
+R_world_vehicle^T R_world_camera, lever ~ median of R_world_vehicle^T (C_pnp - A). The joint solve is robust
 (`scipy.optimize.least_squares`, soft-L1 loss, then marks beyond the chi-square limit of the robust noise are
 left out and the rest re-solved by plain least squares). Each mark is weighted by its a-priori 1-sigma: the
 click noise plus the trajectory's own pose error in turns (`mark_sigmas_px`); when the marks cover a turn, one
@@ -272,11 +272,11 @@ class _Model:
             # heading_true = heading - c * acc; R_world_vehicle = Rz(90 - heading) ..., so Rz(+c * acc) first.
             R_world_vehicle = _Rz_stack(c * acceleration) @ R_world_vehicle
         f = self.obs.frame_of_mark
-        R_wv = R_world_vehicle[f]
-        C = antenna[f] + R_wv @ lever
-        R_world_cv = R_wv @ self.R_vehicle_camera(delta)
-        X_cam = np.einsum("mji,mj->mi", R_world_cv, self.obs.X_world - C)  # R_world_cv^T (X - C)
-        pred = self.camera.project(X_cam)
+        R_world_vehicle_of_mark = R_world_vehicle[f]
+        C = antenna[f] + R_world_vehicle_of_mark @ lever
+        R_world_camera = R_world_vehicle_of_mark @ self.R_vehicle_camera(delta)
+        X_camera = np.einsum("mji,mj->mi", R_world_camera, self.obs.X_world - C)  # R_world_camera^T (X - C)
+        pred = self.camera.project(X_camera)
         out = pred - self.obs.uv
         bad = ~np.all(np.isfinite(out), axis=1)
         out[bad] = BEHIND_CAMERA_RESIDUAL_PX
@@ -328,7 +328,7 @@ def _initial_from_pnp(camera: CameraModel, obs: CameraObservations, vehicle_pose
             continue
         for r, point in zip(rows, pose.points):
             outlier[r] = point.status == STATUS_OUTLIER
-        rotations.append(R_world_vehicle[k].T @ pose.R_world_cv)
+        rotations.append(R_world_vehicle[k].T @ pose.R_world_camera)
         levers.append(R_world_vehicle[k].T @ (pose.position - antenna[k]))
     if skipped:
         warnings.append(f"initial PnP failed in {len(skipped)} frame(s) (their marks still count in the joint "
@@ -607,7 +607,7 @@ def collect_observations(frames: dict, marks_by_image: dict, gcps: dict[str, np.
 
     Marks in images that frames.csv does not list, or naming unknown GCPs, are left out with a warning.
     """
-    from core.pose.frames_csv import match_image
+    from core.records.frames_csv import match_image
 
     warnings: list[str] = []
     grouped: dict[str, dict[str, list]] = {}
@@ -623,11 +623,11 @@ def collect_observations(frames: dict, marks_by_image: dict, gcps: dict[str, np.
         entry = per_camera.setdefault(record.image, {"t": record.utc_s, "marks": []})
         seen = {m[0] for m in entry["marks"]}
         for mark in marks:
-            if mark.id not in gcps:
-                unknown_ids.add(mark.id)
-            elif mark.id not in seen:
-                entry["marks"].append((mark.id, mark.u, mark.v))
-                seen.add(mark.id)
+            if mark.point_id not in gcps:
+                unknown_ids.add(mark.point_id)
+            elif mark.point_id not in seen:
+                entry["marks"].append((mark.point_id, mark.u, mark.v))
+                seen.add(mark.point_id)
     if unknown_images:
         warnings.append(f"{len(unknown_images)} marked image(s) not in frames.csv, left out: "
                         f"{', '.join(unknown_images[:5])}")
@@ -673,6 +673,7 @@ class RigSolution:
     warnings: list[str] = field(default_factory=list)
 
 
+FRAMES_NEEDED = ("image", "camera", "utc")  # the frames.csv columns the rig solve reads
 MAX_GCP_DISTANCE_M = 5000.0  # GCPs further than this from the trajectory: wrong CRS or another site
 
 
@@ -687,23 +688,42 @@ def check_gcps_near_trajectory(gcps, trajectory, crs, path=None) -> None:
                                "wrong --crs, or GCPs of another site", path or gcps.source)
 
 
+def _no_observations(frames: dict, frames_path, marks_by_image: dict, gcps, camera: str | None) -> GeorigInputError:
+    """Why no camera has a usable mark, blamed on the file that does not match."""
+    from core.records.frames_csv import match_image
+
+    images = sorted(marks_by_image)
+    in_frames = [image for image in images if match_image(image, frames) is not None]
+    if not in_frames:
+        shown = ", ".join(images[:3]) + (", ..." if len(images) > 3 else "")
+        return GeorigInputError(f"none of the {len(images)} marked image(s) ({shown}) is a frame of this export: "
+                                "mark frames listed here", frames_path)
+    ids = {mark.point_id for image in in_frames for mark in marks_by_image[image]}
+    if not ids & set(gcps.points):
+        return GeorigInputError(f"the marks name no point of this file ({', '.join(sorted(ids)[:5])} are not in "
+                                "it)", gcps.source)
+    which = f"camera {camera}" if camera else "any camera"
+    return GeorigInputError(f"no usable marks in frames of {which}", frames_path)
+
+
 def solve_rig(rig, trajectory, frames, gcps, marks_by_image: dict, crs=None, camera: str | None = None,
-              fix_lever: bool = False, progress: Progress | None = None) -> RigSolution:
+              fix_lever: bool = False, progress: Progress | None = None, frames_path=None) -> RigSolution:
     """Solve every marked camera of `rig` (or only `camera`) from an export and the marks in its frames.
 
-    `frames`: the export's frames.csv (a path, or `read_frames_csv`'s dict); `gcps`: a `GcpSet`; `crs`: the
+    `frames`: the export's frames.csv (a path, or its records by image: `index_by_image(read_frames_csv(..))`); `gcps`: a `GcpSet`; `crs`: the
     projected CRS (a name or `ProjectedCRS`; default: the GCPs', else the export's, else the trajectory's UTM
     zone). The export's clock offset per camera comes from frames.csv's `time_offset_s` when present.
     """
     from core.geo.crs import ProjectedCRS
     from core.georef.interpolate import TrajectoryInterpolator
-    from core.pose.frames_csv import read_frames_csv
+    from core.records.frames_csv import index_by_image, read_frames_csv
 
     progress = ensure_progress(progress)
     if camera:
         rig.camera(camera)  # an unknown name is an error before any work
     if not isinstance(frames, dict):
-        frames = read_frames_csv(frames)
+        frames_path = frames_path or frames
+        frames = index_by_image(read_frames_csv(frames, required=FRAMES_NEEDED))
     export_crs = sorted({f.crs for f in frames.values() if f.crs})
     if crs is None:
         crs = gcps.crs or (export_crs[0] if len(export_crs) == 1 else None)
@@ -715,12 +735,10 @@ def solve_rig(rig, trajectory, frames, gcps, marks_by_image: dict, crs=None, cam
     check_gcps_near_trajectory(gcps, trajectory, projection)
     interpolator = TrajectoryInterpolator(trajectory, projection, max_gap_s=1.0)
     observations, warnings = collect_observations(frames, marks_by_image, gcps.points, [camera] if camera else None)
+    if not observations:  # one error naming the file that does not match (no warnings before it)
+        raise _no_observations(frames, frames_path, marks_by_image, gcps, camera)
     for text in warnings:
         progress.warn(text)
-    if not observations:
-        which = f"camera {camera}" if camera else "any camera"
-        raise GeorigInputError(f"no usable marks in frames of {which} (check that the image names match "
-                               "frames.csv and the point ids the GCP file)")
     gnss_interval = float(np.median(np.diff(trajectory.t_utc))) if len(trajectory) > 1 else 0.2
     solved_cameras = list(rig.cameras)
     solutions: dict[str, RigCameraSolution] = {}

@@ -13,6 +13,7 @@ import math
 import os
 from pathlib import Path
 
+from core import schema
 from core.errors import GeorigInputError
 from core.fileio import atomic_write_json, read_json
 from core.project.keys import K
@@ -118,11 +119,26 @@ def _absolute(text: str, base: Path) -> Path:
     return path if path.is_absolute() else (base / path).resolve()
 
 
+def _keys_of(example) -> "schema.Spec":
+    """The key schema of a document shaped like `example` (values are checked by `_Reader`)."""
+    if isinstance(example, dict):
+        return schema.obj({key: _keys_of(value) for key, value in example.items()})
+    return schema.ANY
+
+
+def project_schema() -> "schema.Spec":
+    """Every key the project file may hold: those `project_to_dict` writes (one list of them, K)."""
+    spec = _keys_of(project_to_dict(Project(), Path.cwd()))
+    mark = schema.obj({key: schema.ANY for key in (K.MARK_IMAGE, K.MARK_ID, K.MARK_U, K.MARK_V)})
+    control_points = dict(spec.keys[K.CONTROL_POINTS].keys, **{K.MARKS: schema.array(mark)})
+    return schema.obj(dict(spec.keys, **{K.CONTROL_POINTS: schema.obj(control_points)}))
+
+
 def load_project(path: str | Path) -> Project:
     """Read a project file. A newer version or a damaged file raises `GeorigInputError`; nothing is written."""
     path = Path(path).resolve()
     try:
-        document = read_json(path, PROJECT_FORMAT, PROJECT_VERSION)
+        document = read_json(path, PROJECT_FORMAT, PROJECT_VERSION, project_schema())
     except RecursionError:
         raise GeorigInputError("damaged project file: nested too deeply", path) from None
     if document.get(K.FORMAT) != PROJECT_FORMAT:
@@ -142,7 +158,7 @@ def load_project(path: str | Path) -> Project:
     cp = root.section(K.CONTROL_POINTS)
     marks = []
     for entry in cp.objects(K.MARKS):
-        marks.append(Mark(image=entry.required_string(K.MARK_IMAGE), gcp_id=entry.required_string(K.MARK_ID),
+        marks.append(Mark(image=entry.required_string(K.MARK_IMAGE), point_id=entry.required_string(K.MARK_ID),
                           u=entry.number(K.MARK_U, math.nan), v=entry.number(K.MARK_V, math.nan)))
     control_points = ControlPointSetup(calibration=cp.path_or_none(K.CALIBRATION_FILE), gcps=cp.path_or_none(K.GCPS),
                                        crs=cp.string(K.CRS), images=cp.paths(K.IMAGES), marks=marks,
@@ -193,8 +209,8 @@ def project_to_dict(project: Project, base: Path) -> dict:
         K.CONTROL_POINTS: {
             K.CALIBRATION_FILE: _relative(cp.calibration, base), K.GCPS: _relative(cp.gcps, base), K.CRS: cp.crs,
             K.IMAGES: [_relative(p, base) for p in cp.images],
-            K.MARKS: [{K.MARK_IMAGE: m.image, K.MARK_ID: m.gcp_id, K.MARK_U: m.u, K.MARK_V: m.v}
-                      for m in sorted(cp.marks, key=lambda m: (m.image, m.gcp_id))],
+            K.MARKS: [{K.MARK_IMAGE: m.image, K.MARK_ID: m.point_id, K.MARK_U: m.u, K.MARK_V: m.v}
+                      for m in sorted(cp.marks, key=lambda m: (m.image, m.point_id))],
             K.CHECK_IDS: sorted(set(cp.check_ids))},
         K.TRAJECTORY: {K.PATH: _relative(tr.path, base), K.GNSS_TIME: tr.gnss_time},
         K.RIG: _relative(project.rig, base),

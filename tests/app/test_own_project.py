@@ -310,7 +310,7 @@ def _day(qtbot, window, small_demo, folder, tmp_path, monkeypatch):
         cp.set_active_gcp(gcp_id)
         qtbot.mouseClick(cp.role_button, Qt.MouseButton.LeftButton)
     assert context.project.control_points.check_ids == list(CHECK_POINTS)
-    marked_check = [m for m in context.project.control_points.marks if m.gcp_id == CHECK_POINTS[0]]
+    marked_check = [m for m in context.project.control_points.marks if m.point_id == CHECK_POINTS[0]]
     assert len(marked_check) == 4
     cp.select_image(marked_check[0].image)
     row = next(r for r in cp._gcp_rows() if r["id"] == CHECK_POINTS[0])
@@ -322,16 +322,16 @@ def _day(qtbot, window, small_demo, folder, tmp_path, monkeypatch):
     from core.project import DeleteMark
 
     image = marked_check[0].image
-    clicked = next(m for m in context.project.marks_in(image) if m.gcp_id not in CHECK_POINTS)
-    context.push(DeleteMark(image, clicked.gcp_id))
-    cp.set_active_gcp(clicked.gcp_id)
+    clicked = next(m for m in context.project.marks_in(image) if m.point_id not in CHECK_POINTS)
+    context.push(DeleteMark(image, clicked.point_id))
+    cp.set_active_gcp(clicked.point_id)
     cp.view.zoom_to(clicked.u, clicked.v, 4.0)
     qtbot.mouseClick(cp.view.viewport(), Qt.MouseButton.LeftButton,
                      pos=cp.view.mapFromScene(scene_from_pixel(clicked.u, clicked.v)))
-    again = context.project.find_mark(image, clicked.gcp_id)
+    again = context.project.find_mark(image, clicked.point_id)
     assert again is not None and abs(again.u - clicked.u) < 0.5 and abs(again.v - clicked.v) < 0.5
     # the strip: frames that should see the selected GCP, with its predicted position
-    cp.show_strip(clicked.gcp_id)
+    cp.show_strip(clicked.point_id)
     wait_for_jobs(qtbot, window)
     assert cp.strip.count() >= 2 and image in [cp.strip.item(i).data(Qt.ItemDataRole.UserRole)
                                                for i in range(cp.strip.count())]

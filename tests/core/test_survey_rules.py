@@ -16,13 +16,13 @@ from core.measure.frames import FramePose, FrameTable
 from core.pose.gcps import GcpSet
 
 # the camera at the origin looking north, level: camera x = east, y = down, z = north
-R_WORLD_CV_NORTH = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
+R_WORLD_CAMERA_NORTH = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])
 PINHOLE = CameraModel("pinhole", (640, 480), np.array([[500.0, 0, 320], [0, 500.0, 240], [0, 0, 1]]), np.zeros(5))
 
 
 def _frame(image: str, north_m: float = 0.0) -> FramePose:
     return FramePose(image=image, camera="front", video="v.mp4", t_utc=0.0, C_world=np.array([0.0, north_m, 0.0]),
-                     R_world_cv=R_WORLD_CV_NORTH, sigma_h_m=0.01, sigma_v_m=0.02, sigma_attitude_deg=np.nan,
+                     R_world_camera=R_WORLD_CAMERA_NORTH, sigma_h_m=0.01, sigma_v_m=0.02, sigma_attitude_deg=np.nan,
                      sigma_time_s=np.nan)
 
 

@@ -11,10 +11,10 @@ from core.errors import GeorigInputError
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import angle_between_rotations_deg
 from core.pose.gcps import read_gcps
-from core.pose.marks import Mark, read_marks, write_marks
+from core.records.marks import Mark, group_by_image, read_marks, write_marks
 from core.pose.poses_io import read_poses
 
-from core.pose.synthetic import UTM17N, make_scene
+from core.synthetic.scenes import UTM17N, make_scene
 
 
 def _write_calibration(path, camera):
@@ -31,10 +31,10 @@ def _write_gcps(path, gcps):
 
 def _write_scene_files(tmp_path, scenes):
     gcps = {}
-    marks = {}
+    marks = []
     for k, scene in enumerate(scenes):
         gcps.update({f"{i}_{k}": x for i, x in scene.gcps.items()})
-        marks[f"img{k}.jpg"] = [Mark(f"{i}_{k}", u, v) for i, u, v in scene.marks]
+        marks += [Mark(f"img{k}.jpg", f"{i}_{k}", u, v) for i, u, v in scene.marks]
     return (_write_calibration(tmp_path / "calib.json", scenes[0].camera), _write_gcps(tmp_path / "gcps.csv", gcps),
             write_marks(tmp_path / "marks.csv", marks))
 
@@ -78,10 +78,10 @@ def test_bad_gcp_files(tmp_path, text, fragment):
 
 
 def test_marks_round_trip_and_errors(tmp_path):
-    marks = {"a b.jpg": [Mark("G1", 10.5, 20.25), Mark("G,2", 30.0, 40.0)], "c.jpg": [Mark("G1", 1.0, 2.0)]}
+    marks = [Mark("a b.jpg", "G1", 10.5, 20.25), Mark("a b.jpg", "G,2", 30.0, 40.0), Mark("c.jpg", "G1", 1.0, 2.0)]
     path = write_marks(tmp_path / "m.csv", marks)
-    back = read_marks(path)
-    assert [(m.id, m.u, m.v) for m in back["a b.jpg"]] == [("G1", 10.5, 20.25), ("G,2", 30.0, 40.0)]
+    back = group_by_image(read_marks(path))
+    assert [(m.point_id, m.u, m.v) for m in back["a b.jpg"]] == [("G1", 10.5, 20.25), ("G,2", 30.0, 40.0)]
     assert back["c.jpg"][0].line == 4
     bad = tmp_path / "bad.csv"
     bad.write_text("image,id,u,v\na.jpg,G1,10,20\na.jpg,G2,ten,20\n")
@@ -102,7 +102,7 @@ def test_cli_pnp_writes_poses_with_health_table(tmp_path, capsys):
     for k, scene in enumerate(scenes):
         entry = next(e for e in document["images"] if e["image"] == f"img{k}.jpg")
         assert np.linalg.norm(entry["position"] - scene.C_world) < 0.05
-        assert angle_between_rotations_deg(entry["R_world_cv"], scene.R_world_cv) < 0.1
+        assert angle_between_rotations_deg(entry["R_world_camera"], scene.R_world_camera) < 0.1
         flagged = [p["id"] for p in entry["points"] if p["status"] == "OUTLIER"]
         assert flagged == [f"{scene.blunders[0]}_{k}"]
         assert set(entry["std"]) == {"E_m", "N_m", "H_m", "omega_deg", "phi_deg", "kappa_deg"}
@@ -154,7 +154,7 @@ def test_cli_pnp_non_numeric_gcp_exits_2_with_line(tmp_path, capsys):
 
 def test_cli_pnp_collinear_gcps_exit_2(tmp_path, capsys):
     scene = make_scene(43, n_points=6, n_blunders=0)
-    C, R = scene.C_world, scene.R_world_cv
+    C, R = scene.C_world, scene.R_world_camera
     gcps = {}
     marks = []
     for k, s in enumerate(np.linspace(-5, 5, 6)):
