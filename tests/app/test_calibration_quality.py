@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from app.qt_calibration_quality import QtCalibrationQuality
+from app.widgets.qt_calibration_quality import QtCalibrationQuality
 
 
 def _synthetic_result():

@@ -25,7 +25,7 @@ def test_the_export_engine_refuses_a_folder_that_holds_its_video(own_survey):
 
 
 def test_saving_a_calibration_over_its_board_video_is_refused(own_survey):
-    from app.calibration_data import save_calibration
+    from app.models.calibration_data import save_calibration
 
     class Detection:
         source = str(own_survey.video)
@@ -44,7 +44,7 @@ def test_saving_a_calibration_over_its_board_video_is_refused(own_survey):
 
 def test_a_solved_rig_never_replaces_the_rig_it_was_solved_from(own_survey):
     pytest.importorskip("PySide6")
-    from app.rig_solve_job import _solved_rig_path
+    from app.jobs.rig_solve_job import _solved_rig_path
 
     solved = own_survey.rig.with_name("rig_solved.json")
     solved.write_text(json.dumps({"format": "georig-rig", "version": 1, "cameras": [{"name": "front"}]}))
@@ -53,7 +53,7 @@ def test_a_solved_rig_never_replaces_the_rig_it_was_solved_from(own_survey):
 
 
 def test_the_app_measure_job_refuses_an_output_that_is_its_frames_csv(own_survey):
-    from app.measure_job import measure_marked_points
+    from app.jobs.measure_job import measure_marked_points
     from core.project import Mark
 
     export = own_survey.folder / "export"
