@@ -4,8 +4,8 @@ Sets: (1) synthetic pinhole with non-square pixels (fx / fy = 1.0014) and k1 = -
 truth known; (2) synthetic pinhole with a significant k3 (-0.06), truth known; (3) real OpenCV left01..14
 (tests/data/opencv_left) against a careful OpenCV reference (11x11 windows, fixed aspect ratio, k3 free, without
 left02, the view that recipe mis-refines), as bench/calibration_accuracy.py; (4) OpenCV's right01..14
-(tests/data/opencv_right) against the same recipe on all 13 (a rough reference: the column to read there is the
-stated 1-sigma).
+(tests/data/opencv_right), for the stated 1-sigma: there the 11x11 recipe is no reference (its fx is 4 px longer
+than Georig's and mrcal's on Georig's corners, with or without right05, the view Georig's robust pass drops).
 Georig detects the corners (`core.calibration.calibrate`); mrcal gets exactly those corners (every view Georig
 found, written to a corners file in mrcal's vnl format) and solves LENSMODEL_OPENCV8 with
 `mrcal-calibrate-cameras` (its own seeding, staged solve and outlier rejection); the naive loop is
@@ -187,7 +187,8 @@ def main() -> int:
     right = ROOT / "tests" / "data" / "opencv_right"
     images = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(right.glob("right*.jpg"))]
     reference, _ = classic_solve("pinhole", classic_corners(images), (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
-    compare("real opencv_right (reference: OpenCV 11x11 on all 13, fixed aspect: a rough one)", images, 0.025,
+    compare("real opencv_right (no careful reference: distances are to the OpenCV 11x11 recipe, 4 px longer in "
+            "fx than Georig and mrcal on Georig's corners alike; read the stated 1-sigma)", images, 0.025,
             reference, right, python)
     return 0
 
