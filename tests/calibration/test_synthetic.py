@@ -68,6 +68,9 @@ def test_fisheye_recovers_truth(fisheye_views):
     assert result.rmse_px <= 0.3
     assert result.model == "fisheye"
     assert result.camera.fx == pytest.approx(270.0, abs=1.0)
+    report = {p["name"]: p for p in result.parameters}
+    assert "F test p = " in report["k4"]["reason"]  # k4 = -0.0008 in the truth: tested, free or held with its p
+    assert report["k1"]["free"] and report["k1"]["std"] > 0 and len(result.camera.dist) == 4
 
 
 def test_auto_picks_fisheye_for_the_fisheye_lens(fisheye_views):
