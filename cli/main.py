@@ -15,8 +15,8 @@ import traceback
 from pathlib import Path
 
 # Order is the order in `georig --help`.
-COMMAND_MODULES = ("demo", "calibrate", "trajectory", "sync", "export", "pnp", "rig", "measure", "accuracy",
-                   "budget", "gui")
+COMMAND_MODULES = ("demo", "calibrate", "trajectory", "sync", "export", "marks", "pnp", "rig", "measure",
+                   "accuracy", "budget", "gui")
 
 
 # Signals that end a run like Ctrl-C: cleanup runs (staging folders, temporaries), one line, exit 128 + n.

@@ -5,18 +5,16 @@ For each clip (folders are searched below, TeslaCam layout or not), the clock of
 """
 from __future__ import annotations
 
-import sys
-
-
 
 def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
 
     parser = subparsers.add_parser(
-        "sync", help="measure each Tesla clip's clock offset against a GNSS trajectory (no control points)",
-        description="Match the car's own SEI telemetry (speed, heading, GPS) in every frame with the motion of "
-                    "an external GNSS trajectory and report, per clip, the seconds to add to its frame times "
-                    "to get true UTC, with a 1-sigma and a verdict.")
+        "sync", help="measure each clip's clock offset against a GNSS trajectory (Tesla SEI, or a camera's own "
+                     "GNSS: GoPro GPMF, CAMM; no control points)",
+        description="Match the car's own SEI telemetry (speed, heading, GPS) in every frame, or a camera's own "
+                    "GNSS track (GoPro GPMF, CAMM), with the motion of an external GNSS trajectory and report, per "
+                    "clip, the seconds to add to its frame times to get true UTC, with a 1-sigma and a verdict.")
     parser.add_argument("inputs", nargs="+", metavar="VIDEO_OR_FOLDER", help="clips, or folders to search below")
     parser.add_argument("--trajectory", required=True, metavar="FILE", help="GNSS trajectory (.pos, NMEA, GPX, CSV)")
     parser.add_argument("--gnss-time", choices=("gpst", "utc"),
@@ -34,8 +32,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from cli.terminal import report, terminal_progress
-    from core.fileio import to_json_text
+    from cli.terminal import report, report_json, terminal_progress
     from core.workflows.sync import SyncOptions, run_sync
 
     options = SyncOptions(inputs=tuple(args.inputs), trajectory=args.trajectory, gnss_time=args.gnss_time,
@@ -44,9 +41,7 @@ def run(args) -> int:
     with terminal_progress() as progress:
         result = run_sync(options, progress)
     if args.json:
-        sys.stdout.write(to_json_text(result.document(args.trajectory)))
-        sys.stdout.flush()
-        print(result.summary, file=sys.stderr)
-        return 0
-    report(result)
+        report_json(result, result.document(args.trajectory))
+    else:
+        report(result)
     return 0

@@ -1,7 +1,6 @@
-"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]`."""
+"""`georig trajectory FILE [--gnss-time gpst|utc] [--min-quality Q] [--max-gap S] [--csv OUT.csv] [--json]
+[--attitude]`."""
 from __future__ import annotations
-
-import sys
 
 QUALITY_NAMES = ("fix", "float", "sbas", "dgps", "single", "ppp", "estimated")
 
@@ -22,22 +21,22 @@ def register(subparsers) -> None:
                                                         "sigma_v_m")
     parser.add_argument("--json", action="store_true",
                         help="print the summary as JSON on stdout (the one-line summary then goes to stderr)")
+    parser.add_argument("--attitude", action="store_true",
+                        help="for a clip with its own telemetry (GoPro GPMF, CAMM): the camera's clock against the "
+                             "container time and mtime, and its orientation against the track's heading")
     parser.set_defaults(run=run, outputs={"csv": "file"}, ranges={"max_gap": "positive"})
 
 
 def run(args) -> int:
-    from cli.terminal import report, terminal_progress
-    from core.fileio import to_json_text
+    from cli.terminal import report, report_json, terminal_progress
     from core.workflows.trajectory import TrajectoryOptions, run_trajectory
 
     options = TrajectoryOptions(file=args.file, gnss_time=args.gnss_time, min_quality=args.min_quality,
-                                max_gap_s=args.max_gap, csv=args.csv)
+                                max_gap_s=args.max_gap, csv=args.csv, attitude=args.attitude)
     with terminal_progress() as progress:
         result = run_trajectory(options, progress)
     if args.json:
-        sys.stdout.write(to_json_text(result.document(args.csv)))
-        sys.stdout.flush()
-        print(result.summary, file=sys.stderr)
-        return 0
-    report(result)
+        report_json(result, result.document(args.csv))
+    else:
+        report(result)
     return 0

@@ -18,7 +18,7 @@ import numpy as np
 
 from core.errors import GeorigInputError, GeorigOutputError
 from core.export.clips import Clip, discover_clips
-from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.plan import ClipPlan, SkippedFrame, plan_clip
 from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
 from core.records.frames_csv import FrameRecord
@@ -57,10 +57,12 @@ class ClipReport:
     warnings: list[str]
     offset_sigma_s: float = float("nan")   # 1-sigma of the clip clock (time source granularity, or the estimate's)
     offset_verdict: str = "given"          # "given", or core.sync's verdict for --time-offset auto
+    other_starts_utc: dict[str, float] = field(default_factory=dict)  # the start by other time sources (telemetry)
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
         out["start_utc_iso"] = iso_utc_ms(self.start_utc)
+        out["other_starts_utc_iso"] = {name: iso_utc_ms(t) for name, t in self.other_starts_utc.items()}
         return out
 
 
@@ -97,14 +99,26 @@ def _offset_for(clip: Clip, time_offset_s) -> float | str:
     return time_offset_s
 
 
-def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
+def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
+    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM) or a Tesla clip's SEI
+    (`core.telemetry.sync.estimate_video_offset`), imported only when asked for."""
     try:
-        from core.sync.offset import estimate_clip_offset
+        from core.telemetry.sync import estimate_video_offset
     except ImportError as exc:
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
-    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
+    return estimate_video_offset(info, frame_times, trajectory, progress)
+
+
+def _camera_with_telemetry_boresight(clip: Clip, start_utc: float, trajectory: Trajectory, progress: Progress):
+    """The clip's rig camera with the boresight its own orientation gives (`--boresight-from-telemetry`)."""
+    from core.telemetry.attitude import boresight_from_telemetry
+
+    boresight, report = boresight_from_telemetry(clip.path, start_utc, trajectory)
+    progress.warn(f"{clip.path.name}: boresight from the camera's own orientation: " + ", ".join(
+        f"{k} {v:+.2f} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
+        + f" (the rig's {clip.camera.name!r} boresight is not used)")
+    return dataclasses.replace(clip.camera, boresight_deg=boresight)
 
 
 def _out_of_space(outdir: Path, stage: StagedFolder, planned: int, done: int) -> GeorigOutputError:
@@ -171,18 +185,22 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 
 
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
-                  camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
+                  camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None,
-                  vertical: str = DEFAULT_VERTICAL_DATUM, xmp_angles: bool = False) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
+                  progress: Progress | None = None, vertical: str = DEFAULT_VERTICAL_DATUM,
+                  xmp_angles: bool = False) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
-    `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
+    `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
+    `tz`), container, telemetry or manual; with manual,
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
     and reported. `vertical`: the datum of the exported heights (core.geo.geoid: egm96, egm2008, ellipsoid).
     `xmp_angles`: also write yaw/pitch/roll into the XMP and geo.txt, where OpenSfM and ODM misread them.
+    `boresight_from_telemetry`: each clip's camera angles from its own orientation against the
+    trajectory (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
@@ -212,7 +230,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         offset = _offset_for(clip, time_offset_s)
         method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
         if offset == AUTO:
-            estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
+            estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
                                         trajectory, progress)
             offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
             verdict = estimate.verdict
@@ -230,7 +248,11 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             model = model.for_image_size(info.width, info.height, clip.path)
             progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                           f"{info.height}")
-        plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
+        rig_camera = clip.camera
+        if boresight_from_telemetry:
+            clip_start = timing.start_utc + clip.camera.time_offset_s + float(offset)
+            rig_camera = _camera_with_telemetry_boresight(clip, clip_start, trajectory, progress)
+        plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, outdir, fps, window, quality,
                          undistort, model, offset_sigma, datum=datum, include_angles=xmp_angles)
         for warning in plan.warnings:
             progress.warn(warning)
@@ -273,7 +295,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                     frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
                     sync_budget=plan.budget.as_dict() if plan.budget else {},
                     warnings=plan.warnings + outcome.warnings, offset_sigma_s=float(offset_sigma),
-                    offset_verdict=verdict))
+                    offset_verdict=verdict, other_starts_utc=dict(plan.timing.others)))
             compound = projected.name if datum.is_ellipsoidal else f"{projected.name}+{datum.epsg.split(':')[1]}"
             cameras = _exported_cameras(plans)
             staged = write_sidecars(stage.path, written, projected.name, datum, _wkt(compound), xmp_angles)
@@ -304,7 +326,6 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if xmp_angles:
         progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
                       "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
-    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
                         files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
-                        import_guide=guide)
+                        import_guide=outdir / IMPORT_GUIDE)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from core.export import sfm_handoff, sidecars
-from core.export.plan import FrameRecord
+from core.records.frames_csv import FrameRecord
 from core.fileio import atomic_write_text
 from core.geo.geoid import VerticalDatum
 

@@ -51,6 +51,7 @@ FINE_WINDOW_S = 1.0            # the fine fit stays within this of the coarse va
 POSITION_LAG_ALLOWANCE_S = 1.0   # a car GPS fix is held up to 1 s and reported some tenths of a second late
 GEAR_REVERSE = 2
 AGREE_SIGMAS = 5.0
+GNSS_ERROR_CORRELATION_S = 4.0   # one independent camera GNSS error per this (an AR(1) of time constant 2 s)
 
 
 @dataclass
@@ -158,8 +159,9 @@ def _inflation(residuals: np.ndarray) -> float:
     return (1.0 + rho) / (1.0 - rho)
 
 
-def _offset_sigma(fit, samples: int) -> float:
-    """1-sigma of the offset (parameter 0) from the residuals, the Jacobian, and their serial correlation."""
+def _offset_sigma(fit, samples: int, min_inflation: float = 1.0) -> float:
+    """1-sigma of the offset (parameter 0) from the residuals, the Jacobian, and their serial correlation
+    (at least `min_inflation`: errors known to be correlated over a number of samples)."""
     residuals = fit.fun
     dof = max(residuals.size - fit.x.size, 1)
     variance = float(residuals @ residuals) / dof
@@ -171,7 +173,7 @@ def _offset_sigma(fit, samples: int) -> float:
     if not np.isfinite(value) or value < 0:
         return float("inf")
     stacked = residuals.reshape(samples, -1)
-    return float(np.sqrt(value * _inflation(stacked)))
+    return float(np.sqrt(value * max(_inflation(stacked), min_inflation)))
 
 
 def _usable(t: np.ndarray, kin: GnssKinematics, center: float) -> np.ndarray:
@@ -262,10 +264,11 @@ def _fit_heading(samples: _Samples, kin: GnssKinematics, center: float, frame_in
                       {"bias_deg": float(fit.x[1]), "yaw_rate_rms_dps": yaw_rms})
 
 
-def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning: bool) -> ChannelFit | None:
+def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning: bool,
+                  bias_sigma_m: float = CAR_GPS_SIGMA_M, min_inflation: float = 1.0) -> ChannelFit | None:
     """Offset (and, where the path turns, the car GPS's constant bias) from the fixes. On a straight path a
     bias along it is the same as an offset: then no bias is fitted and the sigma includes
-    `CAR_GPS_SIGMA_M / speed` for it."""
+    `bias_sigma_m / speed` for it (the receiver's 1-sigma, the car's `CAR_GPS_SIGMA_M` by default)."""
     keep = _usable(samples.t, kin, center)
     if keep.sum() < 5:
         return None
@@ -296,11 +299,11 @@ def _fit_position(samples: _Samples, kin: GnssKinematics, center: float, turning
     fit, keep = _robust_refit(run, keep)
     n = int(keep.sum())
     residual = fit.fun.reshape(n, 2)
-    sigma = _offset_sigma(fit, n)
+    sigma = _offset_sigma(fit, n, min_inflation)
     parameters = {"bias_e_m": float(fit.x[1]), "bias_n_m": float(fit.x[2])} if free == 3 else {}
     if free == 1:
         speed = float(np.nanmean(kin.motion(t_all[keep] + fit.x[0])["speed"]))
-        sigma = float(np.hypot(sigma, CAR_GPS_SIGMA_M / max(speed, 1.0)))
+        sigma = float(np.hypot(sigma, bias_sigma_m / max(speed, 1.0)))
     return ChannelFit("position", float(fit.x[0]), sigma, n,
                       float(np.sqrt(np.mean(np.sum(residual ** 2, axis=1)))), "m", samples.stepped, False,
                       parameters)
@@ -469,3 +472,55 @@ def _profiles(track: SeiTrack, t_frames: np.ndarray, kin: GnssKinematics, offset
             "gnss_speed_mps": kin.motion(t)["speed"], "sei_heading_deg": track["heading_deg"][frames],
             "gnss_heading_deg": kin.motion(t)["heading"], "fix_t_utc": t_frames[fixes] + offset,
             "fix_lat": track["latitude_deg"][fixes], "fix_lon": track["longitude_deg"][fixes]}
+
+
+def estimate_gnss_offset(video_path: str | Path, sample_times_utc, lat, lon, speed_mps, trajectory: Trajectory,
+                         receiver_sigma_m: float = CAR_GPS_SIGMA_M, max_offset_s: float = MAX_OFFSET_S
+                         ) -> SyncResult:
+    """The clock offset of a clip that carries its own GNSS (a camera's GPMF or CAMM track) against a precise
+    `trajectory`: seconds to add to the clip's times so that its GNSS samples meet the trajectory.
+
+    `sample_times_utc`: (N,) UTC of the camera's GNSS samples on the clip's clock (the frames' time source
+    plus each sample's PTS), `lat`/`lon` their fixes, `speed_mps` their ground speed (NaN where none). The
+    camera's fixes are timed by the clip's own PTS, so (unlike a car's CAN-bus speed and held GPS) its
+    positions are a primary channel: fitted with a constant bias where the path turns, else without one and
+    with `receiver_sigma_m / speed` in the sigma (a bias along a straight path is an offset). A consumer
+    receiver's errors are correlated over seconds (multipath, its own filter): the position sigma counts at
+    most one independent sample per `GNSS_ERROR_CORRELATION_S`, however fast the samples come. Its speed
+    (Doppler) is fitted as in `estimate_clip_offset` and combined where the drive changes speed. Verdicts as
+    `estimate_clip_offset`; the receiver's own latency is in the answer, as it is in the frames' positions.
+    """
+    video_path = Path(video_path)
+    t = np.asarray(sample_times_utc, dtype=np.float64)
+    margin = max_offset_s + FINE_WINDOW_S + 5.0
+    kin = GnssKinematics(trajectory, float(t.min()) - margin, float(t.max()) + margin)
+    fixes = _Samples(t, kin.local_positions(lat, lon), False)
+    speed = np.abs(np.asarray(speed_mps, dtype=np.float64))
+    moving = np.isfinite(speed) & (speed >= MIN_SPEED_MPS)
+    speed_samples = _Samples(t[moving], speed[moving], False)
+    warnings: list[str] = []
+    coarse = _coarse_offset(speed_samples, fixes, kin, t, max_offset_s)
+    interval = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    yaw = kin.motion(t + coarse)["yaw_rate"]
+    turning = bool(np.isfinite(yaw).any() and np.sqrt(np.nanmean(yaw ** 2)) >= MIN_YAW_RATE_RMS)
+    inflation = max(1.0, GNSS_ERROR_CORRELATION_S / interval) if interval > 0 else 1.0
+    position = _fit_position(fixes, kin, coarse, turning, receiver_sigma_m, inflation) if len(t) >= 5 else None
+    fits = [f for f in (_fit_speed(speed_samples, kin, coarse, interval), position) if f is not None]
+    if position is not None:
+        position.informative = True
+    used = [f for f in fits if f.informative and np.isfinite(f.sigma_s)]
+    if used:
+        offset, sigma = _combine(used)
+        method = "+".join(f.name for f in used)
+        verdict = "constrained" if sigma <= SIGMA_CONSTRAINED_S else "weak"
+    else:
+        offset, sigma, method, verdict = 0.0, max_offset_s / np.sqrt(3.0), "none", "unconstrained"
+        warnings.append(f"{video_path}: the camera's GNSS does not overlap the trajectory enough to time the clip")
+    speed_fit = next((f for f in fits if f.name == "speed"), None)
+    scale = speed_fit.parameters["scale"] if speed_fit is not None else float("nan")
+    return SyncResult(time_offset_s=float(offset), sigma_s=float(sigma), method=method, verdict=verdict,
+                      video=video_path, coarse_offset_s=float(coarse), speed_scale=float(scale), frames=len(t),
+                      channels=fits, warnings=warnings,
+                      profiles={"t_utc": t + offset, "sei_speed_mps": speed, "gnss_speed_mps":
+                                kin.motion(t + offset)["speed"], "fix_t_utc": t + offset,
+                                "fix_lat": np.asarray(lat), "fix_lon": np.asarray(lon)})

@@ -17,6 +17,7 @@ class TrajectoryOptions:
     min_quality: str | None = None
     max_gap_s: float = 1.0          # longer intervals are reported as gaps
     csv: Path | None = None         # write the epochs here (a Tesla clip's track: every telemetry field too)
+    attitude: bool = False          # a clip with its own telemetry: its clocks and orientation vs the heading
 
 
 @dataclass
@@ -43,10 +44,31 @@ def write_epochs_csv(trajectory, path) -> None:
         write_trajectory_csv(trajectory, path)
 
 
+def camera_report(path, trajectory) -> str:
+    """The clip's clocks (telemetry, container, mtime) and its orientation against `trajectory`'s heading."""
+    from core.errors import GeorigInputError
+    from core.telemetry.attitude import attitude_prior, compare_with_trajectory
+    from core.telemetry.reader import read_camera_telemetry
+    from core.timing.frame_times import clip_start_utc
+    from core.timing.utc import iso_utc_ms
+    from core.video.reader import probe
+
+    timing = clip_start_utc(probe(path), "telemetry")
+    lines = [f"clock       {timing.source} {iso_utc_ms(timing.start_utc)} (+-{timing.clock_sigma_s * 1000:.0f} ms); "
+             + ", ".join(f"{name} {start - timing.start_utc:+.1f} s" for name, start in timing.others.items())]
+    prior = attitude_prior(read_camera_telemetry(path))
+    if prior is None:
+        raise GeorigInputError("--attitude: the telemetry has no orientation (GPMF CORI, CAMM angle_axis)", path)
+    attitude = compare_with_trajectory(prior, timing.start_utc, trajectory)
+    lines.append(attitude.text() if attitude else f"attitude    {prior.source}: the vehicle does not move in the "
+                                                   "trajectory: nothing to compare with")
+    return "\n".join(lines)
+
+
 def run_trajectory(options: TrajectoryOptions, progress: Progress | None = None,
                    cancel: CancelToken | None = None) -> TrajectoryWorkflowResult:
     from core.errors import GeorigInputError
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
     from core.trajectory.summary import summarize
 
     progress = progress_for(progress, cancel)
@@ -55,11 +77,14 @@ def run_trajectory(options: TrajectoryOptions, progress: Progress | None = None,
     trajectory = read_trajectory(options.file, gnss_time=options.gnss_time, min_quality=options.min_quality,
                                  progress=progress)
     report = summarize(trajectory, max_gap_s=options.max_gap_s)
+    lines = [report.text()]
+    if options.attitude:
+        lines.append(camera_report(options.file, trajectory))
     if options.csv:
         write_epochs_csv(trajectory, options.csv)
     gaps = "gap" if len(report.gaps) == 1 else "gaps"
     line = (f"trajectory: {report.epochs} epochs ({report.format}, {report.time_scale}) "
             f"{report.start_utc} .. {report.end_utc}, {len(report.gaps)} {gaps} > {options.max_gap_s:g} s"
             + (f", CSV written to {options.csv}" if options.csv else ""))
-    return TrajectoryWorkflowResult(lines=[report.text()], summary=line, warnings=list(trajectory.warnings),
+    return TrajectoryWorkflowResult(lines=lines, summary=line, warnings=list(trajectory.warnings),
                                     trajectory=trajectory, report=report)

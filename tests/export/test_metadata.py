@@ -12,7 +12,7 @@ import pytest
 
 from core.export.tags import XMP_HEADER, FrameTags, exif_bytes, lens_tags, tag_jpeg, xmp_packet
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_cv_from_opk
+from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_camera_from_opk
 from exif_readers import READERS, gps_utc, original_utc, read_records
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
@@ -114,7 +114,7 @@ def test_frames_csv_angles_are_our_pose_in_the_local_frame(exported_turn):
     crs = ProjectedCRS("EPSG:32617")
     for row in rows:
         # The yaw/pitch/roll rotation (true ENU) is ours (grid ENU) turned by the meridian convergence.
-        R_world_patb = R_world_cv_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
+        R_world_patb = R_world_camera_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
                                            float(row["kappa_deg"])) @ R_CV_PATB
         gamma = crs.meridian_convergence_deg(float(row["lat"]), float(row["lon"]))
         expected = R_enu_true_from_grid(gamma) @ R_world_patb
