@@ -115,6 +115,12 @@ def test_video_source_calibrates_from_sampled_frames(tmp_path):
     assert np.median(errors) < 0.2  # frames are matched to the right truth by PTS
     diff = diag.projection_difference(result.camera, camera, diag.data_pixels(result.heat, camera.image_size))
     assert np.nanmax(diff) < 0.3 and result.rmse_px < 0.2
+    # fx / fy = 1.0019 in this lens: the F test frees it; the stated 1-sigma is not optimistic. (It is pessimistic
+    # on rendered boards: their corner errors move the solution less than white noise of the same size would;
+    # test_selection_uncertainty.py checks the 0.5x-2x agreement with white corner noise over repeated draws.)
+    assert "aspect ratio (fx = fy)" not in result.fixed and np.nanpercentile(diff, 95) < 0.2
+    assert result.camera.fx / result.camera.fy == pytest.approx(520.0 / 521.0, abs=5e-4)
+    assert 0.1 < np.sqrt(np.nanmean(diff ** 2)) / result.uncertainty_px < 2.0 and result.uncertainty_px < 0.15
 
 
 def test_long_videos_are_sampled_more_sparsely():
