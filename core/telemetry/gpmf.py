@@ -15,7 +15,8 @@ it (`SCAL` divisors, `TYPE` for complex structures, `ORIN`/`ORIO` axis order):
   w, x, y, z relative to the first frame) and GRAV (gravity direction, unit vector, camera axes).
 Timing: a payload covers its packet's [PTS, PTS + duration) on the video timeline and its n samples of a
 stream are spread evenly over it (sample i at PTS + i * duration / n), as GoPro's documentation and
-mapillary_tools do. The first device with GPS gives the GNSS (GPS9 preferred over GPS5, as mapillary_tools).
+mapillary_tools do. The first device with GPS gives the GNSS, from its first stream with GPS9 or GPS5 in each
+payload (as mapillary_tools chooses).
 """
 from __future__ import annotations
 

@@ -7,6 +7,7 @@ timeline: seconds from the video stream's start, as `core.video.reader` times th
 """
 from __future__ import annotations
 
+import functools
 import struct
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,8 +55,21 @@ def _short(exc: Exception) -> str:
 
 def read_data_track(path: str | Path) -> DataTrack | None:
     """The first data stream whose samples are GPMF or CAMM, or None when the file has none.
-    `GeorigInputError` for a file FFmpeg cannot open or whose telemetry packets cannot be read."""
+    `GeorigInputError` for a file FFmpeg cannot open or whose telemetry packets cannot be read.
+
+    Demuxing reads the whole file (the track is interleaved with the video), and one run asks for a clip's
+    track several times (its trajectory, its clock, its sync): the last few tracks are kept, keyed by the
+    file's path, size and modification time."""
     path = Path(path)
+    try:
+        stat = path.stat()
+    except OSError:
+        return _read_data_track(path, None)
+    return _read_data_track(path, (stat.st_size, stat.st_mtime_ns))
+
+
+@functools.lru_cache(maxsize=4)
+def _read_data_track(path: Path, version) -> DataTrack | None:
     try:
         container = av.open(str(path), mode="r")
     except (av.error.FFmpegError, OSError) as exc:
