@@ -6,11 +6,14 @@ def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
 
     parser = subparsers.add_parser(
-        "export", help="extract frames as geotagged JPEGs (EXIF, Pix4D XMP) with geo.txt / Pix4D / Metashape files",
+        "export", help="extract frames as geotagged JPEGs (EXIF, Pix4D XMP) with the files SfM programs import",
         description="Pick frames at --fps by their PTS, time them (paper Eq. 5: the file mtime is the end of "
                     "recording, or another --time-source), interpolate the trajectory, apply each rig camera's "
-                    "lever arm and boresight, and write JPEGs with EXIF GPS, the Pix4D XMP packet, frames.csv, "
-                    "geo.txt (OpenDroneMap), pix4d_geolocation.csv, metashape_reference.csv and colmap_ref_images.txt.")
+                    "lever arm and boresight, and write JPEGs with EXIF GPS (heights above EGM96 unless "
+                    "--vertical-datum says otherwise), the Pix4D XMP packet, frames.csv, geo.txt (OpenDroneMap), "
+                    "pix4dmatic_geolocation.csv, pix4d_geolocation.csv, metashape_reference.csv (+ import script), "
+                    "colmap_ref_images.txt, the OpenSfM / ODM camera and accuracy files, and IMPORT.md, the import "
+                    "guide for this export.")
     parser.add_argument("sources", nargs="+", metavar="VIDEO_OR_FOLDER",
                         help="video files, or folders of them (TeslaCam names are matched to rig cameras)")
     parser.add_argument("--trajectory", required=True, metavar="FILE",
@@ -38,15 +41,15 @@ def register(subparsers) -> None:
                              "(the paper's; cuts the chord of a turn)")
     parser.add_argument("--max-gap", type=float, default=1.0, metavar="S",
                         help="never interpolate across trajectory gaps longer than S seconds (default 1)")
+    parser.add_argument("--boresight-from-telemetry", action="store_true",
+                        help="camera angles from each clip's own orientation (CAMM) against the trajectory, for a "
+                             "rig whose boresight is not known")
     parser.add_argument("--vertical-datum", choices=("egm96", "egm2008", "ellipsoid"), default="egm96",
                         help="heights in EXIF GPSAltitude and the sidecars: above the EGM96 geoid (default, what "
                              "EXIF and Pix4D mean), EGM2008 (pip install 'georig[egm2008]') or WGS84 ellipsoidal")
     parser.add_argument("--xmp-angles", action="store_true",
                         help="also write yaw/pitch/roll into the XMP and geo.txt (OpenSfM and ODM misread them: "
                              "see IMPORT.md)")
-    parser.add_argument("--boresight-from-telemetry", action="store_true",
-                        help="camera angles from each clip's own orientation (CAMM) against the trajectory, for a "
-                             "rig whose boresight is not known")
     parser.add_argument("--quality", type=int, default=95, help="JPEG quality 1..100 (default 95)")
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")

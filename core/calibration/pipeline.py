@@ -20,7 +20,8 @@ What a `CalibrationResult` keeps for the GUI:
 - `uncertainty` (uncertainty.py): `covariance_px` (RMS over the data of the covariance 1-sigma), `split_px`
   (one estimate per repeated half split) and `split_spread_px`, `stated_px` (the honest figure: the larger;
   also `uncertainty_px`, used by the verdict), `map` (stated 1-sigma per heat-map cell, NaN where no corners;
-  also `uncertainty_map`), `cross_validation_px` (RMS difference of two halves, mean over the splits; also
+  also `uncertainty_map`), `at_board_distance` (`distance_m`: the median board distance, `rms_px`: mrcal's
+  figure for points there, the camera placed by the board poses), `cross_validation_px` (RMS difference of two halves, mean over the splits; also
   the field of that name);
 - `solution.dropped_corners`: (view, corner, residual px) removed by the robust pass (also in the JSON);
 - `to_document()`: the calibration JSON of CONVENTIONS.md (what `formats.write_calibration_json` writes), with
@@ -47,7 +48,8 @@ from core.calibration.detect import Detection, DetectorSettings, detect_many
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
 from core.calibration.solve import Solution, parameter_report, solve
-from core.calibration.uncertainty import projection_sigma, split_sigmas, stated_sigma
+from core.calibration.uncertainty import (projection_sigma, projection_sigma_at_distance, split_sigmas,
+                                         stated_sigma)
 from core.calibration.sources import count_candidates, expand_sources, iter_gray_frames
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
@@ -389,6 +391,10 @@ def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat
         img = [detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)]
         splits = split_sigmas(sol.fit, obj, img, camera.image_size, pixels)
     stated = stated_sigma(covariance_px, splits)
+    if sol.fit is not None:
+        distance = float(np.median([np.linalg.norm(t) for t in sol.fit.tvecs]))
+        at_distance = projection_sigma_at_distance(sol.fit, camera, pixels, distance)
+        out["at_board_distance"] = {"distance_m": distance, "rms_px": float(np.sqrt(np.nanmean(at_distance ** 2)))}
     rows, cols = heat.shape
     w, h = camera.image_size
     cell_r = np.clip(((pixels[:, 1] + 0.5) / h * rows).astype(int), 0, rows - 1)
@@ -411,30 +417,55 @@ def with_excluded(result: CalibrationResult, label: str, exclude: bool = True) -
     return result.resolve(excluded=current)
 
 
-def detections_from_document(document: dict) -> list[Detection]:
+def detections_from_document(document: dict, path: str | Path | None = None) -> list[Detection]:
     """The per-frame detections stored in a calibration JSON (`to_document`), so a saved calibration can be
-    re-solved (views excluded or restored) without its images."""
-    size = tuple(document["image_size"])
-    detections = []
-    for frame in document.get("frames", []):
-        corners = frame.get("corners")
-        detections.append(Detection(
-            label=frame.get("label", Path(frame["source"]).name), source=frame["source"],
-            frame_index=frame.get("frame_index"), t_video_s=frame.get("t_video_s"), image_size=size,
-            corners=None if corners is None else np.asarray(corners, dtype=np.float64),
-            reason="" if corners is not None else (frame.get("reason") or "no board found"),
-            edge_width_px=float(frame.get("edge_width_px", float("nan")))))
+    re-solved (views excluded or restored) without detecting again. `path` (the file) names it in errors and
+    anchors relative source paths."""
+    try:
+        size = tuple(int(v) for v in document["image_size"])
+        detections = []
+        for frame in document["frames"]:
+            corners = frame.get("corners")
+            source = str(frame["source"])
+            if path is not None and not Path(source).is_absolute():
+                source = str((Path(path).parent / source).resolve())
+            detections.append(Detection(
+                label=frame.get("label") or Path(frame["source"]).name, source=source,
+                frame_index=frame.get("frame_index"), t_video_s=frame.get("t_video_s"), image_size=size,
+                corners=None if corners is None else np.asarray(corners, dtype=np.float64).reshape(-1, 2),
+                reason="" if corners is not None else (frame.get("reason") or "no board found"),
+                edge_width_px=float(frame.get("edge_width_px", float("nan")))))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise GeorigInputError(f"calibration without the per-frame corners needed to re-solve ({exc}); "
+                               "calibrate again from the board images", path) from None
+    if not detections:
+        raise GeorigInputError("calibration lists no frames; calibrate again from the board images", path)
     return detections
 
 
 def result_from_document(document: dict, model: str | None = None, excluded: set[str] | None = None,
-                         max_views: int = DEFAULT_MAX_VIEWS) -> CalibrationResult:
-    """Solve again from a saved calibration JSON (its stored corners), e.g. when the GUI reopens a project."""
+                         max_views: int = DEFAULT_MAX_VIEWS, path: str | Path | None = None) -> CalibrationResult:
+    """Solve again from a saved calibration JSON (its stored corners), e.g. when the GUI reopens a project.
+
+    `excluded`: the labels of the views to leave out (default: those the document marks excluded)."""
     board = document.get("board")
-    if not board:
-        raise GeorigInputError("the calibration has no board description; calibrate again from the images")
+    try:
+        board_size, square_m = (int(board["cols"]), int(board["rows"])), float(board["square_m"])
+    except (KeyError, TypeError, ValueError):
+        raise GeorigInputError("the calibration has no board description; calibrate again from the images",
+                               path) from None
+    detections = detections_from_document(document, path)
     if excluded is None:
-        excluded = {f["label"] for f in document.get("frames", []) if f.get("status") == "excluded"}
-    return solve_views(detections_from_document(document), (int(board["cols"]), int(board["rows"])),
-                       float(board["square_m"]), model or document.get("model", "pinhole"), excluded=excluded,
-                       max_views=max_views)
+        excluded = {f.get("label") for f in document.get("frames", []) if f.get("status") == "excluded"}
+    return solve_views(detections, board_size, square_m, model or document.get("model", "pinhole"),
+                       excluded=set(excluded) & {d.label for d in detections}, max_views=max_views)
+
+
+def reopen_calibration(path: str | Path, excluded: set[str] | None = None, model: str | None = None,
+                       progress: Progress | None = None) -> CalibrationResult:
+    """Read a saved calibration JSON and re-solve it from its stored corners (`result_from_document`)."""
+    from core.fileio import read_json
+
+    ensure_progress(progress).start(None, "re-solving the calibration")
+    return result_from_document(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION), model, excluded,
+                                path=path)

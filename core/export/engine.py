@@ -18,7 +18,7 @@ import numpy as np
 
 from core.errors import GeorigInputError, GeorigOutputError
 from core.export.clips import Clip, discover_clips
-from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.plan import ClipPlan, SkippedFrame, plan_clip
 from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
 from core.records.frames_csv import FrameRecord
@@ -187,9 +187,9 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
                   camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None,
-                  vertical: str = DEFAULT_VERTICAL_DATUM, xmp_angles: bool = False,
-                  boresight_from_telemetry: bool = False) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
+                  progress: Progress | None = None, vertical: str = DEFAULT_VERTICAL_DATUM,
+                  xmp_angles: bool = False) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
     `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
@@ -199,8 +199,8 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
     and reported. `vertical`: the datum of the exported heights (core.geo.geoid: egm96, egm2008, ellipsoid).
     `xmp_angles`: also write yaw/pitch/roll into the XMP and geo.txt, where OpenSfM and ODM misread them.
-    `boresight_from_telemetry`: each clip's camera angles from its own orientation against the trajectory
-    (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
+    `boresight_from_telemetry`: each clip's camera angles from its own orientation against the
+    trajectory (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
@@ -326,7 +326,6 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if xmp_angles:
         progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
                       "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
-    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
                         files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
-                        import_guide=guide)
+                        import_guide=outdir / IMPORT_GUIDE)

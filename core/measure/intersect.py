@@ -24,7 +24,7 @@ from scipy.stats import chi2
 from core.measure.covariance import pose_covariance
 from core.measure.errors import ErrorModel
 from core.measure.frames import FramePose
-from core.measure.rays import RayObservation
+from core.measure.rays import RayObservation, closest_point_to_rays
 
 REJECT_PROBABILITY = 0.999
 MIN_RAY_ANGLE_DEG = 1e-3
@@ -58,18 +58,6 @@ def angle_spread_deg(observations: list[RayObservation], X: np.ndarray) -> float
     return float(np.degrees(np.arccos(cosines.min()))) if len(dirs) > 1 else 0.0
 
 
-def closest_point_to_rays(observations: list[RayObservation]) -> np.ndarray:
-    """The point nearest (least squares, unweighted) to the world lines of the rays: the starting value."""
-    A = np.zeros((3, 3))
-    b = np.zeros(3)
-    for obs in observations:
-        D = obs.direction_world
-        P = np.eye(3) - np.outer(D, D)
-        A += P
-        b += P @ obs.frame.C_world
-    return np.linalg.lstsq(A, b, rcond=None)[0]
-
-
 def _distinct_frames(observations: list[RayObservation]) -> tuple[list[FramePose], list[int]]:
     frames: list[FramePose] = []
     index_of: dict[int, int] = {}
@@ -91,7 +79,8 @@ def linearise(observations: list[RayObservation], X: np.ndarray, model: ErrorMod
     on X).
     """
     r, J, pixel_unit, pose = linearise_parts(observations, X, model, frame_cov)
-    return r, J, model.sigma_mark_px ** 2 * pixel_unit + pose
+    sigma = np.repeat([o.mark_sigma_px(model.sigma_mark_px) for o in observations], 2)
+    return r, J, pixel_unit * np.outer(sigma, sigma) + pose
 
 
 def frame_covariance(observations: list[RayObservation], model: ErrorModel) -> np.ndarray:

@@ -28,8 +28,8 @@ class ExportOptions:
     camera: str | None = None       # export only this rig camera
     fps: float = 5.0
     crs: str | None = None          # projected CRS (None: the trajectory's UTM zone)
-    time_source: str = "auto"       # clip clock (`core.timing.frame_times.ClipClock`: the start/end rule; auto:
-                                    # a clip's own telemetry GPS clock where it has one, else the mtime)
+    time_source: str = "auto"       # clip clock (`core.timing.frame_times.ClipClock`): auto = the clip's own
+                                    # telemetry GPS clock (GPMF, CAMM) where it has one, else mtime
     tz: str | None = None
     start: str | None = None
     end: str | None = None
@@ -41,7 +41,7 @@ class ExportOptions:
     overwrite: bool = False
     vertical_datum: str = "egm96"   # heights in EXIF and the sidecars (core.geo.geoid: egm96, egm2008, ellipsoid)
     xmp_angles: bool = False        # also yaw/pitch/roll in the XMP and geo.txt (OpenSfM / ODM misread them)
-    boresight_from_telemetry: bool = False  # camera angles from each clip's own orientation (CAMM)
+    boresight_from_telemetry: bool = False  # camera angles from each clip's own orientation (no known boresight)
 
 
 @dataclass
@@ -82,10 +82,12 @@ def run_export(options: ExportOptions, progress: Progress | None = None,
     """Refuse a non-empty output early, read the rig and the trajectory, export."""
     from core.export.engine import export_frames
     from core.fileio import prepare_output_dir
+    from core.geo.geoid import vertical_datum
     from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
 
     progress = progress_for(progress, cancel)
+    vertical_datum(options.vertical_datum)  # an unknown or uninstalled datum is refused before any reading
     if Path(options.output).exists():
         prepare_output_dir(options.output, options.overwrite)  # refuse early, before reading anything
     rig = Rig.load(options.rig)

@@ -1,8 +1,6 @@
-"""`sync`: each clip's clock offset against a GNSS trajectory, from the car's SEI or the camera's own GNSS.
-
-Each clip is timed by what it carries (`core.telemetry.sync.estimate_video_offset`): a camera's own GNSS
-(GoPro GPMF, CAMM) against the trajectory, else its Tesla SEI, decoded once and handed to
-`core.sync.offset.clip_offset`.
+"""`sync`: each clip's clock offset against a GNSS trajectory, from the clip's own telemetry: a camera's GNSS
+track (GoPro GPMF, CAMM: `core.telemetry.sync.estimate_telemetry_offset`), else a Tesla clip's SEI, decoded once
+(`core.tesla.sei.read_sei`) and handed to `core.sync.offset.clip_offset`.
 """
 from __future__ import annotations
 
@@ -53,10 +51,12 @@ def find_videos(inputs) -> list[Path]:
 def run_sync(options: SyncOptions, progress: Progress | None = None,
              cancel: CancelToken | None = None) -> SyncWorkflowResult:
     from core.errors import GeorigInputError
-    from core.telemetry.sync import estimate_video_offset
+    from core.sync.offset import clip_offset
+    from core.telemetry.sync import estimate_telemetry_offset
+    from core.tesla.sei import read_sei
     from core.timing.frame_times import ClipClock, frame_times_utc
     from core.timing.utc import iso_utc_ms
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
     from core.video.reader import probe
 
     progress = progress_for(progress, cancel)
@@ -76,8 +76,11 @@ def run_sync(options: SyncOptions, progress: Progress | None = None,
             for warning in timing.warnings:
                 progress.warn(warning)
             entry["start_utc"] = iso_utc_ms(timing.start_utc)
-            result = estimate_video_offset(info, frame_times_utc(info, timing), trajectory, progress,
-                                           max_offset_s=options.max_offset_s)
+            frame_times = frame_times_utc(info, timing)
+            result = estimate_telemetry_offset(info, frame_times, trajectory, options.max_offset_s)
+            if result is None:  # no camera GNSS track: a Tesla clip's SEI
+                result = clip_offset(read_sei(video, progress), frame_times, trajectory, video,
+                                     max_offset_s=options.max_offset_s)
         except GeorigInputError as exc:
             if len(videos) == 1:
                 raise

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +13,14 @@ import pytest
 sys.path.insert(0, str(Path(__file__).parent))
 from mp4_muxer import add_data_track  # noqa: E402
 from telemetry_drive import (DURATION_S, FPS, GPS_CLOCK_ERROR_S, GPS_HZ, LOCAL_AS_UTC_S, RADIUS_M,  # noqa: E402
-                             SPEED_MPS, START_UTC, Clip, camera_rotvec, truth)
+                             SPEED_MPS, START_UTC, camera_rotvec, truth)
 from telemetry_writers import camm_gps, camm_vector, gps5_payload  # noqa: E402
+
+@dataclass
+class Clip:
+    path: Path
+    start_utc: float     # true UTC of t_video = 0
+    duration_s: float
 
 
 def _video(path: Path) -> Path:

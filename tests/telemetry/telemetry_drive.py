@@ -1,10 +1,8 @@
-"""The telemetry tests' drive, known exactly: a car on a 60 m circle at 12 m/s, filmed from t_video = 0 at
-START_UTC, and the clips' other facts (the camera's local time written as UTC, the CAMM camera's mount)."""
+"""The telemetry tests' known drive and clocks, in a module of its own (test modules import it; `from conftest
+import` finds another folder's conftest under xdist)."""
 from __future__ import annotations
 
 import calendar
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
@@ -43,13 +41,6 @@ def camera_rotvec(t: float) -> np.ndarray:
     R_world_camera = R_world_vehicle_from_attitude(heading, pitch) @ R_vehicle_camera_from_boresight(
         CAMM_BORESIGHT_DEG["yaw"], CAMM_BORESIGHT_DEG["pitch"], CAMM_BORESIGHT_DEG["roll"])
     return Rotation.from_matrix(R_world_camera).as_rotvec()
-
-
-@dataclass
-class Clip:
-    path: Path
-    start_utc: float     # true UTC of t_video = 0
-    duration_s: float
 
 
 GPS_CLOCK_ERROR_S = 0.3   # the camera's GPSU runs this far ahead of true UTC (a receiver's timing, or GPSU tie)
