@@ -18,7 +18,7 @@ import numpy as np
 
 from core.errors import GeorigInputError, GeorigOutputError, describe_os_error
 from core.export.clips import Clip, discover_clips
-from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.plan import ClipPlan, SkippedFrame, plan_clip
 from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
 from core.records.frames_csv import FrameRecord
@@ -330,7 +330,6 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if xmp_angles:
         progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
                       "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
-    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
                         files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
-                        import_guide=guide)
+                        import_guide=outdir / IMPORT_GUIDE)

@@ -92,7 +92,7 @@ class FrameImages:
     def __call__(self, index: int, header_only: bool = False) -> View:
         frame = self.frames[index]
         image = None if header_only else self._load(index)
-        return View(image, self.camera, *self.correction.apply(frame.C_world, frame.R_world_cv))
+        return View(image, self.camera, *self.correction.apply(frame.C_world, frame.R_world_camera))
 
     @property
     def names(self) -> list[str]:
@@ -161,13 +161,13 @@ def propagate_marks(table: FrameTable, camera: CameraModel, seeds: list[Seed], p
         if group["known"]:
             images = FrameImages(table, frames, camera)
             images.correction = fit_pose_correction(
-                [(frames[i].C_world, frames[i].R_world_cv, X, np.array([s.u, s.v])) for s, i, X in group["known"]],
+                [(frames[i].C_world, frames[i].R_world_camera, X, np.array([s.u, s.v])) for s, i, X in group["known"]],
                 camera)
             marks = _propagate_known(group["known"], images, options, progress)
             accepted = [(frames[images.names.index(m.image)], m) for m in marks if m.accepted]
             X_of = {s.point_id: X for s, _, X in group["known"]}
             refit = fit_pose_correction(
-                [(f.C_world, f.R_world_cv, X_of[m.point_id], np.array([m.u, m.v])) for f, m in accepted], camera)
+                [(f.C_world, f.R_world_camera, X_of[m.point_id], np.array([m.u, m.v])) for f, m in accepted], camera)
             if _moves_predictions(images.correction, refit, accepted, X_of, camera):
                 images.correction = refit
                 marks = _propagate_known(group["known"], images, options, progress)
@@ -196,8 +196,8 @@ def _moves_predictions(before: PoseCorrection, after: PoseCorrection, accepted, 
     """True if the refitted correction moves the prediction of some accepted mark by more than REPROPAGATE_PX."""
     for frame, mark in accepted:
         X = X_of[mark.point_id][None]
-        uv = [camera.project_world(X, R.T, C)[0] for C, R in (before.apply(frame.C_world, frame.R_world_cv),
-                                                              after.apply(frame.C_world, frame.R_world_cv))]
+        uv = [camera.project_world(X, R.T, C)[0] for C, R in (before.apply(frame.C_world, frame.R_world_camera),
+                                                              after.apply(frame.C_world, frame.R_world_camera))]
         if float(np.hypot(*(uv[0] - uv[1]))) > REPROPAGATE_PX:
             return True
     return False
@@ -221,6 +221,6 @@ def _prediction_report(point_id: str, X: np.ndarray, marks: list[ProposedMark], 
         if mark.point_id != point_id or not mark.accepted:
             continue
         frame = images.frames[names.index(mark.image)]
-        predicted = images.camera.project_world(X[None], frame.R_world_cv.T, frame.C_world)[0]
+        predicted = images.camera.project_world(X[None], frame.R_world_camera.T, frame.C_world)[0]
         report.prediction_offsets_px.append(float(np.hypot(mark.u - predicted[0], mark.v - predicted[1])))
     return report

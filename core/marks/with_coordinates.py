@@ -195,7 +195,7 @@ def propagate_with_coordinates(point_id: str, X: np.ndarray, seed_index: int, se
 
 
 def _project(view: View, X: np.ndarray) -> np.ndarray:
-    return view.camera.project_world(X[None], np.asarray(view.R_world_cv).T, view.C_world)[0]
+    return view.camera.project_world(X[None], np.asarray(view.R_world_camera).T, view.C_world)[0]
 
 
 def _far_beyond(seed: View, view: View, X, reference: Reference) -> bool:

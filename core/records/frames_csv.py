@@ -77,6 +77,8 @@ class FrameRecord:
     antenna_height_m: float = NAN
     time_source: str = ""
     time_offset_s: float = NAN       # the total clock offset already in `utc_s`
+    height_exported_m: float = NAN   # the height in `vertical_datum` (EXIF GPSAltitude, the sidecars' z)
+    vertical_datum: str = ""         # core.geo.geoid VerticalDatum.name: egm96, egm2008, ellipsoid
     sigma_attitude_deg: float = NAN
     sigma_time_s: float = NAN
     height_exported_m: float = NAN   # the camera centre's height in `vertical_datum`: EXIF GPSAltitude, sidecars' z

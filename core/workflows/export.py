@@ -82,10 +82,12 @@ def run_export(options: ExportOptions, progress: Progress | None = None,
     """Refuse a non-empty output early, read the rig and the trajectory, export."""
     from core.export.engine import export_frames
     from core.fileio import prepare_output_dir
+    from core.geo.geoid import vertical_datum
     from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
 
     progress = progress_for(progress, cancel)
+    vertical_datum(options.vertical_datum)  # an unknown or uninstalled datum is refused before any reading
     if Path(options.output).exists():
         prepare_output_dir(options.output, options.overwrite)  # refuse early, before reading anything
     rig = Rig.load(options.rig)

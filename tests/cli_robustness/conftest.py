@@ -85,7 +85,7 @@ def tree_state(folder: Path) -> dict[str, str]:
 def _project_marks(frames_csv: Path, calib: Path, gcps_csv: Path, target: Path) -> None:
     """Marks of the true GCPs in the exported frames: each GCP projected with the frame's pose."""
     from core.camera import CameraModel
-    from core.geo.rotations import R_world_cv_from_opk
+    from core.geo.rotations import R_world_camera_from_opk
     from core.records.marks import Mark, write_marks
 
     camera = CameraModel.load(calib)
@@ -95,10 +95,10 @@ def _project_marks(frames_csv: Path, calib: Path, gcps_csv: Path, target: Path) 
     marks = []
     with open(frames_csv, newline="") as handle:
         for row in csv.DictReader(handle):
-            R_world_cv = R_world_cv_from_opk(float(row["omega_deg"]), float(row["phi_deg"]), float(row["kappa_deg"]))
+            R_world_camera = R_world_camera_from_opk(float(row["omega_deg"]), float(row["phi_deg"]), float(row["kappa_deg"]))
             C = np.array([float(row["easting"]), float(row["northing"]), float(row["height_m"])])
             ids = list(gcps)
-            uv = camera.project_world(np.array([gcps[i] for i in ids]), R_world_cv.T, C)
+            uv = camera.project_world(np.array([gcps[i] for i in ids]), R_world_camera.T, C)
             width, height = camera.image_size
             inside = [Mark(row["image"], i, float(u), float(v)) for i, (u, v) in zip(ids, uv)
                       if np.isfinite(u) and 5 < u < width - 5 and 5 < v < height - 5

@@ -39,8 +39,9 @@ def test_demo_jpegs_read_back_with_independent_readers(quick_demo, reader):
         latitude = entry["EXIF:GPSLatitude"] * (1 if entry["EXIF:GPSLatitudeRef"] == "N" else -1)
         longitude = entry["EXIF:GPSLongitude"] * (1 if entry["EXIF:GPSLongitudeRef"] == "E" else -1)
         assert 40.0 < latitude < 40.01 and -83.03 < longitude < -83.0
-        assert 150 < entry["EXIF:GPSAltitude"] < 250
-        assert 0 <= entry["XMP:Yaw"] < 360
+        assert 150 < entry["EXIF:GPSAltitude"] < 250     # above EGM96: ellipsoidal + 34.4 m at the demo site
+        assert 0 <= entry["EXIF:GPSImgDirection"] < 360
+        assert "XMP:Yaw" not in entry                    # no angles where OpenSfM and ODM misread them
 
 
 @pytest.mark.slow

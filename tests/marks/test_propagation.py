@@ -94,7 +94,7 @@ def test_the_prediction_error_is_measured(exported_late_clock):
             continue
         frame = exported_late_clock.table.find(mark.image)
         X = exported_late_clock.points_world[mark.point_id]
-        predicted = true_pixel(drive.camera, X, frame.C_world, frame.R_world_cv)
+        predicted = true_pixel(drive.camera, X, frame.C_world, frame.R_world_camera)
         true_uv = drive.truth_marks(frame.frame_index)[mark.point_id][0]
         true_offsets.append(np.hypot(*(true_uv - predicted)))
     median_true = float(np.median(true_offsets))
