@@ -467,6 +467,5 @@ def reopen_calibration(path: str | Path, excluded: set[str] | None = None, model
     from core.fileio import read_json
 
     ensure_progress(progress).start(None, "re-solving the calibration")
-    return result_from_document(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA), model,
-                                excluded,
-                                path=path)
+    document = read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA)
+    return result_from_document(document, model, excluded, path=path)
