@@ -456,3 +456,40 @@ def test_truncation_is_found_in_every_indexed_container(survey, tmp_path, suffix
     assert damaged.frame_count < full.frame_count
     assert damaged.duration_s == pytest.approx(full.duration_s, abs=0.002)  # the recording's, for the mtime rule
     assert damaged.readable_duration_s < full.duration_s
+
+
+def test_what_georig_writes_passes_its_own_schemas(survey, real_data, tmp_path):
+    """The schemas are not stricter than the writers: every JSON file a command writes is read back whole."""
+    from core.accuracy.report import ACCURACY_SCHEMA
+    from core.calibration.pipeline import reopen_calibration
+    from core.camera import CameraModel
+    from core.fileio import read_json
+    from core.pose.poses_io import read_poses
+    from core.project.io import load_project, save_project
+    from core.project.model import Project
+    from core.rig import Rig
+
+    images = sorted((real_data / "opencv_left").glob("left*.jpg"))
+    calib = tmp_path / "left.json"
+    run = georig("calibrate", *images, "--board", "9x6", "--square", "0.025", "-o", calib, "--quiet")
+    assert run.status == 0, run.err
+    assert CameraModel.load(calib).image_size == (640, 480)
+    assert reopen_calibration(calib).camera.fx == pytest.approx(CameraModel.load(calib).fx, rel=1e-3)
+    spec = tmp_path / "spec.json"
+    assert georig("calibrate", "--spec-sheet", "4", "6.17", "4.55", "4000", "3000", "-o", spec).status == 0
+    CameraModel.load(spec)
+    poses = tmp_path / "poses.json"
+    run = georig("pnp", "--calib", survey.calib, "--gcps", survey.gcps, "--marks", survey.marks, "-o", poses)
+    assert run.status == 0, run.err
+    assert read_poses(poses)["images"]
+    solved = tmp_path / "solved.json"
+    run = georig("rig", "solve", "--rig", survey.rig, "--trajectory", survey.pos, "--frames", survey.frames,
+                 "--gcps", survey.gcps, "--marks", survey.marks, "-o", solved)
+    assert run.status == 0, run.err
+    assert "std" in Rig.load(solved).cameras[0].extra
+    report = tmp_path / "report"
+    assert georig("accuracy", "--measured", survey.points, "--truth", survey.gcps, "-o", report).status == 0
+    read_json(report / "accuracy.json", "georig-accuracy", 1, ACCURACY_SCHEMA)
+    project = Project(name="careless")
+    project.rig = survey.rig
+    load_project(save_project(project, tmp_path / "p.georig.json"))
