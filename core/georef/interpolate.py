@@ -26,6 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from core.checks import check_positive
 from core.errors import GeorigInputError
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import R_world_vehicle_from_attitude
@@ -116,7 +117,7 @@ class TrajectoryInterpolator:
         self.crs = crs if crs is not None else ProjectedCRS.for_points(trajectory.lat, trajectory.lon)
         _require_metres(self.crs)
         self.method = method
-        self.max_gap_s = float(max_gap_s)
+        self.max_gap_s = check_positive(max_gap_s, "--max-gap")  # nan would interpolate across every gap
         # The windows are meant for receivers at 5 Hz or faster; a slower one stretches them in proportion
         # (1 Hz: 0.5, 1.0, 1.5 s), so that the chords still span a few epochs instead of one segment.
         stretch = max(1.0, float(np.median(np.diff(t))) / 0.2)

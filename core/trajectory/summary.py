@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from core.checks import check_positive
 from core.fileio import atomic_write_text
 from core.geo.crs import ProjectedCRS
 from core.timing.utc import iso_utc_ms
@@ -93,6 +94,7 @@ def horizontal_speeds(trajectory: Trajectory) -> np.ndarray:
 
 
 def summarize(trajectory: Trajectory, max_gap_s: float = DEFAULT_MAX_GAP_S) -> TrajectorySummary:
+    max_gap_s = check_positive(max_gap_s, "--max-gap")
     t = trajectory.t_utc
     dt = np.diff(t)
     gap_index = np.flatnonzero(dt > max_gap_s)

@@ -228,9 +228,22 @@ def test_time_offset_must_be_finite_seconds(survey, tmp_path, value):
 
 
 def test_max_gap_nan_does_not_interpolate_across_gaps(survey):
-    """The issue's case: `--max-gap nan` interpolated across a 10-minute gap."""
+    """The issue's case: `--max-gap nan` interpolated across a 10-minute gap. Refused by the CLI, and by the core
+    for any other caller (the app)."""
+    from core.geo.crs import ProjectedCRS
+    from core.georef.interpolate import TrajectoryInterpolator
+    from core.trajectory import read_trajectory
+    from core.trajectory.summary import summarize
+
     run = georig("trajectory", survey.pos, "--max-gap", "nan")
     assert_one_line_error(run, "--max-gap must be a finite number, not nan")
+    trajectory = read_trajectory(survey.pos)
+    crs = ProjectedCRS.for_points(trajectory.lat, trajectory.lon)
+    for bad in (float("nan"), float("inf"), 0.0, -1.0):
+        with pytest.raises(GeorigInputError, match="--max-gap"):
+            TrajectoryInterpolator(trajectory, crs, max_gap_s=bad)
+        with pytest.raises(GeorigInputError, match="--max-gap"):
+            summarize(trajectory, max_gap_s=bad)
 
 
 # --- numbers in files ---------------------------------------------------------------------------------------
