@@ -18,6 +18,7 @@ from core.calibration.pipeline import CalibrationResult, calibrate
 from core.calibration.preview import draw_detection, grid_overlay, undistorted
 from core.calibration.sources import read_frame_gray
 from core.camera.model import CameraModel
+from core.fileio.guards import Output, check_outputs
 from core.progress import Progress, ensure_progress
 
 THUMBNAIL_WIDTH = 112
@@ -47,7 +48,6 @@ def save_calibration(result: CalibrationResult, path: Path) -> Path:
     """Write the calibration JSON (CONVENTIONS.md) atomically (`core.calibration.formats`); never over one of
     its board images or videos."""
     from core.calibration.formats import write_calibration_json
-    from core.fileio.guards import Output, check_outputs
 
     check_outputs([d.source for d in result.detections], [Output(Path(path), label="the calibration")])
     return write_calibration_json(path, result.to_document())

@@ -51,7 +51,7 @@ from core.calibration.solve import Solution, parameter_report, solve
 from core.calibration.uncertainty import (projection_sigma, projection_sigma_at_distance, split_sigmas,
                                          stated_sigma)
 from core.calibration.sources import count_candidates, expand_sources, iter_gray_frames
-from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_SCHEMA, CALIBRATION_VERSION, CameraModel
+from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
 
@@ -464,6 +464,7 @@ def result_from_document(document: dict, model: str | None = None, excluded: set
 def reopen_calibration(path: str | Path, excluded: set[str] | None = None, model: str | None = None,
                        progress: Progress | None = None) -> CalibrationResult:
     """Read a saved calibration JSON and re-solve it from its stored corners (`result_from_document`)."""
+    from core.camera.model import CALIBRATION_SCHEMA
     from core.fileio import read_json
 
     ensure_progress(progress).start(None, "re-solving the calibration")

@@ -8,7 +8,7 @@ from telemetry_drive import START_UTC, truth
 from mp4_muxer import add_data_track
 from telemetry_writers import gps5_payload
 from core.telemetry.reader import read_camera_telemetry
-from core.trajectory import read_trajectory
+from core.trajectory_input import read_trajectory
 
 
 def _error_line(capsys) -> str:
