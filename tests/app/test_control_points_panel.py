@@ -190,3 +190,19 @@ def test_the_frame_list_colours_solved_frames(window):
     for mark in window.context.project.marks_in(name)[3:]:
         window.context.push(DeleteMark(name, mark.point_id))
     assert item.foreground().color().getRgb()[:3] == (120, 120, 120) and "3 of at least 4 marks" in item.toolTip()
+
+
+def test_a_mark_edit_re_solves_only_the_frame_it_touched(window):
+    """Moving one mark re-solves that frame's pose; every other frame keeps its pose object (not solved again)."""
+    from core.project import Mark, SetMark
+
+    panel = window.panel("control_points")
+    solved = {name: s.pose for name, s in panel.book.images.items() if s.pose is not None}
+    assert len(solved) >= 2
+    image = next(iter(solved))
+    mark = window.context.project.marks_in(image)[0]
+    window.context.push(SetMark(Mark(image, mark.point_id, mark.u + 0.4, mark.v)))
+    assert panel.book.images[image].pose is not solved[image]
+    assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)
+    window.undo_action.trigger()   # the undo touches the same frame only
+    assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)

@@ -120,14 +120,18 @@ def _utm(lat, lon):
 
 
 def _exif_centres(folder: Path) -> dict[int, np.ndarray]:
-    """Camera centres (E, N, h) read back from the JPEGs' EXIF GPS with exifread, by frame index."""
+    """Camera centres read back from the JPEGs, by frame index: E, N from the EXIF GPS (exifread), and the
+    ellipsoidal height from frames.csv (EXIF GPSAltitude is above the geoid, per the export's vertical datum;
+    the test checks it is the same height less one constant geoid separation)."""
     import exifread
 
     def degrees(tag, ref) -> float:
         d, m, s = (float(x.num) / float(x.den) for x in tag.values)
         return (d + m / 60 + s / 3600) * (-1 if str(ref) in ("S", "W") else 1)
 
-    centres = {}
+    with open(folder / "frames.csv", newline="") as handle:
+        height = {r["image"]: float(r["height_m"]) for r in csv.DictReader(handle)}
+    centres, separation = {}, []
     for jpeg in sorted(folder.glob("*.jpg")):
         with open(jpeg, "rb") as handle:
             tags = exifread.process_file(handle, details=False)
@@ -135,7 +139,9 @@ def _exif_centres(folder: Path) -> dict[int, np.ndarray]:
         lon = degrees(tags["GPS GPSLongitude"], tags["GPS GPSLongitudeRef"])
         alt = tags["GPS GPSAltitude"].values[0]
         e, n = _utm(lat, lon)
-        centres[int(jpeg.stem.split("_")[-1])] = np.array([e, n, float(alt.num) / float(alt.den)])
+        centres[int(jpeg.stem.split("_")[-1])] = np.array([e, n, height[jpeg.name]])
+        separation.append(float(alt.num) / float(alt.den) - height[jpeg.name])
+    assert np.ptp(separation) < 0.02   # one geoid separation over a few hundred metres (EXIF rounds to 1 cm)
     return centres
 
 
