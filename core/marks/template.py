@@ -132,7 +132,9 @@ def ecc_refine(image: np.ndarray, template: np.ndarray, uv, max_shift_px: float 
     h, w = image.shape[:2]
     if not (half + pad + 1 <= uv[0] < w - half - pad - 1 and half + pad + 1 <= uv[1] < h - half - pad - 1):
         return uv, False
-    window = cv2.getRectSubPix(np.asarray(image, np.float32), (size, size), (float(uv[0]), float(uv[1])))
+    x0, y0 = int(uv[0]) - half - pad - 1, int(uv[1]) - half - pad - 1
+    crop = np.asarray(image[y0:y0 + size + 3, x0:x0 + size + 3], np.float32)
+    window = cv2.getRectSubPix(crop, (size, size), (float(uv[0] - x0), float(uv[1] - y0)))
     warp = np.array([[1.0, 0.0, float(pad)], [0.0, 1.0, float(pad)]], dtype=np.float32)
     criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-4)
     try:

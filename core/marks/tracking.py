@@ -41,8 +41,9 @@ _CONSTELLATION = np.array([[0.0, 0.0], [4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0
 _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
+_LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
 MIN_SPREAD_DEG = 0.5   # rays spanning less do not locate the point (the epipolar test applies)
-_LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
+_LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.02)
 
 
 @dataclass
@@ -69,7 +70,8 @@ class _Track:
 
 
 def _lk(prev: np.ndarray, nxt: np.ndarray, pts: np.ndarray, guess: np.ndarray, options: PropagationOptions):
-    """(new points (n, 2), ok (n,), forward-backward error (n,)) on a crop around the points."""
+    """(new points (n, 2), ok (n,), forward-backward error of the first point (n,), 0 for the others) on a crop
+    around the points."""
     h, w = prev.shape[:2]
     both = np.vstack([pts, guess])
     margin = 2 * options.lk_window_px + 8
@@ -84,12 +86,15 @@ def _lk(prev: np.ndarray, nxt: np.ndarray, pts: np.ndarray, guess: np.ndarray, o
     p0 = (pts - offset).astype(np.float32).reshape(-1, 1, 2)
     g = (guess - offset).astype(np.float32).reshape(-1, 1, 2)
     win = (options.lk_window_px, options.lk_window_px)
-    p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, g.copy(), winSize=win, maxLevel=3, criteria=_LK_CRITERIA,
-                                          flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, p0.copy(), winSize=win, maxLevel=3, criteria=_LK_CRITERIA,
-                                          flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-    ok = (st1.ravel() == 1) & (st2.ravel() == 1)
+    p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, g.copy(), winSize=win, maxLevel=_LK_LEVELS,
+                                          criteria=_LK_CRITERIA, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    # the forward-backward check of the point itself (the neighbours only serve the affine)
+    pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1[:1].copy(), p0[:1].copy(), winSize=win, maxLevel=_LK_LEVELS,
+                                          criteria=_LK_CRITERIA, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    fb = np.zeros(len(pts))
+    fb[0] = float(np.linalg.norm(pb[0, 0] - p0[0, 0]))
+    ok = st1.ravel() == 1
+    ok[0] = ok[0] and st2[0, 0] == 1
     return p1.reshape(-1, 2) + offset, ok, fb
 
 
@@ -368,5 +373,46 @@ def _sequence(video: Path | None, indices: list[int], images, last_index: int, p
         return
     from core.video.reader import iter_frames
 
-    for decoded in iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress, luma=True):
+    frames = iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress, luma=True)
+    for decoded in _decoded_ahead(frames):
         yield decoded.index, decoded.image
+
+
+def _decoded_ahead(frames, depth: int = 8):
+    """The items of `frames`, decoded by a worker thread up to `depth` ahead (PyAV releases the GIL while it
+    decodes, so decoding overlaps the tracking). An exception in the decoder (a cancel) is raised here."""
+    import queue
+    import threading
+
+    items: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def work() -> None:
+        try:
+            for item in frames:
+                while not stop.is_set():
+                    try:
+                        items.put(item, timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            items.put(done)
+        except BaseException as exc:  # handed to the consumer
+            items.put(exc)
+
+    worker = threading.Thread(target=work, name="georig-decode", daemon=True)
+    worker.start()
+    try:
+        while True:
+            item = items.get()
+            if item is done:
+                return
+            if isinstance(item, BaseException):
+                raise item
+            yield item
+    finally:
+        stop.set()
+        worker.join(timeout=5.0)

@@ -38,7 +38,7 @@ class PropagationOptions:
     corner_radii_px: tuple[int, ...] = (4, 3, 2)
     max_corner_shift_px: float = 2.5  # the corner must lie this close to the NCC peak
     fb_max_px: float = 0.7            # tracking: forward-backward disagreement that ends a track
-    lk_window_px: int = 15            # tracking: Lucas-Kanade window
+    lk_window_px: int = 11            # tracking: Lucas-Kanade window (px)
 
 
 # A point seen at less than 0.4 times its size in the seed frame is not marked: a small target's corner fit draws
