@@ -31,6 +31,7 @@ import cv2
 import numpy as np
 
 from core.errors import GeorigInputError
+from core.prefetch import prefetched
 from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
 from core.marks.template import View, search, warp_template
 from core.marks.with_coordinates import (PointReport, PropagationOptions, Reference, candidate_normals, refine,
@@ -374,45 +375,5 @@ def _sequence(video: Path | None, indices: list[int], images, last_index: int, p
     from core.video.reader import iter_frames
 
     frames = iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress, luma=True)
-    for decoded in _decoded_ahead(frames):
+    for decoded in prefetched(frames, depth=8):  # decoding overlaps the tracking
         yield decoded.index, decoded.image
-
-
-def _decoded_ahead(frames, depth: int = 8):
-    """The items of `frames`, decoded by a worker thread up to `depth` ahead (PyAV releases the GIL while it
-    decodes, so decoding overlaps the tracking). An exception in the decoder (a cancel) is raised here."""
-    import queue
-    import threading
-
-    items: queue.Queue = queue.Queue(maxsize=depth)
-    stop = threading.Event()
-    done = object()
-
-    def work() -> None:
-        try:
-            for item in frames:
-                while not stop.is_set():
-                    try:
-                        items.put(item, timeout=0.1)
-                        break
-                    except queue.Full:
-                        continue
-                if stop.is_set():
-                    return
-            items.put(done)
-        except BaseException as exc:  # handed to the consumer
-            items.put(exc)
-
-    worker = threading.Thread(target=work, name="georig-decode", daemon=True)
-    worker.start()
-    try:
-        while True:
-            item = items.get()
-            if item is done:
-                return
-            if isinstance(item, BaseException):
-                raise item
-            yield item
-    finally:
-        stop.set()
-        worker.join(timeout=5.0)

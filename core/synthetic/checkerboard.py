@@ -24,6 +24,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from core.calibration.board import board_object_points
 from core.calibration.rays import unit_rays
 from core.camera.model import CameraModel
+from core.prefetch import prefetched
 
 BLACK = 0.12
 WHITE = 0.88
@@ -308,45 +309,6 @@ def render_views(camera: CameraModel, board_size: tuple[int, int], square_m: flo
                           [p[1] for p in poses], corners)
 
 
-def _prefetched(items, depth: int = 4):
-    """Iterate `items` in a background thread, `depth` ahead: rendering (numpy) overlaps encoding (x264).
-    Order is kept, and an exception in the producer is raised in the consumer."""
-    import queue
-    import threading
-
-    buffer: queue.Queue = queue.Queue(maxsize=depth)
-    done = object()
-    stop = threading.Event()
-
-    def produce():
-        try:
-            for item in items:
-                if stop.is_set():
-                    return
-                buffer.put(item)
-            buffer.put(done)
-        except BaseException as exc:  # handed to the consumer, which re-raises it
-            buffer.put(exc)
-
-    worker = threading.Thread(target=produce, daemon=True)
-    worker.start()
-    try:
-        while True:
-            item = buffer.get()
-            if item is done:
-                return
-            if isinstance(item, BaseException):
-                raise item
-            yield item
-    finally:
-        stop.set()
-        while worker.is_alive():
-            try:
-                buffer.get_nowait()
-            except queue.Empty:
-                worker.join(timeout=0.05)
-
-
 # --- video --------------------------------------------------------------------------------------------------------
 @dataclass
 class CalibrationVideoTruth:
@@ -398,6 +360,6 @@ def render_calibration_video(path: str | Path, camera: CameraModel, board_size: 
         for R, t, gain in zip(R_all, t_all, gains):
             yield renderer.render(R, t, rng, noise_sigma=noise_sigma, blur_sigma=blur_sigma, gain=gain)
 
-    write_video(path, _prefetched(frames()), times_s=times, fps=fps, crf=crf)
+    write_video(path, prefetched(frames()), times_s=times, fps=fps, crf=crf)
     return CalibrationVideoTruth(path, camera, renderer.board_size, float(square_m), times, R_all, t_all, corners,
                                  visible)

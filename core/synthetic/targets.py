@@ -30,6 +30,7 @@ import numpy as np
 
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, atomic_write_text
+from core.prefetch import prefetched
 from core.rig import Rig, RigCamera
 from core.synthetic.drive import (DriveTruth, GroundRenderer, _scaled_model, camera_truth, default_camera_model,
                                   make_drive, video_frame_times)
@@ -335,7 +336,7 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
     if not (reuse_video and video.is_file()):
         renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
         frames = (renderer.render(poses.C_world[i], poses.R_world_cv[i]) for i in range(len(pts)))
-        write_video(video, frames, pts, fps=fps, crf=crf)
+        write_video(video, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
     end = truth.video_start_utc + probe(video).duration_s
     os.utime(video, (end, end))
     calibration = folder / f"{rig_camera.name}.calib.json"
