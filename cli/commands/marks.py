@@ -31,35 +31,13 @@ def register(subparsers) -> None:
     propagate.set_defaults(run=run)
 
 
-def _videos(args, table) -> dict:
-    """Video name (frames.csv's `video` column) -> path: the clips given, else found beside frames.csv."""
-    from pathlib import Path
-
-    from core.errors import GeorigInputError
-
-    videos = {}
-    for text in args.video:
-        path = Path(text)
-        if not path.is_file():
-            raise GeorigInputError("video not found", path)
-        videos[path.name] = path
-    folder = Path(args.frames).resolve().parent
-    for name in {f.video for f in table.frames if f.video}:
-        if name not in videos:
-            for candidate in (folder / name, folder.parent / name):
-                if candidate.is_file():
-                    videos[name] = candidate
-                    break
-    return videos
-
-
 def run(args) -> int:
     from pathlib import Path
 
     from cli.terminal import summary, terminal_progress
     from core.camera import CameraModel
     from core.errors import GeorigInputError
-    from core.marks.propagate import propagate_marks, seeds_from_marks
+    from core.marks.propagate import find_videos, propagate_marks, seeds_from_marks
     from core.marks.records import write_proposed_marks
     from core.marks.with_coordinates import PropagationOptions
     from core.measure import read_frame_table
@@ -86,7 +64,7 @@ def run(args) -> int:
                                    "(or lat/lon)", args.gcps)
         points = read_gcps(args.gcps, table.crs).points
     with terminal_progress() as progress:
-        result = propagate_marks(table, camera, seeds, points, _videos(args, table), options, progress,
+        result = propagate_marks(table, camera, seeds, points, find_videos(table, args.video), options, progress,
                                  seeds_path=Path(args.marks))
         for text in result.warnings:
             progress.warn(text)

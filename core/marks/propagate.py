@@ -103,6 +103,24 @@ class FrameImages:
         return [f.t_utc for f in self.frames]
 
 
+def find_videos(table: FrameTable, given=()) -> dict[str, Path]:
+    """Video name (frames.csv's `video` column) -> clip: the clips `given` (by file name), else a file of that
+    name beside frames.csv or one folder up (an export folder inside the survey folder)."""
+    videos = {}
+    for text in given:
+        path = Path(text)
+        if not path.is_file():
+            raise GeorigInputError("video not found", path)
+        videos[path.name] = path
+    folder = Path(table.path).resolve().parent
+    for name in sorted({f.video for f in table.frames if f.video} - set(videos)):
+        for candidate in (folder / name, folder.parent / name):
+            if candidate.is_file():
+                videos[name] = candidate
+                break
+    return videos
+
+
 def seeds_from_marks(marks) -> list[Seed]:
     """Seeds from marks (`core.records.marks.Mark`), in file order."""
     return [Seed(m.image, m.point_id, m.u, m.v, m.line) for m in marks]

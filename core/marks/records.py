@@ -24,8 +24,9 @@ COLUMNS = ("image", "id", "u", "v", "score", "status", "sigma_px", "reason")
 
 @dataclass
 class ProposedMark:
-    """A mark found (or not) by propagation. `u, v`: distorted pixel (NaN when nothing was found); `score`: the
-    normalized cross-correlation of the match (0..1, 1 for the seed); `sigma_px`: 1-sigma of each coordinate."""
+    """A mark found (or not) by propagation. `u, v`: distorted pixel of the candidate (for a rejected point with
+    coordinates: where it was predicted); `score`: the normalized cross-correlation of the match (1 for the
+    seed); `sigma_px`: 1-sigma of each coordinate (NaN when rejected)."""
 
     image: str
     point_id: str
