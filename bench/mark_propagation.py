@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import resource
 import subprocess
 import sys
 import tempfile
@@ -33,11 +34,16 @@ sys.path.insert(0, str(REPO))
 CLICK_SIGMA_PX = 0.7
 
 
-def _georig(*args) -> float:
-    """Wall time (s) of one `georig` process."""
-    start = time.perf_counter()
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _georig(*args) -> tuple[float, float]:
+    """(wall, CPU) seconds of one `georig` process."""
+    start, cpu = time.perf_counter(), _children_cpu_s()
     subprocess.run([sys.executable, "-m", "cli", *map(str, args)], check=True, cwd=REPO, stdout=subprocess.PIPE)
-    return time.perf_counter() - start
+    return time.perf_counter() - start, _children_cpu_s() - cpu
 
 
 def _measured(marks, table, camera, truth):
@@ -103,10 +109,11 @@ def main() -> int:
               seeds_csv]
     runs = {"export": export_args, "gcps": (*common, "--gcps", drive.gcps_csv, "-o", folder / "marks_gcps.csv"),
             "tracked": (*common, "--video", drive.video, "-o", folder / "marks_tracked.csv")}
-    best = {"export": export_s, "gcps": math.inf, "tracked": math.inf}
-    for _ in range(args.repeat):  # alternate the processes; keep each one's best wall time
+    best = {"export": export_s, "gcps": (math.inf, math.inf), "tracked": (math.inf, math.inf)}
+    for _ in range(args.repeat):  # alternate the processes; keep each one's best wall and CPU time
         for name, run_args in runs.items():
-            best[name] = min(best[name], _georig(*run_args))
+            wall, cpu = _georig(*run_args)
+            best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
     export_s, with_gcps_s, tracked_s = best["export"], best["gcps"], best["tracked"]
     print(f"{len(seeds) - 1} seeds, {len(clicked)} visible (frame, target) pairs in {len(table.frames)} frames")
     print(f"{'marks':<28}{'found %':>8}{'<=0.6px %':>10}{'p50 px':>8}{'p90 px':>8}{'false %':>8}"
@@ -119,9 +126,11 @@ def main() -> int:
         p50, p90 = np.percentile(score.errors_px, [50, 90])
         print(f"{name:<28}{100 * score.found_fraction:8.1f}{100 * score.within(0.6):10.1f}{p50:8.2f}{p90:8.2f}"
               f"{100 * score.false_fraction:8.1f}{n:5d}{100 * np.median(errors):8.2f}{nees.mean():7.2f}")
-    print(f"speed (whole processes): export {export_s:.1f} s; propagate with GCPs {with_gcps_s:.1f} s "
-          f"({with_gcps_s / export_s:.2f}x the export); propagate by tracking through all {math.ceil(args.seconds * 36)}"
-          f" video frames {tracked_s:.1f} s ({tracked_s / export_s:.2f}x the export)")
+    print(f"speed (whole processes, best wall / CPU seconds): export {export_s[0]:.1f} / {export_s[1]:.1f} s")
+    for name, (wall, cpu) in (("propagate with GCPs", with_gcps_s),
+                              (f"propagate by tracking through all {math.ceil(args.seconds * 36)} video frames",
+                               tracked_s)):
+        print(f"  {name}: {wall:.1f} / {cpu:.1f} s = {wall / export_s[0]:.2f}x / {cpu / export_s[1]:.2f}x the export")
     return 0
 
 

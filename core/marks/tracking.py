@@ -2,7 +2,7 @@
 
 All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to frame at the full frame rate:
 - pyramidal Lucas-Kanade (OpenCV) on a crop around each track, started from the track's last velocity, of a
-  small constellation (the point and four neighbours) so that the local affine motion is known;
+  small constellation (the point and two neighbours) so that the local affine motion is known;
 - a forward-backward check: the point tracked back must land within `fb_max_px` of where it came from, else the
   track ends ("lost");
 - at every exported frame: the X-corner refinement when the seed is one (which also removes the drift), then
@@ -38,7 +38,7 @@ from core.marks.with_coordinates import (PointReport, PropagationOptions, Refere
                                         seed_reference, too_small)
 from core.measure.rays import RayObservation, closest_point_to_rays
 
-_CONSTELLATION = np.array([[0.0, 0.0], [4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0]])
+_CONSTELLATION = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])   # the point and two neighbours: an affine
 _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
