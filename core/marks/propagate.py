@@ -204,6 +204,8 @@ def propagate_marks(table: FrameTable, camera: CameraModel, seeds: list[Seed], p
             images = FrameImages(table, frames, camera)
             result.marks.extend(track_points(group["track"], images, frames, video, options, result.reports,
                                              progress))
+    order = {seed.point_id: k for k, seed in enumerate(seeds)}
+    result.marks.sort(key=lambda m: (order[m.point_id], m.frame_time_s))   # per point in the seeds' order, by time
     return result
 
 

@@ -43,6 +43,7 @@ _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
 _LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
+NORMAL_FIXED_AFTER_RAYS = 4   # with this many accepted rays the better plane normal is kept
 MIN_SPREAD_DEG = 0.5   # rays spanning less do not locate the point (the epipolar test applies)
 _LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.02)
 
@@ -68,6 +69,7 @@ class _Track:
     residuals: list = field(default_factory=list)   # ray residuals (px) of the accepted marks
     disagreements: int = 0
     done: bool = False
+    normal: np.ndarray | None = None    # the point's plane, once the rays have chosen it
 
 
 def _lk(prev: np.ndarray, nxt: np.ndarray, pts: np.ndarray, guess: np.ndarray, options: PropagationOptions):
@@ -290,6 +292,8 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
             backward(backward_track)
         tracks = [t for t in tracks if not t.done]
         previous = image
+        if not tracks and index >= max(seeds_at):
+            break  # every track has ended and no seed lies ahead: the rest of the clip is not needed
     missing = [s.point_id for s in seeds if not any(m.point_id == s.point_id for m in marks)]
     if missing:
         raise GeorigInputError(f"the video ends before the seed frame of {', '.join(missing)}", video)
@@ -332,14 +336,16 @@ def _plane_template(track: _Track, camera, view: View, uv, X):
     anchor = track.rays[-1].frame
     reference = Reference(View(track.anchor_image, camera, anchor.C_world, anchor.R_world_cv), track.anchor_pts[0],
                           None)
-    best, best_score = None, -1.0
-    for normal in candidate_normals(X, reference):
+    best, best_score, best_normal = None, -1.0, None
+    for normal in [track.normal] if track.normal is not None else candidate_normals(X, reference):
         template, _ = warp_template(reference.view, reference.uv, view, uv, X, normal, _PATCH_HALF)
         if template is None:
             continue
         match = search(view.image, template, uv, 2, exclusion_px=3.0)
         if match is not None and match.score > best_score:
-            best, best_score = template, match.score
+            best, best_score, best_normal = template, match.score, normal
+    if len(track.rays) >= NORMAL_FIXED_AFTER_RAYS:
+        track.normal = best_normal   # the plane is chosen: later frames warp through it only
     return best, best_score
 
 
