@@ -135,3 +135,36 @@ def test_without_the_video_tracks_between_exported_frames(exported):
     assert score.false_fraction <= 0.02, score.false_marks
     review = [m for m in result.marks if m.status == "needs_review"]
     assert review and all(m.reason for m in review)
+
+
+def test_tracks_end_with_reasons(tracked):
+    """Every track ends somewhere and says why (left the image, too small, lost, occluded...)."""
+    ended = [text for report in tracked.reports.values() for text in report.ended]
+    assert len(ended) >= len(tracked.reports)
+    assert any("left the image" in text for text in ended)
+    assert all(": " in text for text in ended)
+
+
+def test_blurred_frames_are_not_marked_wrongly(exported, tmp_path):
+    """Frames smeared by motion blur (a 15 px streak): a mark there is on the target or not accepted."""
+    import shutil
+
+    import cv2
+
+    from core.measure.frames import read_frame_table
+
+    folder = tmp_path / "blurred"
+    shutil.copytree(exported.frames_csv.parent, folder)
+    kernel = np.zeros((15, 15), np.float32)
+    kernel[7, :] = 1.0 / 15.0
+    blurred = [f.image for f in exported.table.frames[::3]]
+    for name in blurred:
+        image = cv2.imread(str(folder / name))
+        cv2.imwrite(str(folder / name), cv2.filter2D(image, -1, kernel), [cv2.IMWRITE_JPEG_QUALITY, 95])
+    table = read_frame_table(folder / "frames.csv")
+    result = propagate_marks(table, exported.camera, [s for s in exported.seeds if s.image not in blurred],
+                             exported.points_world)
+    score = score_marks(exported.drive, exported.frame_index_of, result.marks)
+    assert score.false_fraction <= 0.02, score.false_marks
+    in_blurred = [m for m in result.marks if m.image in blurred]
+    assert in_blurred and any(m.status != ACCEPTED for m in in_blurred)
