@@ -230,7 +230,13 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
 
     def step(track: _Track, prev, image, index) -> None:
         guess = track.pts + track.velocity
-        pts, ok, fb = _lk(prev, image, track.pts, guess, options)
+        # once the plane is chosen the template is warped through it: the neighbours (for the affine) are not needed
+        tracked = 1 if track.normal is not None else len(track.pts)
+        pts, ok, fb = _lk(prev, image, track.pts[:tracked], guess[:tracked], options)
+        if tracked < len(track.pts):
+            pts = np.vstack([pts, guess[tracked:]])
+            ok, fb = np.concatenate([ok, np.zeros(len(guess) - tracked, bool)]), np.concatenate(
+                [fb, np.zeros(len(guess) - tracked)])
         good = ok & (fb <= options.fb_max_px)
         if not good[0]:
             track.done = True
