@@ -48,7 +48,7 @@ class PoseCorrection:
         if self.n_marks == 0:
             return "no pose correction (no marks of known points)"
         t = self.dt_cam
-        return (f"pose correction from {self.n_marks} mark(s): {100 * t[0]:.0f}/{100 * t[1]:.0f}/{100 * t[2]:.0f} cm "
+        return (f"pose correction from {self.n_marks} mark(s): {100 * t[0]:.1f}/{100 * t[1]:.1f}/{100 * t[2]:.1f} cm "
                 f"(camera x/y/z), {math.degrees(float(np.linalg.norm(self.dtheta_cam))):.2f} deg; residual RMS "
                 f"{self.rms_px:.2f} px")
 
