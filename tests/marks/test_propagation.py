@@ -101,6 +101,9 @@ def test_the_prediction_error_is_measured(exported_late_clock):
     median_reported, _ = result.prediction_error_px()
     assert median_true > 2.0                       # the clock error is visible
     assert abs(median_reported - median_true) <= 0.15 * median_true + 0.2
+    # and it is recognised for what it is: the camera 40 cm (40 ms at 10 m/s) ahead along its optical axis
+    (correction,) = result.corrections.values()
+    assert abs(correction.dt_cam[2] - (-0.40)) < 0.03 and abs(correction.dt_cam[0]) < 0.05
 
 
 def _measured(exported, result):
