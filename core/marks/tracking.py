@@ -15,7 +15,7 @@ All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to f
   four times the residual spread measured on the accepted marks (at least 2 px). Two disagreements in a row end
   the track ("drifted").
 Tracks run forward from the seed as the video is decoded and backward through a buffer of the last decoded
-frames (`buffer_frames`). Without the video the exported frames themselves are the sequence; the steps are then
+frames (`BUFFER_MB` of them: about 6 s of 1280x960). Without the video the exported frames themselves are the sequence; the steps are then
 large enough to jump to a look-alike, so a mark with a rival of nearly the same NCC within the search radius
 (a repeated pattern) is only proposed for review, and so is one that only the epipolar line checks (a look-alike
 along the road passes it): without the video, marks are accepted once accepted rays intersect.
@@ -42,6 +42,7 @@ _CONSTELLATION = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])   # the point an
 _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
+BUFFER_MB = 256.0      # decoded frames kept for the backward tracks
 _LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
 NORMAL_FIXED_AFTER_RAYS = 4   # with this many accepted rays the better plane normal is kept
 MIN_SPREAD_DEG = 0.5   # rays spanning less do not locate the point (the epipolar test applies)
@@ -148,7 +149,7 @@ def _ray_residual_px(track: _Track, observation: RayObservation, camera) -> tupl
 
 
 def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, options: PropagationOptions,
-                 reports: dict[str, PointReport], progress=None, buffer_frames: int = 300) -> list[ProposedMark]:
+                 reports: dict[str, PointReport], progress=None, buffer_mb: float = BUFFER_MB) -> list[ProposedMark]:
     """Track the seeds of one video (module docstring). `images(k)` is the View of exported frame k, `frames`
     the exported frames (FramePose, time order) of the video."""
     camera = images.camera
@@ -160,7 +161,8 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
         reports.setdefault(seed.point_id, PointReport(seed.point_id))
         seeds_at.setdefault(indices[seed.export_index], []).append(seed)
     tracks: list[_Track] = []
-    buffer: deque = deque(maxlen=buffer_frames)   # (video index, image)
+    w, h = camera.image_size
+    buffer: deque = deque(maxlen=max(36, int(buffer_mb * 2 ** 20 / (w * h))))   # (video index, gray image)
     last_index = max(indices)
 
     def exported(k: int, uv, track: _Track, image, pts, ok) -> None:
