@@ -22,7 +22,6 @@ def read_video_track(path: Path, progress: Progress | None = None) -> Trajectory
     trajectory = camera_telemetry_trajectory(path, progress)
     if trajectory is not None:
         return trajectory
-
     try:
         from core.tesla.telemetry import read_sei_trajectory
     except ModuleNotFoundError as exc:

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.errors import GeorigInputError, GeorigOutputError
+from core.errors import GeorigInputError, GeorigOutputError, describe_os_error
 from core.export.clips import Clip, discover_clips
 from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.plan import ClipPlan, SkippedFrame, plan_clip
@@ -25,6 +25,7 @@ from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
 from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
+from core.fileio.guards import FOLDER, Output, check_outputs
 from core.fileio.staging import StagedFolder
 from core.geo.crs import ProjectedCRS
 from core.geo.geoid import DEFAULT_VERTICAL_DATUM, vertical_datum
@@ -204,6 +205,9 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
+    inputs = [*(Path(s) for s in ([sources] if isinstance(sources, (str, Path)) else sources)), rig.path,
+              trajectory.source, *(c.calibration for c in rig.cameras)]
+    check_outputs([p for p in inputs if p is not None], [Output(outdir, FOLDER, "the output folder")])
     if outdir.exists():
         prepare_output_dir(outdir, overwrite)  # refuses a non-empty folder before anything else happens
     if not 1 <= int(quality) <= 100:
@@ -311,13 +315,15 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                 "xmp_angles": bool(xmp_angles), "interpolation": interp, "frames_written": len(written),
                 "clips": [r.as_dict() for r in reports],
                 "skipped": [s.__dict__ for s in skipped]}))
-        except GeorigOutputError as exc:
+        except (GeorigOutputError, OSError) as exc:  # named after the output folder, not the staging one
             if exc.errno == errno.ENOSPC:
                 raise _out_of_space(outdir, stage, planned, progress.done) from None
-            raise GeorigOutputError(exc.message, outdir, errno=exc.errno) from None
+            message = exc.message if isinstance(exc, GeorigOutputError) else f"cannot write: {describe_os_error(exc)}"
+            raise GeorigOutputError(message, outdir, errno=exc.errno) from None
         stale = earlier_jpegs - {r.image for r in written}
-        if overwrite:
-            remove_temporaries(outdir)  # `.name.xxxx.part` files of runs killed before this staging existed
+        # `.name.xxxx.part` files of runs killed before this staging existed (a folder holding only those was
+        # accepted without --overwrite): removed with the commit
+        remove_temporaries(outdir)
         stage.commit()
     files = [outdir / Path(path).relative_to(stage.path) for path in staged]
     if stale:

@@ -55,3 +55,29 @@ def test_binary_garbage_as_trajectory_is_a_dialog(window, qtbot, tmp_path):
     window.undo_action.trigger()
     wait_for_jobs(qtbot, window)
     assert panel.data is not None
+
+
+def test_a_slow_nearly_static_gpx_has_no_gaps_and_says_why_there_is_no_heading(window, qtbot, tmp_path):
+    """A 0.2 Hz logger left on a tripod: 37 epochs 5 s apart, centimetres of jitter. Its regular epochs are not
+    gaps; the heading plot says why it is empty; the GPX height warning shows its <ele>."""
+    rng = np.random.default_rng(3)
+    points = []
+    for i in range(37):
+        lat = 40.0 + rng.normal(0.0, 1e-7)   # about 1 cm
+        lon = -83.0 + rng.normal(0.0, 1e-7)
+        points.append(f'<trkpt lat="{lat:.9f}" lon="{lon:.9f}"><ele>200.0</ele>'
+                      f"<time>2024-06-12T15:{30 + (5 * i) // 60:02d}:{(5 * i) % 60:02d}Z</time></trkpt>")
+    gpx = tmp_path / "tripod.gpx"
+    gpx.write_text('<?xml version="1.0"?><gpx version="1.1" creator="test" xmlns="http://www.topografix.com/GPX/1/1">'
+                   f"<trk><trkseg>{''.join(points)}</trkseg></trk></gpx>")
+    window.context.push(SetSetting("trajectory", "path", gpx))
+    wait_for_jobs(qtbot, window)
+    panel = window.panel("trajectory")
+    assert len(panel.data.trajectory) == 37 and panel.data.gaps == []
+    assert "0 gap(s) over 7.5 s" in panel.header.text()
+    assert "never moves faster than 0.5 m/s" in panel.heading.plotItem.titleLabel.text
+    from PySide6.QtGui import QTextDocument
+
+    document = QTextDocument()
+    document.setHtml(panel.header.text())
+    assert "heights taken as given (<ele>)" in document.toPlainText()
