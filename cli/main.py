@@ -177,6 +177,8 @@ def check_command_paths(args) -> None:
     from core.fileio.guards import Output, check_outputs
 
     kinds = getattr(args, "outputs", None) or {}
+    if "output" in vars(args) and "output" not in kinds:
+        kinds = {**kinds, "output": "file"}  # `-o` of a command that did not say: a file (the safe reading)
     outputs, inputs = [], []
     for dest, value in vars(args).items():
         if dest in ("run", "outputs", "ranges", "command", "default_signals") or value is None or \

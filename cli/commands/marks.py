@@ -28,7 +28,7 @@ def register(subparsers) -> None:
                            help="search radius before the prediction error is measured (px, default 16)")
     propagate.add_argument("-o", "--output", required=True, metavar="MARKS.csv",
                            help="proposals: image,id,u,v,score,status,sigma_px,reason")
-    propagate.set_defaults(run=run)
+    propagate.set_defaults(run=run, outputs={"output": "file"}, ranges={"search_px": "positive"})
 
 
 def _videos(args, table) -> dict:

@@ -29,13 +29,17 @@ def _commands(s, out):
         "budget": (lambda i: ["budget", "--rig", i["rig"], "--trajectory", i["pos"], "--video", i["video"], "-o",
                               out / "b"], {"rig": s.rig, "pos": s.pos, "video": s.video}),
         "sync": (lambda i: ["sync", i["video"], "--trajectory", i["pos"]], {"video": s.video, "pos": s.pos}),
+        "marks propagate": (lambda i: ["marks", "propagate", "--frames", i["frames"], "--calib", i["calib"],
+                                       "--marks", i["marks"], "--gcps", i["gcps"], "-o", out / "m.csv"],
+                            {"frames": s.frames, "calib": s.calib, "marks": s.marks, "gcps": s.gcps}),
     }
 
 
 CASES = [(command, name) for command, names in {
     "trajectory": ["pos"], "pnp": ["calib", "gcps", "marks"], "measure": ["frames", "calib", "marks"],
     "rig solve": ["rig", "pos", "frames", "gcps", "marks"], "export": ["video", "pos", "rig"],
-    "accuracy": ["points", "gcps"], "budget": ["rig", "pos", "video"], "sync": ["pos"]}.items() for name in names]
+    "accuracy": ["points", "gcps"], "budget": ["rig", "pos", "video"], "sync": ["pos"],
+    "marks propagate": ["frames", "calib", "marks", "gcps"]}.items() for name in names]
 
 DAMAGE = {
     "missing": None,

@@ -155,3 +155,40 @@ def test_a_report_that_cannot_be_finished_leaves_its_folder_as_it_was(survey, tm
     run = georig("accuracy", "--measured", survey.points, "--truth", survey.gcps, "-o", out)
     assert run.status == 2 and len(run.err_lines) == 1, run.err
     assert tree_state(out) == before and sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def _leaf_parsers():
+    import argparse
+
+    from cli.main import build_parser
+
+    def walk(parser, words):
+        subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+        if not subs:
+            yield words, parser
+        for action in subs:
+            for name, sub in action.choices.items():
+                yield from walk(sub, words + [name])
+
+    return list(walk(build_parser(), []))
+
+
+WRITING_OPTIONS = ("-o", "--output", "--csv", "--preview", "--screenshots")
+
+
+@pytest.mark.parametrize("words, parser", _leaf_parsers(), ids=[" ".join(w) for w, _ in _leaf_parsers()])
+def test_every_option_that_writes_is_declared_an_output(words, parser):
+    """A new command (or option) that writes is covered by the output rule only if it says so: this finds it."""
+    declared = parser.get_default("outputs") or {}
+    for action in parser._actions:
+        writes = any(o in WRITING_OPTIONS or o.startswith("--export-") for o in action.option_strings)
+        if writes and words != ["demo"]:
+            assert action.dest in declared, f"georig {' '.join(words)} {action.option_strings[-1]} is not declared"
+
+
+def test_marks_propagate_never_replaces_its_seed_marks(own_survey, no_work):
+    s = own_survey
+    before = tree_state(s.folder)
+    run = georig("marks", "propagate", "--frames", s.frames, "--calib", s.calib, "--marks", s.marks, "-o", s.marks)
+    assert_one_line_error(run, str(s.marks), "input")
+    assert tree_state(s.folder) == before
