@@ -4,7 +4,8 @@
 final moves are renames). `commit()` moves every staged file into `target` (replacing files of the same name,
 keeping the others); leaving the `with` block without a commit (an error, a full disk, a cancel, a signal)
 removes the staging folder, so `target` is exactly as it was before the run. Staging folders of runs that were
-killed outright (their process is gone) are removed by the next run.
+killed outright (their process is gone) are removed by the next run. An existing target whose parent cannot be
+written (a card's root folder, a share) is staged inside itself, in a hidden `.georig-staging-<pid>`.
 """
 from __future__ import annotations
 
@@ -20,7 +21,9 @@ STAGING_MARK = ".georig-staging-"
 class StagedFolder:
     def __init__(self, target: str | Path):
         self.target = Path(target).absolute()
-        self.path = self.target.parent / f".{self.target.name}{STAGING_MARK}{os.getpid()}"
+        beside = not self.target.is_dir() or os.access(self.target.parent, os.W_OK | os.X_OK)
+        self.path = (self.target.parent / f".{self.target.name}{STAGING_MARK}{os.getpid()}" if beside
+                     else self.target / f"{STAGING_MARK}{os.getpid()}")
         self.committed = False
 
     def __enter__(self) -> "StagedFolder":
@@ -80,11 +83,12 @@ def remove_stale_staging(target: str | Path) -> int:
     """Remove staging folders beside `target` left by runs whose process no longer exists; returns how many."""
     target = Path(target).absolute()
     removed = 0
-    if not target.parent.is_dir():
-        return 0
-    prefix = f".{target.name}{STAGING_MARK}"
-    for entry in target.parent.iterdir():
-        if not entry.name.startswith(prefix) or not entry.is_dir():
+    candidates = []
+    for folder, prefix in ((target.parent, f".{target.name}{STAGING_MARK}"), (target, STAGING_MARK)):
+        if folder.is_dir():
+            candidates += [(entry, prefix) for entry in folder.iterdir() if entry.name.startswith(prefix)]
+    for entry, prefix in candidates:
+        if not entry.is_dir():
             continue
         pid = entry.name[len(prefix):]
         if pid.isdigit() and int(pid) != os.getpid() and _process_alive(int(pid)):

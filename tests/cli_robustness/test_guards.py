@@ -69,3 +69,25 @@ def test_the_staging_folder_appears_whole_or_not_at_all(tmp_path):
         stage.commit()
     assert {p.name: p.read_text() for p in target.iterdir()} == {"new.txt": "new", "old.txt": "replaced"}
     assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_folder_whose_parent_cannot_be_written_is_staged_inside_itself(tmp_path, monkeypatch):
+    """An existing output folder on a share or a card's root: staging beside it is impossible, inside works."""
+    import core.fileio.staging as staging
+
+    target = tmp_path / "out"
+    target.mkdir()
+    (target / "old.txt").write_text("old")
+    real_access = os.access
+    monkeypatch.setattr(staging.os, "access", lambda p, mode: Path(p) != tmp_path and real_access(p, mode))
+    with pytest.raises(RuntimeError):
+        with StagedFolder(target) as stage:
+            assert stage.path.parent == target
+            (stage.path / "new.txt").write_text("new")
+            raise RuntimeError("bad luck")
+    assert [p.name for p in target.iterdir()] == ["old.txt"]
+    with StagedFolder(target) as stage:
+        (stage.path / "new.txt").write_text("new")
+        stage.commit()
+    assert sorted(p.name for p in target.iterdir()) == ["new.txt", "old.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
