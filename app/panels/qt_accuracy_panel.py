@@ -109,6 +109,8 @@ class QtAccuracyPanel(QWidget):
         wanted = Qt.Orientation.Horizontal if self.width() >= NARROW_PX else Qt.Orientation.Vertical
         if self.splitter.orientation() != wanted:
             self.splitter.setOrientation(wanted)
+            if wanted == Qt.Orientation.Vertical:   # the statement and the tables need most of the height
+                self.splitter.setSizes([int(0.4 * self.height()), int(0.6 * self.height())])
 
     @staticmethod
     def _table(header: list[str]) -> QTableWidget:
