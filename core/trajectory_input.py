@@ -1,9 +1,9 @@
 """`read_trajectory`: any trajectory a user gives Georig: a GNSS file (`core.trajectory`, format from its content)
-or a video with its own telemetry (a camera's GoPro GPMF or CAMM track via `core.telemetry`, else a Tesla
-clip's SEI track via `core.tesla.telemetry.read_sei_trajectory`).
+or a video with its own telemetry (a camera's GNSS track, GoPro GPMF or CAMM: `core.telemetry`; else a Tesla
+clip's SEI track, `core.tesla.telemetry.read_sei_trajectory`).
 
-The one place where the two meet, so that `core.trajectory` does not depend on `core.tesla` (a contract
-tests/core/test_contracts.py checks). Workflows and the app read a user's `--trajectory` through here.
+The one place where they meet, so that `core.trajectory` depends on neither `core.tesla` nor `core.telemetry` (a
+contract tests/core/test_contracts.py checks). Workflows and the app read a user's `--trajectory` through here.
 """
 from __future__ import annotations
 
@@ -14,8 +14,8 @@ from core.trajectory.model import Trajectory
 
 
 def read_video_track(path: Path, progress: Progress | None = None) -> Trajectory:
-    """A video's own track: the camera's GNSS (GoPro GPMF, CAMM: `core.telemetry`) where the video has such a
-    track, else the car's track from Tesla SEI (`core.tesla`)."""
+    """A video's own track: a camera's GNSS (GoPro GPMF, CAMM) where the video has such a track, else the car's
+    track from the Tesla SEI telemetry of every frame."""
     from core.errors import GeorigInputError
     from core.telemetry.reader import camera_telemetry_trajectory
 

@@ -27,11 +27,14 @@ def measure_marked_points(images: list[Path], calibration: Path, marks: list[Mar
                           progress: Progress | None = None) -> Path:
     """Intersect the rays of every marked point (two or more frames) and write POINTS.csv to `out_csv`
     (`core.workflows.measure`, as `georig measure` with a stated mark sigma of DEFAULT_SIGMA_MARK_PX)."""
+    from core.fileio.guards import Output, check_outputs
     from core.measure.defaults import DEFAULT_SIGMA_MARK_PX
     from core.workflows.measure import MeasureOptions, run_measure
 
     if not marks:
         raise GeorigInputError("no marks to measure: click control points in the frames first")
-    options = MeasureOptions(frames=frames_csv_for(images), calib=(str(calibration),), marks=tuple(marks),
+    frames_csv = frames_csv_for(images)
+    check_outputs([frames_csv, calibration, *images], [Output(Path(out_csv), label="the points file")])
+    options = MeasureOptions(frames=frames_csv, calib=(str(calibration),), marks=tuple(marks),
                              output=out_csv, mark_sigma_px=DEFAULT_SIGMA_MARK_PX)
     return run_measure(options, progress).output

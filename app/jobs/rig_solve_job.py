@@ -7,6 +7,8 @@ back), Keep leaves the rig in use as it is.
 """
 from __future__ import annotations
 
+from pathlib import Path
+
 from app.jobs.measure_job import frames_csv_for
 from core.errors import GeorigInputError
 from core.project import Project, SetRig
@@ -21,11 +23,29 @@ def request_from(project: Project) -> RigSolveOptions:
     if not any(m.point_id not in cp.check_ids for m in cp.marks):
         raise GeorigInputError("no marks of control points (check points are not used): click control points in "
                                "frames of an export first")
-    target = project.rig.with_name(project.rig.stem.removesuffix("_solved") + "_solved.json")
+    target = _solved_rig_path(project.rig, [project.rig, project.trajectory.path, frames_csv_for(cp.images),
+                                            cp.gcps])
     control_marks = tuple(m for m in cp.marks if m.point_id not in cp.check_ids)
     return RigSolveOptions(rig=project.rig, trajectory=project.trajectory.path, frames=frames_csv_for(cp.images),
                            gcps=cp.gcps, marks=control_marks, output=target,
                            gnss_time=project.trajectory.gnss_time, camera=project.export.camera or None)
+
+
+def _solved_rig_path(rig: Path, inputs: list[Path]) -> Path:
+    """`<rig>_solved.json` beside the rig (`_solved_2.json`, ... when that name is one of the inputs: re-solving a
+    solved rig never replaces it), checked writable before the solve starts."""
+    from core.fileio.guards import Output, check_outputs
+
+    stem = rig.stem.removesuffix("_solved")
+    for number in range(1, 100):
+        target = rig.with_name(f"{stem}_solved{'' if number == 1 else f'_{number}'}.json")
+        try:
+            check_outputs(inputs, [Output(target, label="the solved rig")])
+        except GeorigInputError:
+            continue
+        return target
+    check_outputs(inputs, [Output(rig.with_name(f"{stem}_solved.json"), label="the solved rig")])  # says why
+    raise GeorigInputError("no free name for the solved rig", rig)
 
 
 def result_text(result: RigSolveResult) -> str:

@@ -16,15 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-from core.errors import GeorigInputError, GeorigOutputError
+from core.errors import GeorigInputError, GeorigOutputError, describe_os_error
 from core.export.clips import Clip, discover_clips
-from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.plan import ClipPlan, SkippedFrame, plan_clip
 from core.export.sfm_handoff import ExportedCamera, sfm_camera_id, write_sfm_handoff
 from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
 from core.export.worker import export_clip
 from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
+from core.fileio.guards import FOLDER, Output, check_outputs
 from core.fileio.staging import StagedFolder
 from core.geo.crs import ProjectedCRS
 from core.geo.geoid import DEFAULT_VERTICAL_DATUM, vertical_datum
@@ -57,10 +58,12 @@ class ClipReport:
     warnings: list[str]
     offset_sigma_s: float = float("nan")   # 1-sigma of the clip clock (time source granularity, or the estimate's)
     offset_verdict: str = "given"          # "given", or core.sync's verdict for --time-offset auto
+    other_starts_utc: dict[str, float] = field(default_factory=dict)  # the start by other time sources (telemetry)
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
         out["start_utc_iso"] = iso_utc_ms(self.start_utc)
+        out["other_starts_utc_iso"] = {name: iso_utc_ms(t) for name, t in self.other_starts_utc.items()}
         return out
 
 
@@ -202,6 +205,9 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     """
     progress = ensure_progress(progress)
     outdir = Path(outdir)
+    inputs = [*(Path(s) for s in ([sources] if isinstance(sources, (str, Path)) else sources)), rig.path,
+              trajectory.source, *(c.calibration for c in rig.cameras)]
+    check_outputs([p for p in inputs if p is not None], [Output(outdir, FOLDER, "the output folder")])
     if outdir.exists():
         prepare_output_dir(outdir, overwrite)  # refuses a non-empty folder before anything else happens
     if not 1 <= int(quality) <= 100:
@@ -293,7 +299,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                     frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
                     sync_budget=plan.budget.as_dict() if plan.budget else {},
                     warnings=plan.warnings + outcome.warnings, offset_sigma_s=float(offset_sigma),
-                    offset_verdict=verdict))
+                    offset_verdict=verdict, other_starts_utc=dict(plan.timing.others)))
             compound = projected.name if datum.is_ellipsoidal else f"{projected.name}+{datum.epsg.split(':')[1]}"
             cameras = _exported_cameras(plans)
             staged = write_sidecars(stage.path, written, projected.name, datum, _wkt(compound), xmp_angles)
@@ -309,13 +315,15 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                 "xmp_angles": bool(xmp_angles), "interpolation": interp, "frames_written": len(written),
                 "clips": [r.as_dict() for r in reports],
                 "skipped": [s.__dict__ for s in skipped]}))
-        except GeorigOutputError as exc:
+        except (GeorigOutputError, OSError) as exc:  # named after the output folder, not the staging one
             if exc.errno == errno.ENOSPC:
                 raise _out_of_space(outdir, stage, planned, progress.done) from None
-            raise GeorigOutputError(exc.message, outdir, errno=exc.errno) from None
+            message = exc.message if isinstance(exc, GeorigOutputError) else f"cannot write: {describe_os_error(exc)}"
+            raise GeorigOutputError(message, outdir, errno=exc.errno) from None
         stale = earlier_jpegs - {r.image for r in written}
-        if overwrite:
-            remove_temporaries(outdir)  # `.name.xxxx.part` files of runs killed before this staging existed
+        # `.name.xxxx.part` files of runs killed before this staging existed (a folder holding only those was
+        # accepted without --overwrite): removed with the commit
+        remove_temporaries(outdir)
         stage.commit()
     files = [outdir / Path(path).relative_to(stage.path) for path in staged]
     if stale:
@@ -324,7 +332,6 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if xmp_angles:
         progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
                       "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
-    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
                         files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
-                        import_guide=guide)
+                        import_guide=outdir / IMPORT_GUIDE)

@@ -25,7 +25,8 @@ class AccuracyOptions:
     mark_sigma_px: float | None = None
     crs: str | None = None
     output: Path | None = None        # report folder
-    truth_datum: str | None = None    # vertical datum of the check points' heights (None: ellipsoidal or the file's)
+    truth_datum: str | None = None    # vertical datum of the check points' heights (None: ellipsoidal or the
+                                      # file's vertical_datum column); converted before comparing
 
 
 @dataclass
