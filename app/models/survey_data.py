@@ -10,7 +10,7 @@ from pathlib import Path
 
 from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
-from core.project.survey import SurveyClip, propose_time_source
+from core.project.survey import SurveyClip, propose_time_source, scan_survey
 
 
 # What each time source means, as the survey panel and the export wizard show it (core.timing.TIME_SOURCES).
@@ -38,6 +38,7 @@ class ClipRow:
 
 @dataclass
 class SurveyOverview:
+    clips: list[SurveyClip]
     rows: list[ClipRow]
     proposed_source: str
     proposed_reason: str
@@ -45,14 +46,16 @@ class SurveyOverview:
     warnings: list[str] = field(default_factory=list)
 
 
-def survey_overview(clips: list[SurveyClip], trajectory: Path | None, gnss_time: str | None, time_source: str,
+def survey_overview(paths: list[Path], trajectory: Path | None, gnss_time: str | None, time_source: str,
                     time_zone: str, start: str, end: str, time_offset_s: float,
                     progress: Progress | None = None) -> SurveyOverview:
-    """Probe the clips, time them by `time_source` and compare with the trajectory's span."""
+    """Sort the survey's files into clips (`scan_survey`: a TeslaCam drive may hold thousands), probe them, time
+    them by `time_source` and compare with the trajectory's span."""
     from core.timing.frame_times import clip_start_utc, frame_times_utc
     from core.video.reader import probe
 
     progress = ensure_progress(progress)
+    clips = scan_survey(paths, progress).clips
     progress.start(len(clips) + 1, "probing the clips")
     span = None
     warnings: list[str] = []
@@ -93,4 +96,4 @@ def survey_overview(clips: list[SurveyClip], trajectory: Path | None, gnss_time:
             row.problem = exc.message
         progress.advance()
     source, reason = propose_time_source(infos, any(c.teslacam for c in clips))
-    return SurveyOverview(rows, source, reason, span, warnings)
+    return SurveyOverview(clips, rows, source, reason, span, warnings)

@@ -154,12 +154,12 @@ class QtSurveyPanel(QtPanel):
             self.add_paths([Path(folder)])
 
     def add_paths(self, paths: list[Path]) -> None:
-        """Add videos and folders: videos become the export's clips, frame folders frames to click."""
-        try:
-            scan = scan_survey(paths)
-        except GeorigInputError as exc:
-            self.context.show_error("Cannot add these files", exc)
-            return
+        """Add videos and folders (sorted by a job): videos become the export's clips, frame folders frames to
+        click."""
+        self.context.jobs.start("Looking through the survey's files", scan_survey, list(paths), key="survey scan",
+                                on_done=self._add_scan)
+
+    def _add_scan(self, scan) -> None:
         videos = list(self.project.export.videos)
         videos += [v for v in scan.videos if v not in videos]
         if videos != self.project.export.videos:
@@ -241,7 +241,7 @@ class QtSurveyPanel(QtPanel):
 
     # --- project ----------------------------------------------------------------------------------------------
     def on_project_replaced(self) -> None:
-        self.overview = None
+        self.overview, self.clips = None, []
         self.clip_model.refresh()
         self.timeline.clear()
         self.sync.setText("")
@@ -261,30 +261,31 @@ class QtSurveyPanel(QtPanel):
         self.zone.setText(ex.time_zone)
         self.manual.setText(ex.start if ex.time_source == "manual" else "")
         folders = sorted({p.parent for p in project.control_points.images if not (p.parent / "frames.csv").exists()})
-        try:
-            self.clips = scan_survey(list(ex.videos) + folders).clips if (ex.videos or folders) else []
-        except GeorigInputError as exc:
-            self.clips = []
-            self.context.show_error("A survey file is missing", exc)
-        trajectory = project.trajectory.path
-        self.files_label.setText(
-            f"<b>{len(self.clips)} clip(s)</b> of camera(s) {html.escape(', '.join(dict.fromkeys(c.camera for c in self.clips))) or '-'}; "
-            f"trajectory: <b>{html.escape(trajectory.name) if trajectory else 'none yet'}</b>"
-            if self.clips or trajectory else
-            "A new survey: add its videos (or a TeslaCam folder, or folders of frames) and its GNSS trajectory.")
         self._show_rig()
-        if not self.clips:
-            self.overview = None
+        if not (ex.videos or folders):
+            self.clips, self.overview = [], None
             self.clip_model.refresh()
             self.timeline.clear()
             self.proposal.setText("")
+            self._show_files()
             return
-        self.context.jobs.start("Probing the survey's clips", survey_overview, list(self.clips), trajectory,
-                                project.trajectory.gnss_time, ex.time_source, ex.time_zone, ex.start, ex.end,
-                                ex.time_offset_s, key=OVERVIEW_KEY, on_done=self.show_overview)
+        self.context.jobs.start("Probing the survey's clips", survey_overview, list(ex.videos) + folders,
+                                project.trajectory.path, project.trajectory.gnss_time, ex.time_source, ex.time_zone,
+                                ex.start, ex.end, ex.time_offset_s, key=OVERVIEW_KEY, on_done=self.show_overview)
+
+    def _show_files(self) -> None:
+        trajectory = self.project.trajectory.path
+        cameras = ", ".join(dict.fromkeys(c.camera for c in self.clips))
+        self.files_label.setText(
+            f"<b>{len(self.clips)} clip(s)</b> of camera(s) {html.escape(cameras) or '-'}; "
+            f"trajectory: <b>{html.escape(trajectory.name) if trajectory else 'none yet'}</b>"
+            if self.clips or trajectory else
+            "A new survey: add its videos (or a TeslaCam folder, or folders of frames) and its GNSS trajectory.")
 
     def show_overview(self, overview: SurveyOverview) -> None:
         self.overview = overview
+        self.clips = overview.clips
+        self._show_files()
         self.clip_model.refresh()
         ex = self.project.export
         same = overview.proposed_source == ex.time_source

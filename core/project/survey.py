@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Iterable
 
 from core.errors import GeorigInputError
+from core.progress import Progress, ensure_progress
 from core.timing.filenames import parse_teslacam_name
 from core.video.reader import VIDEO_SUFFIXES
 
@@ -55,10 +56,13 @@ def _images_in(folder: Path) -> list[Path]:
                   and not p.name.startswith("."))
 
 
-def scan_survey(paths: Iterable[str | Path]) -> SurveyScan:
+def scan_survey(paths: Iterable[str | Path], progress: Progress | None = None) -> SurveyScan:
     """Sort files and folders (searched below) into clips. A folder holding images directly is one frame
     sequence; videos anywhere below a folder are clips. Raises `GeorigInputError` for a path that does not exist
-    or when nothing usable is found."""
+    or when nothing usable is found; `Cancelled` when `progress` is cancelled (checked per folder)."""
+    progress = ensure_progress(progress)
+    paths = list(paths)
+    progress.start(None, "looking through the survey's files")
     clips: list[SurveyClip] = []
     warnings: list[str] = []
     seen: set[Path] = set()
@@ -79,6 +83,7 @@ def scan_survey(paths: Iterable[str | Path]) -> SurveyScan:
         elif path.is_dir():
             found_any = False
             for folder in [path] + sorted(p for p in path.rglob("*") if p.is_dir() and not p.name.startswith(".")):
+                progress.check()
                 if any(part.startswith(".") for part in folder.relative_to(path).parts):
                     continue
                 videos = sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES
