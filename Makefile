@@ -6,10 +6,13 @@ STAMP := $(VENV)/.installed-$(shell cat pyproject.toml | cksum | cut -d' ' -f1)
 
 .PHONY: install run test test-fast bench demo screenshots package clean
 
+# Extra pytest arguments, e.g. `make test PYTEST_ARGS="-k exiftool"`.
+PYTEST_ARGS ?=
+
 $(STAMP): pyproject.toml
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e '.[test]'
+	$(PY) -m pip install -q -e '.[gui,test]'
 	rm -f $(VENV)/.installed-* && touch $@
 
 install: $(STAMP)
@@ -20,7 +23,7 @@ run: $(STAMP)
 
 # The whole suite, offscreen, on both cores.
 test: $(STAMP)
-	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -n 2 --dist loadgroup
+	QT_QPA_PLATFORM=offscreen $(PY) -m pytest -q -n 2 --dist loadgroup $(PYTEST_ARGS)
 
 # Without the slow end-to-end tests.
 test-fast: $(STAMP)
@@ -36,7 +39,7 @@ screenshots: $(STAMP)
 	$(VENV)/bin/georig gui --demo --screenshots docs/screenshots
 
 package: $(STAMP)
-	$(PY) -m pip install -q -e '.[package]'
+	$(PY) -m pip install -q -e '.[gui,package]'
 	$(PY) -m PyInstaller --noconfirm --distpath build/dist --workpath build/work packaging/georig.spec
 	QT_QPA_PLATFORM=offscreen build/dist/georig/georig gui --demo --screenshots build/package-screenshots
 

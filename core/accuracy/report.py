@@ -11,13 +11,27 @@ from pathlib import Path
 
 import numpy as np
 
+from core import schema
 from core.accuracy.assessment import COMPONENTS, Assessment
 from core.fileio import atomic_write_bytes, atomic_write_json, atomic_write_text
+from core.fileio.staging import StagedFolder
 
 REPORT_JSON = "accuracy.json"
 REPORT_MD = "report.md"
 REPORT_HTML = "report.html"
 REPORT_PNG = "residuals.png"
+REPORT_FILES = (REPORT_JSON, REPORT_MD, REPORT_HTML, REPORT_PNG)
+
+# accuracy.json as `assessment_document` writes it; `budget --accuracy` reads the figures it compares with.
+_OPEN = schema.obj()
+ACCURACY_SCHEMA = schema.obj({
+    "format": schema.string(), "version": schema.integer(1), "n": schema.integer(0), "points": schema.array(),
+    "stats": schema.obj({name: _OPEN for name in COMPONENTS}, required=("3D",)),
+    "rmse_r": schema.ANY, "ratio": schema.ANY, "horizontal_95": schema.ANY, "vertical_95": schema.ANY,
+    "range_3d": schema.array(schema.number(0.0), length=2), "nees": _OPEN, "biases": schema.ANY,
+    "statements": schema.array(), "unmatched_measured": schema.array(), "unmatched_truth": schema.array(),
+    "not_measured": schema.array(),
+}, required=("n", "stats", "range_3d"))
 
 
 def _m(value: float, digits: int = 3) -> str:
@@ -158,11 +172,11 @@ def residual_plot_png(a: Assessment) -> bytes:
 def write_report(a: Assessment, out_dir: str | Path, title: str = "Check-point accuracy") -> dict[str, Path]:
     """Write the four report files into `out_dir` (created); returns their paths by kind."""
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    paths = {"json": out / REPORT_JSON, "markdown": out / REPORT_MD, "html": out / REPORT_HTML,
-             "png": out / REPORT_PNG}
-    atomic_write_bytes(paths["png"], residual_plot_png(a))
-    atomic_write_json(paths["json"], assessment_document(a))
-    atomic_write_text(paths["markdown"], markdown_report(a, title))
-    atomic_write_text(paths["html"], html_report(a, title))
-    return paths
+    names = {"json": REPORT_JSON, "markdown": REPORT_MD, "html": REPORT_HTML, "png": REPORT_PNG}
+    with StagedFolder(out) as stage:  # all four files or none
+        atomic_write_bytes(stage.path / REPORT_PNG, residual_plot_png(a))
+        atomic_write_json(stage.path / REPORT_JSON, assessment_document(a))
+        atomic_write_text(stage.path / REPORT_MD, markdown_report(a, title))
+        atomic_write_text(stage.path / REPORT_HTML, html_report(a, title))
+        stage.commit()
+    return {kind: out / name for kind, name in names.items()}

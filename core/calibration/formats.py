@@ -4,11 +4,13 @@ Pixel conventions differ and are converted here:
 - Georig / OpenCV: origin at the centre of the top-left pixel.
 - COLMAP: origin at the top-left corner of the image, so the centre of the top-left pixel is (0.5, 0.5):
   `cx_colmap = cx + 0.5`. OPENCV is fx, fy, cx, cy, k1, k2, p1, p2; when k3 is not zero FULL_OPENCV is written
-  (fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6); fisheye is OPENCV_FISHEYE (fx, fy, cx, cy, k1, k2, k3, k4).
+  (fx, fy, cx, cy, k1, k2, p1, p2, k3, k4, k5, k6) when k3 or the rational k4..k6 are not zero; fisheye is
+  OPENCV_FISHEYE (fx, fy, cx, cy, k1, k2, k3, k4). Thin-prism terms have no COLMAP model: refused.
 - Metashape (Agisoft "calibration" XML, frame or fisheye projection): `f` is fy, `b1 = fx - fy`, `cx, cy` are the
   principal point's offset from the image centre in a corner-origin system: `cx_ms = cx + 0.5 - w / 2`.
   Its tangential terms are swapped with respect to OpenCV: `P1 = p2`, `P2 = p1`. The fisheye projection uses the
   equidistant angle theta with the radial polynomial on theta, so k1..k4 are Kannala-Brandt's as they are.
+  The frame model has no rational or thin-prism terms: a pinhole camera using them is refused.
 """
 from __future__ import annotations
 
@@ -74,13 +76,24 @@ def colmap_camera_line(camera: CameraModel, camera_id: int = 1) -> str:
     w, h = camera.image_size
     fx, fy, cx, cy = camera.fx, camera.fy, camera.cx + 0.5, camera.cy + 0.5
     d = camera.dist
+    if camera.model != "fisheye":
+        _refuse_terms(camera, 8, "COLMAP", "thin-prism terms s1..s4")
+        d = np.concatenate([d, np.zeros(max(0, 8 - len(d)))])
     if camera.model == "fisheye":
         name, params = "OPENCV_FISHEYE", [fx, fy, cx, cy, d[0], d[1], d[2], d[3]]
-    elif abs(d[4]) > 0:
-        name, params = "FULL_OPENCV", [fx, fy, cx, cy, d[0], d[1], d[2], d[3], d[4], 0.0, 0.0, 0.0]
+    elif np.any(np.abs(d[4:8]) > 0):
+        name, params = "FULL_OPENCV", [fx, fy, cx, cy, d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7]]
     else:
         name, params = "OPENCV", [fx, fy, cx, cy, d[0], d[1], d[2], d[3]]
     return f"{camera_id} {name} {w} {h} " + " ".join(repr(float(p)) for p in params)
+
+
+def _refuse_terms(camera: CameraModel, keep: int, target: str, what: str) -> None:
+    """A pinhole camera whose distortion terms beyond the first `keep` are not all zero cannot be written."""
+    from core.errors import GeorigInputError
+
+    if np.any(np.abs(np.asarray(camera.dist)[keep:]) > 0):
+        raise GeorigInputError(f"{target} has no {what}; this calibration uses them (export OpenCV YAML instead)")
 
 
 def write_colmap_cameras(path: str | Path, camera: CameraModel) -> Path:
@@ -92,6 +105,8 @@ def write_colmap_cameras(path: str | Path, camera: CameraModel) -> Path:
 
 def metashape_xml_text(camera: CameraModel, date_iso: str | None = None) -> str:
     """The camera as an Agisoft Metashape calibration XML (Tools > Camera Calibration > Load)."""
+    if camera.model != "fisheye":
+        _refuse_terms(camera, 5, "Metashape's frame model", "rational (k4..k6) or thin-prism terms")
     w, h = camera.image_size
     f = camera.fy
     b1 = camera.fx - camera.fy
@@ -123,7 +138,7 @@ def write_metashape_xml(path: str | Path, camera: CameraModel) -> Path:
     return atomic_write_text(path, metashape_xml_text(camera))
 
 
-def metashape_project(camera: CameraModel, X_cam: np.ndarray) -> np.ndarray:
+def metashape_project(camera: CameraModel, X_camera: np.ndarray) -> np.ndarray:
     """Project camera-frame points with Metashape's frame model from the values `metashape_xml_text` writes,
     in OpenCV pixel coordinates: the round-trip check of the conversion (frame projection only)."""
     w, h = camera.image_size
@@ -131,8 +146,8 @@ def metashape_project(camera: CameraModel, X_cam: np.ndarray) -> np.ndarray:
     k1, k2, k3, P1, P2 = d[0], d[1], d[4], d[3], d[2]
     f, b1, b2 = camera.fy, camera.fx - camera.fy, camera.K[0, 1]
     cx, cy = camera.cx + 0.5 - w / 2.0, camera.cy + 0.5 - h / 2.0
-    x = X_cam[:, 0] / X_cam[:, 2]
-    y = X_cam[:, 1] / X_cam[:, 2]
+    x = X_camera[:, 0] / X_camera[:, 2]
+    y = X_camera[:, 1] / X_camera[:, 2]
     r2 = x * x + y * y
     radial = 1 + k1 * r2 + k2 * r2 ** 2 + k3 * r2 ** 3
     xd = x * radial + P1 * (r2 + 2 * x * x) + 2 * P2 * x * y
@@ -140,3 +155,32 @@ def metashape_project(camera: CameraModel, X_cam: np.ndarray) -> np.ndarray:
     u = w * 0.5 + cx + xd * (f + b1) + yd * b2
     v = h * 0.5 + cy + yd * f
     return np.column_stack([u - 0.5, v - 0.5])
+
+
+def read_calibration_file(path: str | Path) -> CameraModel:
+    """A camera from an existing calibration: Georig JSON (`"format": "georig-calibration"`) or OpenCV
+    FileStorage YAML/XML (`camera_matrix`, `distortion_coefficients`, image_width/height). Raises
+    `GeorigInputError` naming the file for anything else."""
+    from core.errors import GeorigInputError
+
+    path = Path(path)
+    if path.suffix.lower() == ".json":
+        return CameraModel.load(path)
+    if path.suffix.lower() in (".yml", ".yaml", ".xml"):
+        return read_opencv_yaml(path)
+    raise GeorigInputError("not a calibration file Georig reads (Georig .json, OpenCV .yml/.yaml/.xml)", path)
+
+
+def import_calibration(path: str | Path, target: str | Path) -> Path:
+    """Make an existing calibration usable by the rig: a Georig JSON is used where it is (returned as it is);
+    an OpenCV YAML is converted into a Georig calibration JSON at `target` (the YAML is left untouched), which
+    records where it came from. Returns the Georig JSON's path."""
+    from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION
+
+    path = Path(path).resolve()
+    camera = read_calibration_file(path)
+    if path.suffix.lower() == ".json":
+        return path
+    document = {"format": CALIBRATION_FORMAT, "version": CALIBRATION_VERSION, **camera.to_dict(),
+                "source": str(path)}
+    return write_calibration_json(target, document)

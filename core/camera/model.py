@@ -11,11 +11,27 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from core import schema
 from core.errors import GeorigInputError
 from core.fileio import read_json
 
 CALIBRATION_FORMAT = "georig-calibration"
 CALIBRATION_VERSION = 1
+
+# The calibration JSON (CONVENTIONS.md): the model itself, then the report blocks `calibrate` writes (free-form).
+_REPORT_NUMBER = schema.number(allow_nan=True)
+CALIBRATION_SCHEMA = schema.obj({
+    "format": schema.string(), "version": schema.integer(1), "model": schema.choice("pinhole", "fisheye"),
+    "image_size": schema.array(schema.integer(1, 100000), length=2),
+    "K": schema.array(schema.array(schema.number(), length=3), length=3),
+    "dist": schema.array(schema.number()),
+    "rmse_px": _REPORT_NUMBER, "coverage_percent": _REPORT_NUMBER, "cross_validation_px": _REPORT_NUMBER,
+    "projection_uncertainty_px": _REPORT_NUMBER, "health": schema.array(), "verdict": schema.string(),
+    "fixed": schema.array(), "std": schema.obj(), "model_reason": schema.string(), "board": schema.obj(),
+    "coverage_3x3": schema.array(), "heat_map": schema.array(), "frames": schema.array(),
+    "dropped_corners": schema.array(), "source": schema.string(), "spec_sheet": schema.obj(),
+    "parameters": schema.array(), "projection_uncertainty": schema.obj(), "coverage": schema.obj(),
+}, required=("image_size", "K", "dist"))
 MODELS = ("pinhole", "fisheye")
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
 
@@ -40,6 +56,11 @@ class CameraModel:
         object.__setattr__(self, "K", K)
         object.__setattr__(self, "dist", dist[:expected] if self.model == "fisheye" else dist)
         object.__setattr__(self, "image_size", (int(self.image_size[0]), int(self.image_size[1])))
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist))):
+            raise GeorigInputError("K and dist must be finite numbers")
+        if not (K[0, 0] > 0 and K[1, 1] > 0 and min(self.image_size) > 0):
+            raise GeorigInputError(f"focal lengths (K[0][0] {K[0, 0]:.6g}, K[1][1] {K[1, 1]:.6g}) and the image "
+                                   f"size {self.image_size[0]}x{self.image_size[1]} must be positive")
 
     @property
     def fx(self) -> float:
@@ -73,10 +94,10 @@ class CameraModel:
             out[front] = uv.reshape(-1, 2)
         return out
 
-    def project_world(self, points_world: np.ndarray, R_cam_world: np.ndarray, C_world: np.ndarray) -> np.ndarray:
-        """World points (N, 3) seen by a camera at centre `C_world` with rotation `R_cam_world`: pixels (N, 2)."""
+    def project_world(self, points_world: np.ndarray, R_camera_world: np.ndarray, C_world: np.ndarray) -> np.ndarray:
+        """World points (N, 3) seen by a camera at centre `C_world` with rotation `R_camera_world`: pixels (N, 2)."""
         X = np.asarray(points_world, dtype=np.float64).reshape(-1, 3) - np.asarray(C_world, dtype=np.float64)
-        return self.project(X @ np.asarray(R_cam_world).T)
+        return self.project(X @ np.asarray(R_camera_world).T)
 
     def normalized(self, pixels: np.ndarray) -> np.ndarray:
         """Distorted pixels (N, 2) to undistorted normalized coordinates (x/z, y/z), (N, 2)."""
@@ -96,6 +117,22 @@ class CameraModel:
         rays = np.column_stack([xy, np.ones(len(xy))])
         return rays / np.linalg.norm(rays, axis=1, keepdims=True)
 
+    def for_image_size(self, width: int, height: int, video: str | Path | None = None) -> "CameraModel":
+        """This calibration for frames of `width` x `height` px: itself, or scaled when the aspect ratio matches
+        (same lens, resized frames). Another aspect ratio is a `GeorigInputError` naming `video`. Every command
+        that puts a calibration on a video (export, budget, the app) asks this one question."""
+        if tuple(self.image_size) == (width, height):
+            return self
+        sx, sy = width / self.image_size[0], height / self.image_size[1]
+        if abs(sx / sy - 1.0) > 0.002:
+            raise GeorigInputError(f"the calibration is for {self.image_size[0]}x{self.image_size[1]} images, the "
+                                   f"video is {width}x{height} (another aspect ratio): calibrate this camera's "
+                                   "video", video)
+        K = self.K.copy()
+        K[0, :] *= sx
+        K[1, :] *= sy
+        return CameraModel(self.model, (width, height), K, self.dist)
+
     # --- files ------------------------------------------------------------------------------------------------
     def to_dict(self) -> dict:
         return {"model": self.model, "image_size": list(self.image_size), "K": self.K.tolist(),
@@ -108,8 +145,10 @@ class CameraModel:
                        K=np.asarray(document["K"], dtype=np.float64), dist=np.asarray(document["dist"], float))
         except (KeyError, TypeError, ValueError) as exc:
             raise GeorigInputError(f"not a usable camera calibration ({exc})", source) from None
+        except GeorigInputError as exc:
+            raise GeorigInputError(exc.message, source) from None
 
     @classmethod
     def load(cls, path: str | Path) -> "CameraModel":
         """Read the camera model from a calibration JSON (CONVENTIONS.md)."""
-        return cls.from_dict(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION), path)
+        return cls.from_dict(read_json(path, CALIBRATION_FORMAT, CALIBRATION_VERSION, CALIBRATION_SCHEMA), path)

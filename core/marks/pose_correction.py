@@ -3,7 +3,7 @@
 What moves every prediction of one video alike is a clock offset (the camera displaced along its path), a
 lever-arm error (displaced in the camera's axes) and a boresight error (rotated in the camera's axes). The
 correction is a small translation `dt_cam` (m) and rotation `dtheta_cam` (rad) in the camera's own axes, common to
-all frames of the video: `C' = C + R_world_cv dt_cam`, `R_world_cv' = R_world_cv Exp(dtheta_cam)`. It is fitted
+all frames of the video: `C' = C + R_world_camera dt_cam`, `R_world_camera' = R_world_camera Exp(dtheta_cam)`. It is fitted
 to the marks (seed marks first, then every accepted mark) of the points with coordinates by Gauss-Newton with a
 weak prior (`PRIOR_TRANSLATION_M`, `PRIOR_ROTATION_DEG`) so that one seed fixes what it can and no more.
 """
@@ -40,8 +40,8 @@ class PoseCorrection:
     def __post_init__(self):
         object.__setattr__(self, "_rotation", _exp_so3(np.asarray(self.dtheta_cam, dtype=np.float64)))
 
-    def apply(self, C_world: np.ndarray, R_world_cv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        R = np.asarray(R_world_cv)
+    def apply(self, C_world: np.ndarray, R_world_camera: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        R = np.asarray(R_world_camera)
         return np.asarray(C_world) + R @ self.dt_cam, R @ self._rotation
 
     def describe(self) -> str:
@@ -63,7 +63,7 @@ def _residuals(params, observations, camera: CameraModel) -> np.ndarray:
 
 
 def fit_pose_correction(observations, camera: CameraModel) -> PoseCorrection:
-    """`observations`: (C_world, R_world_cv, X_world, uv) of marks of known points in frames of one video."""
+    """`observations`: (C_world, R_world_camera, X_world, uv) of marks of known points in frames of one video."""
     observations = [o for o in observations if np.all(np.isfinite(o[3]))]
     if not observations:
         return PoseCorrection()

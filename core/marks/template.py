@@ -30,7 +30,7 @@ class View:
     image: np.ndarray
     camera: CameraModel
     C_world: np.ndarray
-    R_world_cv: np.ndarray
+    R_world_camera: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -47,15 +47,15 @@ def plane_map(src: View, src_uv, dst: View, dst_uv, X, normal, half: int):
     offsets = np.arange(-half, half + 1, dtype=np.float64)
     du, dv = np.meshgrid(offsets, offsets)
     pixels = np.column_stack([du.ravel() + dst_uv[0], dv.ravel() + dst_uv[1]])
-    rays_world = dst.camera.rays(pixels) @ np.asarray(dst.R_world_cv).T
+    rays_world = dst.camera.rays(pixels) @ np.asarray(dst.R_world_camera).T
     n = np.asarray(normal, dtype=np.float64)
     denom = rays_world @ n
     with np.errstate(divide="ignore", invalid="ignore"):
         t = float((np.asarray(X) - dst.C_world) @ n) / denom
     Q = dst.C_world + t[:, None] * rays_world
     Q[~(t > 0)] = np.nan
-    R_cam_world = np.asarray(src.R_world_cv).T
-    projected = src.camera.project((Q - src.C_world) @ R_cam_world.T)
+    R_camera_world = np.asarray(src.R_world_camera).T
+    projected = src.camera.project((Q - src.C_world) @ R_camera_world.T)
     centre = projected[len(projected) // 2]   # the plane point seen at `dst_uv` goes onto the source mark
     src_pixels = projected - centre + np.asarray(src_uv, float)
     shape = du.shape

@@ -167,7 +167,7 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
 
     def exported(k: int, uv, track: _Track, image, pts, ok) -> None:
         frame = frames[k]
-        view = View(image, camera, frame.C_world, frame.R_world_cv)
+        view = View(image, camera, frame.C_world, frame.R_world_camera)
         scale = _scale(track.anchor_pts, pts, ok)
         X = _intersection(track)
         seed_scale = _scale_from_rays(track, frame, X)
@@ -261,7 +261,7 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
     def start(seed: TrackSeed, image) -> list[_Track]:
         k = seed.export_index
         view = images(k)
-        view = View(image, camera, view.C_world, view.R_world_cv)
+        view = View(image, camera, view.C_world, view.R_world_camera)
         reference, sigma, note = seed_reference(view, seed.uv, options)
         frame = frames[k]
         marks.append(ProposedMark(frame.image, seed.point_id, float(reference.uv[0]), float(reference.uv[1]), 1.0,
@@ -342,7 +342,7 @@ def _plane_template(track: _Track, camera, view: View, uv, X):
     """The anchor patch warped into this frame through the plane of the point (as for points with coordinates,
     the point being the rays' intersection), the better of the two candidate normals; None if it does not fit."""
     anchor = track.rays[-1].frame
-    reference = Reference(View(track.anchor_image, camera, anchor.C_world, anchor.R_world_cv), track.anchor_pts[0],
+    reference = Reference(View(track.anchor_image, camera, anchor.C_world, anchor.R_world_camera), track.anchor_pts[0],
                           None)
     best, best_score, best_normal = None, -1.0, None
     for normal in [track.normal] if track.normal is not None else candidate_normals(X, reference):

@@ -167,8 +167,8 @@ class TargetRenderer:
         offsets = (np.arange(_SUB) + 0.5) / _SUB - 0.5
         self._sub = np.array([(du, dv) for dv in offsets for du in offsets])  # (S, 2)
 
-    def _bbox(self, item: PlanarItem, C: np.ndarray, R_cam_world: np.ndarray):
-        Xc = (item.corners() - C) @ R_cam_world.T
+    def _bbox(self, item: PlanarItem, C: np.ndarray, R_camera_world: np.ndarray):
+        Xc = (item.corners() - C) @ R_camera_world.T
         if np.any(Xc[:, 2] <= 0.05):
             return None
         uv, _ = cv2.projectPoints(Xc.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), self.camera.K, self.camera.dist)
@@ -181,12 +181,12 @@ class TargetRenderer:
             return None
         return u0, v0, u1 + 1, v1 + 1
 
-    def render(self, C_world: np.ndarray, R_world_cv: np.ndarray) -> np.ndarray:
-        """The gray image (h, w) uint8 of the scene from a camera at `C_world` with rotation `R_world_cv`."""
+    def render(self, C_world: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
+        """The gray image (h, w) uint8 of the scene from a camera at `C_world` with rotation `R_world_camera`."""
         C = np.asarray(C_world, dtype=np.float64)
-        R_cam_world = np.asarray(R_world_cv, dtype=np.float64).T
-        gray = cv2.cvtColor(self.ground.render(C, R_world_cv), cv2.COLOR_BGR2GRAY).astype(np.float32)
-        boxes = [(item, self._bbox(item, C, R_cam_world)) for item in self.scene.items]
+        R_camera_world = np.asarray(R_world_camera, dtype=np.float64).T
+        gray = cv2.cvtColor(self.ground.render(C, R_world_camera), cv2.COLOR_BGR2GRAY).astype(np.float32)
+        boxes = [(item, self._bbox(item, C, R_camera_world)) for item in self.scene.items]
         boxes = [(item, box) for item, box in boxes if box is not None]
         if boxes:
             u0 = min(b[0] for _, b in boxes)
@@ -199,7 +199,7 @@ class TargetRenderer:
             for item, (a0, b0, a1, b1) in boxes:
                 sl = (slice(b0 - v0, b1 - v0), slice(a0 - u0, a1 - u0))
                 rays = self._sub_rays(a0, b0, a1, b1)                       # (h, w, S, 3) camera axes
-                d_world = rays @ R_cam_world                                # world directions
+                d_world = rays @ R_camera_world                                # world directions
                 n = item.normal
                 denom = d_world @ n
                 with np.errstate(divide="ignore", invalid="ignore"):
@@ -233,9 +233,9 @@ class TargetRenderer:
 
 
 # --- truth ------------------------------------------------------------------------------------------------------
-def true_pixel(camera: CameraModel, X_world: np.ndarray, C_world: np.ndarray, R_world_cv: np.ndarray) -> np.ndarray:
+def true_pixel(camera: CameraModel, X_world: np.ndarray, C_world: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
     """The distorted pixel of a world point through a pose, with `cv2.projectPoints` (NaN behind the camera)."""
-    Xc = np.asarray(R_world_cv).T @ (np.asarray(X_world, float) - np.asarray(C_world, float))
+    Xc = np.asarray(R_world_camera).T @ (np.asarray(X_world, float) - np.asarray(C_world, float))
     if Xc[2] <= 0:
         return np.full(2, np.nan)
     uv, _ = cv2.projectPoints(Xc.reshape(1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.dist)
@@ -255,14 +255,14 @@ def _segment_hits_rectangle(P0: np.ndarray, P1: np.ndarray, item: PlanarItem) ->
     return abs(P @ item.axis_a) <= item.half_a and abs(P @ item.axis_b) <= item.half_b
 
 
-def visibility(camera: CameraModel, target: Target, scene: TargetScene, C_world, R_world_cv) -> tuple[bool, str]:
+def visibility(camera: CameraModel, target: Target, scene: TargetScene, C_world, R_world_camera) -> tuple[bool, str]:
     """(visible, why not) of a target's centre from a true pose, by the scene's geometry alone."""
     C = np.asarray(C_world, float)
     X = target.position
-    Xc = np.asarray(R_world_cv).T @ (X - C)
+    Xc = np.asarray(R_world_camera).T @ (X - C)
     if Xc[2] <= 0.1:
         return False, "behind"
-    uv = true_pixel(camera, X, C, R_world_cv)
+    uv = true_pixel(camera, X, C, R_world_camera)
     w, h = camera.image_size
     if not (EDGE_MARGIN_PX <= uv[0] <= w - 1 - EDGE_MARGIN_PX and EDGE_MARGIN_PX <= uv[1] <= h - 1 - EDGE_MARGIN_PX):
         return False, "outside"
@@ -271,7 +271,7 @@ def visibility(camera: CameraModel, target: Target, scene: TargetScene, C_world,
         return False, "oblique"
     if float(view @ target.board.normal) <= 0:
         return False, "back side"
-    corners = [true_pixel(camera, P, C, R_world_cv) for P in target.board.corners()]
+    corners = [true_pixel(camera, P, C, R_world_camera) for P in target.board.corners()]
     if any(not np.all(np.isfinite(p)) for p in corners):
         return False, "behind"
     q = np.array(corners)
@@ -297,14 +297,14 @@ class TargetDrive:
     camera: CameraModel
     scene: TargetScene
     C_world: np.ndarray          # (N, 3) true camera centre per video frame
-    R_world_cv: np.ndarray       # (N, 3, 3)
+    R_world_camera: np.ndarray       # (N, 3, 3)
     frame_utc: np.ndarray        # (N,) true UTC per video frame
     fps: float
     extra: dict = field(default_factory=dict)
 
     def truth_marks(self, frame_index: int) -> dict[str, tuple[np.ndarray, bool, str]]:
         """Per target id: (true pixel, visible, why not) in video frame `frame_index`."""
-        C, R = self.C_world[frame_index], self.R_world_cv[frame_index]
+        C, R = self.C_world[frame_index], self.R_world_camera[frame_index]
         out = {}
         for target in self.scene.targets:
             visible, why = visibility(self.camera, target, self.scene, C, R)
@@ -335,7 +335,7 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
     video = folder / f"{rig_camera.name}.mp4"
     if not (reuse_video and video.is_file()):
         renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
-        frames = (renderer.render(poses.C_world[i], poses.R_world_cv[i]) for i in range(len(pts)))
+        frames = (renderer.render(poses.C_world[i], poses.R_world_camera[i]) for i in range(len(pts)))
         write_video(video, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
     end = truth.video_start_utc + probe(video).duration_s
     os.utime(video, (end, end))
@@ -356,7 +356,7 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
         writer.writerow([i, f"{t:.6f}", *(f"{v:.4f}" for v in poses.C_world[i])])
     atomic_write_text(folder / "truth.csv", rows.getvalue())
     return TargetDrive(folder, video, pos, rig_json, calibration, gcps, camera, scene, poses.C_world,
-                       poses.R_world_cv, frame_utc, fps)
+                       poses.R_world_camera, frame_utc, fps)
 
 
 # --- scoring proposals against the truth (tests and bench) -------------------------------------------------------

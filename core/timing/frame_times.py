@@ -7,7 +7,10 @@
   `t_start = mtime - duration`, `duration` being the end of the last frame;
 - `filename`: a TeslaCam name `YYYY-MM-DD_HH-MM-SS-front.mp4` is the start in local time (needs a time zone);
 - `container`: the container's `creation_time` tag, read as the start of recording;
-- `manual`: a start or an end the user types (ISO 8601; a naive one needs a time zone).
+- `manual`: a start or an end the user types (ISO 8601; a naive one needs a time zone);
+- `telemetry`: the GNSS time in the camera's own telemetry (GoPro GPMF, CAMM: `core.telemetry.clock`), with
+  the container and mtime starts beside it and a warning when they disagree;
+- `auto`: `telemetry` for a clip with GNSS time in its telemetry, else `mtime`.
 
 Times are UTC POSIX seconds.
 """
@@ -37,10 +40,14 @@ class ClipTiming:
     source: str
     warnings: list[str] = field(default_factory=list)
     resolution_s: float = 0.0  # granularity of the source (whole-second names, a FAT file system's 2 s mtime)
+    sigma_s: float | None = None  # a source's own 1-sigma where it states one (the telemetry clock)
+    others: dict[str, float] = field(default_factory=dict)  # the start by other sources, for display
 
     @property
     def clock_sigma_s(self) -> float:
-        """1-sigma of the start from the source's granularity alone (uniform within one step)."""
+        """1-sigma of the start: the source's own, else from its granularity alone (uniform within one step)."""
+        if self.sigma_s is not None:
+            return self.sigma_s
         return self.resolution_s / np.sqrt(12.0)
 
 
@@ -94,9 +101,20 @@ def clip_start_utc(info: VideoInfo, source: str = "mtime", tz: str | dt.tzinfo |
     """The UTC start of a clip by the chosen source (module docstring). `start`/`end` serve `manual` only."""
     if source not in TIME_SOURCES:
         raise GeorigInputError(f"unknown time source {source!r} (one of {', '.join(TIME_SOURCES)})")
+    if source in ("auto", "telemetry"):
+        from core.telemetry.clock import telemetry_clip_timing  # the telemetry time source's registration point
+
+        timing = telemetry_clip_timing(info, required=source == "telemetry")
+        if timing is not None:
+            return timing
+        source = "mtime"
     warnings: list[str] = []
     resolution = 0.0
     named = parse_teslacam_name(info.path.name)
+    if info.damage:
+        # `info.duration_s` is then the index's (the whole recording's), so the mtime rule keeps its clock.
+        warnings.append(f"{info.path}: {info.damage}; only the readable frames are used, timed from the "
+                        "container's duration")
     if source == "mtime":
         start_utc = info.mtime_utc - info.duration_s
         resolution = _mtime_resolution_s(info.mtime_utc)
@@ -130,6 +148,44 @@ def clip_start_utc(info: VideoInfo, source: str = "mtime", tz: str | dt.tzinfo |
         else:
             start_utc = parse_datetime_utc(end, tz, "--end") - info.duration_s
     return ClipTiming(start_utc=float(start_utc), source=source, warnings=warnings, resolution_s=resolution)
+
+
+@dataclass(frozen=True)
+class ClipClock:
+    """How the clips of one run are timed: the time source, the zone of file names and naive times, and the
+    user's `start` / `end` (ISO 8601 text, a datetime or POSIX seconds; empty text counts as absent).
+
+    The one rule for start and end, for the CLI and the app alike: with the `manual` source they time the clip,
+    and exactly one of them is given (its start, or its end: start = end - duration); with any other source
+    they are the window of UTC to keep (`window_utc`).
+    """
+
+    source: str = "mtime"
+    tz: str | dt.tzinfo | None = None
+    start: str | dt.datetime | float | None = None
+    end: str | dt.datetime | float | None = None
+
+    def __post_init__(self):
+        for name in ("tz", "start", "end"):
+            if getattr(self, name) == "":
+                object.__setattr__(self, name, None)
+
+    @property
+    def manual(self) -> bool:
+        return self.source == "manual"
+
+    def timing(self, info: VideoInfo) -> ClipTiming:
+        """The clip's start by this clock (`clip_start_utc`)."""
+        if self.manual:
+            return clip_start_utc(info, self.source, self.tz, self.start, self.end)
+        return clip_start_utc(info, self.source, self.tz)
+
+    def window_utc(self) -> tuple[float | None, float | None]:
+        """(start, end) UTC POSIX seconds of the span to keep (None: open); always open with `manual`."""
+        if self.manual:
+            return None, None
+        return (None if self.start is None else parse_datetime_utc(self.start, self.tz, "--start"),
+                None if self.end is None else parse_datetime_utc(self.end, self.tz, "--end"))
 
 
 def _check_mtime_against_name(info: VideoInfo, start_from_mtime: float, name_start_local: dt.datetime,

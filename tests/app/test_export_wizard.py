@@ -23,19 +23,27 @@ def test_export_through_the_wizard_writes_tagged_jpegs(window, qtbot):
     panel = window.panel("export")
     wizard = panel.wizard
     wizard.restart()
-    assert "inside the GNSS span" in wizard.time_page.check.text() or wizard.currentPage() is wizard.videos_page
     _click_next_until(qtbot, wizard, wizard.time_page)
+    wait_for_jobs(qtbot, window)   # the clip spans are checked by a job
     assert "inside the GNSS span" in wizard.time_page.check.text()
     _click_next_until(qtbot, wizard, wizard.run_page)
     wait_for_jobs(qtbot, window)
     assert wizard.run_page.state == "done"
     _click_next_until(qtbot, wizard, wizard.summary_page)
     result = wizard.run_page.outcome
+    # Finish and Esc never take the wizard away: it starts again at its first page
+    qtbot.keyClick(wizard, Qt.Key.Key_Escape)
+    assert wizard.isVisible() and wizard.currentPage() is wizard.summary_page
+    qtbot.mouseClick(wizard.button(QWizard.WizardButton.FinishButton), Qt.MouseButton.LeftButton)
+    assert wizard.isVisible() and wizard.currentPage() is wizard.videos_page
     out = window.context.project.export.output_dir
     jpegs = sorted(out.glob("*.jpg"))
     assert len(jpegs) == result.frames_written >= 8  # 6 s at 2 frames/s, less frames outside the trajectory
     assert f"{result.frames_written} frames written" in wizard.summary_page.text.toPlainText()
     assert (out / "frames.csv").exists() and (out / "geo.txt").exists()
+    # The summary links the export's import guide.
+    assert "Import guide: IMPORT.md" in wizard.summary_page.text.toPlainText() and (out / "IMPORT.md").is_file()
+    assert (out / "IMPORT.md").resolve().as_uri() in wizard.summary_page.text.toHtml()
     exif = piexif.load(str(jpegs[0]))
     assert piexif.GPSIFD.GPSLatitude in exif["GPS"] and b"<x:xmpmeta" in jpegs[0].read_bytes()
     assert "exported" in panel.caption.toPlainText() and panel.frames_model.rowCount() == result.frames_written
@@ -45,7 +53,7 @@ def test_export_through_the_wizard_writes_tagged_jpegs(window, qtbot):
 def test_cancel_stops_a_running_export(window, qtbot, monkeypatch):
     """Cancel in the middle of writing JPEGs: the export is held after its third frame until Cancel is clicked,
     so the click always lands mid-export; the core then raises Cancelled at its next frame."""
-    from app import export_job
+    from app.jobs import export_job
 
     gate = threading.Event()
     real_run_export = export_job.run_export
@@ -72,6 +80,7 @@ def test_cancel_stops_a_running_export(window, qtbot, monkeypatch):
     qtbot.mouseClick(wizard.run_page.cancel, Qt.MouseButton.LeftButton)
     gate.set()
     wait_for_jobs(qtbot, window)
+    qtbot.waitUntil(lambda: wizard.run_page.state != "running", timeout=30000)
     assert wizard.run_page.state == "cancelled"
     assert "cancelled" in wizard.run_page.label.text()
     assert window.context.last_error_dialog is None, "a cancel is not an error"

@@ -5,17 +5,32 @@ import numpy as np
 import pytest
 
 from calibration_truth import BOARD, PINHOLE_TRUTH, SQUARE_M
-from core.calibration import calibrate, diagnostics as diag
+from core.calibration import calibrate, coverage, diagnostics as diag
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.camera.model import CameraModel
 from core.synthetic.checkerboard import render_calibration_video
 
 
-def test_coverage_counts_zones_with_corners():
+def test_coverage_weighs_each_zone_against_a_well_covered_one():
     size = (900, 600)
-    assert diag.coverage_percent(np.array([[450.0, 300.0]]), size) == pytest.approx(100 / 9)
+    assert coverage.coverage_percent(np.array([[450.0, 300.0]]), size) == pytest.approx(100 / 9)
     corners = np.array([[10.0, 10.0], [890.0, 590.0], [450.0, 300.0], [460.0, 310.0]])
-    assert diag.coverage_percent(corners, size) == pytest.approx(300 / 9)
+    assert coverage.coverage_percent(corners, size) == pytest.approx(300 / 9)
+    # The case: every zone holds corners, but the top-left one 4 where the others hold 160: not covered.
+    rng = np.random.default_rng(0)
+    zones = [(c, r) for r in range(3) for c in range(3)]
+    points = np.vstack([rng.uniform([c * 300, r * 200], [c * 300 + 299, r * 200 + 199], (4 if (c, r) == (0, 0)
+                                                                                         else 160, 2))
+                        for c, r in zones])
+    fill = coverage.cell_fill(diag.coverage_grid(points, size, 3, 3))
+    assert fill[0, 0] == pytest.approx(4 / 160) and np.all(fill.ravel()[1:] == 1.0)
+    assert coverage.coverage_percent(points, size) == pytest.approx(100 * (8 + 4 / 160) / 9)
+    hints = coverage.next_views(fill, coverage.radius_reach(points, size), {"x": 1.0, "y": 1.0, "size": 0.3,
+                                                                            "skew": 1.0})
+    assert hints[0].startswith("hold the board in the top-left") and any("distance" in h for h in hints)
+    assert coverage.radius_reach(np.array([[450.0, 300.0], [0.0, 0.0]]), size) == pytest.approx(1.0, abs=0.02)
+    assert coverage.radius_reach(np.array([[450.0, 300.0], [450.0, 400.0]]), size) == pytest.approx(
+        100 / np.hypot(450, 300), abs=0.01)
     heat = diag.heat_map(corners, size, cols=9, rows=6)
     assert heat.shape == (6, 9) and heat.sum() == 4 and heat[0, 0] == 1 and heat[5, 8] == 1 and heat[3, 4] == 2
 
@@ -37,6 +52,10 @@ def test_paper_health_rules_and_verdict():
     assert "no_oblique_views" in _health(tilts_deg=[3.0, 12.0])
     assert "cross_validation" in _health(cross_validation_px=2.5)
     assert "few_views" in _health(n_views=6)
+    assert "limited_reach" in _health(radius_reach=0.6) and "limited_reach" not in _health(radius_reach=0.8)
+    assert "partial_coverage" in _health(coverage=70.0)
+    assert "correlated_errors" in _health(uncertainty_px=0.2, covariance_px=0.05)
+    assert "uncertain_projection" in _health(uncertainty_px=0.4)
     assert diag.verdict([]) == "good"
     assert diag.verdict([{"severity": "warning"}]) == "fair"
     assert diag.verdict([{"severity": "warning"}, {"severity": "error"}]) == "poor"
@@ -96,6 +115,12 @@ def test_video_source_calibrates_from_sampled_frames(tmp_path):
     assert np.median(errors) < 0.2  # frames are matched to the right truth by PTS
     diff = diag.projection_difference(result.camera, camera, diag.data_pixels(result.heat, camera.image_size))
     assert np.nanmax(diff) < 0.3 and result.rmse_px < 0.2
+    # fx / fy = 1.0019 in this lens: the F test frees it; the stated 1-sigma is not optimistic. (It is pessimistic
+    # on rendered boards: their corner errors move the solution less than white noise of the same size would;
+    # test_selection_uncertainty.py checks the 0.5x-2x agreement with white corner noise over repeated draws.)
+    assert "aspect ratio (fx = fy)" not in result.fixed and np.nanpercentile(diff, 95) < 0.2
+    assert result.camera.fx / result.camera.fy == pytest.approx(520.0 / 521.0, abs=5e-4)
+    assert 0.1 < np.sqrt(np.nanmean(diff ** 2)) / result.uncertainty_px < 2.0 and result.uncertainty_px < 0.15
 
 
 def test_long_videos_are_sampled_more_sparsely():
