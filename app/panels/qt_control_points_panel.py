@@ -148,6 +148,10 @@ class QtControlPointsPanel(QtPanel):
         tabs.addTab(self.frames_table, "Frames")
         self.tabs = tabs
         self._add_accuracy_tab()
+        from app.panels.qt_mark_proposals import QtMarkProposals  # "Find in other frames" (core.marks)
+
+        self.proposals = QtMarkProposals(self)
+        self.tabs.addTab(self.proposals, "Find in other frames")
 
         import_gcps = QPushButton("GCPs...")
         import_gcps.setToolTip("Import control points: id,easting,northing,height or id,lat,lon,height")

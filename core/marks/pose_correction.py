@@ -5,7 +5,7 @@ lever-arm error (displaced in the camera's axes) and a boresight error (rotated 
 correction is a small translation `dt_cam` (m) and rotation `dtheta_cam` (rad) in the camera's own axes, common to
 all frames of the video: `C' = C + R_world_camera dt_cam`, `R_world_camera' = R_world_camera Exp(dtheta_cam)`. It is fitted
 to the marks (seed marks first, then every accepted mark) of the points with coordinates by Gauss-Newton with a
-weak prior (`PRIOR_TRANSLATION_M`, `PRIOR_ROTATION_DEG`) so that one seed fixes what it can and no more.
+weak prior (`PRIOR_TRANSLATION_M`, `PRIOR_ROTATION_DEG`), from `MIN_MARKS` marks on.
 """
 from __future__ import annotations
 
@@ -19,6 +19,9 @@ from core.camera import CameraModel
 PRIOR_TRANSLATION_M = 1.0
 PRIOR_ROTATION_DEG = 1.0
 MARK_SIGMA_PX = 1.0
+# Fewer marks cannot tell a translation from a rotation (one seed of a nominal-rig export put a boresight error
+# into a 1.2 m shift): below this the per-point pixel offsets alone carry the prediction.
+MIN_MARKS = 3
 
 
 def _exp_so3(theta: np.ndarray) -> np.ndarray:
@@ -65,7 +68,7 @@ def _residuals(params, observations, camera: CameraModel) -> np.ndarray:
 def fit_pose_correction(observations, camera: CameraModel) -> PoseCorrection:
     """`observations`: (C_world, R_world_camera, X_world, uv) of marks of known points in frames of one video."""
     observations = [o for o in observations if np.all(np.isfinite(o[3]))]
-    if not observations:
+    if len(observations) < MIN_MARKS:
         return PoseCorrection()
     prior = np.array([PRIOR_TRANSLATION_M] * 3 + [math.radians(PRIOR_ROTATION_DEG)] * 3)
     params = np.zeros(6)
