@@ -1,10 +1,12 @@
 """`export_frames`: from clips, a trajectory and a rig to geotagged JPEGs and their sidecars.
 
 Order of work, so that bad input costs nothing: refuse a non-empty output folder (unless `overwrite`), find the
-clips and their cameras, probe each clip (no decoding) and plan its frames (time, pose, validity); a trajectory
-that covers none of the frames is an error before any JPEG. Then each clip is decoded once by
-`core.export.worker.export_clip` (the unit of work), and `frames.csv`, `geo.txt`, the Pix4D and Metashape CSVs
-and `export.json` are written from the frames actually written.
+clips and their cameras, probe each clip (no decoding) and plan its frames (time, pose, validity:
+`plan_one_clip`); a trajectory that covers none of the frames is an error before any JPEG. Then each clip is
+decoded once by `core.export.worker.export_clip` (the unit of work) and recorded in the folder's manifest, and
+`frames.csv`, `geo.txt`, the Pix4D and Metashape CSVs and `export.json` are written from the frames actually
+written, in clip order. Both per-clip steps are pure functions of their arguments; a `ClipRunner` runs them, in
+this process or on a cluster (`core.export.runner`, `core.export.distributed`).
 """
 from __future__ import annotations
 
@@ -17,22 +19,23 @@ import numpy as np
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.export.clips import Clip, discover_clips
-from core.export.plan import ClipPlan, FrameRecord, SkippedFrame, plan_clip
+from core.export.plan import ClipPlan, FrameRecord, SkippedFrame
+from core.export.planning import ClipRequest, PlanOptions, PlannedClip
 from core.export.sidecars import write_sidecars
-from core.export.worker import export_clip
-from core.fileio import atomic_write_json, prepare_output_dir
+from core.export.manifest import MANIFEST_DIR, ExportManifest, clip_key
+from core.export.runner import ClipFailure, ClipRunner, InProcessRunner
+from core.export.worker import ClipOutcome
+from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
 from core.geo.crs import ProjectedCRS
 from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
 from core.rig import Rig
 from core.timing.utc import iso_utc_ms
-from core.timing.frame_times import clip_start_utc, frame_times_utc, parse_datetime_utc
+from core.timing.frame_times import parse_datetime_utc
 from core.trajectory.model import Trajectory
-from core.video.reader import probe
 
 EXPORT_FORMAT = "georig-export"
 EXPORT_VERSION = 1
-AUTO = "auto"
 
 
 @dataclass
@@ -67,6 +70,7 @@ class ExportResult:
     clips: list[ClipReport]
     files: list[Path]
     warnings: list[str] = field(default_factory=list)
+    failed: list[ClipFailure] = field(default_factory=list)   # clips that failed alone (cluster runs)
 
     @property
     def frames_written(self) -> int:
@@ -75,8 +79,9 @@ class ExportResult:
     def summary(self) -> str:
         sigma = [c.expected_sigma_h_m for c in self.clips if np.isfinite(c.expected_sigma_h_m)]
         budget = f", expected horizontal 1-sigma {max(sigma) * 100:.1f} cm" if sigma else ""
+        failed = f"; {len(self.failed)} clip(s) FAILED" if self.failed else ""
         return (f"exported {len(self.written)} frames from {len(self.clips)} clip(s) to {self.outdir} "
-                f"({len(self.skipped)} skipped{budget})")
+                f"({len(self.skipped)} skipped{budget}){failed}")
 
 
 def _offset_for(clip: Clip, time_offset_s) -> float | str:
@@ -87,29 +92,6 @@ def _offset_for(clip: Clip, time_offset_s) -> float | str:
                 return time_offset_s[key]
         return 0.0
     return time_offset_s
-
-
-def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
-    try:
-        from core.sync.offset import estimate_clip_offset
-    except ImportError as exc:
-        raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
-                               "give the offset in seconds") from None
-    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
-
-
-def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:
-    """The calibration scaled to the video's size when the aspect ratio matches (same lens, resized frames)."""
-    sx, sy = width / model.image_size[0], height / model.image_size[1]
-    if abs(sx / sy - 1.0) > 0.002:
-        raise GeorigInputError(f"the calibration is for {model.image_size[0]}x{model.image_size[1]} images, the "
-                               f"video is {width}x{height} (another aspect ratio): calibrate this camera's video",
-                               path)
-    K = model.K.copy()
-    K[0, :] *= sx
-    K[1, :] *= sy
-    return CameraModel(model.model, (width, height), K, model.dist)
 
 
 def _make_names_unique(plans: list[ClipPlan]) -> None:
@@ -137,10 +119,46 @@ def _check_overlap(plans: list[ClipPlan], trajectory: Trajectory) -> None:
         "--time-offset", trajectory.source)
 
 
+def _camera_models(clips: list[Clip], undistort: bool, rig: Rig, progress: Progress) -> dict:
+    """Each camera's calibration (None without one: warned once), by camera name."""
+    models: dict[str, CameraModel | None] = {}
+    for clip in clips:
+        if clip.camera.name in models:
+            continue
+        models[clip.camera.name] = clip.camera.camera_model() if clip.camera.calibration else None
+        if models[clip.camera.name] is None:
+            progress.warn(f"rig camera {clip.camera.name!r} has no calibration: no focal length in EXIF")
+            if undistort:
+                raise GeorigInputError(f"--undistort needs a calibration for rig camera {clip.camera.name!r}",
+                                       rig.path)
+    return models
+
+
+def _clip_report(planned: PlannedClip, outcome: ClipOutcome) -> ClipReport:
+    plan = planned.plan
+    clip_skipped = plan.skipped + outcome.skipped
+    return ClipReport(
+        video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
+        start_utc=plan.timing.start_utc, time_offset_s=plan.time_offset_s, offset_method=planned.offset_method,
+        frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
+        frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
+        sync_budget=plan.budget.as_dict() if plan.budget else {}, warnings=plan.warnings + outcome.warnings,
+        offset_sigma_s=planned.offset_sigma_s, offset_verdict=planned.offset_verdict)
+
+
+def _prepare_output(outdir: Path, overwrite: bool, resume: bool) -> None:
+    """Refuse a non-empty folder unless --overwrite, or --resume into a folder with an export's manifest."""
+    if resume and outdir.is_dir() and any(outdir.iterdir()) and not ExportManifest(outdir).exists():
+        raise GeorigInputError(f"nothing to resume: no {MANIFEST_DIR}/ of an earlier export in this folder "
+                               "(use --overwrite to write into it)", outdir)
+    prepare_output_dir(outdir, overwrite or resume)
+
+
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
                   camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, resume: bool = False,
+                  runner: ClipRunner | None = None, progress: Progress | None = None) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
     `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
@@ -148,11 +166,18 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
     and reported.
+
+    `runner` plans and exports the clips: in this process, in order, stopping at the first error (the default,
+    `InProcessRunner`), or on a Dask cluster (`core.export.distributed.DaskRunner`: a clip that fails is
+    reported in `ExportResult.failed` and the others complete). The JPEGs and sidecars are the same bytes
+    either way. `resume`: clips that the output folder's manifest lists as complete, with matching hashes,
+    are not redone (`core.export.manifest`).
     """
     progress = ensure_progress(progress)
+    runner = runner if runner is not None else InProcessRunner()
     outdir = Path(outdir)
     if outdir.exists():
-        prepare_output_dir(outdir, overwrite)  # refuses a non-empty folder before anything else happens
+        _prepare_output(outdir, overwrite, resume)  # refuses a non-empty folder before anything else happens
     if not 1 <= int(quality) <= 100:
         raise GeorigInputError(f"JPEG quality must be 1..100, not {quality}")
     if fps <= 0:
@@ -170,42 +195,22 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     window = (None, None) if manual else (
         None if start is None else parse_datetime_utc(start, tz, "--start"),
         None if end is None else parse_datetime_utc(end, tz, "--end"))
-    plans, methods, models = [], [], {}
+    options = PlanOptions(outdir=outdir, fps=fps, time_source=time_source, tz=tz,
+                          manual_start=start if manual else None, manual_end=end if manual else None,
+                          window_utc=window, quality=int(quality), undistort=undistort)
+    models = _camera_models(clips, undistort, rig, progress)
+    requests = [ClipRequest(clip, _offset_for(clip, time_offset_s), models[clip.camera.name]) for clip in clips]
     progress.start(len(clips), "planning")
-    for clip in clips:
-        info = probe(clip.path)
-        timing = clip_start_utc(info, time_source, tz, start if manual else None, end if manual else None)
-        offset = _offset_for(clip, time_offset_s)
-        method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
-        if offset == AUTO:
-            estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
-                                        trajectory, progress)
-            offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
-            verdict = estimate.verdict
-            if estimate.verdict != "constrained":
-                progress.warn(f"{clip.path.name}: --time-offset auto is {estimate.verdict} here "
-                              f"({offset:+.3f} s +/- {offset_sigma:.3f} s, {method}); check the frame times")
-        if clip.camera.name not in models:
-            models[clip.camera.name] = clip.camera.camera_model() if clip.camera.calibration else None
-            if models[clip.camera.name] is None:
-                progress.warn(f"rig camera {clip.camera.name!r} has no calibration: no focal length in EXIF")
-        model = models[clip.camera.name]
-        if undistort and model is None:
-            raise GeorigInputError(f"--undistort needs a calibration for rig camera {clip.camera.name!r}", rig.path)
-        if model is not None and tuple(model.image_size) != (info.width, info.height):
-            model = _scaled_to_video(model, info.width, info.height, clip.path)
-            progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
-                          f"{info.height}")
-        plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, outdir, fps, window, quality,
-                         undistort, model, offset_sigma)
-        for warning in plan.warnings:
-            progress.warn(warning)
-        plans.append(plan)
-        methods.append((method, offset_sigma, verdict))
-        progress.advance()
+    failed: list[ClipFailure] = []
+    planned: list[PlannedClip] = []
+    for result in runner.plan(requests, options, interpolator, progress):
+        (failed if isinstance(result, ClipFailure) else planned).append(result)
+    if not planned:
+        raise GeorigInputError(failed[0].message)
+    plans = [p.plan for p in planned]
     _check_overlap(plans, trajectory)
     _make_names_unique(plans)
-    prepare_output_dir(outdir, overwrite)
+    _prepare_output(outdir, overwrite, resume)
     earlier_jpegs = {p.name for p in outdir.iterdir() if p.suffix.lower() in (".jpg", ".jpeg")}
     for plan in plans:
         if not plan.job.records and plan.skipped:
@@ -214,34 +219,57 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             progress.warn(f"{plan.job.video.name}: {len(plan.skipped)} of "
                           f"{len(plan.skipped) + len(plan.job.records)} frames skipped "
                           f"({'; '.join(sorted({s.reason for s in plan.skipped}))})")
-    written: list[FrameRecord] = []
-    skipped: list[SkippedFrame] = []
-    reports: list[ClipReport] = []
-    progress.start(sum(len(p.job.records) for p in plans), "exporting")
-    for plan, (method, offset_sigma, verdict) in zip(plans, methods):
-        outcome = export_clip(plan.job, progress)
+    manifest = ExportManifest(outdir)
+    keys = [clip_key(plan.job) for plan in plans]
+    outcomes: dict[int, ClipOutcome] = {}
+    if resume:
+        remove_temporaries(outdir, {r.image for plan in plans for r in plan.job.records})
+        for index, (plan, key) in enumerate(zip(plans, keys)):
+            earlier = manifest.completed(key, plan.job)
+            if earlier is not None:
+                outcomes[index] = earlier
+        if outcomes:
+            progress.warn(f"{outdir}: {len(outcomes)} of {len(plans)} clips are complete (manifest and hashes "
+                          "match); exporting the others")
+
+    def on_clip_done(index: int, outcome: ClipOutcome | ClipFailure) -> None:
+        if isinstance(outcome, ClipFailure):
+            failed.append(outcome)
+            return
+        plan = plans[index]
         if outcome.skipped:
             progress.warn(f"{plan.job.video.name}: {len(outcome.skipped)} planned frames not decoded "
                           f"({outcome.skipped[0].reason}); the frames before them were exported")
+        outcomes[index] = outcome
+        manifest.record(keys[index], plan.job, outcome)
+
+    todo = [index for index in range(len(plans)) if index not in outcomes]
+    progress.start(sum(len(plans[i].job.records) for i in todo), "exporting")
+    runner.export([(index, plans[index].job) for index in todo], progress, on_clip_done)
+    written: list[FrameRecord] = []
+    skipped: list[SkippedFrame] = []
+    reports: list[ClipReport] = []
+    for index, item in enumerate(planned):
+        if index not in outcomes:
+            continue
+        outcome = outcomes[index]
         written.extend(outcome.written)
-        clip_skipped = plan.skipped + outcome.skipped
-        skipped.extend(clip_skipped)
-        reports.append(ClipReport(
-            video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
-            start_utc=plan.timing.start_utc, time_offset_s=plan.time_offset_s, offset_method=method,
-            frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
-            frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
-            sync_budget=plan.budget.as_dict() if plan.budget else {}, warnings=plan.warnings + outcome.warnings,
-            offset_sigma_s=float(offset_sigma), offset_verdict=verdict))
+        skipped.extend(item.plan.skipped + outcome.skipped)
+        reports.append(_clip_report(item, outcome))
     stale = earlier_jpegs - {r.image for r in written}
-    if stale:
+    if stale and not failed:
         progress.warn(f"{outdir}: {len(stale)} JPEGs from an earlier export are not part of this one (not in "
                       "frames.csv); remove them before importing the folder into SfM software")
     files = write_sidecars(outdir, written, projected.name)
-    files.append(atomic_write_json(outdir / "export.json", {
+    document = {
         "format": EXPORT_FORMAT, "version": EXPORT_VERSION, "crs": projected.name, "fps": fps,
         "interpolation": interp, "frames_written": len(written),
         "clips": [r.as_dict() for r in reports],
-        "skipped": [s.__dict__ for s in skipped]}))
+        "skipped": [s.__dict__ for s in skipped]}
+    if failed:
+        document["failed"] = [f.as_dict() for f in failed]
+    files.append(atomic_write_json(outdir / "export.json", document))
+    if not failed:
+        manifest.keep_only(set(keys))
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
-                        files=files, warnings=list(progress.warnings))
+                        files=files, warnings=list(progress.warnings), failed=failed)

@@ -7,6 +7,7 @@ with a bounded number of frames in flight: memory stays flat whatever the clip's
 """
 from __future__ import annotations
 
+import hashlib
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -33,6 +34,7 @@ class ClipOutcome:
     written: list[FrameRecord] = field(default_factory=list)
     skipped: list[SkippedFrame] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    sha256: dict[str, str] = field(default_factory=dict)   # image name -> SHA-256 (hex) of the bytes written
 
 
 def undistortion_maps(model: CameraModel):
@@ -43,16 +45,23 @@ def undistortion_maps(model: CameraModel):
     return cv2.initUndistortRectifyMap(model.K, model.dist, np.eye(3), model.K, size, cv2.CV_16SC2)
 
 
-def encode_frame(job: ClipJob, record: FrameRecord, image: np.ndarray, maps=None) -> FrameRecord:
-    """Encode, tag and write one frame (atomic); returns its record."""
+def encode_frame(job: ClipJob, record: FrameRecord, image: np.ndarray, maps=None) -> tuple[FrameRecord, str]:
+    """Encode, tag and write one frame (atomic); returns its record and the SHA-256 of the file's bytes."""
     if maps is not None:
         image = cv2.remap(image, maps[0], maps[1], cv2.INTER_LINEAR)
     ok, encoded = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(job.quality)])
     if not ok:
         raise RuntimeError(f"OpenCV could not encode frame {record.frame_index} of {job.video}")
     tags = job.frame_tags(record)
-    atomic_write_bytes(job.outdir / record.image, tag_jpeg(encoded.tobytes(), exif_bytes(tags), xmp_packet(tags)))
-    return record
+    data = tag_jpeg(encoded.tobytes(), exif_bytes(tags), xmp_packet(tags))
+    atomic_write_bytes(job.outdir / record.image, data)
+    return record, hashlib.sha256(data).hexdigest()
+
+
+def _collect(outcome: ClipOutcome, written: Future) -> None:
+    record, digest = written.result()
+    outcome.written.append(record)
+    outcome.sha256[record.image] = digest
 
 
 def export_clip(job: ClipJob, progress: Progress | None = None) -> ClipOutcome:
@@ -83,10 +92,10 @@ def export_clip(job: ClipJob, progress: Progress | None = None) -> ClipOutcome:
                 continue
             pending.append(pool.submit(encode_frame, job, record, frame.image, maps))
             while len(pending) >= MAX_IN_FLIGHT:
-                outcome.written.append(pending.popleft().result())
+                _collect(outcome, pending.popleft())
                 progress.advance()
         while pending:
-            outcome.written.append(pending.popleft().result())
+            _collect(outcome, pending.popleft())
             progress.advance()
     for index, record in by_index.items():
         if index not in done_indices:

@@ -1,0 +1,109 @@
+"""Planning one clip of an export (the first unit of work): probe it, time it, pose its frames.
+
+`plan_one_clip` is a pure function of its arguments (the clip, its options, the trajectory interpolator), with
+warnings sent to the `Progress` it is given: `core.export.engine` runs it in process, a cluster worker runs it
+with the interpolator scattered once per worker (`core.export.distributed`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from core.camera import CameraModel
+from core.errors import GeorigInputError
+from core.export.clips import Clip
+from core.export.plan import ClipPlan, plan_clip
+from core.georef.interpolate import TrajectoryInterpolator
+from core.progress import Progress
+from core.timing.frame_times import clip_start_utc, frame_times_utc
+from core.trajectory.model import Trajectory
+from core.video.reader import probe
+
+AUTO = "auto"
+
+
+def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
+    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
+    try:
+        from core.sync.offset import estimate_clip_offset
+    except ImportError as exc:
+        raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
+                               "give the offset in seconds") from None
+    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
+
+
+def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:
+    """The calibration scaled to the video's size when the aspect ratio matches (same lens, resized frames)."""
+    sx, sy = width / model.image_size[0], height / model.image_size[1]
+    if abs(sx / sy - 1.0) > 0.002:
+        raise GeorigInputError(f"the calibration is for {model.image_size[0]}x{model.image_size[1]} images, the "
+                               f"video is {width}x{height} (another aspect ratio): calibrate this camera's video",
+                               path)
+    K = model.K.copy()
+    K[0, :] *= sx
+    K[1, :] *= sy
+    return CameraModel(model.model, (width, height), K, model.dist)
+
+
+@dataclass(frozen=True)
+class PlanOptions:
+    """The options that every clip of an export is planned with (picklable: sent to cluster workers)."""
+
+    outdir: Path
+    fps: float
+    time_source: str
+    tz: object
+    manual_start: str | None     # --time-source manual: the clip's start or end (ISO 8601)
+    manual_end: str | None
+    window_utc: tuple            # (start, end) UTC seconds or None: the exported span
+    quality: int
+    undistort: bool
+
+
+@dataclass(frozen=True)
+class ClipRequest:
+    """One clip to plan: the clip, its clock offset (seconds or 'auto') and its camera's calibration (or None)."""
+
+    clip: Clip
+    time_offset_s: float | str
+    camera_model: CameraModel | None
+
+
+@dataclass
+class PlannedClip:
+    plan: ClipPlan
+    offset_method: str
+    offset_sigma_s: float
+    offset_verdict: str
+
+
+def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: TrajectoryInterpolator,
+                  progress: Progress) -> PlannedClip:
+    """Probe one clip (no decoding), time it, estimate its offset if asked, plan its frames: a pure function of
+    its arguments (warnings go to `progress`), so a cluster worker can run it."""
+    clip, offset = request.clip, request.time_offset_s
+    info = probe(clip.path)
+    timing = clip_start_utc(info, options.time_source, options.tz, options.manual_start, options.manual_end)
+    method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
+    if offset == AUTO:
+        estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
+                                    interpolator.trajectory, progress)
+        offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
+        verdict = estimate.verdict
+        if estimate.verdict != "constrained":
+            progress.warn(f"{clip.path.name}: --time-offset auto is {estimate.verdict} here "
+                          f"({offset:+.3f} s +/- {offset_sigma:.3f} s, {method}); check the frame times")
+    model = request.camera_model
+    if model is not None and tuple(model.image_size) != (info.width, info.height):
+        model = _scaled_to_video(model, info.width, info.height, clip.path)
+        progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
+                      f"{info.height}")
+    plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, options.outdir, options.fps,
+                     options.window_utc, options.quality, options.undistort, model, offset_sigma)
+    for warning in plan.warnings:
+        progress.warn(warning)
+    return PlannedClip(plan, method, float(offset_sigma), verdict)
+
+
