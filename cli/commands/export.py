@@ -1,6 +1,7 @@
 """`georig export VIDEO_OR_FOLDER... --trajectory FILE --rig RIG.json -o OUTDIR`: geotagged JPEGs for SfM."""
 from __future__ import annotations
 
+from contextlib import contextmanager
 
 
 def register(subparsers) -> None:
@@ -40,6 +41,15 @@ def register(subparsers) -> None:
     parser.add_argument("--quality", type=int, default=95, help="JPEG quality 1..100 (default 95)")
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted export into the same folder: clips its manifest lists as "
+                             "complete (with matching hashes) are kept, the others are exported")
+    parser.add_argument("--scheduler", metavar="local|tcp://HOST:PORT",
+                        help="run the clips on Dask: 'local' starts worker processes on this machine, "
+                             "tcp://HOST:PORT joins a running 'dask scheduler' (needs georig[dask]; the inputs "
+                             "and the output folder must be paths every worker can reach)")
+    parser.add_argument("--workers", type=int, metavar="N",
+                        help="with --scheduler local: number of worker processes (default: one per core)")
     parser.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder")
     parser.set_defaults(run=run)
 
@@ -55,34 +65,77 @@ def _time_offset(text: str):
         raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
 
 
+@contextmanager
+def _runner(args):
+    """The in-process export, or a Dask runner for --scheduler (SIGTERM then stops it as Ctrl-C does)."""
+    if args.scheduler is None:
+        yield None
+        return
+    import signal
+
+    from core.export.distributed import open_runner
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    try:
+        with open_runner(args.scheduler, args.workers) as runner:
+            print(runner.describe(), flush=True)
+            yield runner
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _clip_line(clip, runner) -> str:
+    budget = clip.sync_budget
+    line = f"{clip.video} ({clip.camera}): {clip.frames_written} frames"
+    if budget:
+        line += (f", start {clip.time_source} offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync "
+                 f"budget: {budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
+                 f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
+                 f"{clip.expected_sigma_h_m * 100:.1f} cm")
+    run = getattr(runner, "runs", {}).get((clip.video, clip.camera))
+    if run is not None:
+        line += f"; {run.seconds:.1f} s on {run.worker}"
+    return line
+
+
 def run(args) -> int:
+    import sys
     from pathlib import Path
 
     from cli.terminal import summary, terminal_progress
+    from core.errors import Cancelled
     from core.export import export_frames
     from core.fileio import prepare_output_dir
     from core.rig import Rig
     from core.trajectory import read_trajectory
 
     offset = _time_offset(args.time_offset)
-    if Path(args.output).exists():
+    if Path(args.output).exists() and not args.resume:
         prepare_output_dir(args.output, args.overwrite)  # refuse early, before reading anything
     rig = Rig.load(args.rig)
     with terminal_progress() as progress:
         trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, min_quality=args.min_quality,
                                      progress=progress)
-        result = export_frames(args.sources, trajectory, rig, args.output, fps=args.fps, crs=args.crs,
-                               camera=args.camera, time_source=args.time_source, tz=args.tz,
-                               time_offset_s=offset, start=args.start, end=args.end, quality=args.quality,
-                               undistort=args.undistort, overwrite=args.overwrite, interp=args.interp,
-                               max_gap_s=args.max_gap, progress=progress)
+        try:
+            with _runner(args) as runner:
+                result = export_frames(args.sources, trajectory, rig, args.output, fps=args.fps, crs=args.crs,
+                                       camera=args.camera, time_source=args.time_source, tz=args.tz,
+                                       time_offset_s=offset, start=args.start, end=args.end,
+                                       quality=args.quality, undistort=args.undistort, overwrite=args.overwrite,
+                                       interp=args.interp, max_gap_s=args.max_gap, resume=args.resume,
+                                       runner=runner, progress=progress)
+        except (KeyboardInterrupt, Cancelled):
+            if Path(args.output, "manifest").is_dir():
+                print(f"georig: the complete clips are kept in {args.output}; the same command with --resume "
+                      "exports the others", file=sys.stderr)
+            raise
     for clip in result.clips:
-        budget = clip.sync_budget
-        if budget:
-            print(f"{clip.video} ({clip.camera}): {clip.frames_written} frames, start {clip.time_source} "
-                  f"offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync budget: "
-                  f"{budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
-                  f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
-                  f"{clip.expected_sigma_h_m * 100:.1f} cm")
+        if clip.sync_budget or args.scheduler:
+            print(_clip_line(clip, runner))
+    for failure in result.failed:
+        print(f"georig: error: {failure.message}", file=sys.stderr)
     summary(result.summary())
-    return 0
+    return 2 if result.failed else 0
