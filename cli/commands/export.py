@@ -95,7 +95,7 @@ def _clip_line(clip, runner) -> str:
                  f"budget: {budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
                  f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
                  f"{clip.expected_sigma_h_m * 100:.1f} cm")
-    run = getattr(runner, "runs", {}).get((clip.video, clip.camera))
+    run = getattr(runner, "runs", {}).get((clip.path, clip.camera))
     if run is not None:
         line += f"; {run.seconds:.1f} s on {run.worker}"
     return line

@@ -29,7 +29,7 @@ import uuid
 from contextlib import contextmanager
 from dataclasses import dataclass
 
-from core.errors import GeorigInputError
+from core.errors import Cancelled, GeorigInputError
 from core.export.planning import plan_one_clip
 from core.export.runner import ClipFailure
 from core.export.worker import export_clip
@@ -41,6 +41,7 @@ CLIENT_POLL_S = 0.1          # how often the client looks at finished tasks and 
 CANCEL_WAIT_S = 60.0         # how long a cancel waits for running clips to stop before leaving them
 IN_FLIGHT_PER_THREAD = 4
 LOCAL = "local"
+CANCELLED = "cancelled"      # what a task returns when it stopped on the export's cancel
 
 
 class ClusterCancelToken(CancelToken):
@@ -87,23 +88,27 @@ def _worker_address() -> str:
 
 
 def plan_task(request, options, interpolator, cancel_event: str):
-    """Task: plan one clip; returns (PlannedClip, warnings), or a ClipFailure on bad input."""
+    """Task: plan one clip; returns (PlannedClip, warnings), a ClipFailure on bad input, or CANCELLED."""
     progress = Progress(token=ClusterCancelToken(cancel_event))
     try:
         planned = plan_one_clip(request, options, interpolator, progress)
     except GeorigInputError as exc:
         return ClipFailure(request.clip.path.name, request.clip.camera.name, exc.one_line())
+    except Cancelled:
+        return CANCELLED
     return planned, progress.warnings
 
 
 def export_task(job, cancel_event: str):
-    """Task: export one clip; returns (ClipOutcome, ClipRun), or a ClipFailure on bad input."""
+    """Task: export one clip; returns (ClipOutcome, ClipRun), a ClipFailure on bad input, or CANCELLED."""
     started = time.perf_counter()
     progress = Progress(token=ClusterCancelToken(cancel_event))
     try:
         outcome = export_clip(job, progress)
     except GeorigInputError as exc:
         return ClipFailure(job.video.name, job.camera, exc.one_line())
+    except Cancelled:  # a cancel is the client's to report, not a failure in the worker's log
+        return CANCELLED
     return outcome, ClipRun(_worker_address(), time.perf_counter() - started)
 
 
@@ -122,7 +127,7 @@ class DaskRunner:
         self.client = client
         self.run_id = uuid.uuid4().hex[:12]
         self.cancel_event = f"georig-cancel-{self.run_id}"
-        self.runs: dict[tuple[str, str], ClipRun] = {}   # (video name, camera) -> where and how long it ran
+        self.runs: dict[tuple[str, str], ClipRun] = {}   # (video path, camera) -> where and how long it ran
 
     def describe(self) -> str:
         """One line: the scheduler, its workers and the dashboard's address."""
@@ -164,7 +169,10 @@ class DaskRunner:
                 for future in ready:
                     index = index_of.pop(future)
                     if future.status == "finished":
-                        handle(index, future.result())
+                        value = future.result()
+                        if isinstance(value, str) and value == CANCELLED:
+                            raise Cancelled("cancelled by the user")
+                        handle(index, value)
                     else:
                         handle(index, future.exception())
                     future.release()
@@ -229,7 +237,7 @@ class DaskRunner:
             outcome, run = value
             for text in outcome.warnings:
                 progress.warn(text)
-            self.runs[(job.video.name, job.camera)] = run
+            self.runs[(str(job.video), job.camera)] = run
             on_clip_done(index, outcome)
             progress.advance(len(outcome.written))
 

@@ -54,9 +54,11 @@ class ClipReport:
     warnings: list[str]
     offset_sigma_s: float = float("nan")   # 1-sigma of the clip clock (time source granularity, or the estimate's)
     offset_verdict: str = "given"          # "given", or core.sync's verdict for --time-offset auto
+    path: str = ""                         # the video's full path (export.json keeps its name only)
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
+        del out["path"]
         out["start_utc_iso"] = iso_utc_ms(self.start_utc)
         return out
 
@@ -138,7 +140,7 @@ def _clip_report(planned: PlannedClip, outcome: ClipOutcome) -> ClipReport:
     plan = planned.plan
     clip_skipped = plan.skipped + outcome.skipped
     return ClipReport(
-        video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
+        path=str(plan.job.video), video=plan.job.video.name, camera=plan.job.camera, time_source=plan.timing.source,
         start_utc=plan.timing.start_utc, time_offset_s=plan.time_offset_s, offset_method=planned.offset_method,
         frames_planned=len(plan.job.records) + len(plan.skipped), frames_written=len(outcome.written),
         frames_skipped=len(clip_skipped), expected_sigma_h_m=plan.expected_sigma_h_m,
