@@ -19,8 +19,9 @@ import numpy as np
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.export.clips import Clip, discover_clips
-from core.export.plan import ClipPlan, FrameRecord, SkippedFrame
+from core.export.plan import ClipPlan, SkippedFrame
 from core.export.planning import ClipRequest, PlanOptions, PlannedClip
+from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
 from core.export.manifest import MANIFEST_DIR, ExportManifest, clip_key
 from core.export.runner import ClipFailure, ClipRunner, InProcessRunner
