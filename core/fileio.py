@@ -32,24 +32,6 @@ def atomic_write_bytes(path: str | Path, data: bytes) -> Path:
     return path
 
 
-def remove_temporaries(folder: str | Path, names: set[str]) -> int:
-    """Remove the temporaries of `atomic_write_bytes` for the files `names` of `folder` that a killed process
-    left behind (one listing of the folder); returns how many were removed."""
-    removed = 0
-    try:
-        entries = list(os.scandir(folder))
-    except FileNotFoundError:
-        return 0
-    for entry in entries:
-        if not (entry.name.startswith(".") and entry.name.endswith(".part")):
-            continue
-        target = entry.name[1:-len(".part")].rsplit(".", 1)[0]  # mkstemp's random part has no dot
-        if target in names:
-            Path(entry.path).unlink(missing_ok=True)
-            removed += 1
-    return removed
-
-
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write_bytes(path, text.encode("utf-8"))
 

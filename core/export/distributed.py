@@ -33,7 +33,7 @@ from core.errors import Cancelled, GeorigInputError
 from core.export.planning import plan_one_clip
 from core.export.runner import ClipFailure
 from core.export.worker import export_clip
-from core.fileio import remove_temporaries
+from core.export.manifest import remove_clip_temporaries
 from core.progress import CancelToken, Progress
 
 CANCEL_POLL_S = 0.5          # how often a task asks the scheduler whether the export was cancelled
@@ -246,7 +246,7 @@ class DaskRunner:
             self._run(tasks, progress, handle)
         finally:
             for outdir in {job.outdir for job in by_index.values()}:
-                remove_temporaries(outdir, {r.image for job in by_index.values() for r in job.records})
+                remove_clip_temporaries(outdir, {r.image for job in by_index.values() for r in job.records})
 
 
 def default_local_workers() -> int:

@@ -23,10 +23,10 @@ from core.export.plan import ClipPlan, SkippedFrame
 from core.export.planning import ClipRequest, PlanOptions, PlannedClip
 from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
-from core.export.manifest import MANIFEST_DIR, ExportManifest, clip_key
+from core.export.manifest import MANIFEST_DIR, ExportManifest, clip_key, remove_clip_temporaries
 from core.export.runner import ClipFailure, ClipRunner, InProcessRunner
 from core.export.worker import ClipOutcome
-from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
+from core.fileio import atomic_write_json, prepare_output_dir
 from core.geo.crs import ProjectedCRS
 from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
@@ -226,7 +226,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     keys = [clip_key(plan.job) for plan in plans]
     outcomes: dict[int, ClipOutcome] = {}
     if resume:
-        remove_temporaries(outdir, {r.image for plan in plans for r in plan.job.records})
+        remove_clip_temporaries(outdir, {r.image for plan in plans for r in plan.job.records})
         for index, (plan, key) in enumerate(zip(plans, keys)):
             earlier = manifest.completed(key, plan.job)
             if earlier is not None:

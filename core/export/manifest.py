@@ -16,6 +16,7 @@ import dataclasses
 import hashlib
 import json
 import math
+import os
 from pathlib import Path
 
 from core.export.plan import ClipJob, SkippedFrame
@@ -125,3 +126,21 @@ class ExportManifest:
         for path in self.folder.glob("*.json"):
             if path.stem not in keys:
                 path.unlink(missing_ok=True)
+
+
+def remove_clip_temporaries(outdir: Path, images: set[str]) -> int:
+    """Remove the temporaries (`.<image>.<random>.part`, `core.fileio.atomic_write_bytes`) of the JPEGs `images`
+    that a killed process (a worker that died mid-clip) left in `outdir`: one listing of the folder; returns
+    how many were removed."""
+    removed = 0
+    try:
+        entries = list(os.scandir(outdir))
+    except FileNotFoundError:
+        return 0
+    for entry in entries:
+        if entry.name.startswith(".") and entry.name.endswith(".part"):
+            image = entry.name[1:-len(".part")].rsplit(".", 1)[0]  # mkstemp's random part has no dot
+            if image in images:
+                Path(entry.path).unlink(missing_ok=True)
+                removed += 1
+    return removed
