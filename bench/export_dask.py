@@ -80,8 +80,10 @@ def no_op() -> int:
 
 def import_export_modules() -> None:
     """What a worker imports for its first clip (OpenCV, PyAV, SciPy, pyproj): once per worker process."""
-    import core.export.distributed  # noqa: F401
-    import core.export.planning  # noqa: F401
+    import importlib
+
+    for name in ("core.export.distributed", "core.export.planning", "core.export.worker"):
+        importlib.import_module(name)
 
 
 def in_process(videos, trajectory, rig, tmp: Path, workers: int) -> dict:
