@@ -85,3 +85,15 @@ def teslacam_folder(tmp_path_factory):
             shutil.copy2(video, target)
             assert target.stat().st_mtime == stat.st_mtime
     return truth, folder, parts
+
+
+def teslacam_tree_from(flat: Path, root: Path) -> tuple[Path, Path]:
+    """A TeslaCam folder as the car writes it, from the clips in `flat`: RecentClips, and an event folder in
+    SavedClips holding a copy of the same clips. Returns (RecentClips, the event folder)."""
+    recent, event = root / "RecentClips", root / "SavedClips" / "2024-06-12_11-30-05"
+    recent.mkdir(parents=True)
+    event.mkdir(parents=True)
+    for video in sorted(flat.glob("*.mp4")):
+        shutil.copy2(video, recent / video.name)
+        shutil.copy2(video, event / video.name)
+    return recent, event

@@ -24,6 +24,7 @@ from core.export.manifest import MANIFEST_DIR
 from core.progress import Progress
 from core.rig import Rig
 from core.trajectory import read_trajectory
+from tests.export.conftest import teslacam_tree_from
 
 pytest.importorskip("distributed")
 from distributed.diagnostics.plugin import WorkerPlugin  # noqa: E402
@@ -60,12 +61,7 @@ def teslacam_tree(teslacam_folder, tmp_path_factory):
     truth, flat, parts = teslacam_folder
     base = tmp_path_factory.mktemp("dask_tree")
     root = base / "TeslaCam"
-    recent, event = root / "RecentClips", root / "SavedClips" / "2024-06-12_11-30-05"
-    recent.mkdir(parents=True)
-    event.mkdir(parents=True)
-    for video in sorted(flat.glob("*.mp4")):
-        shutil.copy2(video, recent / video.name)
-        shutil.copy2(video, event / video.name)
+    teslacam_tree_from(flat, root)
     trajectory = write_rtklib_pos(base / "trajectory.pos", truth.trajectory(), time_scale="GPST")
     args = [str(root), "--trajectory", str(trajectory), "--rig", str(parts[0].rig_json), "--fps", "5"]
     serial = base / "serial"

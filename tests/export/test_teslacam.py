@@ -8,6 +8,7 @@ import pytest
 
 from core.export import export_frames
 from core.rig import Rig
+from tests.export.conftest import teslacam_tree_from
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
 pytestmark = pytest.mark.xdist_group("export")
@@ -81,12 +82,7 @@ def test_whole_teslacam_tree_exports_in_one_call(teslacam_folder, tmp_path):
     and a camera the rig lacks. One call exports every rig camera's clips once, in order; the rest is reported."""
     truth, flat, parts = teslacam_folder
     root = tmp_path / "TeslaCam"
-    recent, event = root / "RecentClips", root / "SavedClips" / "2024-06-12_11-30-05"
-    recent.mkdir(parents=True)
-    event.mkdir(parents=True)
-    for video in sorted(flat.glob("*.mp4")):
-        shutil.copy2(video, recent / video.name)
-        shutil.copy2(video, event / video.name)
+    recent, event = teslacam_tree_from(flat, root)
     extra = sorted(flat.glob("*-front.mp4"))[0]
     shutil.copy2(extra, recent / extra.name.replace("-front", "-left_pillar"))
     (event / "event.json").write_text('{"timestamp": "2024-06-12T11:30:05", "reason": "user_interaction_honk"}')
