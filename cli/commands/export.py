@@ -54,88 +54,49 @@ def register(subparsers) -> None:
     parser.set_defaults(run=run)
 
 
-def _time_offset(text: str):
-    from core.errors import GeorigInputError
-
-    if text.strip().lower() == "auto":
-        return "auto"
-    try:
-        return float(text)
-    except ValueError:
-        raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
-
-
 @contextmanager
-def _runner(args):
-    """The in-process export, or a Dask runner for --scheduler (SIGTERM then stops it as Ctrl-C does)."""
-    if args.scheduler is None:
-        yield None
+def _sigterm_as_interrupt(enabled: bool):
+    """On a cluster, SIGTERM stops the export as Ctrl-C does (the workers' tasks are cancelled)."""
+    if not enabled:
+        yield
         return
     import signal
-
-    from core.export.distributed import open_runner
 
     def interrupt(signum, frame):
         raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, interrupt)
     try:
-        with open_runner(args.scheduler, args.workers) as runner:
-            print(runner.describe(), flush=True)
-            yield runner
+        yield
     finally:
         signal.signal(signal.SIGTERM, previous)
-
-
-def _clip_line(clip, runner) -> str:
-    budget = clip.sync_budget
-    line = f"{clip.video} ({clip.camera}): {clip.frames_written} frames"
-    if budget:
-        line += (f", start {clip.time_source} offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync "
-                 f"budget: {budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
-                 f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
-                 f"{clip.expected_sigma_h_m * 100:.1f} cm")
-    run = getattr(runner, "runs", {}).get((clip.path, clip.camera))
-    if run is not None:
-        line += f"; {run.seconds:.1f} s on {run.worker}"
-    return line
 
 
 def run(args) -> int:
     import sys
     from pathlib import Path
 
-    from cli.terminal import summary, terminal_progress
+    from cli.terminal import report, terminal_progress
     from core.errors import Cancelled
-    from core.export import export_frames
-    from core.fileio import prepare_output_dir
-    from core.rig import Rig
-    from core.trajectory import read_trajectory
+    from core.export.manifest import MANIFEST_DIR
+    from core.workflows.export import ExportOptions, parse_time_offset, run_export
 
-    offset = _time_offset(args.time_offset)
-    if Path(args.output).exists() and not args.resume:
-        prepare_output_dir(args.output, args.overwrite)  # refuse early, before reading anything
-    rig = Rig.load(args.rig)
-    with terminal_progress() as progress:
-        trajectory = read_trajectory(args.trajectory, gnss_time=args.gnss_time, min_quality=args.min_quality,
-                                     progress=progress)
+    options = ExportOptions(
+        sources=tuple(args.sources), trajectory=args.trajectory, rig=args.rig, output=args.output,
+        gnss_time=args.gnss_time, min_quality=args.min_quality, camera=args.camera, fps=args.fps, crs=args.crs,
+        time_source=args.time_source, tz=args.tz, start=args.start, end=args.end,
+        time_offset_s=parse_time_offset(args.time_offset), interp=args.interp, max_gap_s=args.max_gap,
+        quality=args.quality, undistort=args.undistort, overwrite=args.overwrite, resume=args.resume,
+        scheduler=args.scheduler, workers=args.workers)
+    with terminal_progress() as progress, _sigterm_as_interrupt(args.scheduler is not None):
         try:
-            with _runner(args) as runner:
-                result = export_frames(args.sources, trajectory, rig, args.output, fps=args.fps, crs=args.crs,
-                                       camera=args.camera, time_source=args.time_source, tz=args.tz,
-                                       time_offset_s=offset, start=args.start, end=args.end,
-                                       quality=args.quality, undistort=args.undistort, overwrite=args.overwrite,
-                                       interp=args.interp, max_gap_s=args.max_gap, resume=args.resume,
-                                       runner=runner, progress=progress)
+            result = run_export(options, progress, on_cluster=lambda text: print(text, flush=True))
         except (KeyboardInterrupt, Cancelled):
-            if Path(args.output, "manifest").is_dir():
+            if (Path(args.output) / MANIFEST_DIR).is_dir():
                 print(f"georig: the complete clips are kept in {args.output}; the same command with --resume "
                       "exports the others", file=sys.stderr)
             raise
-    for clip in result.clips:
-        if clip.sync_budget or args.scheduler:
-            print(_clip_line(clip, runner))
-    for failure in result.failed:
+    for failure in result.export.failed:
         print(f"georig: error: {failure.message}", file=sys.stderr)
-    summary(result.summary())
-    return 2 if result.failed else 0
+    report(result)
+    return 2 if result.export.failed else 0

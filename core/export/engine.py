@@ -32,7 +32,7 @@ from core.georef.interpolate import DEFAULT_METHOD, TrajectoryInterpolator
 from core.progress import Progress, ensure_progress
 from core.rig import Rig
 from core.timing.utc import iso_utc_ms
-from core.timing.frame_times import parse_datetime_utc
+from core.timing.frame_times import ClipClock
 from core.trajectory.model import Trajectory
 
 EXPORT_FORMAT = "georig-export"
@@ -191,16 +191,12 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         progress.warn(text)
     projected = ProjectedCRS.for_points(trajectory.lat, trajectory.lon, crs)
     interpolator = TrajectoryInterpolator(trajectory, projected, method=interp, max_gap_s=max_gap_s)
-    manual = time_source == "manual"
-    if manual and len(clips) > 1:
+    clock = ClipClock(time_source, tz, start, end)
+    if clock.manual and len(clips) > 1:
         raise GeorigInputError(f"--time-source manual times one clip; {len(clips)} were given (export them one by "
                                "one, or use mtime / filename)")
-    window = (None, None) if manual else (
-        None if start is None else parse_datetime_utc(start, tz, "--start"),
-        None if end is None else parse_datetime_utc(end, tz, "--end"))
-    options = PlanOptions(outdir=outdir, fps=fps, time_source=time_source, tz=tz,
-                          manual_start=start if manual else None, manual_end=end if manual else None,
-                          window_utc=window, quality=int(quality), undistort=undistort)
+    options = PlanOptions(outdir=outdir, fps=fps, clock=clock, window_utc=clock.window_utc(),
+                          quality=int(quality), undistort=undistort)
     models = _camera_models(clips, undistort, rig, progress)
     requests = [ClipRequest(clip, _offset_for(clip, time_offset_s), models[clip.camera.name]) for clip in clips]
     progress.start(len(clips), "planning")

@@ -17,7 +17,7 @@ from core.export.clips import Clip
 from core.export.plan import ClipPlan, plan_clip
 from core.georef.interpolate import TrajectoryInterpolator
 from core.progress import Progress
-from core.timing.frame_times import clip_start_utc, frame_times_utc
+from core.timing.frame_times import ClipClock, frame_times_utc
 from core.trajectory.model import Trajectory
 from core.video.reader import probe
 
@@ -53,10 +53,7 @@ class PlanOptions:
 
     outdir: Path
     fps: float
-    time_source: str
-    tz: object
-    manual_start: str | None     # --time-source manual: the clip's start or end (ISO 8601)
-    manual_end: str | None
+    clock: ClipClock             # how the clips are timed (source, zone, a manual start or end)
     window_utc: tuple            # (start, end) UTC seconds or None: the exported span
     quality: int
     undistort: bool
@@ -85,7 +82,7 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
     its arguments (warnings go to `progress`), so a cluster worker can run it."""
     clip, offset = request.clip, request.time_offset_s
     info = probe(clip.path)
-    timing = clip_start_utc(info, options.time_source, options.tz, options.manual_start, options.manual_end)
+    timing = options.clock.timing(info)
     method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
     if offset == AUTO:
         estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
