@@ -62,8 +62,11 @@ def whole_process(videos, pos, rig, outdir: Path, *extra: str) -> float:
     command = [sys.executable, "-m", "cli.main", "export", *map(str, videos), "--trajectory", str(pos), "--rig",
                str(rig), "--fps", str(EXPORT_FPS), "-o", str(outdir), *extra]
     start = time.perf_counter()
-    subprocess.run(command, check=True, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    return time.perf_counter() - start
+    done = subprocess.run(command, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    wall = time.perf_counter() - start
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
+    return wall
 
 
 def same_bytes(a: Path, b: Path) -> bool:
