@@ -256,7 +256,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         skipped.extend(item.plan.skipped + outcome.skipped)
         reports.append(_clip_report(item, outcome))
     stale = earlier_jpegs - {r.image for r in written}
-    if stale and not failed:
+    if stale:
         progress.warn(f"{outdir}: {len(stale)} JPEGs from an earlier export are not part of this one (not in "
                       "frames.csv); remove them before importing the folder into SfM software")
     files = write_sidecars(outdir, written, projected.name)
