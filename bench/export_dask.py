@@ -10,18 +10,20 @@ Measured, in this run, on this machine:
   task (the scheduler's cost per task).
 Reported: speed-up and scaling efficiency E(W) = T(1 worker) / (W * T(W workers)), the per-task overhead
 (cluster export with 1 worker minus the in-process export, per clip; and the no-op round trip), and a
-PROJECTION, from those measured costs, of a fleet's archive on W workers (each a machine like this one running
-one `dask worker` process): T(W) = start + clips * (clip cost + overhead) / W, with the scheduler's serial
-cost per task (no-op round trip) as the floor. The machine is shared: the load average is printed.
+PROJECTION, from those measured costs, of a fleet's archive on W workers of `--cores-per-worker` cores kept
+busy: T(W) = start + clips * (CPU-seconds a clip on the cluster) / (W * cores), with the scheduler's serial
+cost per task (no-op tasks submitted at once) as the floor. The machine is shared: the load average is printed, and CPU
+seconds (the process and its workers) are given next to wall seconds, since they do not depend on the load.
 
     .venv/bin/python bench/export_dask.py [--clips 6] [--seconds 10] [--size 1280x960] [--repeat 1]
-        [--fleet-car-hours 1000] [--cameras 6] [--data DIR]
+        [--fleet-car-hours 1000] [--cameras 6] [--cores-per-worker 2] [--data DIR]
 """
 from __future__ import annotations
 
 import argparse
 import filecmp
 import os
+import resource
 import shutil
 import subprocess
 import sys
@@ -56,17 +58,23 @@ def dataset(folder: Path, seconds: float, size: tuple[int, int], clips: int):
     return videos, source / "trajectory.pos", source / "rig.json"
 
 
-def whole_process(videos, pos, rig, outdir: Path, *extra: str) -> float:
-    """Wall seconds of one `georig export` process."""
+def _cpu(who=resource.RUSAGE_SELF) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
+def whole_process(videos, pos, rig, outdir: Path, *extra: str) -> dict:
+    """Wall seconds and CPU seconds (the process and every process it started: the workers) of one
+    `georig export`."""
     shutil.rmtree(outdir, ignore_errors=True)
     command = [sys.executable, "-m", "cli.main", "export", *map(str, videos), "--trajectory", str(pos), "--rig",
                str(rig), "--fps", str(EXPORT_FPS), "-o", str(outdir), *extra]
-    start = time.perf_counter()
+    cpu0, start = _cpu(resource.RUSAGE_CHILDREN), time.perf_counter()
     done = subprocess.run(command, cwd=REPO, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    wall = time.perf_counter() - start
+    wall, cpu = time.perf_counter() - start, _cpu(resource.RUSAGE_CHILDREN) - cpu0
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(command)} failed:\n{done.stderr}")
-    return wall
+    return {"wall": wall, "cpu": cpu}
 
 
 def same_bytes(a: Path, b: Path) -> bool:
@@ -79,6 +87,14 @@ def same_bytes(a: Path, b: Path) -> bool:
 
 def no_op() -> int:
     return 0
+
+
+def no_op_of(_: int) -> int:
+    return 0
+
+
+def worker_cpu() -> float:
+    return _cpu()
 
 
 def import_export_modules() -> None:
@@ -110,15 +126,22 @@ def in_process(videos, trajectory, rig, tmp: Path, workers: int) -> dict:
         for _ in range(rounds):
             client.submit(no_op, pure=False).result()
         round_trip = (time.perf_counter() - t0) / rounds
+        many = 500
+        t0 = time.perf_counter()
+        client.gather(client.map(no_op_of, range(many), pure=False))
+        per_task = (time.perf_counter() - t0) / many  # the scheduler's throughput, tasks submitted at once
         outdir = tmp / f"inproc-dask{workers}"
         shutil.rmtree(outdir, ignore_errors=True)
-        t0 = time.perf_counter()
+        workers_cpu0, cpu0, t0 = sum(client.run(worker_cpu).values()), _cpu(), time.perf_counter()
         export_frames(videos, trajectory, rig, outdir, fps=EXPORT_FPS, runner=DaskRunner(client))
         export_s = time.perf_counter() - t0
+        # CPU of the workers, and of this process (the client, and the LocalCluster's scheduler thread)
+        cpu_s = sum(client.run(worker_cpu).values()) - workers_cpu0 + _cpu() - cpu0
     finally:
         client.close()
         cluster.close()
-    return {"start": started, "export": export_s, "round_trip": round_trip}
+    return {"start": started, "wall": export_s, "cpu": cpu_s, "round_trip": round_trip,
+            "per_task": per_task}
 
 
 def main() -> int:
@@ -129,6 +152,7 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=1, help="best of this many runs of each (alternated)")
     parser.add_argument("--fleet-car-hours", type=float, default=1000.0)
     parser.add_argument("--cameras", type=int, default=6)
+    parser.add_argument("--cores-per-worker", type=int, default=2, help="for the projection")
     parser.add_argument("--data", metavar="DIR", help="keep the rendered clips here and reuse them")
     args = parser.parse_args()
     size = tuple(int(v) for v in args.size.lower().split("x"))
@@ -143,57 +167,70 @@ def main() -> int:
         videos, pos, rig_path = dataset(Path(args.data) if args.data else tmp / "data", args.seconds, size,
                                         args.clips)
         trajectory, rig = read_trajectory(pos), Rig.load(rig_path)
-        whole = {"serial": float("inf"), "local1": float("inf"), "local2": float("inf")}
-        inproc = {"serial": float("inf"), 1: None, 2: None}
+        whole, inproc = {}, {}
+
+        def keep_best(table, name, run):
+            if name not in table or run["wall"] < table[name]["wall"]:
+                table[name] = run
+
         for _ in range(args.repeat):
-            whole["serial"] = min(whole["serial"], whole_process(videos, pos, rig_path, tmp / "serial"))
+            keep_best(whole, "serial", whole_process(videos, pos, rig_path, tmp / "serial"))
             for w in (1, 2):
-                whole[f"local{w}"] = min(whole[f"local{w}"], whole_process(
-                    videos, pos, rig_path, tmp / f"local{w}", "--scheduler", "local", "--workers", str(w)))
-            t0 = time.perf_counter()
+                keep_best(whole, w, whole_process(videos, pos, rig_path, tmp / f"local{w}", "--scheduler",
+                                                  "local", "--workers", str(w)))
             shutil.rmtree(tmp / "inproc-serial", ignore_errors=True)
+            cpu0, t0 = _cpu(), time.perf_counter()
             export_frames(videos, trajectory, rig, tmp / "inproc-serial", fps=EXPORT_FPS)
-            inproc["serial"] = min(inproc["serial"], time.perf_counter() - t0)
+            keep_best(inproc, "serial", {"wall": time.perf_counter() - t0, "cpu": _cpu() - cpu0})
             for w in (1, 2):
-                run = in_process(videos, trajectory, rig, tmp, w)
-                if inproc[w] is None or run["export"] < inproc[w]["export"]:
-                    inproc[w] = run
+                keep_best(inproc, w, in_process(videos, trajectory, rig, tmp, w))
         identical = all(same_bytes(tmp / name, tmp / "serial") for name in ("local1", "local2", "inproc-dask2"))
         jpeg_bytes = sum(p.stat().st_size for p in (tmp / "serial").glob("*.jpg"))
     n, video_s = args.clips, args.clips * args.seconds
     print(f"data: {n} clips x {args.seconds:g} s of 36 fps {size[0]}x{size[1]}, exported at {EXPORT_FPS:g} fps; "
-          f"best of {args.repeat}; JPEGs and frames.csv byte-identical to the serial export: {identical}")
-    print("whole processes (what a user waits for):")
-    print(f"  georig export (in process)       {whole['serial']:6.2f} s  ({video_s / whole['serial']:.1f}x real time)")
-    for w in (1, 2):
-        t = whole[f"local{w}"]
-        print(f"  --scheduler local --workers {w}    {t:6.2f} s  ({video_s / t:.1f}x real time; "
-              f"{whole['serial'] / t:.2f}x the in-process speed)")
-    serial, one, two = inproc["serial"], inproc[1]["export"], inproc[2]["export"]
-    print("in this process (cluster already running):")
-    print(f"  in-process export                {serial:6.2f} s  ({serial / n:.2f} s a clip)")
-    print(f"  cluster of 1 worker              {one:6.2f} s  (started in {inproc[1]['start']:.1f} s)")
-    print(f"  cluster of 2 workers             {two:6.2f} s  (started in {inproc[2]['start']:.1f} s)")
-    efficiency = one / (2 * two)
-    overhead = (one - serial) / n
-    round_trip = min(inproc[1]["round_trip"], inproc[2]["round_trip"])
-    print(f"scaling efficiency E(2) = T(1) / (2 T(2)) = {efficiency:.2f} (speed-up {one / two:.2f}x on "
-          f"{os.cpu_count()} cores; the in-process export already runs decode and 2 encode threads)")
-    print(f"per-task overhead: {overhead * 1000:+.0f} ms a clip (1-worker cluster minus in process, "
-          f"{100 * overhead / (serial / n):+.1f} % of a clip's cost); no-op task round trip "
-          f"{round_trip * 1000:.1f} ms")
-    # The projection: each worker a machine like this one running one worker process, one clip at a time.
-    clip_cost = one / n * (TESLACAM_CLIP_S / args.seconds)  # seconds of one worker per one-minute clip
+          f"best of {args.repeat}; JPEGs and frames.csv byte-identical to the serial export: {identical}; "
+          f"load average now {os.getloadavg()[0]:.1f}")
+    print("whole processes (what a user waits for; CPU includes the worker processes):")
+    names = {"serial": "georig export (in process)     ", 1: "--scheduler local --workers 1  ",
+             2: "--scheduler local --workers 2  "}
+    for name in ("serial", 1, 2):
+        run = whole[name]
+        print(f"  {names[name]} wall {run['wall']:6.2f} s ({video_s / run['wall']:.1f}x real time), "
+              f"CPU {run['cpu']:6.2f} s ({run['cpu'] / whole['serial']['cpu']:.2f}x the in-process CPU)")
+    print("in this process (cluster already running, its workers' imports done):")
+    names = {"serial": "in-process export     ", 1: "cluster of 1 worker   ", 2: "cluster of 2 workers  "}
+    for name in ("serial", 1, 2):
+        run = inproc[name]
+        started = f", cluster started in {run['start']:.1f} s" if name != "serial" else ""
+        print(f"  {names[name]} wall {run['wall']:6.2f} s, CPU {run['cpu']:6.2f} s{started}")
+    one, two = inproc[1], inproc[2]
+    print(f"scaling efficiency E(2) = T(1) / (2 T(2)) = {one['wall'] / (2 * two['wall']):.2f} (wall; speed-up "
+          f"{one['wall'] / two['wall']:.2f}x on {os.cpu_count()} cores shared with the load above); CPU of 2 "
+          f"workers / 1 worker = {two['cpu'] / one['cpu']:.2f} (1.00 = no work added by splitting)")
+    overhead_cpu = (one["cpu"] - inproc["serial"]["cpu"]) / n
+    overhead_wall = (one["wall"] - inproc["serial"]["wall"]) / n
+    round_trip = min(one["round_trip"], two["round_trip"])
+    per_task = min(one["per_task"], two["per_task"])
+    print(f"per-task overhead: CPU {overhead_cpu * 1000:+.0f} ms a clip ({100 * overhead_cpu / (inproc['serial']['cpu'] / n):+.1f} % of "
+          f"a clip's {inproc['serial']['cpu'] / n:.2f} CPU-s), wall {overhead_wall * 1000:+.0f} ms a clip "
+          f"(1-worker cluster minus in process); no-op task: {round_trip * 1000:.1f} ms one at a time, "
+          f"{per_task * 1000:.2f} ms a task when {500} are submitted at once (the scheduler's throughput)")
+    # The projection: a one-minute clip's CPU-seconds (in-process cost scaled by its length, plus the per-task
+    # overhead), spread over W workers whose cores are all used; the scheduler's throughput is the floor.
+    clip_cpu = inproc["serial"]["cpu"] / n * (TESLACAM_CLIP_S / args.seconds) + max(overhead_cpu, 0.0)
     fleet_clips = args.fleet_car_hours * 3600 / TESLACAM_CLIP_S * args.cameras
-    start = inproc[2]["start"]
+    start = two["start"]
+    cores = args.cores_per_worker
     print(f"PROJECTION (from the costs above, not measured at scale): {args.fleet_car_hours:g} car-hours x "
           f"{args.cameras} cameras = {fleet_clips:,.0f} one-minute clips at {size[0]}x{size[1]}, "
-          f"{clip_cost:.1f} worker-seconds a clip, JPEGs {jpeg_bytes / video_s * 3600 / 1e9:.2f} GB per "
-          "camera-hour written to the shared filesystem:")
+          f"{clip_cpu:.1f} CPU-s a clip ({fleet_clips * clip_cpu / 3600:,.0f} CPU-hours), "
+          f"{jpeg_bytes / video_s * 3600 / 1e9:.2f} GB of JPEGs per camera-hour onto the shared filesystem; "
+          f"W workers of {cores} cores each, kept busy:")
     for workers in (1, 10, 100, 1000):
-        wall = start + max(fleet_clips * clip_cost / workers, fleet_clips * round_trip)
-        bound = "scheduler-bound" if fleet_clips * round_trip > fleet_clips * clip_cost / workers else ""
-        print(f"  W = {workers:5d} workers: {wall / 3600:8.1f} h  {bound}")
+        compute = fleet_clips * clip_cpu / (workers * cores)
+        scheduler = fleet_clips * 2 * per_task  # two tasks a clip (plan, export) through one scheduler
+        bound = "  (scheduler-bound)" if scheduler > compute else ""
+        print(f"  W = {workers:5d}: {(start + max(compute, scheduler)) / 3600:8.1f} h{bound}")
     return 0 if identical else 1
 
 
