@@ -16,6 +16,9 @@ def register(subparsers) -> None:
     parser.add_argument("--truth", metavar="CHECKPOINTS.csv",
                         help="id,easting,northing,height (CRS of the points) or id,lat,lon,height; optional "
                              "sigma_h, sigma_v columns (m)")
+    parser.add_argument("--truth-datum", choices=("ellipsoid", "egm96", "egm2008"),
+                        help="vertical datum of the check points' heights (default WGS84 ellipsoidal, or the file's "
+                             "vertical_datum column); converted to ellipsoidal before comparing")
     parser.add_argument("--gcps", metavar="GCPS.csv", help="leave-one-out mode: the PnP's control points")
     parser.add_argument("--marks", metavar="MARKS.csv", help="leave-one-out mode: the marks of the control points")
     parser.add_argument("--calib", metavar="CALIB.json", help="PnP leave-one-out: the camera calibration")
@@ -30,7 +33,7 @@ def register(subparsers) -> None:
     parser.add_argument("--crs", metavar="EPSG:xxxx", help="CRS of the points if POINTS.csv does not say")
     parser.add_argument("-o", "--output", metavar="REPORT_DIR",
                         help="write accuracy.json, report.md, report.html and residuals.png here")
-    parser.set_defaults(run=run)
+    parser.set_defaults(run=run, outputs={"output": "folder"}, ranges={"mark_sigma_px": "positive"})
 
 
 def run(args) -> int:
@@ -40,7 +43,8 @@ def run(args) -> int:
     options = AccuracyOptions(
         measured=args.measured, truth=args.truth, gcps=args.gcps, marks=args.marks, calib=args.calib, rig=args.rig,
         trajectory=args.trajectory, frames=args.frames, camera=args.camera, fix_lever=args.fix_lever,
-        gnss_time=args.gnss_time, mark_sigma_px=args.mark_sigma_px, crs=args.crs, output=args.output)
+        gnss_time=args.gnss_time, mark_sigma_px=args.mark_sigma_px, crs=args.crs, output=args.output,
+        truth_datum=args.truth_datum)
     with terminal_progress() as progress:
         result = run_accuracy(options, progress)
     report(result)

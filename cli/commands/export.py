@@ -1,8 +1,6 @@
 """`georig export VIDEO_OR_FOLDER... --trajectory FILE --rig RIG.json -o OUTDIR`: geotagged JPEGs for SfM."""
 from __future__ import annotations
 
-from contextlib import contextmanager
-
 
 def register(subparsers) -> None:
     from core.timing import TIME_SOURCES
@@ -38,6 +36,12 @@ def register(subparsers) -> None:
                              "(the paper's; cuts the chord of a turn)")
     parser.add_argument("--max-gap", type=float, default=1.0, metavar="S",
                         help="never interpolate across trajectory gaps longer than S seconds (default 1)")
+    parser.add_argument("--vertical-datum", choices=("egm96", "egm2008", "ellipsoid"), default="egm96",
+                        help="heights in EXIF GPSAltitude and the sidecars: above the EGM96 geoid (default, what "
+                             "EXIF and Pix4D mean), EGM2008 (pip install 'georig[egm2008]') or WGS84 ellipsoidal")
+    parser.add_argument("--xmp-angles", action="store_true",
+                        help="also write yaw/pitch/roll into the XMP and geo.txt (OpenSfM and ODM misread them: "
+                             "see IMPORT.md)")
     parser.add_argument("--quality", type=int, default=95, help="JPEG quality 1..100 (default 95)")
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
@@ -51,25 +55,8 @@ def register(subparsers) -> None:
     parser.add_argument("--workers", type=int, metavar="N",
                         help="with --scheduler local: number of worker processes (default: one per core)")
     parser.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder")
-    parser.set_defaults(run=run)
-
-
-@contextmanager
-def _sigterm_as_interrupt(enabled: bool):
-    """On a cluster, SIGTERM stops the export as Ctrl-C does (the workers' tasks are cancelled)."""
-    if not enabled:
-        yield
-        return
-    import signal
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    parser.set_defaults(run=run, outputs={"output": "folder"},
+                        ranges={"fps": "positive", "max_gap": "positive", "quality": (1, 100)})
 
 
 def run(args) -> int:
@@ -78,7 +65,7 @@ def run(args) -> int:
 
     from cli.terminal import report, terminal_progress
     from core.errors import Cancelled
-    from core.export.manifest import MANIFEST_DIR
+    from core.export.manifest import interrupted_export
     from core.workflows.export import ExportOptions, parse_time_offset, run_export
 
     options = ExportOptions(
@@ -86,15 +73,18 @@ def run(args) -> int:
         gnss_time=args.gnss_time, min_quality=args.min_quality, camera=args.camera, fps=args.fps, crs=args.crs,
         time_source=args.time_source, tz=args.tz, start=args.start, end=args.end,
         time_offset_s=parse_time_offset(args.time_offset), interp=args.interp, max_gap_s=args.max_gap,
-        quality=args.quality, undistort=args.undistort, overwrite=args.overwrite, resume=args.resume,
+        quality=args.quality, undistort=args.undistort, overwrite=args.overwrite,
+        vertical_datum=args.vertical_datum, xmp_angles=args.xmp_angles, resume=args.resume,
         scheduler=args.scheduler, workers=args.workers)
-    with terminal_progress() as progress, _sigterm_as_interrupt(args.scheduler is not None):
+    with terminal_progress() as progress:
         try:
             result = run_export(options, progress, on_cluster=lambda text: print(text, flush=True))
-        except (KeyboardInterrupt, Cancelled):
-            if (Path(args.output) / MANIFEST_DIR).is_dir():
-                print(f"georig: the complete clips are kept in {args.output}; the same command with --resume "
-                      "exports the others", file=sys.stderr)
+        except (KeyboardInterrupt, Cancelled):  # Ctrl-C, SIGTERM, SIGHUP (cli.main), the cancel token
+            kept = interrupted_export(Path(args.output))
+            if kept is not None:
+                print(f"georig: the complete clips are kept in {kept} ({args.output} is as it was); the same "
+                      "command with --resume exports the others, any other export into it removes them",
+                      file=sys.stderr)
             raise
     for failure in result.export.failed:
         print(f"georig: error: {failure.message}", file=sys.stderr)

@@ -17,6 +17,7 @@ import hashlib
 import json
 import math
 import os
+from fractions import Fraction
 from pathlib import Path
 
 from core.export.plan import ClipJob, SkippedFrame
@@ -29,7 +30,8 @@ ENTRY_VERSION = 1
 
 
 def _canonical(value):
-    """Plain JSON data for hashing: dataclasses as dicts, arrays as lists, floats by their exact repr."""
+    """Plain JSON data for hashing: dataclasses as dicts, arrays as lists, floats exactly (JSON's shortest
+    round-trip form; NaN and infinities by their repr), fractions and paths as text."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         return {f.name: _canonical(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if hasattr(value, "to_dict"):
@@ -42,9 +44,11 @@ def _canonical(value):
         return [_canonical(v) for v in value]
     if isinstance(value, float):
         return repr(value) if not math.isfinite(value) else value
-    if isinstance(value, Path):
+    if isinstance(value, (Path, Fraction)):
         return str(value)
-    return value
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    raise TypeError(f"clip_key cannot hash a {type(value).__name__}: add it to _canonical")
 
 
 def _georig_version() -> str:
@@ -126,6 +130,19 @@ class ExportManifest:
         for path in self.folder.glob("*.json"):
             if path.stem not in keys:
                 path.unlink(missing_ok=True)
+
+
+def has_complete_clips(folder: Path) -> bool:
+    """Whether `folder` (an export's staging folder) holds a manifest entry: then an interrupted run keeps it."""
+    return any((Path(folder) / MANIFEST_DIR).glob("*.json"))
+
+
+def interrupted_export(outdir: Path) -> Path | None:
+    """The staging folder an interrupted export of `outdir` kept for `--resume` (complete clips in it), or None."""
+    from core.fileio.staging import find_staging
+
+    kept = [folder for folder in find_staging(outdir) if has_complete_clips(folder)]
+    return kept[0] if kept else None
 
 
 def remove_clip_temporaries(outdir: Path, images: set[str]) -> int:

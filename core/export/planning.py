@@ -15,6 +15,7 @@ from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.export.clips import Clip
 from core.export.plan import ClipPlan, plan_clip
+from core.geo.geoid import EGM96, VerticalDatum
 from core.georef.interpolate import TrajectoryInterpolator
 from core.progress import Progress
 from core.timing.frame_times import ClipClock, frame_times_utc
@@ -34,19 +35,6 @@ def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory
     return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
 
 
-def _scaled_to_video(model: CameraModel, width: int, height: int, path: Path) -> CameraModel:
-    """The calibration scaled to the video's size when the aspect ratio matches (same lens, resized frames)."""
-    sx, sy = width / model.image_size[0], height / model.image_size[1]
-    if abs(sx / sy - 1.0) > 0.002:
-        raise GeorigInputError(f"the calibration is for {model.image_size[0]}x{model.image_size[1]} images, the "
-                               f"video is {width}x{height} (another aspect ratio): calibrate this camera's video",
-                               path)
-    K = model.K.copy()
-    K[0, :] *= sx
-    K[1, :] *= sy
-    return CameraModel(model.model, (width, height), K, model.dist)
-
-
 @dataclass(frozen=True)
 class PlanOptions:
     """The options that every clip of an export is planned with (picklable: sent to cluster workers)."""
@@ -57,6 +45,8 @@ class PlanOptions:
     window_utc: tuple            # (start, end) UTC seconds or None: the exported span
     quality: int
     undistort: bool
+    datum: VerticalDatum = EGM96  # the exported heights' datum (core.geo.geoid)
+    include_angles: bool = False  # yaw/pitch/roll in the XMP too (--xmp-angles)
 
 
 @dataclass(frozen=True)
@@ -94,11 +84,12 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
                           f"({offset:+.3f} s +/- {offset_sigma:.3f} s, {method}); check the frame times")
     model = request.camera_model
     if model is not None and tuple(model.image_size) != (info.width, info.height):
-        model = _scaled_to_video(model, info.width, info.height, clip.path)
+        model = model.for_image_size(info.width, info.height, clip.path)
         progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                       f"{info.height}")
     plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, options.outdir, options.fps,
-                     options.window_utc, options.quality, options.undistort, model, offset_sigma)
+                     options.window_utc, options.quality, options.undistort, model, offset_sigma,
+                     datum=options.datum, include_angles=options.include_angles)
     for warning in plan.warnings:
         progress.warn(warning)
     return PlannedClip(plan, method, float(offset_sigma), verdict)

@@ -42,6 +42,8 @@ class ExportOptions:
     quality: int = 95
     undistort: bool = False
     overwrite: bool = False
+    vertical_datum: str = "egm96"   # heights in EXIF and the sidecars (core.geo.geoid: egm96, egm2008, ellipsoid)
+    xmp_angles: bool = False        # also yaw/pitch/roll in the XMP and geo.txt (OpenSfM / ODM misread them)
     resume: bool = False            # keep the clips the output's manifest lists as complete (hashes checked)
     scheduler: str | None = None    # None: in this process; "local" or "tcp://HOST:PORT": on Dask
     workers: int | None = None      # worker processes of scheduler "local" (None: one per core)
@@ -54,16 +56,18 @@ class ExportWorkflowResult(WorkflowResult):
 
 def parse_time_offset(text) -> float | str:
     """`--time-offset`: seconds, or 'auto'."""
+    from core.checks import check_finite
     from core.errors import GeorigInputError
 
     if isinstance(text, (int, float)):
-        return float(text)
+        return check_finite(float(text), "--time-offset")
     if str(text).strip().lower() == "auto":
         return "auto"
     try:
-        return float(text)
+        value = float(text)
     except ValueError:
         raise GeorigInputError(f"--time-offset must be seconds or 'auto', not {text!r}") from None
+    return check_finite(value, "--time-offset")
 
 
 def clip_line(clip, run=None) -> str | None:
@@ -120,9 +124,11 @@ def run_export(options: ExportOptions, progress: Progress | None = None, cancel:
                                time_source=options.time_source, tz=options.tz, time_offset_s=options.time_offset_s,
                                start=options.start, end=options.end, quality=options.quality,
                                undistort=options.undistort, overwrite=options.overwrite, interp=options.interp,
-                               max_gap_s=options.max_gap_s, resume=options.resume, runner=runner,
+                               max_gap_s=options.max_gap_s, vertical=options.vertical_datum,
+                               xmp_angles=options.xmp_angles, resume=options.resume, runner=runner,
                                progress=progress)
     runs = runner.runs if runner is not None else {}
     lines = [line for clip in result.clips if (line := clip_line(clip, runs.get((clip.path, clip.camera))))]
+    lines.append(f"import guide: {result.import_guide}")
     return ExportWorkflowResult(lines=lines, summary=result.summary(), warnings=list(result.warnings),
                                 export=result)

@@ -77,7 +77,7 @@ def run_rig_solve(options: RigSolveOptions, progress: Progress | None = None,
     crs = choose_crs(options.crs, frames, trajectory)
     gcps = read_gcps(options.gcps, crs=crs.name)
     solution = solve_rig(rig, trajectory, frames, gcps, marks, crs=crs, camera=options.camera,
-                         fix_lever=options.fix_lever, progress=progress)
+                         fix_lever=options.fix_lever, progress=progress, frames_path=options.frames)
     lines = [camera_line(name, s, options.fix_lever) for name, s in solution.cameras.items()]
     states = [f"{name} {'ok' if s.separable else 'NOT SEPARABLE'}" for name, s in solution.cameras.items()]
     if options.output is not None:

@@ -21,6 +21,7 @@ from cli.main import main
 from core.errors import Cancelled
 from core.export import export_frames
 from core.export.manifest import MANIFEST_DIR
+from core.fileio.staging import STAGING_MARK, StagedFolder, find_staging
 from core.progress import Progress
 from core.rig import Rig
 from core.trajectory import read_trajectory
@@ -50,7 +51,8 @@ def assert_same_bytes(folder: Path, reference: Path, ignore: tuple[str, ...] = (
 
 
 def _no_temporaries(folder: Path) -> bool:
-    return not [p for p in folder.iterdir() if p.name.startswith(".")]
+    """No temporary in `folder`, and no staging folder beside it."""
+    return not [p for p in folder.iterdir() if p.name.startswith(".")] and not find_staging(folder)
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +171,8 @@ def test_loopback_scheduler_and_workers_give_the_serial_bytes_and_a_bad_clip_fai
 
 class KillOnceMidClip(WorkerPlugin):
     """A Dask worker plugin: the first worker to start an export task dies (SIGKILL, as a crashed machine) once
-    its clip has written a few JPEGs. `flag` records which task and worker it was; later workers do nothing."""
+    its clip has written a few JPEGs into `outdir` (the export's staging folder). `flag` records which task and
+    worker it was; later workers do nothing."""
 
     name = "georig-test-kill-once"
 
@@ -214,7 +217,7 @@ def test_a_worker_killed_mid_clip_has_its_clip_redone_elsewhere(four_clips, turn
     cloudpickle.register_pickle_by_value(sys.modules[__name__])  # the plugin travels to the workers by value
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
                       host="127.0.0.1") as cluster, Client(cluster, timeout=CLUSTER_TIMEOUT_S) as client:
-        client.register_plugin(KillOnceMidClip(flag, out))
+        client.register_plugin(KillOnceMidClip(flag, StagedFolder(out).path))  # where this process stages
         runner = DaskRunner(client)
         result = export_frames(videos, trajectory, Rig.load(paths.rig_json), out, runner=runner,
                                **options)
@@ -240,9 +243,9 @@ def _manifest_entries(out: Path) -> list[Path]:
 
 @pytest.mark.slow
 def test_ctrl_c_on_a_cluster_export_then_resume(four_clips, turn_drive, tmp_path):
-    """SIGINT once the first clip is complete: the CLI stops the cluster's work (exit 130), the output holds
-    whole files only and no frames.csv; `--resume` keeps the complete clips (their files untouched) and gives
-    the serial export's bytes."""
+    """SIGINT once the first clip is complete: the CLI stops the cluster's work (exit 130); the output folder is
+    as it was (absent) and the staging folder beside it holds whole files only, its manifest the complete clips;
+    `--resume` keeps the complete clips (their files untouched) and gives the serial export's bytes."""
     _, paths = turn_drive
     videos, options, serial, _ = four_clips
     out = tmp_path / "dask"
@@ -252,19 +255,22 @@ def test_ctrl_c_on_a_cluster_export_then_resume(four_clips, turn_drive, tmp_path
     process = subprocess.Popen([sys.executable, "-m", "cli.main", *_args(videos, options, out), *common],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=REPO)
     deadline = time.monotonic() + CLUSTER_TIMEOUT_S
-    while not _manifest_entries(out) and process.poll() is None and time.monotonic() < deadline:
+    staging = out.with_name(f".{out.name}{STAGING_MARK}{process.pid}")  # where that process stages
+    while not _manifest_entries(staging) and process.poll() is None and time.monotonic() < deadline:
         time.sleep(0.01)
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=CLUSTER_TIMEOUT_S)
     assert process.returncode == 130, err
-    assert "--resume" in err
-    complete = _manifest_entries(out)
+    assert "--resume" in err and str(staging) in err
+    assert not out.exists()
+    complete = _manifest_entries(staging)
     assert 1 <= len(complete) < 4
-    assert not (out / "frames.csv").exists() and _no_temporaries(out)
-    assert all(p.read_bytes()[-2:] == b"\xff\xd9" for p in out.glob("*.jpg"))
-    kept = {p.name: p.stat().st_mtime_ns for p in out.glob("*.jpg")}
+    assert not [p for p in staging.iterdir() if p.name.startswith(".")]  # no temporary
+    assert all(p.read_bytes()[-2:] == b"\xff\xd9" for p in staging.glob("*.jpg"))
+    kept = {p.name: p.stat().st_mtime_ns for p in staging.glob("*.jpg")}
     assert main([*_args(videos, options, out), *common, "--resume"]) == 0
     assert_same_bytes(out, serial)
+    assert _no_temporaries(out)
     # At least the complete clip's JPEGs were not written again.
     untouched = [name for name, mtime in kept.items() if (out / name).stat().st_mtime_ns == mtime]
     assert len(untouched) >= 360 * len(complete)
@@ -286,8 +292,10 @@ def test_resume_redoes_only_the_clips_that_are_not_complete_by_their_hashes(four
     rig = Rig.load(paths.rig_json)
     with pytest.raises(Cancelled):
         export_frames(videos, trajectory, rig, out, progress=progress, **options)
-    assert len(_manifest_entries(out)) == 2 and not (out / "frames.csv").exists()
-    first, second = sorted(out.glob("front_*.jpg")), sorted(out.glob("clip002_*.jpg"))
+    assert not out.exists()  # the output folder is as it was; the complete clips wait beside it
+    (staging,) = find_staging(out)
+    assert len(_manifest_entries(staging)) == 2
+    first, second = sorted(staging.glob("front_*.jpg")), sorted(staging.glob("clip002_*.jpg"))
     assert len(first) == len(second) == 360
     spoiled = bytearray(first[100].read_bytes())
     spoiled[len(spoiled) // 2] ^= 0xFF  # same size, same name: only the hash can tell
@@ -302,6 +310,7 @@ def test_resume_redoes_only_the_clips_that_are_not_complete_by_their_hashes(four
     assert all((out / p.name).stat().st_mtime_ns != mtimes[p.name] for p in first)
     assert result.frames_written == 4 * 360
     assert_same_bytes(out, serial)
+    assert _no_temporaries(out)
 
 
 def test_resume_refuses_a_folder_without_a_manifest(four_clips, turn_drive, tmp_path, capsys):
