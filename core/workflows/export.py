@@ -107,12 +107,16 @@ def run_export(options: ExportOptions, progress: Progress | None = None, cancel:
     """Refuse a non-empty output early, read the rig and the trajectory, export (in this process, or on the
     Dask scheduler of `options.scheduler`: `core.export.distributed`). Clips that failed alone on a cluster
     are in `result.export.failed`."""
+    from core.errors import GeorigInputError
     from core.export.engine import export_frames
     from core.fileio import prepare_output_dir
     from core.rig import Rig
     from core.trajectory.reader import read_trajectory
 
     progress = progress_for(progress, cancel)
+    if options.workers is not None and (options.scheduler != "local" or options.workers < 1):
+        raise GeorigInputError(f"--workers {options.workers}: give a positive number, with --scheduler local "
+                               "(a tcp:// scheduler has the workers its machines started)")
     if Path(options.output).exists() and not options.resume:
         prepare_output_dir(options.output, options.overwrite)  # refuse early, before reading anything
     rig = Rig.load(options.rig)
