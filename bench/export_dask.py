@@ -9,11 +9,13 @@ Measured, in this run, on this machine:
   export on a cluster of 1 and 2 workers (`DaskRunner`, the cluster already up), and the round trip of a no-op
   task (the scheduler's cost per task).
 Reported: speed-up and scaling efficiency E(W) = T(1 worker) / (W * T(W workers)), the per-task overhead
-(cluster export with 1 worker minus the in-process export, per clip; and the no-op round trip), and a
+(cluster export with 1 worker, less what the idle cluster costs over the same time, minus the in-process
+export, per clip; and no-op tasks), and a
 PROJECTION, from those measured costs, of a fleet's archive on W workers of `--cores-per-worker` cores kept
 busy: T(W) = start + clips * (CPU-seconds a clip on the cluster) / (W * cores), with the scheduler's serial
-cost per task (no-op tasks submitted at once) as the floor. The machine is shared: the load average is printed, and CPU
-seconds (the process and its workers) are given next to wall seconds, since they do not depend on the load.
+cost per task (no-op tasks submitted at once) as the floor. The machine is shared: the load average is
+printed, and CPU seconds (the process and its workers) are given next to wall seconds: they depend far less
+on the load.
 
     .venv/bin/python bench/export_dask.py [--clips 6] [--seconds 10] [--size 1280x960] [--repeat 1]
         [--fleet-car-hours 1000] [--cameras 6] [--cores-per-worker 2] [--data DIR]
@@ -130,6 +132,10 @@ def in_process(videos, trajectory, rig, tmp: Path, workers: int) -> dict:
         t0 = time.perf_counter()
         client.gather(client.map(no_op_of, range(many), pure=False))
         per_task = (time.perf_counter() - t0) / many  # the scheduler's throughput, tasks submitted at once
+        idle_s = 5.0  # what a running cluster costs doing nothing (event loops, heartbeats, monitors)
+        workers_cpu0, cpu0 = sum(client.run(worker_cpu).values()), _cpu()
+        time.sleep(idle_s)
+        idle_cpu_per_s = (sum(client.run(worker_cpu).values()) - workers_cpu0 + _cpu() - cpu0) / idle_s
         outdir = tmp / f"inproc-dask{workers}"
         shutil.rmtree(outdir, ignore_errors=True)
         workers_cpu0, cpu0, t0 = sum(client.run(worker_cpu).values()), _cpu(), time.perf_counter()
@@ -141,7 +147,7 @@ def in_process(videos, trajectory, rig, tmp: Path, workers: int) -> dict:
         client.close()
         cluster.close()
     return {"start": started, "wall": export_s, "cpu": cpu_s, "round_trip": round_trip,
-            "per_task": per_task}
+            "per_task": per_task, "idle_cpu_per_s": idle_cpu_per_s}
 
 
 def main() -> int:
@@ -207,14 +213,19 @@ def main() -> int:
     print(f"scaling efficiency E(2) = T(1) / (2 T(2)) = {one['wall'] / (2 * two['wall']):.2f} (wall; speed-up "
           f"{one['wall'] / two['wall']:.2f}x on {os.cpu_count()} cores shared with the load above); CPU of 2 "
           f"workers / 1 worker = {two['cpu'] / one['cpu']:.2f} (1.00 = no work added by splitting)")
-    overhead_cpu = (one["cpu"] - inproc["serial"]["cpu"]) / n
+    background = one["idle_cpu_per_s"] * one["wall"]  # the idle cluster's CPU over the export's wall time
+    overhead_cpu = (one["cpu"] - background - inproc["serial"]["cpu"]) / n
     overhead_wall = (one["wall"] - inproc["serial"]["wall"]) / n
     round_trip = min(one["round_trip"], two["round_trip"])
     per_task = min(one["per_task"], two["per_task"])
-    print(f"per-task overhead: CPU {overhead_cpu * 1000:+.0f} ms a clip ({100 * overhead_cpu / (inproc['serial']['cpu'] / n):+.1f} % of "
-          f"a clip's {inproc['serial']['cpu'] / n:.2f} CPU-s), wall {overhead_wall * 1000:+.0f} ms a clip "
-          f"(1-worker cluster minus in process); no-op task: {round_trip * 1000:.1f} ms one at a time, "
-          f"{per_task * 1000:.2f} ms a task when {500} are submitted at once (the scheduler's throughput)")
+    print(f"a running cluster of 1 worker costs {one['idle_cpu_per_s'] * 1000:.0f} ms CPU a second doing nothing "
+          f"({background:.2f} CPU-s over this export's wall time, not counted per task below)")
+    share = 100 * overhead_cpu / (inproc["serial"]["cpu"] / n)
+    print(f"per-task overhead: CPU {overhead_cpu * 1000:+.0f} ms a clip ({share:+.1f} % of a clip's "
+          f"{inproc['serial']['cpu'] / n:.2f} CPU-s; 1-worker cluster minus its idle cost minus in process), "
+          f"wall {overhead_wall * 1000:+.0f} ms a clip (1-worker cluster minus in process)")
+    print(f"no-op task: {round_trip * 1000:.1f} ms one at a time, {per_task * 1000:.2f} ms a task when 500 are "
+          "submitted at once (the scheduler's throughput)")
     # The projection: a one-minute clip's CPU-seconds (in-process cost scaled by its length, plus the per-task
     # overhead), spread over W workers whose cores are all used; the scheduler's throughput is the floor.
     clip_cpu = inproc["serial"]["cpu"] / n * (TESLACAM_CLIP_S / args.seconds) + max(overhead_cpu, 0.0)
