@@ -311,6 +311,12 @@ def test_resume_redoes_only_the_clips_that_are_not_complete_by_their_hashes(four
     assert result.frames_written == 4 * 360
     assert_same_bytes(out, serial)
     assert _no_temporaries(out)
+    # Resuming a finished export redoes nothing (every clip's hashes match) and leaves the same bytes.
+    warnings.clear()
+    export_frames(videos, trajectory, rig, out, resume=True, progress=Progress(on_warning=warnings.append),
+                  **options)
+    assert any("4 of 4 clips are complete" in w for w in warnings)
+    assert_same_bytes(out, serial)
 
 
 def test_resume_refuses_a_folder_without_a_manifest(four_clips, turn_drive, tmp_path, capsys):
