@@ -22,7 +22,7 @@ import numpy as np
 
 from core.errors import GeorigInputError, GeorigOutputError
 from core.export.clips import Clip, discover_clips
-from core.export.import_guide import GuideFacts, write_import_guide
+from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.manifest import (MANIFEST_DIR, ExportManifest, clip_key, has_complete_clips,
                                   remove_clip_temporaries)
 from core.export.plan import ClipPlan, SkippedFrame
@@ -63,12 +63,14 @@ class ClipReport:
     warnings: list[str]
     offset_sigma_s: float = float("nan")   # 1-sigma of the clip clock (time source granularity, or the estimate's)
     offset_verdict: str = "given"          # "given", or core.sync's verdict for --time-offset auto
+    other_starts_utc: dict[str, float] = field(default_factory=dict)  # the start by other time sources (telemetry)
     path: str = ""                         # the video's full path (export.json keeps its name only)
 
     def as_dict(self) -> dict:
         out = dict(self.__dict__)
         del out["path"]
         out["start_utc_iso"] = iso_utc_ms(self.start_utc)
+        out["other_starts_utc_iso"] = {name: iso_utc_ms(t) for name, t in self.other_starts_utc.items()}
         return out
 
 
@@ -195,7 +197,7 @@ def _clip_report(planned: PlannedClip, outcome: ClipOutcome) -> ClipReport:
         frames_written=len(outcome.written), frames_skipped=len(clip_skipped),
         expected_sigma_h_m=plan.expected_sigma_h_m, sync_budget=plan.budget.as_dict() if plan.budget else {},
         warnings=plan.warnings + outcome.warnings, offset_sigma_s=planned.offset_sigma_s,
-        offset_verdict=planned.offset_verdict)
+        offset_verdict=planned.offset_verdict, other_starts_utc=dict(plan.timing.others))
 
 
 def _prepare_output(outdir: Path, overwrite: bool, resume: bool, create: bool = True) -> None:
@@ -209,19 +211,22 @@ def _prepare_output(outdir: Path, overwrite: bool, resume: bool, create: bool = 
 
 
 def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float = 5.0, crs: str | None = None,
-                  camera: str | None = None, time_source: str = "mtime", tz=None, time_offset_s=0.0,
+                  camera: str | None = None, time_source: str = "auto", tz=None, time_offset_s=0.0,
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
-                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, progress: Progress | None = None,
-                  vertical: str = DEFAULT_VERTICAL_DATUM, xmp_angles: bool = False, resume: bool = False,
-                  runner: ClipRunner | None = None) -> ExportResult:
+                  interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
+                  progress: Progress | None = None, vertical: str = DEFAULT_VERTICAL_DATUM,
+                  xmp_angles: bool = False, resume: bool = False, runner: ClipRunner | None = None) -> ExportResult:
     """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
 
-    `time_source` mtime (paper Eq. 5), filename (TeslaCam, needs `tz`), container or manual; with manual,
+    `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
+    `tz`), container, telemetry or manual; with manual,
     `start` or `end` (ISO 8601) is the clip's start or end, otherwise `start`/`end` limit the exported span.
     `time_offset_s`: seconds added to the frame times: a number, a dict per clip path/file name/camera, or
     'auto' (estimated per clip by `core.sync.offset`). Frames outside the trajectory or in its gaps are skipped
     and reported. `vertical`: the datum of the exported heights (core.geo.geoid: egm96, egm2008, ellipsoid).
     `xmp_angles`: also write yaw/pitch/roll into the XMP and geo.txt, where OpenSfM and ODM misread them.
+    `boresight_from_telemetry`: each clip's camera angles from its own orientation against the
+    trajectory (`core.telemetry.attitude.boresight_from_telemetry`), for a rig without a known boresight.
 
     `runner` plans and exports the clips: in this process, in order, stopping at the first error (the default,
     `InProcessRunner`), or on a Dask cluster (`core.export.distributed.DaskRunner`: a clip that fails is
@@ -250,7 +255,8 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
         raise GeorigInputError(f"--time-source manual times one clip; {len(clips)} were given (export them one by "
                                "one, or use mtime / filename)")
     options = PlanOptions(outdir=outdir, fps=fps, clock=clock, window_utc=clock.window_utc(),
-                          quality=int(quality), undistort=undistort, datum=datum, include_angles=xmp_angles)
+                          quality=int(quality), undistort=undistort, datum=datum, include_angles=xmp_angles,
+                          boresight_from_telemetry=boresight_from_telemetry)
     models = _camera_models(clips, undistort, rig, progress)
     requests = [ClipRequest(clip, _offset_for(clip, time_offset_s), models[clip.camera.name]) for clip in clips]
     progress.start(len(clips), "planning")
@@ -350,7 +356,6 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     if xmp_angles:
         progress.warn("--xmp-angles: OpenSfM and OpenDroneMap turn the XMP / geo.txt yaw-pitch-roll into a rotation "
                       "40-61 degrees wrong for forward-looking cameras (see IMPORT.md)")
-    guide = outdir / "IMPORT.md"
     return ExportResult(outdir=outdir, crs=projected.name, written=written, skipped=skipped, clips=reports,
                         files=files, warnings=list(progress.warnings), vertical_datum=datum.label,
-                        import_guide=guide, failed=failed)
+                        import_guide=outdir / IMPORT_GUIDE, failed=failed)

@@ -6,6 +6,7 @@ with the interpolator scattered once per worker (`core.export.distributed`).
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,14 +26,26 @@ from core.video.reader import probe
 AUTO = "auto"
 
 
-def _estimate_offset(path: Path, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
-    """`--time-offset auto`: the clip's offset from `core.sync.offset` (imported only when asked for)."""
+def _estimate_offset(info, frame_times: np.ndarray, trajectory: Trajectory, progress: Progress):
+    """`--time-offset auto`: from the clip's own GNSS (GPMF, CAMM) or a Tesla clip's SEI
+    (`core.telemetry.sync.estimate_video_offset`), imported only when asked for."""
     try:
-        from core.sync.offset import estimate_clip_offset
+        from core.telemetry.sync import estimate_video_offset
     except ImportError as exc:
         raise GeorigInputError(f"--time-offset auto is not available in this build ({exc}); "
                                "give the offset in seconds") from None
-    return estimate_clip_offset(path, frame_times, trajectory, progress=progress)
+    return estimate_video_offset(info, frame_times, trajectory, progress)
+
+
+def _camera_with_telemetry_boresight(clip: Clip, start_utc: float, trajectory: Trajectory, progress: Progress):
+    """The clip's rig camera with the boresight its own orientation gives (`--boresight-from-telemetry`)."""
+    from core.telemetry.attitude import boresight_from_telemetry
+
+    boresight, report = boresight_from_telemetry(clip.path, start_utc, trajectory)
+    progress.warn(f"{clip.path.name}: boresight from the camera's own orientation: " + ", ".join(
+        f"{k} {v:+.2f} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
+        + f" (the rig's {clip.camera.name!r} boresight is not used)")
+    return dataclasses.replace(clip.camera, boresight_deg=boresight)
 
 
 @dataclass(frozen=True)
@@ -47,6 +60,7 @@ class PlanOptions:
     undistort: bool
     datum: VerticalDatum = EGM96  # the exported heights' datum (core.geo.geoid)
     include_angles: bool = False  # yaw/pitch/roll in the XMP too (--xmp-angles)
+    boresight_from_telemetry: bool = False  # each clip's camera angles from its own orientation
 
 
 @dataclass(frozen=True)
@@ -75,7 +89,7 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
     timing = options.clock.timing(info)
     method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
     if offset == AUTO:
-        estimate = _estimate_offset(clip.path, frame_times_utc(info, timing, clip.camera.time_offset_s),
+        estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
                                     interpolator.trajectory, progress)
         offset, offset_sigma, method = float(estimate.time_offset_s), float(estimate.sigma_s), estimate.method
         verdict = estimate.verdict
@@ -87,7 +101,11 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
         model = model.for_image_size(info.width, info.height, clip.path)
         progress.warn(f"{clip.path.name}: calibration of {clip.camera.name!r} scaled to {info.width}x"
                       f"{info.height}")
-    plan = plan_clip(info, clip.camera, timing, float(offset), interpolator, options.outdir, options.fps,
+    rig_camera = clip.camera
+    if options.boresight_from_telemetry:
+        clip_start = timing.start_utc + clip.camera.time_offset_s + float(offset)
+        rig_camera = _camera_with_telemetry_boresight(clip, clip_start, interpolator.trajectory, progress)
+    plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, options.outdir, options.fps,
                      options.window_utc, options.quality, options.undistort, model, offset_sigma,
                      datum=options.datum, include_angles=options.include_angles)
     for warning in plan.warnings:

@@ -25,7 +25,8 @@ class AccuracyOptions:
     mark_sigma_px: float | None = None
     crs: str | None = None
     output: Path | None = None        # report folder
-    truth_datum: str | None = None    # vertical datum of the check points' heights (None: ellipsoidal or the file's)
+    truth_datum: str | None = None    # vertical datum of the check points' heights (None: ellipsoidal or the
+                                      # file's vertical_datum column); converted before comparing
 
 
 @dataclass
@@ -47,7 +48,7 @@ def run_accuracy(options: AccuracyOptions, progress: Progress | None = None,
         from core.pose.gcps import read_gcps
         from core.records.marks import group_by_image, read_marks
         from core.rig import Rig
-        from core.trajectory import read_trajectory
+        from core.trajectory_input import read_trajectory
 
         gcps = read_gcps(options.gcps, crs=options.crs)
         trajectory = read_trajectory(options.trajectory, gnss_time=options.gnss_time, progress=progress)

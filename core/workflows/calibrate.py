@@ -94,7 +94,7 @@ def _run_spec_sheet(options: CalibrateOptions) -> CalibrateResult:
 
 def report_lines(result) -> list[str]:
     """The calibration's report: model, every parameter with its 1-sigma and why it is free or held, the stated
-    projection 1-sigma, next views, rejections, worst views, health."""
+    projection 1-sigma and its sources, where to hold the board next, rejections, worst views, health."""
     lines = []
     lines.append(f"model      {result.model}" + (f" ({result.model_reason})" if result.model_reason else ""))
     for p in result.parameters:  # value, 1-sigma, and why free or held (core.calibration.solve.parameter_report)
@@ -104,11 +104,12 @@ def report_lines(result) -> list[str]:
         u = result.uncertainty
         halves = (f", halves {sum(u['split_px']) / len(u['split_px']):.3f} +- {u['split_spread_px']:.3f} px"
                   if u.get("split_px") else "")
+        near = u.get("at_board_distance")
+        near = f"; at the boards' distance {near['distance_m']:.2f} m: {near['rms_px']:.3f} px" if near else ""
         lines.append(f"1-sigma    projection {result.uncertainty_px:.3f} px (RMS where the views put data; "
-                     f"covariance {u['covariance_px']:.3f} px{halves})")
-    hints = result.coverage.get("next_views") if result.coverage else None
-    if hints:
-        lines.append("next views " + "; ".join(hints))
+                     f"covariance {u['covariance_px']:.3f} px{halves}{near})")
+    if result.coverage.get("next_views"):
+        lines.append("next views " + "; ".join(result.coverage["next_views"]))
     counts = result.rejection_counts()
     if counts:
         lines.append("rejected   " + "; ".join(f"{n} {reason}" for reason, n in sorted(counts.items())))

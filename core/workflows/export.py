@@ -32,7 +32,8 @@ class ExportOptions:
     camera: str | None = None       # export only this rig camera
     fps: float = 5.0
     crs: str | None = None          # projected CRS (None: the trajectory's UTM zone)
-    time_source: str = "mtime"      # clip clock (`core.timing.frame_times.ClipClock`: the start/end rule)
+    time_source: str = "auto"       # clip clock (`core.timing.frame_times.ClipClock`): auto = the clip's own
+                                    # telemetry GPS clock (GPMF, CAMM) where it has one, else mtime
     tz: str | None = None
     start: str | None = None
     end: str | None = None
@@ -44,6 +45,7 @@ class ExportOptions:
     overwrite: bool = False
     vertical_datum: str = "egm96"   # heights in EXIF and the sidecars (core.geo.geoid: egm96, egm2008, ellipsoid)
     xmp_angles: bool = False        # also yaw/pitch/roll in the XMP and geo.txt (OpenSfM / ODM misread them)
+    boresight_from_telemetry: bool = False  # camera angles from each clip's own orientation (no known boresight)
     resume: bool = False            # keep the clips the output's manifest lists as complete (hashes checked)
     scheduler: str | None = None    # None: in this process; "local" or "tcp://HOST:PORT": on Dask
     workers: int | None = None      # worker processes of scheduler "local" (None: one per core)
@@ -110,10 +112,12 @@ def run_export(options: ExportOptions, progress: Progress | None = None, cancel:
     from core.errors import GeorigInputError
     from core.export.engine import export_frames
     from core.fileio import prepare_output_dir
+    from core.geo.geoid import vertical_datum
     from core.rig import Rig
-    from core.trajectory.reader import read_trajectory
+    from core.trajectory_input import read_trajectory
 
     progress = progress_for(progress, cancel)
+    vertical_datum(options.vertical_datum)  # an unknown or uninstalled datum is refused before any reading
     if options.workers is not None and (options.scheduler != "local" or options.workers < 1):
         raise GeorigInputError(f"--workers {options.workers}: give a positive number, with --scheduler local "
                                "(a tcp:// scheduler has the workers its machines started)")
@@ -129,8 +133,9 @@ def run_export(options: ExportOptions, progress: Progress | None = None, cancel:
                                start=options.start, end=options.end, quality=options.quality,
                                undistort=options.undistort, overwrite=options.overwrite, interp=options.interp,
                                max_gap_s=options.max_gap_s, vertical=options.vertical_datum,
-                               xmp_angles=options.xmp_angles, resume=options.resume, runner=runner,
-                               progress=progress)
+                               xmp_angles=options.xmp_angles,
+                               boresight_from_telemetry=options.boresight_from_telemetry, resume=options.resume,
+                               runner=runner, progress=progress)
     runs = runner.runs if runner is not None else {}
     lines = [line for clip in result.clips if (line := clip_line(clip, runs.get((clip.path, clip.camera))))]
     lines.append(f"import guide: {result.import_guide}")

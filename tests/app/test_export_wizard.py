@@ -75,6 +75,7 @@ def test_cancel_stops_a_running_export(window, qtbot, monkeypatch):
     qtbot.mouseClick(wizard.run_page.cancel, Qt.MouseButton.LeftButton)
     gate.set()
     wait_for_jobs(qtbot, window)
+    qtbot.waitUntil(lambda: wizard.run_page.state != "running", timeout=30000)
     assert wizard.run_page.state == "cancelled"
     assert "cancelled" in wizard.run_page.label.text()
     assert window.context.last_error_dialog is None, "a cancel is not an error"

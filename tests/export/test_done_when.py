@@ -9,7 +9,7 @@ import pytest
 
 from core.geo.crs import ProjectedCRS
 from core.geo.geoid import egm96_grid
-from core.geo.rotations import R_world_cv_from_opk, optical_axis_azimuth_true
+from core.geo.rotations import R_world_camera_from_opk, optical_axis_azimuth_true
 from exif_readers import gps_utc, original_utc
 
 # The session's rendered drive is shared: keep these tests on one xdist worker.
@@ -22,6 +22,7 @@ CONVENTIONS_TAGS = (
     "EXIF:OffsetTimeOriginal", "EXIF:SubSecTime", "EXIF:OffsetTime", "EXIF:FocalLength",
     "EXIF:FocalPlaneXResolution", "EXIF:FocalPlaneYResolution", "EXIF:FocalPlaneResolutionUnit", "EXIF:Make",
     "EXIF:Model", "EXIF:ExifImageWidth", "EXIF:ExifImageHeight")
+# No XMP:Yaw/Pitch/Roll by default: OpenSfM and ODM misread them (tests/export/test_sfm_readers.py).
 XMP_TAGS = ("XMP:GPSXYAccuracy", "XMP:GPSZAccuracy")
 
 
@@ -102,7 +103,7 @@ def test_every_conventions_xmp_tag_is_found_by_each_xmp_reader(xmp_records):
     for name, record in xmp_records.items():
         missing = [tag for tag in XMP_TAGS if tag not in record]
         assert not missing, f"{name}: {missing}"
-        assert "XMP:Yaw" not in record   # no angles that OpenSfM / ODM misread, unless --xmp-angles
+        assert not any(f"XMP:{a}" in record for a in ("Yaw", "Pitch", "Roll"))
 
 
 def test_omega_phi_kappa_put_the_optical_axis_on_the_heading(exported_turn):
@@ -114,9 +115,9 @@ def test_omega_phi_kappa_put_the_optical_axis_on_the_heading(exported_turn):
         names = ["imagename", "X", "Y", "Z", "omega", "phi", "kappa", "accuracy_horz", "accuracy_vert"]
         pix4d = {r["imagename"]: r for r in csv.DictReader((line for line in handle if not line.startswith("#")),
                                                            fieldnames=names)}
-    for row, heading_true, R_true in zip(rows, truth.heading_true_deg, truth.cameras["front"].R_world_cv):
+    for row, heading_true, R_true in zip(rows, truth.heading_true_deg, truth.cameras["front"].R_world_camera):
         p = pix4d[row["image"]]
-        R = R_world_cv_from_opk(float(p["omega"]), float(p["phi"]), float(p["kappa"]))
+        R = R_world_camera_from_opk(float(p["omega"]), float(p["phi"]), float(p["kappa"]))
         gamma = crs.meridian_convergence_deg(float(row["lat"]), float(row["lon"]))
         azimuth = optical_axis_azimuth_true(R, gamma)
         assert abs((azimuth - heading_true + 180.0) % 360.0 - 180.0) < 0.5

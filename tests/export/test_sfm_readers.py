@@ -24,7 +24,7 @@ import pytest
 
 from core.export import export_frames
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_cv_from_opk
+from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_camera_from_opk
 from core.rig import Rig
 from core.timing.utc import iso_utc_ms
 
@@ -408,9 +408,9 @@ def _rotation_error_deg(row, omega, phi, kappa) -> float:
     convention) and the true one (frames.csv's grid omega/phi/kappa turned by the meridian convergence)."""
     crs = ProjectedCRS(row["crs"])
     gamma = crs.meridian_convergence_deg(float(row["lat"]), float(row["lon"]))
-    R_true = R_enu_true_from_grid(gamma) @ R_world_cv_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
+    R_true = R_enu_true_from_grid(gamma) @ R_world_camera_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
                                                                 float(row["kappa_deg"])) @ R_CV_PATB
-    R_reader = R_world_cv_from_opk(omega, phi, kappa) @ R_CV_PATB
+    R_reader = R_world_camera_from_opk(omega, phi, kappa) @ R_CV_PATB
     cos = (np.trace(R_reader.T @ R_true) - 1.0) / 2.0
     return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
 
@@ -450,3 +450,22 @@ def test_import_guide_and_export_json_state_crs_datum_and_commands(exported_turn
         script = (outdir / "metashape_import.py").read_text()
         assert "EGM96" in script and 'columns="nxyzabcXYZ"' in script and "skip_rows=2" in script
         compile(script, "metashape_import.py", "exec")
+
+
+def test_a_time_early_in_its_second_reads_right_in_opensfm_and_as_odm_misreads_it(tmp_path):
+    """12:30:00.045: the GPS stamps give OpenSfM the millisecond; ODM's SubSecTime parse gives 0.45 s (the
+    import guide says so). The drives above happen to have no frame in the first 100 ms of a second."""
+    import cv2
+
+    from core.export.tags import FrameTags, exif_bytes, lens_tags, tag_jpeg, xmp_packet
+
+    utc_s = 1718195400.045
+    tags = FrameTags(utc_s=utc_s, lat=40.0, lon=-83.0, altitude_m=224.0, img_direction_true_deg=20.0,
+                     sigma_h_m=0.02, sigma_v_m=0.04, yaw_deg=20.0, pitch_deg=87.0, roll_deg=0.0,
+                     image_size=(320, 240), make="Georig", model="front", lens=lens_tags(275.0, 275.0, (320, 240)),
+                     differential=True)
+    ok, jpeg = cv2.imencode(".jpg", np.zeros((240, 320, 3), np.uint8))
+    path = tmp_path / "early.jpg"
+    path.write_bytes(tag_jpeg(jpeg.tobytes(), exif_bytes(tags), xmp_packet(tags)))
+    assert abs(opensfm_extract_exif(path)["capture_time"] - utc_s) < 1e-6
+    assert abs(odm_photo(path).utc_time_s - (math.floor(utc_s) + 0.45)) < 1e-6
