@@ -276,6 +276,7 @@ def test_ctrl_c_on_a_cluster_export_then_resume(four_clips, turn_drive, tmp_path
     assert len(untouched) >= 360 * len(complete)
 
 
+@pytest.mark.slow
 def test_resume_redoes_only_the_clips_that_are_not_complete_by_their_hashes(four_clips, turn_drive, tmp_path):
     """In process: cancel during the third clip, spoil one JPEG of the first clip, resume: clips 1 (hash) and
     3, 4 (not complete) are redone, clip 2 is kept as it was; the result is the serial export's bytes."""
