@@ -320,9 +320,9 @@ def test_resume_redoes_only_the_clips_that_are_not_complete_by_their_hashes(four
     assert_same_bytes(out, serial)
 
 
-def test_resume_refuses_a_folder_without_a_manifest(four_clips, turn_drive, tmp_path, capsys):
+def test_resume_refuses_a_folder_without_a_manifest(turn_drive, tmp_path, capsys):
     _, paths = turn_drive
-    videos, options, _, _ = four_clips
+    videos, options = [paths.videos["front"]], {"fps": 5.0}
     out = tmp_path / "out"
     out.mkdir()
     (out / "notes.txt").write_text("the user's")
