@@ -57,11 +57,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error already printed on one line: the status, no exit
+        return exc.code if isinstance(exc.code, int) else 2
     debug = getattr(args, "debug", False)
     from core.errors import Cancelled, GeorigError, GeorigInputError, describe_os_error
     try:
-        with _signals_stop_the_run():
+        with _signals_stop_the_run(enabled=not getattr(args, "default_signals", False)):
             check_number_options(args)
             check_command_paths(args)
             status = args.run(args)
@@ -93,12 +96,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 @contextlib.contextmanager
-def _signals_stop_the_run():
+def _signals_stop_the_run(enabled: bool = True):
     """SIGTERM and SIGHUP raise `Stopped` in the main thread, as SIGINT raises KeyboardInterrupt, so every
-    `finally` and `except BaseException` cleanup runs. The previous handlers are restored afterwards."""
+    `finally` and `except BaseException` cleanup runs. The previous handlers are restored afterwards.
+
+    Not for a command that runs an event loop outside Python (`gui`, `set_defaults(default_signals=True)`): a
+    Python handler would only run at its next event, so the system's default (end the process) is kept."""
     import threading
 
-    if threading.current_thread() is not threading.main_thread():
+    if not enabled or threading.current_thread() is not threading.main_thread():
         yield
         return
 
@@ -163,23 +169,34 @@ def check_number_options(args) -> None:
 def check_command_paths(args) -> None:
     """Outputs refused before any work: an output that is an input, holds one, or cannot be written.
 
-    A command lists its outputs with `parser.set_defaults(outputs={dest: "file" | "folder"})`; every other
-    argument that names an existing path is an input (`NAME=PATH` values too).
+    A command lists its outputs with `parser.set_defaults(outputs={dest: "file" | "folder" | ("folder", names)})`
+    (names: the files a report folder receives, or "module:NAME" of them); every other argument that names an
+    existing path is an input
+    (`NAME=PATH` values too), and so are the calibrations the `--rig` names.
     """
     from core.fileio.guards import Output, check_outputs
 
     kinds = getattr(args, "outputs", None) or {}
     outputs, inputs = [], []
     for dest, value in vars(args).items():
-        if dest in ("run", "outputs", "ranges", "command") or value is None or isinstance(value, bool):
+        if dest in ("run", "outputs", "ranges", "command", "default_signals") or value is None or \
+                isinstance(value, bool):
             continue
         values = value if isinstance(value, (list, tuple)) else [value]
         if dest in kinds:
-            outputs.extend(Output(Path(str(v)), kinds[dest], _option_name(dest)) for v in values)
+            kind, writes = (kinds[dest], None) if isinstance(kinds[dest], str) else kinds[dest]
+            if isinstance(writes, str):  # "module:NAME", imported only now (`georig --help` stays instant)
+                module, _, name = writes.partition(":")
+                writes = getattr(importlib.import_module(module), name)
+            outputs.extend(Output(Path(str(v)), kind, _option_name(dest), writes) for v in values)
             continue
         for item in values:
             if isinstance(item, str):
                 inputs.extend(_existing_paths(item))
+    if outputs and getattr(args, "rig", None):
+        from core.rig import files_named_by
+
+        inputs.extend(files_named_by(args.rig))  # the rig's calibrations are inputs too
     check_outputs(inputs, outputs)
 
 

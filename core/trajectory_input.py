@@ -3,8 +3,7 @@ or a video with its own telemetry (a camera's GNSS track, GoPro GPMF or CAMM: `c
 clip's SEI track, `core.tesla.telemetry.read_sei_trajectory`).
 
 The one place where they meet, so that `core.trajectory` depends on neither `core.tesla` nor `core.telemetry` (a
-contract
-tests/core/test_contracts.py checks). Workflows and the app read a user's `--trajectory` through here.
+contract tests/core/test_contracts.py checks). Workflows and the app read a user's `--trajectory` through here.
 """
 from __future__ import annotations
 
@@ -23,7 +22,6 @@ def read_video_track(path: Path, progress: Progress | None = None) -> Trajectory
     trajectory = camera_telemetry_trajectory(path, progress)
     if trajectory is not None:
         return trajectory
-
     try:
         from core.tesla.telemetry import read_sei_trajectory
     except ModuleNotFoundError as exc:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from core.errors import GeorigInputError, GeorigOutputError
+from core.errors import GeorigInputError, GeorigOutputError, describe_os_error
 from core.export.clips import Clip, discover_clips
 from core.export.import_guide import IMPORT_GUIDE, GuideFacts, write_import_guide
 from core.export.manifest import (MANIFEST_DIR, ExportManifest, clip_key, has_complete_clips,
@@ -33,6 +33,7 @@ from core.records.frames_csv import FrameRecord
 from core.export.sidecars import write_sidecars
 from core.export.worker import ClipOutcome
 from core.fileio import atomic_write_json, prepare_output_dir, remove_temporaries
+from core.fileio.guards import FOLDER, Output, check_outputs
 from core.fileio.staging import StagedFolder, find_staging
 from core.geo.crs import ProjectedCRS
 from core.geo.geoid import DEFAULT_VERTICAL_DATUM, vertical_datum
@@ -237,6 +238,9 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
     progress = ensure_progress(progress)
     runner = runner if runner is not None else InProcessRunner()
     outdir = Path(outdir)
+    inputs = [*(Path(s) for s in ([sources] if isinstance(sources, (str, Path)) else sources)), rig.path,
+              trajectory.source, *(c.calibration for c in rig.cameras)]
+    check_outputs([p for p in inputs if p is not None], [Output(outdir, FOLDER, "the output folder")])
     if outdir.exists():
         _prepare_output(outdir, overwrite, resume)  # refuses a non-empty folder before anything else happens
     if not 1 <= int(quality) <= 100:
@@ -339,13 +343,15 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
             if failed:
                 document["failed"] = [f.as_dict() for f in failed]
             staged.append(atomic_write_json(stage.path / "export.json", document))
-        except GeorigOutputError as exc:
+        except (GeorigOutputError, OSError) as exc:  # named after the output folder, not the staging one
             if exc.errno == errno.ENOSPC:
                 raise _out_of_space(outdir, stage, planned_frames, progress.done) from None
-            raise GeorigOutputError(exc.message, outdir, errno=exc.errno) from None
+            message = exc.message if isinstance(exc, GeorigOutputError) else f"cannot write: {describe_os_error(exc)}"
+            raise GeorigOutputError(message, outdir, errno=exc.errno) from None
         stale = earlier_jpegs - {r.image for r in written}
-        if overwrite:
-            remove_temporaries(outdir)  # `.name.xxxx.part` files of runs killed before this staging existed
+        # `.name.xxxx.part` files of runs killed before this staging existed (a folder holding only those was
+        # accepted without --overwrite): removed with the commit
+        remove_temporaries(outdir)
         stage.commit()
     if not failed:
         ExportManifest(outdir).keep_only(set(keys))  # entries of an earlier export into this folder go

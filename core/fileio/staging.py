@@ -33,6 +33,11 @@ class StagedFolder:
         self.keep_when_interrupted = keep_when_interrupted
 
     def __enter__(self) -> "StagedFolder":
+        self._created = []  # folders above the target this run creates (removed again if it fails)
+        missing = self.target.parent
+        while not missing.exists() and missing != missing.parent:
+            self._created.append(missing)
+            missing = missing.parent
         try:
             self.target.parent.mkdir(parents=True, exist_ok=True)
             if self.resume and not self.path.exists():
@@ -52,6 +57,11 @@ class StagedFolder:
         if interrupted and self.keep_when_interrupted is not None and self.keep_when_interrupted(self.path):
             return
         shutil.rmtree(self.path, ignore_errors=True)
+        for folder in self._created:  # innermost first; only while empty
+            try:
+                folder.rmdir()
+            except OSError:
+                break
 
     def bytes_written(self) -> int:
         """Bytes in the staging folder so far (what a failed run had written)."""

@@ -2,7 +2,7 @@
 
 All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to frame at the full frame rate:
 - pyramidal Lucas-Kanade (OpenCV) on a crop around each track, started from the track's last velocity, of a
-  small constellation (the point and four neighbours) so that the local affine motion is known;
+  small constellation (the point and two neighbours) so that the local affine motion is known;
 - a forward-backward check: the point tracked back must land within `fb_max_px` of where it came from, else the
   track ends ("lost");
 - at every exported frame: the X-corner refinement when the seed is one (which also removes the drift), then
@@ -15,7 +15,7 @@ All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to f
   four times the residual spread measured on the accepted marks (at least 2 px). Two disagreements in a row end
   the track ("drifted").
 Tracks run forward from the seed as the video is decoded and backward through a buffer of the last decoded
-frames (`buffer_frames`). Without the video the exported frames themselves are the sequence; the steps are then
+frames (`BUFFER_MB` of them: about 6 s of 1280x960). Without the video the exported frames themselves are the sequence; the steps are then
 large enough to jump to a look-alike, so a mark with a rival of nearly the same NCC within the search radius
 (a repeated pattern) is only proposed for review, and so is one that only the epipolar line checks (a look-alike
 along the road passes it): without the video, marks are accepted once accepted rays intersect.
@@ -31,18 +31,22 @@ import cv2
 import numpy as np
 
 from core.errors import GeorigInputError
+from core.prefetch import prefetched
 from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
 from core.marks.template import View, search, warp_template
 from core.marks.with_coordinates import (PointReport, PropagationOptions, Reference, candidate_normals, refine,
                                         seed_reference, too_small)
 from core.measure.rays import RayObservation, closest_point_to_rays
 
-_CONSTELLATION = np.array([[0.0, 0.0], [4.0, 0.0], [-4.0, 0.0], [0.0, 4.0], [0.0, -4.0]])
+_CONSTELLATION = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])   # the point and two neighbours: an affine
 _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
+BUFFER_MB = 256.0      # decoded frames kept for the backward tracks
+_LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
+NORMAL_FIXED_AFTER_RAYS = 4   # with this many accepted rays the better plane normal is kept
 MIN_SPREAD_DEG = 0.5   # rays spanning less do not locate the point (the epipolar test applies)
-_LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 30, 0.01)
+_LK_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 20, 0.02)
 
 
 @dataclass
@@ -66,10 +70,12 @@ class _Track:
     residuals: list = field(default_factory=list)   # ray residuals (px) of the accepted marks
     disagreements: int = 0
     done: bool = False
+    normal: np.ndarray | None = None    # the point's plane, once the rays have chosen it
 
 
 def _lk(prev: np.ndarray, nxt: np.ndarray, pts: np.ndarray, guess: np.ndarray, options: PropagationOptions):
-    """(new points (n, 2), ok (n,), forward-backward error (n,)) on a crop around the points."""
+    """(new points (n, 2), ok (n,), forward-backward error of the first point (n,), 0 for the others) on a crop
+    around the points."""
     h, w = prev.shape[:2]
     both = np.vstack([pts, guess])
     margin = 2 * options.lk_window_px + 8
@@ -84,12 +90,15 @@ def _lk(prev: np.ndarray, nxt: np.ndarray, pts: np.ndarray, guess: np.ndarray, o
     p0 = (pts - offset).astype(np.float32).reshape(-1, 1, 2)
     g = (guess - offset).astype(np.float32).reshape(-1, 1, 2)
     win = (options.lk_window_px, options.lk_window_px)
-    p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, g.copy(), winSize=win, maxLevel=3, criteria=_LK_CRITERIA,
-                                          flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1, p0.copy(), winSize=win, maxLevel=3, criteria=_LK_CRITERIA,
-                                          flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
-    fb = np.linalg.norm((pb - p0).reshape(-1, 2), axis=1)
-    ok = (st1.ravel() == 1) & (st2.ravel() == 1)
+    p1, st1, _ = cv2.calcOpticalFlowPyrLK(a, b, p0, g.copy(), winSize=win, maxLevel=_LK_LEVELS,
+                                          criteria=_LK_CRITERIA, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    # the forward-backward check of the point itself (the neighbours only serve the affine)
+    pb, st2, _ = cv2.calcOpticalFlowPyrLK(b, a, p1[:1].copy(), p0[:1].copy(), winSize=win, maxLevel=_LK_LEVELS,
+                                          criteria=_LK_CRITERIA, flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    fb = np.zeros(len(pts))
+    fb[0] = float(np.linalg.norm(pb[0, 0] - p0[0, 0]))
+    ok = st1.ravel() == 1
+    ok[0] = ok[0] and st2[0, 0] == 1
     return p1.reshape(-1, 2) + offset, ok, fb
 
 
@@ -140,7 +149,7 @@ def _ray_residual_px(track: _Track, observation: RayObservation, camera) -> tupl
 
 
 def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, options: PropagationOptions,
-                 reports: dict[str, PointReport], progress=None, buffer_frames: int = 300) -> list[ProposedMark]:
+                 reports: dict[str, PointReport], progress=None, buffer_mb: float = BUFFER_MB) -> list[ProposedMark]:
     """Track the seeds of one video (module docstring). `images(k)` is the View of exported frame k, `frames`
     the exported frames (FramePose, time order) of the video."""
     camera = images.camera
@@ -152,7 +161,8 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
         reports.setdefault(seed.point_id, PointReport(seed.point_id))
         seeds_at.setdefault(indices[seed.export_index], []).append(seed)
     tracks: list[_Track] = []
-    buffer: deque = deque(maxlen=buffer_frames)   # (video index, image)
+    w, h = camera.image_size
+    buffer: deque = deque(maxlen=max(36, int(buffer_mb * 2 ** 20 / (w * h))))   # (video index, gray image)
     last_index = max(indices)
 
     def exported(k: int, uv, track: _Track, image, pts, ok) -> None:
@@ -222,7 +232,13 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
 
     def step(track: _Track, prev, image, index) -> None:
         guess = track.pts + track.velocity
-        pts, ok, fb = _lk(prev, image, track.pts, guess, options)
+        # once the plane is chosen the template is warped through it: the neighbours (for the affine) are not needed
+        tracked = 1 if track.normal is not None else len(track.pts)
+        pts, ok, fb = _lk(prev, image, track.pts[:tracked], guess[:tracked], options)
+        if tracked < len(track.pts):
+            pts = np.vstack([pts, guess[tracked:]])
+            ok, fb = np.concatenate([ok, np.zeros(len(guess) - tracked, bool)]), np.concatenate(
+                [fb, np.zeros(len(guess) - tracked)])
         good = ok & (fb <= options.fb_max_px)
         if not good[0]:
             track.done = True
@@ -284,6 +300,8 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
             backward(backward_track)
         tracks = [t for t in tracks if not t.done]
         previous = image
+        if not tracks and index >= max(seeds_at):
+            break  # every track has ended and no seed lies ahead: the rest of the clip is not needed
     missing = [s.point_id for s in seeds if not any(m.point_id == s.point_id for m in marks)]
     if missing:
         raise GeorigInputError(f"the video ends before the seed frame of {', '.join(missing)}", video)
@@ -326,14 +344,16 @@ def _plane_template(track: _Track, camera, view: View, uv, X):
     anchor = track.rays[-1].frame
     reference = Reference(View(track.anchor_image, camera, anchor.C_world, anchor.R_world_camera), track.anchor_pts[0],
                           None)
-    best, best_score = None, -1.0
-    for normal in candidate_normals(X, reference):
+    best, best_score, best_normal = None, -1.0, None
+    for normal in [track.normal] if track.normal is not None else candidate_normals(X, reference):
         template, _ = warp_template(reference.view, reference.uv, view, uv, X, normal, _PATCH_HALF)
         if template is None:
             continue
         match = search(view.image, template, uv, 2, exclusion_px=3.0)
         if match is not None and match.score > best_score:
-            best, best_score = template, match.score
+            best, best_score, best_normal = template, match.score, normal
+    if len(track.rays) >= NORMAL_FIXED_AFTER_RAYS:
+        track.normal = best_normal   # the plane is chosen: later frames warp through it only
     return best, best_score
 
 
@@ -368,5 +388,6 @@ def _sequence(video: Path | None, indices: list[int], images, last_index: int, p
         return
     from core.video.reader import iter_frames
 
-    for decoded in iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress, luma=True):
+    frames = iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress, luma=True)
+    for decoded in prefetched(frames, depth=8):  # decoding overlaps the tracking
         yield decoded.index, decoded.image

@@ -53,3 +53,20 @@ def write_video(path: str | Path, frames: Iterable[np.ndarray], times_s: Iterabl
     if mtime_utc is not None:
         os.utime(path, (mtime_utc, mtime_utc))
     return path
+
+
+def faststart_copy(source: str | Path, target: str | Path) -> Path:
+    """Remux `source` into `target`'s container with its index first (MP4/MOV `moov` before the data, as many
+    cameras write; Matroska writes its Duration at the front anyway): a copy of it cut short still lists every
+    frame (what `core.video.reader.probe` checks a damaged clip against). No re-encoding."""
+    target = Path(target)
+    options = {"movflags": "faststart"} if target.suffix.lower() in (".mp4", ".mov", ".m4v") else {}
+    with av.open(str(source)) as inp, av.open(str(target), "w", options=options) as out:
+        stream = inp.streams.video[0]
+        out_stream = out.add_stream_from_template(stream)
+        for packet in inp.demux(stream):
+            if packet.dts is None:
+                continue
+            packet.stream = out_stream
+            out.mux(packet)
+    return target

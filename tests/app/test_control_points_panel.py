@@ -5,8 +5,8 @@ from PySide6.QtCore import QEvent, QPointF, Qt
 from PySide6.QtGui import QMouseEvent
 from PySide6.QtWidgets import QApplication
 
-from app.qt_control_points_panel import QtMarkItem
-from app.qt_image_view import scene_from_pixel
+from app.panels.qt_control_points_panel import QtMarkItem
+from app.widgets.qt_image_view import scene_from_pixel
 
 
 def _row(panel, gcp_id):
@@ -164,13 +164,17 @@ def test_rig_solve_from_the_panel_finds_the_rig_and_makes_it_the_projects(window
     qtbot.mouseClick(panel.rig_button, Qt.MouseButton.LeftButton)
     wait_for_jobs(qtbot, window, timeout_ms=120000)
     assert window.context.last_error_dialog is None
+    review = window.context.last_info_dialog
+    assert review.objectName() == "georig_rig_review" and window.context.project.rig == small_demo.rig_json
+    qtbot.mouseClick(review.accept_button, Qt.MouseButton.LeftButton)   # accept the solved values
     solved_path = window.context.project.rig
     assert solved_path.name == "rig_solved.json"
     solved = Rig.load(solved_path).cameras[0]
     assert abs(solved.boresight_deg["pitch"] - (-3.0)) < 0.2
     assert abs(solved.boresight_deg["yaw"]) < 0.2 and abs(solved.boresight_deg["roll"]) < 0.2
     assert np.linalg.norm(solved.lever_arm_m - np.array([1.85, -0.15, -0.40])) < 0.10
-    assert "boresight" in window.context.last_info_dialog.text()
+    pitch_row = [r for r in range(review.table.rowCount()) if review.table.item(r, 1).text() == "pitch (deg)"][0]
+    assert abs(float(review.table.item(pitch_row, 3).text()) - solved.boresight_deg["pitch"]) < 1e-3
     window.undo_action.trigger()
     assert window.context.project.rig == small_demo.rig_json
 
@@ -186,3 +190,19 @@ def test_the_frame_list_colours_solved_frames(window):
     for mark in window.context.project.marks_in(name)[3:]:
         window.context.push(DeleteMark(name, mark.point_id))
     assert item.foreground().color().getRgb()[:3] == (120, 120, 120) and "3 of at least 4 marks" in item.toolTip()
+
+
+def test_a_mark_edit_re_solves_only_the_frame_it_touched(window):
+    """Moving one mark re-solves that frame's pose; every other frame keeps its pose object (not solved again)."""
+    from core.project import Mark, SetMark
+
+    panel = window.panel("control_points")
+    solved = {name: s.pose for name, s in panel.book.images.items() if s.pose is not None}
+    assert len(solved) >= 2
+    image = next(iter(solved))
+    mark = window.context.project.marks_in(image)[0]
+    window.context.push(SetMark(Mark(image, mark.point_id, mark.u + 0.4, mark.v)))
+    assert panel.book.images[image].pose is not solved[image]
+    assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)
+    window.undo_action.trigger()   # the undo touches the same frame only
+    assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)
