@@ -69,7 +69,7 @@ def export_options(request: ExportRequest) -> ExportOptions:
         output=ex.output_dir, gnss_time=request.gnss_time, camera=ex.camera or None, fps=ex.fps,
         crs=ex.crs or None, time_source=ex.time_source, tz=ex.time_zone or None, start=ex.start or None,
         end=ex.end or None, time_offset_s="auto" if ex.time_offset_auto else ex.time_offset_s,
-        quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite,
+        quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite, scheduler=ex.scheduler or None,
         max_gap_s=gap_threshold_s(trajectory_times(request.trajectory, request.gnss_time)))
 
 
@@ -210,7 +210,8 @@ def review_html(project: Project) -> str:
             ("CRS", html.escape(ex.crs or "the UTM zone of the trajectory")),
             ("output", html.escape(f"{ex.output_dir} (JPEG quality {ex.jpeg_quality}"
                                    f"{', undistorted' if ex.undistort else ''}"
-                                   f"{', may write into a folder with files' if ex.overwrite else ''})"))]
+                                   f"{', may write into a folder with files' if ex.overwrite else ''})")),
+            ("runs on", html.escape(f"the Dask scheduler {ex.scheduler}" if ex.scheduler else "this computer"))]
     rig_rows = ""
     if project.rig is not None:
         try:

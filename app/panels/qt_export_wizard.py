@@ -292,6 +292,10 @@ class OutputPage(_Page):
         browse.clicked.connect(self._browse)
         self.overwrite = QCheckBox("write into a folder that already holds files")
         self.overwrite.toggled.connect(lambda on: self.set("overwrite", bool(on)))
+        self.scheduler = QLineEdit()  # the same export on Dask workers (core.export.distributed)
+        self.scheduler.setObjectName("export_scheduler")
+        self.scheduler.setPlaceholderText("empty: this computer; 'local' (its cores) or tcp://HOST:8786")
+        self.scheduler.editingFinished.connect(lambda: self.set("scheduler", self.scheduler.text().strip()))
         self.note = QLabel("Every JPEG carries EXIF GPS (camera centre with its height above EGM96, UTC with "
                            "milliseconds, direction, accuracy, the calibrated focal length) and the Pix4D XMP "
                            "accuracies; frames.csv, geo.txt (OpenDroneMap), PIX4Dmatic / PIX4Dmapper, Metashape, "
@@ -306,6 +310,7 @@ class OutputPage(_Page):
         form.addRow("", self.undistort)
         form.addRow("output folder", folder_row)
         form.addRow("", self.overwrite)
+        form.addRow("Dask scheduler", self.scheduler)
         form.addRow(self.note)
 
     def initializePage(self) -> None:
@@ -314,6 +319,7 @@ class OutputPage(_Page):
         self.quality.setValue(self.setup.jpeg_quality)
         self.folder.setText(str(self.setup.output_dir) if self.setup.output_dir else "")
         self.overwrite.setChecked(self.setup.overwrite)
+        self.scheduler.setText(self.setup.scheduler)
 
     def _on_folder(self) -> None:
         text = self.folder.text().strip()

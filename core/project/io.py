@@ -175,7 +175,7 @@ def load_project(path: str | Path) -> Project:
         start=ex.string(K.START), end=ex.string(K.END), crs=ex.string(K.CRS),
         undistort=ex.boolean(K.UNDISTORT, False), sidecars=ex.boolean(K.SIDECARS, True),
         jpeg_quality=ex.integer(K.JPEG_QUALITY, 95, minimum=1), output_dir=ex.path_or_none(K.OUTPUT_DIR),
-        overwrite=ex.boolean(K.OVERWRITE, False))
+        overwrite=ex.boolean(K.OVERWRITE, False), scheduler=ex.string(K.SCHEDULER))
     if export.jpeg_quality > 100:
         raise GeorigInputError("damaged project file: 'export.jpeg_quality' must be at most 100", path)
 
@@ -219,7 +219,7 @@ def project_to_dict(project: Project, base: Path) -> dict:
             K.TIME_OFFSET_S: ex.time_offset_s, K.TIME_OFFSET_AUTO: ex.time_offset_auto, K.TIME_ZONE: ex.time_zone,
             K.FPS: ex.fps, K.START: ex.start, K.END: ex.end, K.CRS: ex.crs,
             K.UNDISTORT: ex.undistort, K.SIDECARS: ex.sidecars, K.JPEG_QUALITY: ex.jpeg_quality,
-            K.OUTPUT_DIR: _relative(ex.output_dir, base), K.OVERWRITE: ex.overwrite},
+            K.OUTPUT_DIR: _relative(ex.output_dir, base), K.OVERWRITE: ex.overwrite, K.SCHEDULER: ex.scheduler},
     }
 
 

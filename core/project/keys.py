@@ -56,3 +56,4 @@ class K:
     JPEG_QUALITY = "jpeg_quality"
     OUTPUT_DIR = "output_dir"
     OVERWRITE = "overwrite"
+    SCHEDULER = "scheduler"

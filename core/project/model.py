@@ -81,6 +81,7 @@ class ExportSetup:
     jpeg_quality: int = 95
     output_dir: Path | None = None
     overwrite: bool = False
+    scheduler: str = ""  # empty: export in the app's process; "local" or "tcp://HOST:PORT": on Dask
 
 
 SECTION_TYPES = {"calibration": CalibrationSetup, "control_points": ControlPointSetup,

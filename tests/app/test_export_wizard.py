@@ -4,6 +4,7 @@ import threading
 
 import cv2
 import piexif
+import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QWizard
 
@@ -107,3 +108,34 @@ def test_export_into_a_full_folder_is_refused_before_running(window, qtbot, tmp_
     assert wizard.currentPage() is wizard.output_page
     assert "not empty" in window.context.last_error_dialog.text()
     assert sorted(p.name for p in full.iterdir()) == ["keep.txt"]
+
+
+@pytest.mark.slow
+def test_the_wizard_runs_the_same_export_on_a_dask_scheduler(window, qtbot):
+    """The output page's scheduler field ('local': Dask worker processes on this computer) runs the same export
+    on the cluster: the JPEGs and frames.csv are the bytes of the in-process export of the same settings."""
+    pytest.importorskip("distributed")
+    from dataclasses import replace
+
+    from app.jobs import export_job
+
+    window.show_panel("export")
+    wizard = window.panel("export").wizard
+    wizard.restart()
+    _click_next_until(qtbot, wizard, wizard.output_page)
+    field = wizard.output_page.scheduler
+    field.setText("local")
+    field.editingFinished.emit()
+    assert window.context.project.export.scheduler == "local"
+    _click_next_until(qtbot, wizard, wizard.run_page)
+    assert "the Dask scheduler local" in export_job.review_html(window.context.project)
+    wait_for_jobs(qtbot, window, timeout_ms=600_000)
+    assert wizard.run_page.state == "done"
+    out = window.context.project.export.output_dir
+    request = export_job.request_from(window.context.project)
+    serial = out.with_name("in-process")
+    export_job.run_export(replace(request, setup=replace(request.setup, scheduler="", output_dir=serial)))
+    names = sorted(p.name for p in serial.glob("*.jpg"))
+    assert names and names == sorted(p.name for p in out.glob("*.jpg"))
+    for name in [*names, "frames.csv"]:
+        assert (out / name).read_bytes() == (serial / name).read_bytes(), name
