@@ -46,17 +46,27 @@ def undistortion_maps(model: CameraModel):
     return cv2.initUndistortRectifyMap(model.K, model.dist, np.eye(3), model.K, size, cv2.CV_16SC2)
 
 
-def encode_frame(job: ClipJob, record: FrameRecord, image: np.ndarray, maps=None) -> tuple[FrameRecord, str]:
-    """Encode, tag and write one frame (atomic); returns its record and the SHA-256 of the file's bytes."""
+def encode_frame(job: ClipJob, record: FrameRecord, image: np.ndarray, maps=None) -> FrameRecord:
+    """Encode, tag and write one frame (atomic); returns its record."""
     if maps is not None:
         image = cv2.remap(image, maps[0], maps[1], cv2.INTER_LINEAR)
     ok, encoded = cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, int(job.quality)])
     if not ok:
         raise RuntimeError(f"OpenCV could not encode frame {record.frame_index} of {job.video}")
     tags = job.frame_tags(record)
-    data = tag_jpeg(encoded.tobytes(), exif_bytes(tags), xmp_packet(tags))
-    atomic_write_bytes(job.outdir / record.image, data)
-    return record, hashlib.sha256(data).hexdigest()
+    atomic_write_bytes(job.outdir / record.image, tag_jpeg(encoded.tobytes(), exif_bytes(tags), xmp_packet(tags)))
+    return record
+
+
+def _encode_and_hash(job: ClipJob, record: FrameRecord, image: np.ndarray, maps=None) -> tuple[FrameRecord, str]:
+    """`encode_frame`, then the SHA-256 of the file as written (read back: what the export's manifest vouches
+    for, `core.export.manifest`); "" when it cannot be read back (the manifest then never counts it complete)."""
+    written = encode_frame(job, record, image, maps)
+    try:
+        with open(job.outdir / written.image, "rb") as handle:
+            return written, hashlib.file_digest(handle, "sha256").hexdigest()
+    except OSError:
+        return written, ""
 
 
 def _collect(outcome: ClipOutcome, written: Future) -> None:
@@ -91,7 +101,7 @@ def export_clip(job: ClipJob, progress: Progress | None = None) -> ClipOutcome:
                 outcome.skipped.append(SkippedFrame(job.video.name, frame.index, record.utc_s,
                                                     "decoded frame time differs from the container's"))
                 continue
-            pending.append(pool.submit(encode_frame, job, record, frame.image, maps))
+            pending.append(pool.submit(_encode_and_hash, job, record, frame.image, maps))
             while len(pending) >= MAX_IN_FLIGHT:
                 _collect(outcome, pending.popleft())
                 progress.advance()
