@@ -53,13 +53,27 @@ def register(subparsers) -> None:
     parser.add_argument("--quality", type=int, default=95, help="JPEG quality 1..100 (default 95)")
     parser.add_argument("--undistort", action="store_true", help="write undistorted frames (same K, no distortion)")
     parser.add_argument("--overwrite", action="store_true", help="allow writing into a non-empty folder")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue an interrupted export into the same folder: clips its manifest lists as "
+                             "complete (with matching hashes) are kept, the others are exported")
+    parser.add_argument("--scheduler", metavar="local|tcp://HOST:PORT",
+                        help="run the clips on Dask: 'local' starts worker processes on this machine, "
+                             "tcp://HOST:PORT joins a running 'dask scheduler' (needs georig[dask]; the inputs "
+                             "and the output folder must be paths every worker can reach)")
+    parser.add_argument("--workers", type=int, metavar="N",
+                        help="with --scheduler local: number of worker processes (default: one per core)")
     parser.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder")
     parser.set_defaults(run=run, outputs={"output": "folder"},
                         ranges={"fps": "positive", "max_gap": "positive", "quality": (1, 100)})
 
 
 def run(args) -> int:
+    import sys
+    from pathlib import Path
+
     from cli.terminal import report, terminal_progress
+    from core.errors import Cancelled
+    from core.export.manifest import interrupted_export
     from core.workflows.export import ExportOptions, parse_time_offset, run_export
 
     options = ExportOptions(
@@ -69,8 +83,19 @@ def run(args) -> int:
         time_offset_s=parse_time_offset(args.time_offset), interp=args.interp, max_gap_s=args.max_gap,
         quality=args.quality, undistort=args.undistort, overwrite=args.overwrite,
         vertical_datum=args.vertical_datum, xmp_angles=args.xmp_angles,
-        boresight_from_telemetry=args.boresight_from_telemetry)
+        boresight_from_telemetry=args.boresight_from_telemetry, resume=args.resume, scheduler=args.scheduler,
+        workers=args.workers)
     with terminal_progress() as progress:
-        result = run_export(options, progress)
+        try:
+            result = run_export(options, progress, on_cluster=lambda text: print(text, flush=True))
+        except (KeyboardInterrupt, Cancelled):  # Ctrl-C, SIGTERM, SIGHUP (cli.main), the cancel token
+            kept = interrupted_export(Path(args.output))
+            if kept is not None:
+                print(f"georig: the complete clips are kept in {kept} ({args.output} is as it was); the same "
+                      "command with --resume exports the others, any other export into it removes them",
+                      file=sys.stderr)
+            raise
+    for failure in result.export.failed:
+        print(f"georig: error: {failure.message}", file=sys.stderr)
     report(result)
-    return 0
+    return 2 if result.export.failed else 0

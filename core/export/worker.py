@@ -7,6 +7,7 @@ with a bounded number of frames in flight: memory stays flat whatever the clip's
 """
 from __future__ import annotations
 
+import hashlib
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
@@ -34,6 +35,7 @@ class ClipOutcome:
     written: list[FrameRecord] = field(default_factory=list)
     skipped: list[SkippedFrame] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
+    sha256: dict[str, str] = field(default_factory=dict)   # image name -> SHA-256 (hex) of the bytes written
 
 
 def undistortion_maps(model: CameraModel):
@@ -54,6 +56,23 @@ def encode_frame(job: ClipJob, record: FrameRecord, image: np.ndarray, maps=None
     tags = job.frame_tags(record)
     atomic_write_bytes(job.outdir / record.image, tag_jpeg(encoded.tobytes(), exif_bytes(tags), xmp_packet(tags)))
     return record
+
+
+def _encode_and_hash(job: ClipJob, record: FrameRecord, image: np.ndarray, maps=None) -> tuple[FrameRecord, str]:
+    """`encode_frame`, then the SHA-256 of the file as written (read back: what the export's manifest vouches
+    for, `core.export.manifest`); "" when it cannot be read back (the manifest then never counts it complete)."""
+    written = encode_frame(job, record, image, maps)
+    try:
+        with open(job.outdir / written.image, "rb") as handle:
+            return written, hashlib.file_digest(handle, "sha256").hexdigest()
+    except OSError:
+        return written, ""
+
+
+def _collect(outcome: ClipOutcome, written: Future) -> None:
+    record, digest = written.result()
+    outcome.written.append(record)
+    outcome.sha256[record.image] = digest
 
 
 def export_clip(job: ClipJob, progress: Progress | None = None) -> ClipOutcome:
@@ -82,12 +101,12 @@ def export_clip(job: ClipJob, progress: Progress | None = None) -> ClipOutcome:
                 outcome.skipped.append(SkippedFrame(job.video.name, frame.index, record.utc_s,
                                                     "decoded frame time differs from the container's"))
                 continue
-            pending.append(pool.submit(encode_frame, job, record, frame.image, maps))
+            pending.append(pool.submit(_encode_and_hash, job, record, frame.image, maps))
             while len(pending) >= MAX_IN_FLIGHT:
-                outcome.written.append(pending.popleft().result())
+                _collect(outcome, pending.popleft())
                 progress.advance()
         while pending:
-            outcome.written.append(pending.popleft().result())
+            _collect(outcome, pending.popleft())
             progress.advance()
     for index, record in by_index.items():
         if index not in done_indices:

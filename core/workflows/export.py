@@ -6,12 +6,16 @@ function of its `ClipJob` (plain picklable data: the video path, the camera, the
 `FrameRecord`s, JPEG quality, EXIF make/model/lens, the undistortion model): it decodes the clip once, writes the
 planned JPEGs (each atomically) and returns a `ClipOutcome` (written records, skipped frames, warnings); it reads
 no trajectory and no global state, so it can run in another process or on a cluster node. The sidecars are
-written from the outcomes once every unit is done.
+written from the outcomes once every unit is done. With `scheduler`, the same units run as Dask tasks
+(`core.export.distributed`), byte for byte the same output; `resume` keeps the clips the output folder's
+manifest lists as complete.
 """
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 from core.progress import CancelToken, Progress
 from core.workflows.base import WorkflowResult, progress_for
@@ -42,6 +46,9 @@ class ExportOptions:
     vertical_datum: str = "egm96"   # heights in EXIF and the sidecars (core.geo.geoid: egm96, egm2008, ellipsoid)
     xmp_angles: bool = False        # also yaw/pitch/roll in the XMP and geo.txt (OpenSfM / ODM misread them)
     boresight_from_telemetry: bool = False  # camera angles from each clip's own orientation (no known boresight)
+    resume: bool = False            # keep the clips the output's manifest lists as complete (hashes checked)
+    scheduler: str | None = None    # None: in this process; "local" or "tcp://HOST:PORT": on Dask
+    workers: int | None = None      # worker processes of scheduler "local" (None: one per core)
 
 
 @dataclass
@@ -65,21 +72,44 @@ def parse_time_offset(text) -> float | str:
     return check_finite(value, "--time-offset")
 
 
-def clip_line(clip) -> str | None:
-    """One exported clip: frames, clock, sync budget and expected accuracy (None without a budget)."""
+def clip_line(clip, run=None) -> str | None:
+    """One exported clip: frames, clock, sync budget and expected accuracy, and where and how long its task
+    ran on a cluster (`run`: a `core.export.distributed.ClipRun`); None without a budget or a run."""
     budget = clip.sync_budget
-    if not budget:
+    if not budget and run is None:
         return None
-    return (f"{clip.video} ({clip.camera}): {clip.frames_written} frames, start {clip.time_source} "
-            f"offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync budget: "
-            f"{budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
-            f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
-            f"{clip.expected_sigma_h_m * 100:.1f} cm")
+    line = f"{clip.video} ({clip.camera}): {clip.frames_written} frames"
+    if budget:
+        line += (f", start {clip.time_source} offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync "
+                 f"budget: {budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
+                 f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
+                 f"{clip.expected_sigma_h_m * 100:.1f} cm")
+    if run is not None:
+        line += f"; {run.seconds:.1f} s on {run.worker}"
+    return line
 
 
-def run_export(options: ExportOptions, progress: Progress | None = None,
-               cancel: CancelToken | None = None) -> ExportWorkflowResult:
-    """Refuse a non-empty output early, read the rig and the trajectory, export."""
+@contextmanager
+def _runner(options: ExportOptions, on_cluster):
+    """None (in this process), or a Dask runner for `options.scheduler`, closed after; `on_cluster(text)` hears
+    the scheduler, its workers and the dashboard's address once connected."""
+    if options.scheduler is None:
+        yield None
+        return
+    from core.export.distributed import open_runner
+
+    with open_runner(options.scheduler, options.workers) as runner:
+        if on_cluster is not None:
+            on_cluster(runner.describe())
+        yield runner
+
+
+def run_export(options: ExportOptions, progress: Progress | None = None, cancel: CancelToken | None = None,
+               on_cluster: Callable[[str], None] | None = None) -> ExportWorkflowResult:
+    """Refuse a non-empty output early, read the rig and the trajectory, export (in this process, or on the
+    Dask scheduler of `options.scheduler`: `core.export.distributed`). Clips that failed alone on a cluster
+    are in `result.export.failed`."""
+    from core.errors import GeorigInputError
     from core.export.engine import export_frames
     from core.fileio import prepare_output_dir
     from core.geo.geoid import vertical_datum
@@ -88,19 +118,26 @@ def run_export(options: ExportOptions, progress: Progress | None = None,
 
     progress = progress_for(progress, cancel)
     vertical_datum(options.vertical_datum)  # an unknown or uninstalled datum is refused before any reading
-    if Path(options.output).exists():
+    if options.workers is not None and (options.scheduler != "local" or options.workers < 1):
+        raise GeorigInputError(f"--workers {options.workers}: give a positive number, with --scheduler local "
+                               "(a tcp:// scheduler has the workers its machines started)")
+    if Path(options.output).exists() and not options.resume:
         prepare_output_dir(options.output, options.overwrite)  # refuse early, before reading anything
     rig = Rig.load(options.rig)
     trajectory = read_trajectory(options.trajectory, gnss_time=options.gnss_time, min_quality=options.min_quality,
                                  progress=progress)
-    result = export_frames([str(s) for s in options.sources], trajectory, rig, options.output, fps=options.fps,
-                           crs=options.crs, camera=options.camera, time_source=options.time_source, tz=options.tz,
-                           time_offset_s=options.time_offset_s, start=options.start, end=options.end,
-                           quality=options.quality, undistort=options.undistort, overwrite=options.overwrite,
-                           interp=options.interp, max_gap_s=options.max_gap_s, progress=progress,
-                           vertical=options.vertical_datum, xmp_angles=options.xmp_angles,
-                           boresight_from_telemetry=options.boresight_from_telemetry)
-    lines = [line for line in map(clip_line, result.clips) if line]
+    with _runner(options, on_cluster) as runner:
+        result = export_frames([str(s) for s in options.sources], trajectory, rig, options.output,
+                               fps=options.fps, crs=options.crs, camera=options.camera,
+                               time_source=options.time_source, tz=options.tz, time_offset_s=options.time_offset_s,
+                               start=options.start, end=options.end, quality=options.quality,
+                               undistort=options.undistort, overwrite=options.overwrite, interp=options.interp,
+                               max_gap_s=options.max_gap_s, vertical=options.vertical_datum,
+                               xmp_angles=options.xmp_angles,
+                               boresight_from_telemetry=options.boresight_from_telemetry, resume=options.resume,
+                               runner=runner, progress=progress)
+    runs = runner.runs if runner is not None else {}
+    lines = [line for clip in result.clips if (line := clip_line(clip, runs.get((clip.path, clip.camera))))]
     lines.append(f"import guide: {result.import_guide}")
     return ExportWorkflowResult(lines=lines, summary=result.summary(), warnings=list(result.warnings),
                                 export=result)
