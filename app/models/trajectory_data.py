@@ -219,3 +219,48 @@ def sync_clips(trajectory_path: Path, gnss_time: str | None, videos: list[Path],
                              str(exc)) for v in videos]
     return load_car_telemetry(videos, plot_data(trajectory, [], crs, None, progress), time_source, tz, start, end,
                               progress)
+
+
+# --- a camera's own telemetry (GoPro GPMF, CAMM): its clock and its orientation against the track's heading ------
+@dataclass
+class CameraOrientation:
+    """One clip's camera-telemetry report: `text` is `core.workflows.trajectory.camera_report` (the clock
+    against container time and mtime, then the orientation against the trajectory's heading, or one line saying
+    the clip has none). The series (UTC, degrees clockwise from true north) are empty without orientation."""
+
+    video: Path
+    text: str
+    t_utc: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    track_heading_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    camera_heading_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))  # aligned at the median offset
+
+
+def camera_orientation(clips: list[Path], trajectory: Trajectory,
+                       progress: Progress | None = None) -> list[CameraOrientation]:
+    """`CameraOrientation` of every clip that carries a camera-telemetry track (the panel's job); clips without
+    one (a Tesla clip, a plain video, a GNSS file) are left out."""
+    from core.errors import GeorigInputError
+    from core.telemetry.attitude import attitude_prior, heading_series
+    from core.telemetry.reader import read_camera_telemetry, telemetry_clock
+    from core.video.reader import VIDEO_SUFFIXES
+    from core.workflows.trajectory import camera_report
+
+    progress = ensure_progress(progress)
+    out = []
+    for clip in dict.fromkeys(Path(c) for c in clips if Path(c).suffix.lower() in VIDEO_SUFFIXES):
+        try:
+            telemetry = read_camera_telemetry(clip)
+        except GeorigInputError:
+            continue
+        try:
+            item = CameraOrientation(clip, camera_report(clip, trajectory, require_orientation=False))
+            prior = attitude_prior(telemetry)
+            series = heading_series(prior, telemetry_clock(telemetry).start_utc, trajectory) if prior else None
+        except GeorigInputError as exc:
+            out.append(CameraOrientation(clip, f"{clip.name}: camera telemetry but no report: {_reason(exc)}"))
+            continue
+        if series is not None:
+            item.t_utc, item.track_heading_deg = series.t_utc, series.track_heading_deg
+            item.camera_heading_deg = series.camera_heading_deg
+        out.append(item)
+    return out

@@ -2,6 +2,8 @@
 and speed against time, the video spans over the GNSS span, gaps highlighted; hover shows time, quality, sigmas.
 Clips that carry Tesla SEI telemetry (the project's videos, or one opened with "Car telemetry...") add the car's
 own track to the plan view and a clock-sync plot (`app.widgets.qt_sync_view`): both come from a job after the trajectory.
+A trajectory or project clip with camera telemetry (GoPro GPMF, CAMM) adds its clock and orientation report and the
+camera's heading beside the track's on the heading plot, from another job.
 """
 from __future__ import annotations
 
@@ -17,12 +19,15 @@ from PySide6.QtWidgets import (
 
 from app.panels.qt_panel import QtPanel
 from app.widgets.qt_sync_view import SEI_COLOUR, QtSyncView
-from app.models.trajectory_data import QUALITY_COLOURS, CarTelemetry, TrajectoryPlotData, load_car_telemetry, load_plot_data
+from app.models.trajectory_data import (
+    QUALITY_COLOURS, CameraOrientation, CarTelemetry, TrajectoryPlotData, camera_orientation, load_car_telemetry,
+    load_plot_data)
 from core.project import SetSetting
 from core.trajectory.model import Quality
 
 VIDEO_BRUSH = (45, 108, 223, 50)
 GAP_BRUSH = (220, 0, 0, 70)
+CAMERA_HEADING_COLOUR = (230, 120, 0)
 
 
 def _utc_text(t: float) -> str:
@@ -53,9 +58,17 @@ class QtTrajectoryPanel(QtPanel):
         self.telemetry: list[CarTelemetry] = []      # drawn: the SEI tracks and the sync view
         self.extra_clips: list[Path] = []            # clips opened with "Car telemetry..." (not in the project)
         self._sei_items: list = []
+        self.camera: list[CameraOrientation] = []    # camera-telemetry reports of the trajectory and clips
+        self._camera_items: list = []
         self.header = QLabel("No trajectory yet: open a GNSS file (RTKLIB .pos, NMEA, GPX, CSV).")
         self.header.setWordWrap(True)
         self.header.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.camera_text = QLabel("")
+        self.camera_text.setObjectName("trajectory_camera")
+        self.camera_text.setStyleSheet("font-family: monospace;")
+        self.camera_text.setWordWrap(True)
+        self.camera_text.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.camera_text.hide()
         self.hover = QLabel("")
         self.hover.setObjectName("trajectory_hover")
         self.hover.setStyleSheet("font-family: monospace;")
@@ -114,6 +127,7 @@ class QtTrajectoryPanel(QtPanel):
         buttons.addWidget(self.hover)
         layout = QVBoxLayout(self)
         layout.addWidget(self.header)
+        layout.addWidget(self.camera_text)
         layout.addLayout(buttons)
         layout.addWidget(splitter, 1)
 
@@ -148,6 +162,7 @@ class QtTrajectoryPanel(QtPanel):
         self.data = None
         self.telemetry = []
         self._sei_items = []
+        self.show_camera([])
         for plot in (self.plan, self.heading, self.speed, self.timeline):
             plot.clear()
         self.plan_legend.clear()
@@ -262,7 +277,38 @@ class QtTrajectoryPanel(QtPanel):
             plot.addItem(line, ignoreBounds=True)
         self.timeline.setYRange(-0.6, 1.6)
         self.header.setText(self._summary_text(data))
+        self._camera_items = []
         self.load_telemetry()
+        self.load_camera()
+
+    def load_camera(self) -> None:
+        """The clock and orientation report of the trajectory file and the project's clips that carry camera
+        telemetry (GoPro GPMF, CAMM), as a job over the trajectory shown."""
+        clips = [self.project.trajectory.path, *self.project.export.videos]
+        self.context.jobs.start("Reading the camera telemetry", camera_orientation, clips, self.data.trajectory,
+                                key="camera telemetry", on_done=self.show_camera,
+                                on_failed=lambda exc: self.show_camera([], f"Camera telemetry not shown: {exc}"))
+
+    def show_camera(self, items: list[CameraOrientation], message: str = "") -> None:
+        """Each clip's report under the header and its camera heading (aligned) over the track's heading."""
+        for item in self._camera_items:
+            self.heading.removeItem(item)
+        self._camera_items = []
+        self.camera = list(items)
+        text = "\n\n".join(f"{item.video.name} (camera telemetry)\n{item.text}" for item in self.camera) or message
+        self.camera_text.setText(text)
+        self.camera_text.setVisible(bool(text))
+        if self.data is None:
+            return
+        for item in self.camera:
+            if item.t_utc.size:
+                curve = pg.PlotDataItem(item.t_utc, item.camera_heading_deg % 360.0, pen=None, symbol="o",
+                                        symbolSize=4, symbolBrush=CAMERA_HEADING_COLOUR, symbolPen=None)
+                self.heading.addItem(curve)
+                self._camera_items.append(curve)
+        if self._camera_items:
+            self.heading.setTitle("Heading (true north): track (black), camera from its telemetry (orange, "
+                                  "aligned at the median offset)")
 
     def _summary_text(self, data: TrajectoryPlotData) -> str:
         trajectory = data.trajectory

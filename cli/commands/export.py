@@ -3,7 +3,7 @@ from __future__ import annotations
 
 
 def register(subparsers) -> None:
-    from core.timing import TIME_SOURCES
+    from core.timing import DEFAULT_TIME_SOURCE, TIME_SOURCES
 
     parser = subparsers.add_parser(
         "export", help="extract frames as geotagged JPEGs (EXIF, Pix4D XMP) with the files SfM programs import",
@@ -25,7 +25,7 @@ def register(subparsers) -> None:
     parser.add_argument("--camera", metavar="NAME", help="export only this rig camera")
     parser.add_argument("--fps", type=float, default=5.0, help="frames per second to keep (default 5)")
     parser.add_argument("--crs", metavar="EPSG:xxxx", help="projected CRS (default: UTM zone of the trajectory)")
-    parser.add_argument("--time-source", choices=TIME_SOURCES, default="auto",
+    parser.add_argument("--time-source", choices=TIME_SOURCES, default=DEFAULT_TIME_SOURCE,
                         help="clip start: auto (default: the GPS clock of a clip's own telemetry, GoPro GPMF or "
                              "CAMM, else mtime), mtime - duration (Eq. 5), TeslaCam file name (needs --tz), "
                              "container creation_time, manual (--start or --end), or telemetry")

@@ -20,7 +20,7 @@ from core.project.keys import K
 from core.project.model import (
     CAMERA_MODELS, GNSS_TIME_SCALES, CalibrationSetup, ControlPointSetup, ExportSetup, Mark,
     Project, TrajectorySetup)
-from core.timing import TIME_SOURCES
+from core.timing import DEFAULT_TIME_SOURCE, TIME_SOURCES
 
 PROJECT_FORMAT = "georig-project"
 PROJECT_VERSION = 1
@@ -169,7 +169,7 @@ def load_project(path: str | Path) -> Project:
 
     ex = root.section(K.EXPORT)
     export = ExportSetup(
-        videos=ex.paths(K.VIDEOS), camera=ex.string(K.CAMERA), time_source=ex.choice(K.TIME_SOURCE, TIME_SOURCES, "mtime"),
+        videos=ex.paths(K.VIDEOS), camera=ex.string(K.CAMERA), time_source=ex.choice(K.TIME_SOURCE, TIME_SOURCES, DEFAULT_TIME_SOURCE),
         time_offset_s=ex.number(K.TIME_OFFSET_S, 0.0), time_offset_auto=ex.boolean(K.TIME_OFFSET_AUTO, False),
         time_zone=ex.string(K.TIME_ZONE), fps=ex.number(K.FPS, 5.0, minimum=1e-3),
         start=ex.string(K.START), end=ex.string(K.END), crs=ex.string(K.CRS),

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Callable
 
 from core.records.marks import Mark
+from core.timing import DEFAULT_TIME_SOURCE
 
 Listener = Callable[[str], None]
 
@@ -68,7 +69,7 @@ class ExportSetup:
 
     videos: list[Path] = field(default_factory=list)
     camera: str = ""
-    time_source: str = "mtime"
+    time_source: str = DEFAULT_TIME_SOURCE   # core.timing: the clip's telemetry clock where it has one
     time_offset_s: float = 0.0
     time_offset_auto: bool = False  # estimate each clip's offset from its own telemetry (core.sync)
     time_zone: str = ""             # of file-name times (TeslaCam names are local time), e.g. America/New_York

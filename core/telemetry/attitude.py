@@ -98,20 +98,44 @@ def attitude_prior(telemetry: CameraTelemetry) -> AttitudePrior | None:
     return None
 
 
-def compare_with_trajectory(prior: AttitudePrior, start_utc: float, trajectory: Trajectory) -> AttitudeReport | None:
-    """The prior against the vehicle attitude that `trajectory` gives at the same instants (`start_utc`: the
-    clip's clock, UTC of t_video = 0). None when the vehicle never moves inside the trajectory."""
+@dataclass
+class HeadingSeries:
+    """The camera's heading change beside the trajectory's heading at the samples where the vehicle moves.
+
+    `camera_heading_deg` is the camera's heading change plus the median offset to the track (the start's yaw is
+    unknown: a constant), so the two curves coincide where the camera turns with the vehicle."""
+    t_utc: np.ndarray                  # UTC of the compared samples (the clip's clock)
+    index: np.ndarray                  # their indices into the prior's samples
+    track_heading_deg: np.ndarray      # trajectory heading, unwrapped, degrees clockwise from true north
+    camera_heading_deg: np.ndarray     # camera heading change aligned at the median offset, degrees
+    poses: object                      # `VehiclePoses` at every prior sample
+
+
+def heading_series(prior: AttitudePrior, start_utc: float, trajectory: Trajectory) -> HeadingSeries | None:
+    """The prior's heading change against `trajectory`'s heading (`start_utc`: UTC of t_video = 0 on the
+    clip's clock). None when the vehicle moves at fewer than 3 samples inside the trajectory."""
     from core.georef.interpolate import TrajectoryInterpolator
 
-    poses = TrajectoryInterpolator(trajectory).vehicle_poses(start_utc + prior.t_video_s)
+    t_utc = start_utc + prior.t_video_s
+    poses = TrajectoryInterpolator(trajectory).vehicle_poses(t_utc)
     moving = poses.valid & (poses.speed_mps >= MIN_SPEED_MPS) & ~poses.heading_held
     if moving.sum() < 3:
         return None
     index = np.flatnonzero(moving)
     heading = np.degrees(np.unwrap(np.radians(poses.heading_true_deg[index])))
     camera = prior.yaw_change_deg[index]
-    difference = _wrap180(camera - heading)
-    difference = _wrap180(difference - np.median(difference))   # the start's yaw is unknown: a constant
+    offset = float(np.median(_wrap180(camera - heading)))
+    return HeadingSeries(t_utc[index], index, heading, heading + _wrap180(camera - heading - offset), poses)
+
+
+def compare_with_trajectory(prior: AttitudePrior, start_utc: float, trajectory: Trajectory) -> AttitudeReport | None:
+    """The prior against the vehicle attitude that `trajectory` gives at the same instants (`start_utc`: the
+    clip's clock, UTC of t_video = 0). None when the vehicle never moves inside the trajectory."""
+    series = heading_series(prior, start_utc, trajectory)
+    if series is None:
+        return None
+    poses, index = series.poses, series.index
+    difference = series.camera_heading_deg - series.track_heading_deg
     rms = float(np.sqrt(np.mean(difference ** 2)))
     boresight = scatter = None
     if prior.R_world_camera is not None:
@@ -128,7 +152,7 @@ def compare_with_trajectory(prior: AttitudePrior, start_utc: float, trajectory: 
         rigid = max(scatter.values()) < RIGID_SCATTER_DEG and rms < RIGID_SCATTER_DEG
     else:
         rigid = rms < RIGID_SCATTER_DEG
-    return AttitudeReport(prior.source, int(moving.sum()), rms, boresight, scatter, rigid)
+    return AttitudeReport(prior.source, len(index), rms, boresight, scatter, rigid)
 
 
 def boresight_from_telemetry(path, start_utc: float, trajectory: Trajectory) -> tuple[dict[str, float], AttitudeReport]:

@@ -6,3 +6,4 @@
 # GNSS time in it, else the mtime. Here, in the package's light __init__, so the CLI's option parsing and the
 # project file need no heavy import.
 TIME_SOURCES = ("auto", "mtime", "filename", "container", "manual", "telemetry")
+DEFAULT_TIME_SOURCE = "auto"   # the CLI's `export --time-source` and a project's export setup

@@ -44,8 +44,12 @@ def write_epochs_csv(trajectory, path) -> None:
         write_trajectory_csv(trajectory, path)
 
 
-def camera_report(path, trajectory) -> str:
-    """The clip's clocks (telemetry, container, mtime) and its orientation against `trajectory`'s heading."""
+NO_ORIENTATION_TEXT = "attitude    none: the telemetry has no orientation (GPMF CORI, CAMM angle_axis)"
+
+
+def camera_report(path, trajectory, require_orientation: bool = True) -> str:
+    """The clip's clocks (telemetry, container, mtime) and its orientation against `trajectory`'s heading.
+    A clip without orientation is a `GeorigInputError` when `require_orientation`, else one line saying so."""
     from core.errors import GeorigInputError
     from core.telemetry.attitude import attitude_prior, compare_with_trajectory
     from core.telemetry.reader import read_camera_telemetry
@@ -57,6 +61,8 @@ def camera_report(path, trajectory) -> str:
     lines = [f"clock       {timing.source} {iso_utc_ms(timing.start_utc)} (+-{timing.clock_sigma_s * 1000:.0f} ms); "
              + ", ".join(f"{name} {start - timing.start_utc:+.1f} s" for name, start in timing.others.items())]
     prior = attitude_prior(read_camera_telemetry(path))
+    if prior is None and not require_orientation:
+        return "\n".join(lines + [NO_ORIENTATION_TEXT])
     if prior is None:
         raise GeorigInputError("--attitude: the telemetry has no orientation (GPMF CORI, CAMM angle_axis)", path)
     attitude = compare_with_trajectory(prior, timing.start_utc, trajectory)

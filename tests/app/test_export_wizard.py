@@ -139,3 +139,15 @@ def test_the_wizard_runs_the_same_export_on_a_dask_scheduler(window, qtbot):
     assert names and names == sorted(p.name for p in out.glob("*.jpg"))
     for name in [*names, "frames.csv"]:
         assert (out / name).read_bytes() == (serial / name).read_bytes(), name
+
+
+def test_the_time_sources_include_the_telemetry_clock_and_a_new_project_takes_the_clis_default(window):
+    from cli.main import build_parser
+    from core.project.model import ExportSetup
+
+    combo = window.panel("export").wizard.time_page.source
+    offered = {combo.itemData(i): combo.itemText(i) for i in range(combo.count())}
+    assert "GoPro GPMF, CAMM" in offered["telemetry"] and "telemetry" in offered["auto"]
+    assert "else the file time" in offered["auto"]
+    export = build_parser().parse_args(["export", "clip.mp4", "--trajectory", "t.pos", "--rig", "r.json", "-o", "o"])
+    assert ExportSetup().time_source == export.time_source == "auto"

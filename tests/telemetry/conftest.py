@@ -12,23 +12,16 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parent))
 from mp4_muxer import add_data_track  # noqa: E402
-from telemetry_drive import (DURATION_S, FPS, GPS_CLOCK_ERROR_S, GPS_HZ, LOCAL_AS_UTC_S, RADIUS_M,  # noqa: E402
-                             SPEED_MPS, START_UTC, camera_rotvec, truth)
-from telemetry_writers import camm_gps, camm_vector, gps5_payload  # noqa: E402
+from telemetry_clips import write_camm_clip, write_plain_video  # noqa: E402
+from telemetry_drive import (DURATION_S, GPS_CLOCK_ERROR_S, GPS_HZ, LOCAL_AS_UTC_S, RADIUS_M,  # noqa: E402
+                             SPEED_MPS, START_UTC, truth)
+from telemetry_writers import gps5_payload  # noqa: E402
 
 @dataclass
 class Clip:
     path: Path
     start_utc: float     # true UTC of t_video = 0
     duration_s: float
-
-
-def _video(path: Path) -> Path:
-    from core.video.writer import write_video
-
-    n = int(DURATION_S * FPS)
-    frames = [np.full((48, 64, 3), (i * 5) % 255, np.uint8) for i in range(n)]
-    return write_video(path, frames, np.arange(n) / FPS, FPS)
 
 
 def _gopro_payloads(gpsu_error_s: float = 0.0, orientation: bool = True) -> list[bytes]:
@@ -49,7 +42,7 @@ def _gopro_payloads(gpsu_error_s: float = 0.0, orientation: bool = True) -> list
 @pytest.fixture(scope="session")
 def gopro_clip(tmp_path_factory) -> Clip:
     folder = tmp_path_factory.mktemp("gopro")
-    video = _video(folder / "plain.mp4")
+    video = write_plain_video(folder / "plain.mp4")
     payloads = _gopro_payloads()
     path = add_data_track(video, folder / "GX010042.MP4", b"gpmd", payloads, [1000] * len(payloads),
                           creation_time_utc=START_UTC + LOCAL_AS_UTC_S)
@@ -59,19 +52,7 @@ def gopro_clip(tmp_path_factory) -> Clip:
 
 @pytest.fixture(scope="session")
 def camm_clip(tmp_path_factory) -> Clip:
-    folder = tmp_path_factory.mktemp("camm")
-    video = _video(folder / "plain.mp4")
-    samples, deltas = [], []
-    step_ms = 25  # GPS, orientation, acceleration, gyro every 100 ms, 25 ms apart
-    for k in range(int(DURATION_S * 10)):
-        t = k / 10.0
-        lat, lon, height, _ = truth(t)
-        angle = SPEED_MPS / RADIUS_M * t
-        v_east, v_north = SPEED_MPS * np.cos(angle), SPEED_MPS * np.sin(angle)
-        samples += [camm_gps(START_UTC + t, float(lat), float(lon), float(height), v_east, v_north),
-                    camm_vector(0, *camera_rotvec(t)), camm_vector(3, 0.0, 0.0, 9.81), camm_vector(2, 0.0, 0.0, 0.2)]
-        deltas += [step_ms] * 4
-    path = add_data_track(video, folder / "VID_20240612_153000.mp4", b"camm", samples, deltas)
+    path = write_camm_clip(tmp_path_factory.mktemp("camm"))
     return Clip(path, START_UTC, DURATION_S)
 
 
@@ -80,7 +61,7 @@ def real_gpmf_clips(tmp_path_factory, real_data) -> dict[str, Path]:
     """Each real GPMF payload of tests/data/gpmf (gopro/gpmf-parser samples, MIT/Apache-2.0) as the one
     payload of a 1 s clip's 'gpmd' track."""
     folder = tmp_path_factory.mktemp("real_gpmf")
-    video = _video(folder / "plain.mp4")
+    video = write_plain_video(folder / "plain.mp4")
     clips = {}
     for raw in sorted((real_data / "gpmf").glob("*.raw")):
         clips[raw.stem] = add_data_track(video, folder / f"{raw.stem}.mp4", b"gpmd", [raw.read_bytes()], [1001])
@@ -93,7 +74,7 @@ def real_gpmf_clips(tmp_path_factory, real_data) -> dict[str, Path]:
 def gopro_clip_with_clock_error(tmp_path_factory) -> Clip:
     """The GoPro-like drive with its GPSU GPS_CLOCK_ERROR_S late, positions true."""
     folder = tmp_path_factory.mktemp("gopro_late")
-    video = _video(folder / "plain.mp4")
+    video = write_plain_video(folder / "plain.mp4")
     payloads = _gopro_payloads(GPS_CLOCK_ERROR_S, orientation=False)
     path = add_data_track(video, folder / "GX010043.MP4", b"gpmd", payloads, [1000] * len(payloads))
     return Clip(path, START_UTC, DURATION_S)
