@@ -307,8 +307,7 @@ class QtTrajectoryPanel(QtPanel):
                 self.heading.addItem(curve)
                 self._camera_items.append(curve)
         if self._camera_items:
-            self.heading.setTitle("Heading (true north): track (black), camera from its telemetry (orange, "
-                                  "aligned at the median offset)")
+            self.heading.setTitle("Heading: track (black), camera telemetry (orange)")
 
     def _summary_text(self, data: TrajectoryPlotData) -> str:
         trajectory = data.trajectory
