@@ -44,6 +44,12 @@ class SurveyOverview:
     proposed_reason: str
     gnss_span: tuple[float, float] | None
     warnings: list[str] = field(default_factory=list)
+    used_sources: set[str] = field(default_factory=set)   # what timed the clips (`auto` resolves per clip)
+
+    def proposal_in_use(self, time_source: str) -> bool:
+        """The proposed source is the chosen one, or `auto` timed every clip by it."""
+        return self.proposed_source == time_source or (time_source == "auto" and
+                                                       self.used_sources == {self.proposed_source})
 
 
 def survey_overview(paths: list[Path], trajectory: Path | None, gnss_time: str | None, time_source: str,
@@ -68,7 +74,7 @@ def survey_overview(paths: list[Path], trajectory: Path | None, gnss_time: str |
         except GeorigInputError as exc:
             warnings.append(exc.one_line())
     progress.advance()
-    rows, infos = [], []
+    rows, infos, used = [], [], set()
     manual = time_source == "manual"
     for clip in clips:
         progress.check()
@@ -90,10 +96,11 @@ def survey_overview(paths: list[Path], trajectory: Path | None, gnss_time: str |
             times = frame_times_utc(info, timing, time_offset_s)
             row.start_utc, row.end_utc = float(times[0]), float(times[-1])
             warnings += timing.warnings
+            used.add(timing.source)
             if span is not None:
                 row.covered = span[0] <= row.start_utc and row.end_utc <= span[1]
         except GeorigInputError as exc:
             row.problem = exc.message
         progress.advance()
     source, reason = propose_time_source(infos, any(c.teslacam for c in clips))
-    return SurveyOverview(clips, rows, source, reason, span, warnings)
+    return SurveyOverview(clips, rows, source, reason, span, warnings, used)

@@ -288,7 +288,7 @@ class QtSurveyPanel(QtPanel):
         self._show_files()
         self.clip_model.refresh()
         ex = self.project.export
-        same = overview.proposed_source == ex.time_source
+        same = overview.proposal_in_use(ex.time_source)
         self.proposal.setText(f"Proposed: <b>{overview.proposed_source}</b> ({html.escape(overview.proposed_reason)})"
                               + (" - in use." if same else ""))
         self.use_proposal.setEnabled(not same)
