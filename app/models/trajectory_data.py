@@ -156,6 +156,7 @@ def car_telemetry(video: Path, data: TrajectoryPlotData, time_source: str = "mti
     from core.errors import GeorigInputError
     from core.geo.crs import ProjectedCRS
     from core.sync.offset import clip_offset
+    from core.telemetry.mp4track import read_data_track
     from core.tesla.sei import read_sei
     from core.tesla.telemetry import trajectory_from_sei
     from core.timing.frame_times import ClipClock, frame_times_utc
@@ -166,6 +167,9 @@ def car_telemetry(video: Path, data: TrajectoryPlotData, time_source: str = "mti
     clock = ClipClock(time_source, tz, start, end)
     try:  # the clip's SEI is decoded once, for its track and for the sync
         info = probe(video)
+        if read_data_track(video) is not None:  # a camera's own GNSS (GPMF, CAMM): the telemetry report says it
+            out.message = f"{video.name}: timed by the camera's own GNSS (no Tesla SEI): see the telemetry report"
+            return out
         timing = clock.timing(info)
         sei = read_sei(video, progress)
         track = trajectory_from_sei(sei, video, timing)
