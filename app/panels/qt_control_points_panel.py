@@ -685,13 +685,8 @@ class QtControlPointsPanel(QtPanel):
                 # an outlier's vector is drawn at its true length: magnified it would cross the frame
                 scale = 1.0 if result.status == STATUS_OUTLIER else RESIDUAL_SCALE
                 start = scene_from_pixel(mark.u, mark.v)
-                line = QGraphicsLineItem(start.x(), start.y(), start.x() + scale * du, start.y() + scale * dv)
-                pen = QPen(colour, 2.0)
-                pen.setCosmetic(True)
-                line.setPen(pen)
-                line.setZValue(9)
-                scene.addItem(line)
-                self._overlay.append(line)
+                self._overlay_line(scene, start, QPointF(start.x() + scale * du, start.y() + scale * dv), colour,
+                                   width=2.0, z=9)
         for gcp_id, uv in self.book.predicted_pixels(self.current_image).items():
             if gcp_id in marked:
                 continue
@@ -707,6 +702,16 @@ class QtControlPointsPanel(QtPanel):
             labels.append((anchor, f"{gcp_id}?", PREDICTED_COLOUR, f"{gcp_id} should be here by the current pose"))
         self._place_labels(scene, labels, font)
 
+    def _overlay_line(self, scene, start: QPointF, end: QPointF, colour, width: float, z: float) -> None:
+        """A line of the frame's overlay (scene pixels), drawn `width` screen pixels wide whatever the zoom."""
+        line = QGraphicsLineItem(start.x(), start.y(), end.x(), end.y())
+        pen = QPen(colour, width)
+        pen.setCosmetic(True)
+        line.setPen(pen)
+        line.setZValue(z)
+        scene.addItem(line)
+        self._overlay.append(line)
+
     def _place_labels(self, scene, labels, font: QFont) -> None:
         """Labels that neither pile up nor leave the image (`app.models.label_layout`), in screen-sized text."""
         scale = self.view.transform().m11() or 1.0
@@ -720,13 +725,7 @@ class QtControlPointsPanel(QtPanel):
             centre = QPointF(x + w_label / 2, y + h_label / 2)
             if abs(centre.y() - anchor.y()) > 1.5 * h_label:   # moved off its point: a leader line shows whose
                 near_x = x if centre.x() > anchor.x() else x + w_label
-                leader = QGraphicsLineItem(anchor.x(), anchor.y(), near_x, centre.y())
-                pen = QPen(colour, 1.0)
-                pen.setCosmetic(True)
-                leader.setPen(pen)
-                leader.setZValue(8)
-                scene.addItem(leader)
-                self._overlay.append(leader)
+                self._overlay_line(scene, anchor, QPointF(near_x, centre.y()), colour, width=1.0, z=8)
             backing = QGraphicsRectItem(QRectF(x, y, w_label, h_label))
             backing.setBrush(QBrush(QColor(0, 0, 0, 120)))   # readable on sky and asphalt alike
             backing.setPen(QPen(Qt.PenStyle.NoPen))
