@@ -28,7 +28,8 @@ def write_clip_dataset(folder: Path, seconds: float) -> tuple[Path, Path, Path]:
 
     from core.fileio import atomic_write_json
     from core.rig import Rig, RigCamera
-    from core.synthetic.drive import default_camera_model, make_drive, video_frame_times
+    from core.synthetic.drive import make_drive, video_frame_times
+    from core.synthetic.site import default_camera_model
     from core.trajectory.writers import write_rtklib_pos
     from core.video.reader import probe
     from core.video.writer import write_video

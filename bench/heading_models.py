@@ -13,9 +13,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.geo.crs import ProjectedCRS  # noqa: E402
 from core.georef.interpolate import TrajectoryInterpolator  # noqa: E402
-from core.synthetic.drive import default_rig, make_drive  # noqa: E402
+from core.synthetic.drive import make_drive  # noqa: E402
 
 
 def _wrapped(a: np.ndarray) -> np.ndarray:
@@ -23,17 +22,16 @@ def _wrapped(a: np.ndarray) -> np.ndarray:
 
 
 def main() -> int:
-    crs = ProjectedCRS("EPSG:32617")
     print("max |heading error| (deg) in the turn drive     spline   centred  look-ahead")
     for noise_m in (0.0, 0.005):
         worst = np.zeros(3)
         for seed in (3, 4, 5):
-            truth = make_drive(kind="turn", duration_s=20, speed_mps=11.2, rig=default_rig(("front",)), seed=seed,
+            truth = make_drive("turn", duration_s=20, speed_mps=11.2, seed=seed,
                                noise_h_m=noise_m, noise_v_m=2 * noise_m)
             t = truth.video_start_utc + np.arange(0.0, 20.0, 0.05)
             true_heading = truth.truth_at(t).heading_grid_deg
-            spline = TrajectoryInterpolator(truth.trajectory(), crs, heading_model="spline")
-            centred = TrajectoryInterpolator(truth.trajectory(), crs, heading_model="centred")
+            spline = TrajectoryInterpolator(truth.trajectory(), truth.crs, heading_model="spline")
+            centred = TrajectoryInterpolator(truth.trajectory(), truth.crs, heading_model="centred")
             errors = [_wrapped(spline.vehicle_poses(t).heading_grid_deg - true_heading).max(),
                       _wrapped(centred.vehicle_poses(t).heading_grid_deg - true_heading).max(),
                       _wrapped(spline.lookahead_heading_grid_deg(t) - true_heading).max()]

@@ -32,6 +32,7 @@ import numpy as np
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, read_json
 from core.progress import Progress, ensure_progress
+from core.synthetic.site import SITE
 
 DEMO_FORMAT = "georig-demo"
 DEMO_VERSION = 3
@@ -43,7 +44,7 @@ MARK_NOISE_PX = 0.3
 MARKED_FRAME_STEP = 4          # mark every 4th exported frame
 MAX_MARK_RANGE_M = 45.0
 TAPE_LEVER_ERROR_M = (0.03, -0.02, 0.025)
-CRS = "EPSG:32617"
+CRS = SITE.crs
 GCP_SPACING_M = 6.0           # surveyed targets along the road, alternately left and right
 MIN_MARKS_PER_FRAME = 5
 FIX_LEVER = False
@@ -87,11 +88,10 @@ def true_camera(image_size=FULL.video_size) -> CameraModel:
 
 def demo_drive(scale: DemoScale):
     """The demo's drive (a `core.synthetic.drive.DriveTruth`): the truth every demo number is compared with."""
-    from core.synthetic.drive import default_rig, make_drive
+    from core.synthetic.drive import make_drive
 
-    return make_drive(kind="turn", duration_s=scale.drive_seconds, speed_mps=11.2, rig=default_rig(("front",)),
-                      crs=CRS, gcp_spacing_m=GCP_SPACING_M, noise_h_m=PPK_NOISE_H_M, noise_v_m=PPK_NOISE_V_M,
-                      sigma_h_m=PPK_NOISE_H_M, sigma_v_m=PPK_NOISE_V_M, seed=3)
+    return make_drive("turn", duration_s=scale.drive_seconds, gcp_spacing_m=GCP_SPACING_M, noise_h_m=PPK_NOISE_H_M,
+                      noise_v_m=PPK_NOISE_V_M, sigma_h_m=PPK_NOISE_H_M, sigma_v_m=PPK_NOISE_V_M, seed=3)
 
 
 @dataclass

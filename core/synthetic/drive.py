@@ -1,15 +1,19 @@
-"""Analytic drives with exact truth, and the dataset a surveyor would bring home from them.
+"""Analytic drives with exact truth, and the dataset a surveyor would bring home from them: the one drive model.
 
-A drive is defined in the projected CRS (UTM 17N near Columbus, Ohio, by default: large coordinates, a meridian
-convergence of about -1.3 deg) as functions of time: horizontal speed, grid heading (a smooth raised-cosine
-yaw-rate turn), and height (a constant grade). Positions are integrated on a 1 ms grid, so the truth is exact
-to well below a millimetre. Kinds:
+A drive (`DriveOptions`) is defined as functions of time from the clip start: horizontal speed (constant, or with
+a slow sinusoidal wave, or stopping and starting again), heading (the true heading at the start plus a smooth
+turn whose yaw rate rises and falls like 1 - cos, as a steering wheel turns) and a constant grade (the vehicle
+pitches by atan(grade)). `make_drive` integrates it in the site's projected CRS (`core.synthetic.site`: UTM 17N
+near Columbus, Ohio) on a 1 ms grid, so the truth is exact to well below a millimetre; the Tesla simulator
+(`core.tesla.synthetic`) integrates the same speed and heading on the WGS84 ellipsoid instead. Presets
+(`DRIVES`, the `kind` of `make_drive`):
 
 - `straight`: constant heading and speed;
-- `turn`: straight, a smooth turn of `turn_deg` (positive = right) over `turn_duration_s` centred in the clip,
-  straight again;
-- `grade`: straight up a constant grade (`grade_percent`), so the vehicle pitches by atan(grade);
-- `stop`: decelerates to a standstill, waits `stop_s`, drives on (tests heading hold at low speed).
+- `turn`: straight, a smooth 90-degree right turn over 7.5 s centred in the clip, straight again;
+- `grade`: straight up a 6 % grade;
+- `stop`: decelerates to a standstill, waits 4 s, drives on (tests heading hold at low speed).
+
+The true vehicle and camera axes come from `core.synthetic.independent`, not from the rotations the solvers use.
 
 `write_drive_dataset` writes what a surveyor brings home: a GPST RTKLIB `.pos` at the GNSS rate, one H.264 clip
 per rig camera rendered from the truth (variable frame times from PTS; the file mtime is the end of recording,
@@ -17,17 +21,16 @@ the paper's Eq. 5), the calibration and rig JSON files, a GCP CSV, and `truth.cs
 
 Rendering: the ground is a textured plane (asphalt, lane markings following the path, black/white checker discs
 at the GCPs); each frame is the plane's homography into an undistorted canvas, then one `cv2.remap` applies the
-lens distortion; above the horizon is sky. The ground of a `grade` drive is the tilted plane, so it is exact too.
+lens distortion; above the horizon is sky. The ground of a graded drive is the tilted plane, so it is exact too.
 """
 from __future__ import annotations
 
-import calendar
 import csv
 import io
 import math
 import os
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import cv2
@@ -36,16 +39,14 @@ import numpy as np
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, atomic_write_text
 from core.geo.crs import ProjectedCRS
-from core.geo.rotations import R_world_vehicle_from_attitude
 from core.rig import Rig, RigCamera
+from core.synthetic.independent import boresight_axes, vehicle_axes
+from core.synthetic.site import SITE, START_UTC, Site, default_camera_model
 from core.timing.gpstime import gps_minus_utc_s
 from core.trajectory.model import Quality, Trajectory
 
-DRIVE_KINDS = ("straight", "turn", "grade", "stop")
-COLUMBUS_LAT_LON = (40.0011, -83.0154)
-# 2024-06-12 15:30:00.137 UTC: not on a GNSS epoch, so frames fall between epochs.
-DEFAULT_START_UTC = calendar.timegm((2024, 6, 12, 15, 30, 0)) + 0.137
 _DENSE_DT_S = 0.001
+_BRAKE_S = 3.0
 
 # Rig cameras a TeslaCam-like car carries: lever arm (m, vehicle frame x fwd, y left, z up) and boresight (deg).
 TESLA_LIKE_RIG = {
@@ -65,13 +66,68 @@ def default_rig(cameras=("front",)) -> Rig:
                 for name in cameras])
 
 
-def default_camera_model(image_size=(1280, 960)) -> CameraModel:
-    """A pinhole camera with ~60 deg horizontal field of view and moderate barrel distortion, at any size."""
-    w, h = int(image_size[0]), int(image_size[1])
-    scale = w / 1280.0
-    K = np.array([[1100.0 * scale, 0.0, w / 2.0 + 1.3 * scale], [0.0, 1100.0 * scale, h / 2.0 - 1.1 * scale],
-                  [0.0, 0.0, 1.0]])
-    return CameraModel("pinhole", (w, h), K, np.array([-0.12, 0.05, 0.0005, -0.0003, 0.0]))
+@dataclass(frozen=True)
+class DriveOptions:
+    """A drive's path and what is logged of it (module docstring). Times in s from the clip start, which is
+    `start_utc`; the clip lasts `duration_s` and the path (and the GNSS epochs) extend `margin_s` on each side.
+
+    Path: speed `speed_mps` + `speed_wave_mps` * sin(2 pi t / `speed_wave_period_s` + 0.5); with `stop_s` > 0 the
+    vehicle brakes over 3 s to a standstill at 35 % of the clip, waits `stop_s` and accelerates again. Heading:
+    `heading_deg` true at the start, then `turn_deg` (+ right) over `turn_duration_s` from `turn_start_s` (None:
+    the turn is centred in the clip). Height: `grade_percent` up along the path, the antenna `antenna_height_m`
+    above the road. GNSS: epochs at `gnss_rate_hz` on the receiver's GPST grid, Gaussian noise `noise_*_m`
+    (horizontal RMS, vertical), stated sigmas `sigma_*_m`; `float_span_s` marks epochs FLOAT with 10x sigmas.
+    GCPs every `gcp_spacing_m` beside the path (None: none).
+    """
+
+    duration_s: float = 20.0
+    speed_mps: float = 11.2
+    heading_deg: float = 20.0
+    turn_deg: float = 0.0
+    turn_duration_s: float = 7.5
+    turn_start_s: float | None = None
+    grade_percent: float = 0.0
+    stop_s: float = 0.0
+    speed_wave_mps: float = 0.0
+    speed_wave_period_s: float = 17.0
+    start_utc: float = START_UTC
+    margin_s: float = 3.0
+    gnss_rate_hz: float = 5.0
+    noise_h_m: float = 0.0
+    noise_v_m: float = 0.0
+    sigma_h_m: float = 0.0057
+    sigma_v_m: float = 0.011
+    float_span_s: tuple[float, float] | None = None
+    antenna_height_m: float = 1.65
+    gcp_spacing_m: float | None = 12.0
+    rig: Rig | None = None          # None: `default_rig()`
+    site: Site = SITE
+    seed: int = 0
+
+    @property
+    def turn_span_s(self) -> tuple[float, float]:
+        """(start, end) of the turn, s from the clip start."""
+        start = self.duration_s / 2.0 - self.turn_duration_s / 2.0 if self.turn_start_s is None else self.turn_start_s
+        return start, start + self.turn_duration_s
+
+    def speed_at(self, tau: np.ndarray) -> np.ndarray:
+        """Horizontal speed (m/s) at times `tau` (s from the clip start)."""
+        tau = np.asarray(tau, dtype=np.float64)
+        speed = self.speed_mps + self.speed_wave_mps * np.sin(2.0 * np.pi * tau / self.speed_wave_period_s + 0.5)
+        if self.stop_s > 0:
+            stop_at = 0.35 * self.duration_s
+            speed = speed * (1.0 - _ramp((tau - (stop_at - _BRAKE_S)) / _BRAKE_S)
+                             + _ramp((tau - (stop_at + self.stop_s)) / _BRAKE_S))
+        return speed
+
+    def heading_change_at(self, tau: np.ndarray) -> np.ndarray:
+        """Heading (deg, + right) at times `tau` relative to the start: 0 before the turn, `turn_deg` after it."""
+        start, _ = self.turn_span_s
+        return self.turn_deg * _smoothstep_integral((np.asarray(tau, dtype=np.float64) - start) / self.turn_duration_s)
+
+
+DRIVES = {"straight": DriveOptions(), "turn": DriveOptions(turn_deg=90.0), "grade": DriveOptions(grade_percent=6.0),
+          "stop": DriveOptions(stop_s=4.0)}
 
 
 @dataclass
@@ -97,7 +153,9 @@ class TruthSample:
 def camera_truth(sample: TruthSample, rig_camera: RigCamera) -> CameraTruth:
     """Exact poses of any rig camera (lever arm and boresight) at the sample's times."""
     C = sample.antenna + sample.R_world_vehicle @ np.asarray(rig_camera.lever_arm_m, dtype=np.float64)
-    return CameraTruth(C, sample.R_world_vehicle @ rig_camera.R_vehicle_camera)
+    b = rig_camera.boresight_deg
+    R_vehicle_camera = boresight_axes(b.get("yaw", 0.0), b.get("pitch", 0.0), b.get("roll", 0.0))
+    return CameraTruth(C, sample.R_world_vehicle @ R_vehicle_camera)
 
 
 @dataclass
@@ -112,10 +170,10 @@ class Gcp:
 class DriveTruth:
     """An analytic drive: dense truth, GNSS epochs, rig, ground plane and GCPs. See the module docstring."""
 
-    kind: str
+    options: DriveOptions          # the path (a clip cut from the drive keeps its drive's options)
     crs: ProjectedCRS
     rig: Rig
-    video_start_utc: float
+    video_start_utc: float         # the clip, UTC
     duration_s: float
     gnss_t_utc: np.ndarray         # (M,) GNSS epochs, UTC
     gnss_enh: np.ndarray           # (M, 3) measured antenna positions (truth + noise)
@@ -130,6 +188,10 @@ class DriveTruth:
     _pitch: np.ndarray = field(repr=False)
     _speed: np.ndarray = field(repr=False)
 
+    @property
+    def video_end_utc(self) -> float:
+        return self.video_start_utc + self.duration_s
+
     def truth_at(self, t_utc) -> TruthSample:
         """Exact antenna position, attitude and camera poses at UTC times within the trajectory's span."""
         t = np.atleast_1d(np.asarray(t_utc, dtype=np.float64))
@@ -139,7 +201,7 @@ class DriveTruth:
         heading = np.interp(t, self._t, self._heading_grid)
         pitch = np.interp(t, self._t, self._pitch)
         speed = np.interp(t, self._t, self._speed)
-        R = np.stack([R_world_vehicle_from_attitude(h, p) for h, p in zip(heading, pitch)])
+        R = np.stack([vehicle_axes(h, p) for h, p in zip(heading, pitch)])
         lat, lon = self.crs.to_geographic(antenna[:, 0], antenna[:, 1])
         gamma = np.asarray(self.crs.meridian_convergence_deg(lat, lon), dtype=np.float64)
         sample = TruthSample(t, antenna, R, np.mod(heading, 360.0), np.mod(heading + gamma, 360.0), pitch, speed,
@@ -159,10 +221,6 @@ class DriveTruth:
         E0, N0, h0, gE, gN = self.ground
         return h0 + gE * (np.asarray(easting) - E0) + gN * (np.asarray(northing) - N0)
 
-    @property
-    def video_end_utc(self) -> float:
-        return self.video_start_utc + self.duration_s
-
 
 def _smoothstep_integral(x: np.ndarray) -> np.ndarray:
     """Integral of a raised-cosine pulse normalised to 1: 0 for x <= 0, 1 for x >= 1, smooth in between."""
@@ -176,82 +234,66 @@ def _ramp(x: np.ndarray) -> np.ndarray:
     return 0.5 - 0.5 * np.cos(np.pi * x)
 
 
-def make_drive(kind: str = "turn", duration_s: float = 20.0, speed_mps: float = 11.2,
-               start_utc: float = DEFAULT_START_UTC, origin_lat_lon=COLUMBUS_LAT_LON, heading_deg: float = 20.0,
-               turn_deg: float = 90.0, turn_duration_s: float = 7.5, grade_percent: float = 6.0,
-               stop_s: float = 4.0, gnss_rate_hz: float = 5.0, margin_s: float = 3.0, noise_h_m: float = 0.0,
-               noise_v_m: float = 0.0, sigma_h_m: float = 0.0057, sigma_v_m: float = 0.011,
-               float_span_s: tuple[float, float] | None = None, ellipsoidal_height_m: float = 190.0,
-               antenna_height_m: float = 1.65, crs: str = "EPSG:32617", rig: Rig | None = None,
-               gcp_spacing_m: float = 12.0, seed: int = 0) -> DriveTruth:
-    """An analytic drive (module docstring). Times are UTC; the clip runs [start_utc, start_utc + duration_s].
-
-    `heading_deg` is the true heading at the start; GNSS epochs cover the clip with `margin_s` on each side, on
-    the receiver's grid (whole multiples of 1/rate in GPST). `noise_*` adds Gaussian noise to the epochs;
-    `float_span_s` (seconds from the clip start) marks epochs FLOAT with 10x larger sigmas.
-    """
-    if kind not in DRIVE_KINDS:
-        raise ValueError(f"unknown drive kind {kind!r} (one of {', '.join(DRIVE_KINDS)})")
-    projected = ProjectedCRS(crs)
-    rig = rig if rig is not None else default_rig()
-    lat0, lon0 = origin_lat_lon
-    E0, N0 = projected.to_projected(lat0, lon0)
-    gamma0 = float(projected.meridian_convergence_deg(lat0, lon0))
-    heading0_grid = heading_deg - gamma0
+def make_drive(options: DriveOptions | str = "turn", **changes) -> DriveTruth:
+    """The analytic drive of `options` (or of the preset `DRIVES[options]`), with any field `changes`d:
+    `make_drive("turn", duration_s=8.0)`. See `DriveOptions` for the fields and their units."""
+    if isinstance(options, str):
+        if options not in DRIVES:
+            raise ValueError(f"unknown drive kind {options!r} (one of {', '.join(DRIVES)})")
+        options = DRIVES[options]
+    options = replace(options, **changes)
+    projected = options.site.projected()
+    rig = options.rig if options.rig is not None else default_rig()
+    E0, N0, h0 = options.site.origin_enh()
+    gamma0 = float(projected.meridian_convergence_deg(options.site.lat_deg, options.site.lon_deg))
+    heading0_grid = options.heading_deg - gamma0
     # Dense time grid over the trajectory span, relative to the clip start.
-    tau = np.arange(-margin_s, duration_s + margin_s + _DENSE_DT_S / 2, _DENSE_DT_S)
-    speed = np.full(tau.shape, float(speed_mps))
-    heading = np.full(tau.shape, heading0_grid)
-    grade = 0.0
-    if kind == "turn":
-        start_turn = duration_s / 2.0 - turn_duration_s / 2.0
-        heading = heading + turn_deg * _smoothstep_integral((tau - start_turn) / turn_duration_s)
-    elif kind == "grade":
-        grade = grade_percent / 100.0
-    elif kind == "stop":
-        brake = 3.0
-        stop_at = duration_s * 0.35
-        speed = speed_mps * (1.0 - _ramp((tau - (stop_at - brake)) / brake)
-                             + _ramp((tau - (stop_at + stop_s)) / brake))
+    tau = np.arange(-options.margin_s, options.duration_s + options.margin_s + _DENSE_DT_S / 2, _DENSE_DT_S)
+    speed = options.speed_at(tau)
+    heading = heading0_grid + options.heading_change_at(tau)
+    grade = options.grade_percent / 100.0
     forward_e, forward_n = np.sin(np.radians(heading)), np.cos(np.radians(heading))
     de = _cumulative_trapezoid(speed * forward_e, _DENSE_DT_S)
     dn = _cumulative_trapezoid(speed * forward_n, _DENSE_DT_S)
     ds = _cumulative_trapezoid(speed, _DENSE_DT_S)
-    at_start = int(round(margin_s / _DENSE_DT_S))
+    at_start = int(round(options.margin_s / _DENSE_DT_S))
     e = E0 + de - de[at_start]
     n = N0 + dn - dn[at_start]
-    h = ellipsoidal_height_m + grade * (ds - ds[at_start])
+    h = h0 + grade * (ds - ds[at_start])
     pitch = np.full(tau.shape, math.degrees(math.atan(grade)))
     enh = np.column_stack([e, n, h])
     # Ground plane: the road under the antenna (tilted along the initial heading for a grade).
     gE = grade * math.sin(math.radians(heading0_grid))
     gN = grade * math.cos(math.radians(heading0_grid))
-    ground = (float(E0), float(N0), ellipsoidal_height_m - antenna_height_m, gE, gN)
+    ground = (float(E0), float(N0), h0 - options.antenna_height_m, gE, gN)
 
+    start_utc = options.start_utc
     t_dense = start_utc + tau
     # GNSS epochs on the receiver's grid in GPST.
-    step = 1.0 / gnss_rate_hz
+    step = 1.0 / options.gnss_rate_hz
     leap = float(gps_minus_utc_s(start_utc))
     first = math.ceil((t_dense[0] + leap) / step) * step - leap
     t_gnss = first + step * np.arange(int(math.floor((t_dense[-1] - first) / step + 1e-9)) + 1)
     t_gnss = np.round(t_gnss, 3)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng(options.seed)
+    m = len(t_gnss)
     gnss = np.column_stack([np.interp(t_gnss, t_dense, enh[:, k]) for k in range(3)])
-    gnss[:, :2] += rng.normal(0.0, noise_h_m / math.sqrt(2.0), (len(t_gnss), 2)) if noise_h_m > 0 else 0.0
-    gnss[:, 2] += rng.normal(0.0, noise_v_m, len(t_gnss)) if noise_v_m > 0 else 0.0
-    quality = np.full(len(t_gnss), int(Quality.FIX))
-    sig_h = np.full(len(t_gnss), sigma_h_m)
-    sig_v = np.full(len(t_gnss), sigma_v_m)
-    if float_span_s is not None:
-        in_float = (t_gnss >= start_utc + float_span_s[0]) & (t_gnss <= start_utc + float_span_s[1])
+    gnss[:, :2] += rng.normal(0.0, options.noise_h_m / math.sqrt(2.0), (m, 2)) if options.noise_h_m > 0 else 0.0
+    gnss[:, 2] += rng.normal(0.0, options.noise_v_m, m) if options.noise_v_m > 0 else 0.0
+    quality = np.full(m, int(Quality.FIX))
+    sig_h = np.full(m, options.sigma_h_m)
+    sig_v = np.full(m, options.sigma_v_m)
+    if options.float_span_s is not None:
+        in_float = (t_gnss >= start_utc + options.float_span_s[0]) & (t_gnss <= start_utc + options.float_span_s[1])
         quality[in_float] = int(Quality.FLOAT)
         sig_h[in_float] *= 10.0
         sig_v[in_float] *= 10.0
-    truth = DriveTruth(kind=kind, crs=projected, rig=rig, video_start_utc=float(start_utc),
-                       duration_s=float(duration_s), gnss_t_utc=t_gnss, gnss_enh=gnss, gnss_quality=quality,
-                       gnss_sigma_h=sig_h, gnss_sigma_v=sig_v, ground=ground, gcps=[], _t=t_dense, _enh=enh,
-                       _heading_grid=heading, _pitch=pitch, _speed=speed)
-    truth.gcps = _place_gcps(truth, gcp_spacing_m)
+    truth = DriveTruth(options=options, crs=projected, rig=rig, video_start_utc=float(start_utc),
+                       duration_s=float(options.duration_s), gnss_t_utc=t_gnss, gnss_enh=gnss,
+                       gnss_quality=quality, gnss_sigma_h=sig_h, gnss_sigma_v=sig_v, ground=ground, gcps=[],
+                       _t=t_dense, _enh=enh, _heading_grid=heading, _pitch=pitch, _speed=speed)
+    if options.gcp_spacing_m:
+        truth.gcps = _place_gcps(truth, options.gcp_spacing_m)
     return truth
 
 
@@ -421,12 +463,23 @@ class DrivePaths:
     frame_times_utc: dict[str, np.ndarray]  # true UTC of every frame, per camera
 
 
-def video_frame_times(duration_s: float, fps: float, jitter_s: float, seed: int = 2) -> np.ndarray:
-    """Frame PTS (s) of a variable-frame-rate clip: nominal 1/fps spacing with uniform jitter, to the microsecond."""
+def video_frame_times(duration_s: float, fps: float, jitter_s: float = 0.0, seed: int = 2,
+                      interval_jitter: float = 0.0, rng: np.random.Generator | None = None) -> np.ndarray:
+    """Frame PTS (s from the first frame, to the microsecond) of a clip of `duration_s` at about `fps`.
+
+    A steady clock: round(duration * fps) frames on the nominal 1/fps grid, each but the first moved by a uniform
+    error within +-`jitter_s`. Or, with `interval_jitter` > 0, a variable frame rate as Tesla's: every interval
+    1/fps * U(1 - j, 1 + j), so the frames drift off the grid, until `duration_s`. `rng` (default: one seeded
+    with `seed`) draws the jitter."""
+    rng = rng if rng is not None else np.random.default_rng(seed)
+    if interval_jitter > 0:
+        steps = rng.uniform(1.0 - interval_jitter, 1.0 + interval_jitter, int(duration_s * fps) + 5) / fps
+        times = np.r_[0.0, np.cumsum(steps)]
+        return np.round(times[times < duration_s], 6)
     n = int(round(duration_s * fps))
     times = np.arange(n) / fps
     if jitter_s > 0 and n > 2:
-        times[1:] += np.random.default_rng(seed).uniform(-jitter_s, jitter_s, n - 1)
+        times[1:] += rng.uniform(-jitter_s, jitter_s, n - 1)
     return np.round(times, 6)
 
 

@@ -32,8 +32,8 @@ from core.camera import CameraModel
 from core.fileio import atomic_write_json, atomic_write_text
 from core.prefetch import prefetched
 from core.rig import Rig, RigCamera
-from core.synthetic.drive import (DriveTruth, GroundRenderer, _scaled_model, camera_truth, default_camera_model,
-                                  make_drive, video_frame_times)
+from core.synthetic.drive import DriveTruth, GroundRenderer, camera_truth, make_drive, video_frame_times
+from core.synthetic.site import default_camera_model
 
 _SUB = 3                     # sub-samples per pixel axis
 BLACK, WHITE, POLE, PANEL = 25.0, 225.0, 40.0, 150.0
@@ -98,11 +98,9 @@ def make_scene(truth: DriveTruth, n_targets: int, first_m: float = 12.0, spacing
     """Targets along the drive's straight path: ground and post targets alternating, one occluding panel before
     every third post target, and one twin of the first ground target 0.3 m beyond its edge (a repeated pattern)."""
     rng = np.random.default_rng(seed)
-    E0, N0 = truth._enh[int(round(3.0 / 0.001)), :2]  # the antenna at the clip start (margin 3 s, 1 ms grid)
-    psi = math.radians(float(truth._heading_grid[0]))
-    forward = np.array([math.sin(psi), math.cos(psi), 0.0])
-    left = np.array([-math.cos(psi), math.sin(psi), 0.0])
-    up = np.array([0.0, 0.0, 1.0])
+    start = truth.truth_at(truth.video_start_utc)
+    E0, N0 = start.antenna[0, :2]
+    forward, left, up = start.R_world_vehicle[0].T  # level: the straight drive has no grade
 
     def ground_at(along, lateral):
         e, n = np.array([E0, N0]) + along * forward[:2] + lateral * left[:2]
@@ -324,9 +322,9 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    truth = make_drive("straight", duration_s=duration_s, speed_mps=speed_mps, seed=seed)
-    truth.gcps = []  # this module draws its own targets
-    camera = _scaled_model(default_camera_model(video_size), video_size)
+    truth = make_drive("straight", duration_s=duration_s, speed_mps=speed_mps, seed=seed,
+                       gcp_spacing_m=None)  # this module draws its own targets
+    camera = default_camera_model(video_size)
     scene = make_scene(truth, n_targets, seed=seed + 3)
     pts = video_frame_times(duration_s, fps, jitter_s=0.0)
     frame_utc = truth.video_start_utc + pts

@@ -5,18 +5,16 @@ Drive: 11.2 m/s through a smooth 90-degree turn, GNSS at 5 Hz (core.synthetic.dr
 import numpy as np
 import pytest
 
-from core.geo.crs import ProjectedCRS
 from core.georef.interpolate import TrajectoryInterpolator
-from core.synthetic.drive import default_rig, make_drive
+from core.synthetic.drive import make_drive
 
 
 def _heading_errors(noise_m: float, heading_model: str, seed: int = 3):
-    truth = make_drive(kind="turn", duration_s=20, speed_mps=11.2, rig=default_rig(("front",)), seed=seed,
+    truth = make_drive("turn", duration_s=20, speed_mps=11.2, seed=seed,
                        noise_h_m=noise_m, noise_v_m=2 * noise_m)
-    crs = ProjectedCRS("EPSG:32617")
     t = truth.video_start_utc + np.arange(0.0, 20.0, 0.05)
     sample = truth.truth_at(t)
-    interpolator = TrajectoryInterpolator(truth.trajectory(), crs, heading_model=heading_model)
+    interpolator = TrajectoryInterpolator(truth.trajectory(), truth.crs, heading_model=heading_model)
     poses = interpolator.vehicle_poses(t)
     heading = np.abs((poses.heading_grid_deg - sample.heading_grid_deg + 180) % 360 - 180)
     pitch = np.abs(poses.pitch_deg - sample.pitch_deg)

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from core.geo.rotations import Rx
-from core.synthetic.drive import GroundRenderer, default_camera_model, make_drive
+from core.synthetic.drive import GroundRenderer, make_drive
+from core.synthetic.site import default_camera_model
 from core.timing.gpstime import gpst_from_utc
 from core.video.reader import probe
 

@@ -141,7 +141,7 @@ def test_export_time_offset_auto_puts_every_frame_within_10_ms(drive, tmp_path, 
     import datetime as dt
 
     from core.fileio import atomic_write_json
-    from core.synthetic.drive import default_camera_model
+    from core.synthetic.site import default_camera_model
 
     pos = write_rtklib_pos(tmp_path / "ppk.pos", drive.ppk)
     model = default_camera_model((160, 120))
