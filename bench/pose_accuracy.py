@@ -6,7 +6,7 @@ error, blunders missed, good points flagged. Baseline: plain `cv2.solvePnP(SQPNP
 centred coordinates (no blunder handling).
 
 Rig solve: the 20 s drive (straight, 90-degree turn, straight; 12 m/s; 5 Hz GNSS) past 40 surveyed points, front
-and rear cameras misaligned by 1-3 deg, lever arms and a 0.1 s clock offset unknown, marks with 0.5 px noise.
+and back cameras misaligned by 1-3 deg, lever arms and a 0.1 s clock offset unknown, marks with 0.5 px noise.
 After the solve, every frame is re-posed as an export would (same trajectory interpolator): worst centre and
 attitude error against the export a perfect calibration would give, and against the analytic truth; clock
 offset error. Baseline: the nominal rig (no solve).
@@ -24,10 +24,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.geo.rotations import R_world_vehicle_from_attitude, angle_between_rotations_deg  # noqa: E402
+from core.geo.rotations import angle_between_rotations_deg  # noqa: E402
 from core.georef.camera_pose import camera_poses  # noqa: E402
 from core.pose.pnp import solve_image_pose  # noqa: E402
 from core.pose.rig_solve import collect_observations, solve_rig_camera, solved_rig_camera  # noqa: E402
+from core.synthetic.drive import camera_truth  # noqa: E402
 from core.synthetic.scenes import (frame_records, interpolator_for, make_rig_scene, make_scene,  # noqa: E402
                                  marks_by_image)
 
@@ -75,10 +76,9 @@ def _errors(scene, name, frames, poses, ideal):
     centre_truth, attitude_truth = 0.0, 0.0
     truth = scene.truth[name]
     for frame, C, R in zip(frames, poses.C_world, poses.R_world_camera):
-        antenna, heading, pitch = scene.drive.pose(frame["true_t"])
-        R_world_vehicle = R_world_vehicle_from_attitude(heading[0], pitch[0], 0.0)
-        centre_truth = max(centre_truth, float(np.linalg.norm(C - antenna[0] - R_world_vehicle @ truth.lever_arm_m)))
-        attitude_truth = max(attitude_truth, angle_between_rotations_deg(R, R_world_vehicle @ truth.R_vehicle_camera))
+        pose = camera_truth(scene.drive.truth_at(frame["true_t"]), truth)
+        centre_truth = max(centre_truth, float(np.linalg.norm(C - pose.C_world[0])))
+        attitude_truth = max(attitude_truth, angle_between_rotations_deg(R, pose.R_world_camera[0]))
     return centre_ideal, attitude_ideal, centre_truth, attitude_truth
 
 

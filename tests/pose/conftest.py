@@ -8,7 +8,7 @@ from core.synthetic.scenes import frame_records, interpolator_for, make_rig_scen
 
 @pytest.fixture(scope="session")
 def solved_drive():
-    """The 20 s drive with a front and a rear camera, solved once: (scene, interpolator, {camera: solution})."""
+    """The 20 s drive with a front and a back camera, solved once: (scene, interpolator, {camera: solution})."""
     from core.pose.rig_solve import collect_observations, solve_rig_camera
 
     scene = make_rig_scene(seed=0)

@@ -10,7 +10,8 @@ from core.geo.rotations import (R_VEHICLE_CV_AHEAD, R_world_vehicle_from_attitud
                                 angle_between_rotations_deg)
 from core.pose.pnp import POSE_OK, POSE_REJECTED, solve_image_pose
 
-from core.synthetic.scenes import COLUMBUS_LAT, COLUMBUS_LON, UTM17N, fisheye_camera, make_scene
+from core.synthetic.scenes import make_scene
+from core.synthetic.site import default_camera_model
 
 
 def _flagged(pose):
@@ -34,8 +35,7 @@ def test_twelve_gcps_one_40px_blunder(seed):
 def test_omega_phi_kappa_follow_pix4d_on_the_conventions_test_vector():
     # CONVENTIONS.md: a level front camera, heading 20.000 deg true at 40.0011 N, 83.0154 W, EPSG:32617:
     # omega = 90.000, phi = -21.296, kappa = 0.000.
-    crs = ProjectedCRS(UTM17N)
-    heading_grid = float(crs.grid_from_true_azimuth(20.0, COLUMBUS_LAT, COLUMBUS_LON))
+    heading_grid = float(ProjectedCRS("EPSG:32617").grid_from_true_azimuth(20.0, 40.0011, -83.0154))
     R_world_camera = R_world_vehicle_from_attitude(heading_grid) @ R_VEHICLE_CV_AHEAD
     scene = make_scene(3, noise_px=0.2, n_blunders=0)
     C = scene.C_world
@@ -59,7 +59,7 @@ def test_omega_phi_kappa_follow_pix4d_on_the_conventions_test_vector():
 
 
 def test_fisheye_camera_and_two_gross_blunders():
-    scene = make_scene(11, n_points=16, noise_px=0.4, blunder_px=150.0, n_blunders=2, camera=fisheye_camera())
+    scene = make_scene(11, n_points=16, noise_px=0.4, blunder_px=150.0, n_blunders=2, camera=default_camera_model(model="fisheye"))
     pose = solve_image_pose(scene.camera, scene.gcps, scene.marks)
     assert _flagged(pose) == sorted(scene.blunders)
     assert np.linalg.norm(pose.position - scene.C_world) < 0.05

@@ -14,7 +14,8 @@ from core.pose.gcps import read_gcps
 from core.records.marks import Mark, group_by_image, read_marks, write_marks
 from core.pose.poses_io import read_poses
 
-from core.synthetic.scenes import UTM17N, make_scene
+from core.synthetic.scenes import make_scene
+from core.synthetic.site import SITE
 
 
 def _write_calibration(path, camera):
@@ -43,14 +44,14 @@ def test_gcp_reader_projected_and_geographic(tmp_path):
     path = tmp_path / "g.csv"
     path.write_text("# surveyed 2026-05-01\nid,easting,northing,height\nA,330000.125,4430000.5,221.3\n\n"
                     "B,330010,4430005,222\n")
-    gcps = read_gcps(path, crs=UTM17N)
-    assert gcps.crs == UTM17N and len(gcps) == 2
+    gcps = read_gcps(path, crs=SITE.crs)
+    assert gcps.crs == SITE.crs and len(gcps) == 2
     assert np.allclose(gcps.points["A"], [330000.125, 4430000.5, 221.3])
     geo = tmp_path / "geo.csv"
     geo.write_text("id,lat,lon,height\nP1,40.0011,-83.0154,221.0\nP2,40.0012,-83.0150,222.5\n")
     gcps = read_gcps(geo)
-    assert gcps.crs == UTM17N  # the UTM zone of the centroid
-    e, n = ProjectedCRS(UTM17N).to_projected(40.0012, -83.0150)
+    assert gcps.crs == SITE.crs  # the UTM zone of the centroid
+    e, n = ProjectedCRS(SITE.crs).to_projected(40.0012, -83.0150)
     assert np.allclose(gcps.points["P2"], [e, n, 222.5], atol=1e-6)
 
 
@@ -93,12 +94,12 @@ def test_cli_pnp_writes_poses_with_health_table(tmp_path, capsys):
     scenes = [make_scene(seed, n_points=12) for seed in (31, 32)]
     calib, gcps, marks = _write_scene_files(tmp_path, scenes)
     out = tmp_path / "poses.json"
-    assert main(["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", UTM17N,
+    assert main(["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", SITE.crs,
                  "-o", str(out)]) == 0
     captured = capsys.readouterr()
     assert "2 image(s) solved" in captured.out.strip().splitlines()[-1]
     document = read_poses(out)
-    assert document["format"] == "georig-poses" and document["crs"] == UTM17N
+    assert document["format"] == "georig-poses" and document["crs"] == SITE.crs
     for k, scene in enumerate(scenes):
         entry = next(e for e in document["images"] if e["image"] == f"img{k}.jpg")
         assert np.linalg.norm(entry["position"] - scene.C_world) < 0.05
@@ -134,7 +135,7 @@ def test_cli_pnp_unknown_gcp_warns_with_its_name(tmp_path, capsys):
     calib, gcps, marks = _write_scene_files(tmp_path, [scene])
     with open(marks, "a") as handle:
         handle.write("img0.jpg,GHOST-17,100.0,200.0\n")
-    assert main(["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", UTM17N,
+    assert main(["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", SITE.crs,
                  "-o", str(tmp_path / "p.json")]) == 0
     err = capsys.readouterr().err
     assert "GHOST-17" in err and "warning" in err
@@ -173,7 +174,7 @@ def test_cli_pnp_skip_bad_keeps_the_good_images(tmp_path, capsys):
     bad.marks[:] = bad.marks[:2]
     calib, gcps, marks = _write_scene_files(tmp_path, [good, bad])
     out = tmp_path / "p.json"
-    assert main(["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", UTM17N,
+    assert main(["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", SITE.crs,
                  "--skip-bad", "-o", str(out)]) == 0
     assert "img1.jpg" in capsys.readouterr().err
     document = read_poses(out)

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from cli.main import main
-from core.geo.crs import ProjectedCRS
 from core.geo.rotations import angle_between_rotations_deg
 from core.records.marks import Mark, write_marks
 from core.rig import Rig
 from core.trajectory.writers import write_rtklib_pos
 
-from core.synthetic.scenes import UTM17N, make_rig_scene
+from core.synthetic.scenes import make_rig_scene
+from core.synthetic.site import SITE
 
 
 def _iso_ms(t: float) -> str:
@@ -32,9 +32,9 @@ def project(tmp_path_factory):
     for f in scene.frames:
         name = f["image"].split("/")[-1]
         rows.append(f"{name},{f['camera']},front.mp4,{f['frame_index']},{f['frame_index'] * 0.2:.3f},"
-                    f"{_iso_ms(f['utc_s'])},{UTM17N},0")
+                    f"{_iso_ms(f['utc_s'])},{SITE.crs},0")
     (folder / "frames.csv").write_text("\n".join(rows) + "\n")
-    crs = ProjectedCRS(UTM17N)
+    crs = SITE.projected()
     lines = ["id,lat,lon,height"]
     for point_id, (e, n, h) in scene.gcps.items():
         lat, lon = crs.to_geographic(e, n)

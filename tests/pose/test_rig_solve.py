@@ -4,11 +4,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.geo.rotations import R_world_vehicle_from_attitude, angle_between_rotations_deg
+from dataclasses import replace
+
+from core.geo.rotations import angle_between_rotations_deg
 from core.georef.camera_pose import camera_poses
 from core.pose.rig_solve import collect_observations, solve_rig_camera, solved_rig_camera
 
-from core.synthetic.scenes import frame_records, interpolator_for, make_drive, make_rig_scene, marks_by_image
+from core.synthetic.drive import camera_truth
+from core.synthetic.scenes import RIG_DRIVE, frame_records, interpolator_for, make_rig_scene, marks_by_image
 
 
 def _reexport(scene, interpolator, rig_camera, offset_s):
@@ -19,14 +22,12 @@ def _reexport(scene, interpolator, rig_camera, offset_s):
 
 
 def _analytic_truth(scene, name, frame):
-    antenna, heading, pitch = scene.drive.pose(frame["true_t"])
-    R_world_vehicle = R_world_vehicle_from_attitude(heading[0], pitch[0], 0.0)
-    truth = scene.truth[name]
-    return antenna[0] + R_world_vehicle @ truth.lever_arm_m, R_world_vehicle @ truth.R_vehicle_camera, heading[0]
+    pose = camera_truth(scene.drive.truth_at(frame["true_t"]), scene.truth[name])
+    return pose.C_world[0], pose.R_world_camera[0]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["front", "rear"])
+@pytest.mark.parametrize("name", ["front", "back"])
 def test_drive_recovers_boresight_lever_and_offset(solved_drive, name):
     scene, interpolator, solutions = solved_drive
     solution = solutions[name]
@@ -42,7 +43,7 @@ def test_drive_recovers_boresight_lever_and_offset(solved_drive, name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["front", "rear"])
+@pytest.mark.parametrize("name", ["front", "back"])
 def test_reexport_with_the_solved_rig_places_the_frames(solved_drive, name):
     scene, interpolator, solutions = solved_drive
     solved = solved_rig_camera(scene.nominal[name], solutions[name])
@@ -55,10 +56,11 @@ def test_reexport_with_the_solved_rig_places_the_frames(solved_drive, name):
     # (outside the turn, whose smoothed tangent heading errs by up to 0.4 deg: core/georef's budget, not ours).
     centre_errors, straight_attitude_errors = [], []
     for frame, C, R in zip(frames, poses.C_world, poses.R_world_camera):
-        C_true, R_true, _ = _analytic_truth(scene, name, frame)
+        C_true, R_true = _analytic_truth(scene, name, frame)
         centre_errors.append(np.linalg.norm(C - C_true))
-        t = frame["true_t"] - scene.drive.t0
-        if not (scene.drive.turn_start_s - 1.0 < t < scene.drive.turn_start_s + scene.drive.turn_duration_s + 1.0):
+        t = frame["true_t"] - scene.drive.video_start_utc
+        turn_start, turn_end = scene.drive.options.turn_span_s
+        if not turn_start - 1.0 < t < turn_end + 1.0:
             straight_attitude_errors.append(angle_between_rotations_deg(R, R_true))
     assert max(centre_errors) < 0.05
     assert len(straight_attitude_errors) > 50 and max(straight_attitude_errors) < 0.15
@@ -83,7 +85,7 @@ def test_rig_json_carries_the_solution(solved_drive, tmp_path):
 
 @pytest.mark.slow
 def test_straight_drive_at_constant_speed_cannot_separate_lever_x_and_offset():
-    scene = make_rig_scene(seed=3, drive=make_drive(turn_deg=0.0), camera_names=("front",), frame_step=2)
+    scene = make_rig_scene(seed=3, drive=replace(RIG_DRIVE, turn_deg=0.0), camera_names=("front",), frame_step=2)
     interpolator = interpolator_for(scene.drive)
     observations, _ = collect_observations(frame_records(scene), marks_by_image(scene.marks), scene.gcps)
     solution = solve_rig_camera(scene.camera, scene.nominal["front"], observations["front"],
@@ -112,7 +114,7 @@ def test_straight_drive_at_constant_speed_cannot_separate_lever_x_and_offset():
 
 @pytest.mark.slow
 def test_blundered_marks_are_left_out():
-    scene = make_rig_scene(seed=5, camera_names=("rear",), frame_step=2)
+    scene = make_rig_scene(seed=5, camera_names=("back",), frame_step=2)
     rng = np.random.default_rng(9)
     images = sorted(scene.marks)
     blundered = []
@@ -122,12 +124,12 @@ def test_blundered_marks_are_left_out():
         blundered.append((image, point_id))
     interpolator = interpolator_for(scene.drive)
     observations, _ = collect_observations(frame_records(scene), marks_by_image(scene.marks), scene.gcps)
-    solution = solve_rig_camera(scene.camera, scene.nominal["rear"], observations["rear"],
+    solution = solve_rig_camera(scene.camera, scene.nominal["back"], observations["back"],
                                 interpolator.vehicle_poses)
     flagged = {(o["image"], o["id"]) for o in solution.outliers}
     assert set(blundered) <= flagged
     assert len(flagged) <= len(blundered) + 3
-    assert angle_between_rotations_deg(solution.R_vehicle_camera, scene.truth["rear"].R_vehicle_camera) < 0.05
+    assert angle_between_rotations_deg(solution.R_vehicle_camera, scene.truth["back"].R_vehicle_camera) < 0.05
     assert abs(solution.time_offset_s - scene.offset_s) < 0.010
 
 
