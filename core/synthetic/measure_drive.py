@@ -1,7 +1,8 @@
 """A synthetic drive past surveyed points, with known truth and errors drawn from a stated `ErrorModel`.
 
 For tests, benchmarks and demos of `georig measure` / `georig accuracy`. A vehicle drives straight at constant
-speed; a front camera (pinhole with distortion) takes frames at `fps`; points stand beside the road. The frames
+speed (the drive model of `core.synthetic.drive`, at its site); a front camera (the site's default pinhole, its
+centre where the antenna is) takes frames at `fps`; points stand beside the road. The frames
 written to frames.csv carry the *estimated* poses (truth + errors drawn exactly as the error model describes:
 time-correlated GNSS, one clock offset per video, one lever-arm and boresight error per camera, per-frame
 attitude), the marks are projections of the true points through the *true* poses plus pixel noise. So the
@@ -14,7 +15,6 @@ import csv
 import io
 import math
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
@@ -27,11 +27,11 @@ from core.measure.errors import CameraCommonErrors, ErrorModel
 from core.measure.rays import skew
 from core.records.frames_csv import FrameRecord, write_frames_csv
 from core.records.marks import Mark, write_marks
-from core.synthetic.independent import boresight_axes, project_world, vehicle_axes
+from core.rig import Rig, RigCamera
+from core.synthetic.drive import make_drive, video_frame_times
+from core.synthetic.independent import project_world
+from core.synthetic.site import default_camera_model
 
-CRS = "EPSG:32617"
-ORIGIN_EN = (329500.0, 4429500.0)   # near Columbus, Ohio (the paper's campus)
-GROUND_HEIGHT_M = 200.0             # ellipsoidal
 CAMERA = "front"
 
 
@@ -41,7 +41,7 @@ class DriveSpec:
     n_points: int = 12
     speed_mps: float = 8.0
     fps: float = 5.0
-    heading_grid_deg: float = 35.0
+    heading_deg: float = 35.0            # true
     clip_s: float = 6.0                  # one video per clip (its own clock offset)
     camera_height_m: float = 1.6
     boresight_deg: tuple[float, float, float] = (0.0, -6.0, 0.0)   # yaw, pitch, roll
@@ -50,8 +50,6 @@ class DriveSpec:
     side: str = "both"                   # which side of the road the points stand: both, left, right
     max_rays: int = 6
     image_size: tuple[int, int] = (1280, 960)
-    focal_px: float = 1000.0
-    dist: tuple[float, ...] = (-0.12, 0.05, 0.0005, -0.0003, 0.0)
     sigma_h_m: float = 0.010             # horizontal RMS: E and N each sigma_h / sqrt(2)
     sigma_v_m: float = 0.020
     sigma_attitude_deg: float = 0.03
@@ -101,29 +99,27 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     spec = spec or DriveSpec()
     out = Path(out_dir)
     rng = np.random.default_rng(spec.seed)
+    camera = default_camera_model(spec.image_size)
     w, h = spec.image_size
-    camera = CameraModel("pinhole", spec.image_size,
-                         np.array([[spec.focal_px, 0, w / 2 - 0.5 + 3.2], [0, spec.focal_px, h / 2 - 0.5 - 2.1],
-                                   [0, 0, 1]]), np.array(spec.dist))
     model = error_model_for(spec)
-    crs = ProjectedCRS(CRS)
 
-    # Route: straight, constant speed; long enough for every point.
-    psi = math.radians(spec.heading_grid_deg)
-    forward = np.array([math.sin(psi), math.cos(psi), 0.0])
-    left = np.array([-math.cos(psi), math.sin(psi), 0.0])
+    # Route: straight, constant speed; long enough for every point. The lever arm is folded into the antenna
+    # track: the camera centre is what is exported.
     spacing = 9.0
     route_len = spacing * spec.n_points + spec.range_m[1] + 10.0
-    dt = 1.0 / spec.fps
-    t = np.arange(0.0, route_len / spec.speed_mps, dt)
-    t0 = datetime(2026, 5, 4, 15, 0, 0, tzinfo=timezone.utc).timestamp()
-    origin = np.array([*ORIGIN_EN, GROUND_HEIGHT_M])
-    antenna = origin + np.outer(t * spec.speed_mps, forward) + [0.0, 0.0, spec.camera_height_m]
+    rig = Rig([RigCamera(CAMERA, boresight_deg=dict(zip(("yaw", "pitch", "roll"), spec.boresight_deg)))])
+    drive = make_drive("straight", duration_s=route_len / spec.speed_mps, speed_mps=spec.speed_mps,
+                       heading_deg=spec.heading_deg, antenna_height_m=spec.camera_height_m, gcp_spacing_m=None,
+                       rig=rig)
+    crs = drive.crs
+    t = video_frame_times(drive.duration_s, spec.fps)
+    sample = drive.truth_at(drive.video_start_utc + t)
+    C_true = sample.cameras[CAMERA].C_world
+    R_world_camera_true = sample.cameras[CAMERA].R_world_camera[0]  # a straight level drive: one attitude
+    R_world_vehicle = sample.R_world_vehicle[0]
+    forward, left = R_world_vehicle[:, 0], R_world_vehicle[:, 1]
     velocity = spec.speed_mps * forward
-    R_world_vehicle = vehicle_axes(spec.heading_grid_deg)  # truth built apart from core.geo.rotations
-    R_vehicle_camera = boresight_axes(*spec.boresight_deg)
-    R_world_camera_true = R_world_vehicle @ R_vehicle_camera
-    C_true = antenna  # the lever arm is folded into the antenna track: the camera centre is what is exported
+    origin = np.array(drive.ground[:3])  # the road under the antenna at the first frame
 
     # Errors of the estimated poses.
     n = len(t)
@@ -175,7 +171,7 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     out.mkdir(parents=True, exist_ok=True)
     frames_csv, marks_csv = out / "frames.csv", out / "marks.csv"
     calib_json, truth_csv = out / "calib.json", out / "truth.csv"
-    write_frames_csv(frames_csv, _frame_records(spec, images, video_of, t, t0, C_est, R_est, crs))
+    write_frames_csv(frames_csv, _frame_records(spec, images, video_of, sample, C_est, R_est, crs))
     write_marks(marks_csv, [Mark(image, pid, float(u), float(v)) for image, pid, u, v in marks_rows])
     document = {"format": "georig-calibration", "version": 1, **camera.to_dict(), "rmse_px": spec.sigma_mark_px}
     atomic_write_json(calib_json, document)
@@ -188,9 +184,10 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
                           counts)
 
 
-def _frame_records(spec, images, video_of, t, t0, C_est, R_est, crs: ProjectedCRS) -> list[FrameRecord]:
-    """The frames.csv rows: the estimated poses, as an export would write them."""
+def _frame_records(spec, images, video_of, sample, C_est, R_est, crs: ProjectedCRS) -> list[FrameRecord]:
+    """The frames.csv rows: the estimated poses, as an export would write them (times: the true ones)."""
     records = []
+    t = sample.t_utc - sample.t_utc[0]
     for i, image in enumerate(images):
         lat, lon = crs.to_geographic(C_est[i, 0], C_est[i, 1])
         gamma = float(crs.meridian_convergence_deg(lat, lon))
@@ -201,9 +198,9 @@ def _frame_records(spec, images, video_of, t, t0, C_est, R_est, crs: ProjectedCR
                   if spec.write_sigma_columns else {})
         records.append(FrameRecord(
             image=image, camera=CAMERA, video=f"clip{video_of[i]:03d}.mp4",
-            frame_index=int(round(video_time_s * spec.fps)), video_time_s=video_time_s, utc_s=float(t0 + t[i]),
+            frame_index=int(round(video_time_s * spec.fps)), video_time_s=video_time_s, utc_s=float(sample.t_utc[i]),
             lat=float(lat), lon=float(lon), height_m=float(C_est[i, 2]), easting=float(C_est[i, 0]),
-            northing=float(C_est[i, 1]), crs=CRS, heading_deg=(spec.heading_grid_deg + gamma) % 360,
+            northing=float(C_est[i, 1]), crs=crs.name, heading_deg=float(sample.heading_true_deg[i]),
             omega_deg=omega, phi_deg=phi, kappa_deg=kappa, yaw_deg=yaw, pitch_deg=pitch, roll_deg=roll,
             sigma_h_m=spec.sigma_h_m, sigma_v_m=spec.sigma_v_m, gnss_q=1, **sigmas))
     return records
