@@ -1,28 +1,34 @@
 """Synthetic Tesla drives with known truth: a VFR clip with per-frame SEI, the car's degraded GPS, a PPK track.
 
-For tests, the benchmark and demos. The truth path is integrated on the WGS84 ellipsoid with pyproj's `Geod`
-(independent of the projected-frame code in `core.sync`): speed between 9 and 14 m/s, one smooth 90 degree
-right turn (or constant speed on a straight line). The car's GPS is what a real one gives: a fix at each whole
-UTC second, shown from `CAR_GPS_LATENCY_S` later and held until the next, with a 1 m bias and 1.5 m noise. The
-PPK trajectory is 5 Hz with 1 cm noise. The clip's file time (mtime, Eq. 5) is `FILE_TIME_ERROR_S` behind the
+For tests, the benchmark and demos. The path is one of the drive model (`core.synthetic.drive.DriveOptions`,
+at the site of `core.synthetic.site`): `TESLA_DRIVE` (speed between 9 and 14 m/s, one smooth 90 degree right turn)
+or `STRAIGHT_DRIVE` (12 m/s on a straight line). Its speed and heading are integrated here on the WGS84 ellipsoid
+with pyproj's `Geod`, on purpose not with `core.synthetic.make_drive`'s integration in a projected CRS: the sync
+under test (`core.sync`) projects the lat/lon it reads into a UTM frame and compares speeds and headings there,
+so a truth built in that same frame would share its conventions (grid against true heading, the meridian
+convergence, the projection's scale) and an error in them would cancel out. The car's GPS is what a real one
+gives: a fix at each whole UTC second, shown from `CAR_GPS_LATENCY_S` later and held until the next, with a 1 m
+bias and 1.5 m noise. The PPK trajectory is 5 Hz with 1 cm noise. Frames come at Tesla's variable frame rate
+(intervals within +-20 % of 1/36 s). The clip's file time (mtime, Eq. 5) is `FILE_TIME_ERROR_S` behind the
 truth, so the offset to find is `+FILE_TIME_ERROR_S`.
 """
 from __future__ import annotations
 
 import datetime as dt
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 import pyproj
 
+from core.synthetic.drive import DriveOptions, video_frame_times
 from core.tesla.writer import write_tesla_clip
 from core.trajectory.model import Quality, Trajectory
 from core.video.reader import probe
 
+# The clip's start, in step with the clip names and the creation time the tests write (2026-05-01, 10:00 EDT).
 T0_UTC = dt.datetime(2026, 5, 1, 14, 0, 0, 250000, tzinfo=dt.timezone.utc).timestamp()
-LAT0, LON0 = 40.0011, -83.0154
 FILE_TIME_ERROR_S = 0.37
 CAR_GPS_LATENCY_S = 0.2
 CLIP_S = 30.0
@@ -46,37 +52,25 @@ class TruthPath:
                 np.interp(t_utc, self.t, self.speed), np.interp(t_utc, self.t, np.unwrap(self.heading, period=360)) % 360)
 
 
-def speed_profile(tau, constant: bool):
-    return np.full_like(tau, 12.0) if constant else 11.5 + 2.5 * np.sin(2 * np.pi * tau / 17.0 + 0.5)
+TESLA_DRIVE = DriveOptions(duration_s=CLIP_S, speed_mps=11.5, speed_wave_mps=2.5, heading_deg=20.0, turn_deg=90.0,
+                           turn_start_s=12.0, turn_duration_s=8.0, start_utc=T0_UTC, margin_s=20.0)
+STRAIGHT_DRIVE = replace(TESLA_DRIVE, speed_mps=12.0, speed_wave_mps=0.0, turn_deg=0.0)
 
 
-def heading_profile(tau, straight: bool):
-    """20 deg true, then a 90 deg right turn between tau = 12 and 20 s (raised-cosine yaw rate)."""
-    if straight:
-        return np.full_like(tau, 20.0)
-    x = np.clip((tau - 12.0) / 8.0, 0.0, 1.0)
-    return 20.0 + 90.0 * (x - np.sin(2 * np.pi * x) / (2 * np.pi))
-
-
-def truth_path(constant: bool = False, before_s: float = 20.0, after_s: float = 20.0) -> TruthPath:
-    tau = np.arange(-before_s, CLIP_S + after_s, _STEP_S)
-    speed = speed_profile(tau, constant)
-    heading = heading_profile(tau, constant)
+def truth_path(drive: DriveOptions = TESLA_DRIVE) -> TruthPath:
+    """The drive's path on the WGS84 ellipsoid (module docstring), every 5 ms, from the site's origin `margin_s`
+    before the clip to `margin_s` after it."""
+    tau = np.arange(-drive.margin_s, drive.duration_s + drive.margin_s, _STEP_S)
+    speed = drive.speed_at(tau)
+    heading = drive.heading_deg + drive.heading_change_at(tau)
     lat = np.empty_like(tau)
     lon = np.empty_like(tau)
-    lat[0], lon[0] = LAT0, LON0
+    lat[0], lon[0] = drive.site.lat_deg, drive.site.lon_deg
     mid_heading = 0.5 * (heading[1:] + heading[:-1])
     step = 0.5 * (speed[1:] + speed[:-1]) * _STEP_S
     for i in range(len(tau) - 1):
         lon[i + 1], lat[i + 1], _ = _GEOD.fwd(lon[i], lat[i], mid_heading[i], step[i])
-    return TruthPath(T0_UTC + tau, lat, lon, speed, heading % 360)
-
-
-def vfr_frame_times(rng, duration_s: float = CLIP_S, fps: float = FPS) -> np.ndarray:
-    """Frame PTS (s from stream start): about `fps` with +-20% jitter, like Tesla's variable frame rate."""
-    steps = (1.0 / fps) * rng.uniform(0.8, 1.2, int(duration_s * fps) + 5)
-    times = np.r_[0.0, np.cumsum(steps)]
-    return np.round(times[times < duration_s], 6)
+    return TruthPath(drive.start_utc + tau, lat, lon, speed, heading % 360)
 
 
 def offset_metres(lat, lon, north_m, east_m):
@@ -132,7 +126,7 @@ class SyntheticDrive:
     mtime_utc: float          # the file's (wrong) end-of-recording time
 
 
-def make_drive(folder: Path, name: str, seed: int, constant: bool = False, heading_stepped: bool = False,
+def make_drive(folder: Path, name: str, seed: int, drive: DriveOptions = TESLA_DRIVE, heading_stepped: bool = False,
                drop_first: int = 0, size: tuple[int, int] = SIZE, file_time_error_s: float = FILE_TIME_ERROR_S,
                speed_scale: float = 1.0, speed_noise: float = 0.03, gps_latency_s: float = CAR_GPS_LATENCY_S,
                ppk_rate_hz: float = 5.0, ppk_sigma_m: float = 0.01) -> SyntheticDrive:
@@ -141,14 +135,14 @@ def make_drive(folder: Path, name: str, seed: int, constant: bool = False, headi
     `file_time_error_s`: how far the file's mtime (Eq. 5) puts the frames before their true time;
     `speed_scale`: the odometer's error (a tyre size); `drop_first`: frames without SEI at the start."""
     rng = np.random.default_rng(seed)
-    path = truth_path(constant)
-    t_video = vfr_frame_times(rng)
-    t_true = T0_UTC + t_video
+    path = truth_path(drive)
+    t_video = video_frame_times(CLIP_S, FPS, interval_jitter=0.2, rng=rng)
+    t_true = drive.start_utc + t_video
     records = car_records(path, t_true, rng, heading_stepped=heading_stepped, speed_noise=speed_noise,
                           gps_latency_s=gps_latency_s, speed_scale=speed_scale)
     records[:drop_first] = [None] * drop_first
     clip = write_tesla_clip(folder / name, records, t_video, size=size, creation_time_iso="2026-05-01T14:00:00Z")
-    mtime = T0_UTC + probe(clip).duration_s - file_time_error_s
+    mtime = drive.start_utc + probe(clip).duration_s - file_time_error_s
     os.utime(clip, (mtime, mtime))
     ppk = ppk_trajectory(path, rng, rate_hz=ppk_rate_hz, sigma_m=ppk_sigma_m)
     return SyntheticDrive(clip, path, ppk, t_video, t_true, mtime)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from core.tesla.synthetic import SyntheticDrive, make_drive
+from core.tesla.synthetic import STRAIGHT_DRIVE, SyntheticDrive, make_drive
 
 
 @pytest.fixture(scope="session")
@@ -22,4 +22,4 @@ def drive(tesla_data) -> SyntheticDrive:
 @pytest.fixture(scope="session")
 def straight_drive(tesla_data) -> SyntheticDrive:
     """Constant 12 m/s on a straight line: the offset is not observable from the dynamics."""
-    return make_drive(tesla_data, "straight-front.mp4", seed=11, constant=True)
+    return make_drive(tesla_data, "straight-front.mp4", seed=11, drive=STRAIGHT_DRIVE)
