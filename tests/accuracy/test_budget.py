@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from cli.main import main
-from core.geo.crs import ProjectedCRS
+from core.synthetic.drive import make_drive
 from core.video.writer import write_video
 
 T0 = datetime(2026, 5, 4, 15, 0, 0, tzinfo=timezone.utc).timestamp()
@@ -20,16 +20,13 @@ def project(tmp_path_factory):
     """A 20 s straight drive at 10 m/s logged at 5 Hz (PPK sigmas 4 / 9 mm), a 2 s clip at 30 fps ending at
     T0 + 7 s (its mtime), a solved rig and a calibration."""
     root = tmp_path_factory.mktemp("budget")
-    crs = ProjectedCRS("EPSG:32617")
-    t = T0 + np.arange(0.0, 20.0001, 0.2)
-    E = 329500.0 + 10.0 * (t - T0) * math.sin(math.radians(30))
-    N = 4429500.0 + 10.0 * (t - T0) * math.cos(math.radians(30))
-    lat, lon = crs.to_geographic(E, N)
+    trajectory = make_drive("straight", duration_s=20.0, speed_mps=10.0, heading_deg=30.0, start_utc=T0,
+                            margin_s=0.0, sigma_h_m=0.004, sigma_v_m=0.009, gcp_spacing_m=None).trajectory()
     rows = ["utc,lat,lon,height_m,q,sigma_h_m,sigma_v_m"]
-    for k in range(len(t)):
-        moment = datetime.fromtimestamp(t[k], tz=timezone.utc)
+    for t, lat, lon, h in zip(trajectory.t_utc, trajectory.lat, trajectory.lon, trajectory.height):
+        moment = datetime.fromtimestamp(round(t, 3), tz=timezone.utc)
         utc = moment.strftime("%Y-%m-%dT%H:%M:%S.") + f"{moment.microsecond // 1000:03d}Z"
-        rows.append(f"{utc},{lat[k]:.10f},{lon[k]:.10f},200.0,1,0.004,0.009")
+        rows.append(f"{utc},{lat:.10f},{lon:.10f},{h:.4f},1,0.004,0.009")
     (root / "traj.csv").write_text("\n".join(rows) + "\n")
     frames = [np.full((48, 64, 3), 40 + 3 * i, np.uint8) for i in range(60)]
     write_video(root / "clip.mp4", frames, [i / 30.0 for i in range(60)], fps=30.0, mtime_utc=T0 + 7.0)

@@ -10,12 +10,14 @@ from cli.main import main
 from core.accuracy import assess
 from core.accuracy.leave_one_out import pnp_leave_one_out, pose_cov6_from_pnp
 from core.camera import CameraModel
-from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude, Rx
+from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude
 from core.records.marks import Mark
+from core.synthetic.independent import boresight_axes, project_world, vehicle_axes
+from core.synthetic.site import SITE
 
 CAMERA = CameraModel("pinhole", (1280, 960), np.array([[1000.0, 0, 642.0], [0, 1000.0, 478.0], [0, 0, 1]]),
                      np.array([-0.1, 0.03, 0.0, 0.0, 0.0]))
-ORIGIN = np.array([329500.0, 4429500.0, 200.0])
+ORIGIN = SITE.origin_enh()
 BLUNDER_ID, BLUNDER_M = "G05", np.array([0.12, -0.08, 0.05])
 
 
@@ -28,14 +30,13 @@ def scene():
              for k in range(1, 11)}
     surveyed = dict(truth)
     surveyed[BLUNDER_ID] = truth[BLUNDER_ID] + BLUNDER_M
-    R_world_camera = R_world_vehicle_from_attitude(0.0) @ R_vehicle_camera_from_boresight(0.0, -4.0, 0.0)
     marks = {}
     for i in range(6):
         C = ORIGIN + [-6.0 + 2.4 * i, 0.2 * i, 1.6]  # a 12 m baseline across the view
-        R = R_world_camera @ Rx(0.05 * i)
+        R = vehicle_axes(0.0) @ boresight_axes(0.0, -4.0 - 0.05 * i, 0.0)  # truth apart from core.geo.rotations
         marks[f"img{i}.jpg"] = []
         for g, X in truth.items():
-            uv = CAMERA.project_world(X, R.T, C)[0] + rng.normal(0, 0.4, 2)
+            uv = project_world(CAMERA, X, R, C)[0] + rng.normal(0, 0.4, 2)
             if 10 <= uv[0] <= 1270 and 10 <= uv[1] <= 950:
                 marks[f"img{i}.jpg"].append(Mark(f"img{i}.jpg", g, float(uv[0]), float(uv[1])))
     return truth, surveyed, marks
@@ -43,7 +44,7 @@ def scene():
 
 def test_blundered_gcp_stands_out(scene):
     truth, surveyed, marks = scene
-    measured, checks = pnp_leave_one_out(CAMERA, surveyed, marks, "EPSG:32617")
+    measured, checks = pnp_leave_one_out(CAMERA, surveyed, marks, SITE.crs)
     a = assess(measured, checks)
     assert a.n == 10
     by_id = {r.point_id: r for r in a.residuals}
@@ -80,7 +81,7 @@ def test_accuracy_cli_leave_one_out(scene, tmp_path, capsys):
     calib = tmp_path / "calib.json"
     calib.write_text(json.dumps({"format": "georig-calibration", "version": 1, **CAMERA.to_dict()}))
     assert main(["accuracy", "--gcps", str(gcps), "--marks", str(marks_csv), "--calib", str(calib), "--crs",
-                 "EPSG:32617", "-o", str(tmp_path / "loo")]) == 0
+                 SITE.crs, "-o", str(tmp_path / "loo")]) == 0
     assert capsys.readouterr().out.strip().splitlines()[-1].startswith("accuracy (PnP leave-one-out): 10 check")
     document = json.loads((tmp_path / "loo" / "accuracy.json").read_text())
     worst = max(document["points"], key=lambda p: p["d3D"])

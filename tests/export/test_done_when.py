@@ -7,7 +7,6 @@ import csv
 import numpy as np
 import pytest
 
-from core.geo.crs import ProjectedCRS
 from core.geo.geoid import egm96_grid
 from core.geo.rotations import R_world_camera_from_opk, optical_axis_azimuth_true
 from exif_readers import gps_utc, original_utc
@@ -47,7 +46,7 @@ def test_100_frames_at_5_fps(exported_turn, exif_records):
 def test_camera_centres_from_exif_within_3cm_horizontal_5cm_vertical(exported_turn, exif_records):
     rows = _frames(exported_turn)
     truth = exported_turn.truth.truth_at(_true_times(exported_turn, rows))
-    crs = ProjectedCRS("EPSG:32617")
+    crs = exported_turn.truth.crs
     exif = [exif_records[r["image"]] for r in rows]
     lat = np.array([e["EXIF:GPSLatitude"] * (1 if e["EXIF:GPSLatitudeRef"] == "N" else -1) for e in exif])
     lon = np.array([e["EXIF:GPSLongitude"] * (1 if e["EXIF:GPSLongitudeRef"] == "E" else -1) for e in exif])
@@ -109,7 +108,7 @@ def test_every_conventions_xmp_tag_is_found_by_each_xmp_reader(xmp_records):
 def test_omega_phi_kappa_put_the_optical_axis_on_the_heading(exported_turn):
     rows = _frames(exported_turn)
     truth = exported_turn.truth.truth_at(_true_times(exported_turn, rows))
-    crs = ProjectedCRS("EPSG:32617")
+    crs = exported_turn.truth.crs
     with open(exported_turn.outdir / "pix4d_geolocation.csv", newline="") as handle:
         # PIX4Dmapper's file: a `#` comment line, then image,X,Y,Z,omega,phi,kappa,accuracy_horz,accuracy_vert.
         names = ["imagename", "X", "Y", "Z", "omega", "phi", "kappa", "accuracy_horz", "accuracy_vert"]

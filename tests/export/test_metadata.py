@@ -11,7 +11,6 @@ import pyproj
 import pytest
 
 from core.export.tags import XMP_HEADER, FrameTags, exif_bytes, lens_tags, tag_jpeg, xmp_packet
-from core.geo.crs import ProjectedCRS
 from core.geo.rotations import R_CV_PATB, R_enu_true_from_grid, R_world_camera_from_opk
 from exif_readers import READERS, gps_utc, original_utc, read_records
 
@@ -111,7 +110,7 @@ def _odm_R_enu_camera(yaw, pitch, roll):
 def test_frames_csv_angles_are_our_pose_in_the_local_frame(exported_turn):
     with open(exported_turn.outdir / "frames.csv", newline="") as handle:
         rows = list(csv.DictReader(handle))
-    crs = ProjectedCRS("EPSG:32617")
+    crs = exported_turn.truth.crs
     for row in rows:
         # The yaw/pitch/roll rotation (true ENU) is ours (grid ENU) turned by the meridian convergence.
         R_world_patb = R_world_camera_from_opk(float(row["omega_deg"]), float(row["phi_deg"]),
