@@ -31,14 +31,15 @@ CAMM_BORESIGHT_DEG = {"yaw": 10.0, "pitch": -5.0, "roll": 1.5}   # the 360 camer
 
 def camera_rotvec(t: float) -> np.ndarray:
     """CAMM angle_axis of the camera at video time t: R_world_camera (ENU, OpenCV axes) of a camera mounted with
-    CAMM_BORESIGHT_DEG on the car driving `truth` (heading 90 deg - turned angle, pitch from the climb)."""
+    CAMM_BORESIGHT_DEG on the car driving `truth` (heading 90 deg - turned angle, pitch from the climb). Built
+    with `core.synthetic.independent`, not the rotations the attitude code under test uses."""
     from scipy.spatial.transform import Rotation
 
-    from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude
+    from core.synthetic.independent import boresight_axes, vehicle_axes
 
     heading = 90.0 - np.degrees(SPEED_MPS / RADIUS_M * t)
     pitch = np.degrees(np.arctan2(0.5, SPEED_MPS))
-    R_world_camera = R_world_vehicle_from_attitude(heading, pitch) @ R_vehicle_camera_from_boresight(
+    R_world_camera = vehicle_axes(heading, pitch) @ boresight_axes(
         CAMM_BORESIGHT_DEG["yaw"], CAMM_BORESIGHT_DEG["pitch"], CAMM_BORESIGHT_DEG["roll"])
     return Rotation.from_matrix(R_world_camera).as_rotvec()
 
