@@ -199,19 +199,6 @@ def build_demo_dataset(folder: str | Path, progress: Progress | None = None, sca
     return dataset
 
 
-class _CarView:
-    """The demo's truth as `core.tesla.synthetic.car_records` reads a path: `.at(t_utc)` gives (lat, lon,
-    speed (m/s), true heading (deg)) of the antenna (where the car's GPS is)."""
-
-    def __init__(self, truth):
-        self.truth = truth
-
-    def at(self, t_utc):
-        sample = self.truth.truth_at(t_utc)
-        lat, lon = self.truth.crs.to_geographic(sample.antenna[:, 0], sample.antenna[:, 1])
-        return np.asarray(lat), np.asarray(lon), sample.speed_mps, sample.heading_true_deg
-
-
 def _add_tesla_sei(video: Path, truth, seed: int = CAR_GPS_SEED) -> Path:
     """Remux `video` (packets copied, not re-encoded) with one Tesla SEI record per frame (module docstring).
 
@@ -231,7 +218,7 @@ def _add_tesla_sei(video: Path, truth, seed: int = CAR_GPS_SEED) -> Path:
     frame_times = [float(t) for t in info.frame_times_s]
     frame_utc = truth.video_start_utc + np.asarray(info.frame_times_s, dtype=np.float64)
     sample = truth.truth_at(frame_utc)
-    records = car_records(_CarView(truth), frame_utc, np.random.default_rng(seed), speed_noise=0.0)
+    records = car_records(truth, frame_utc, np.random.default_rng(seed), speed_noise=0.0)
     for record, speed, heading in zip(records, sample.speed_mps, sample.heading_true_deg):
         record.update(gear_state=1, vehicle_speed_mps=float(speed), heading_deg=float(heading % 360.0))
     creation = info.creation_time.strftime("%Y-%m-%dT%H:%M:%S.%fZ") if info.creation_time else None

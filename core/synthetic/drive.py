@@ -210,6 +210,13 @@ class DriveTruth:
             sample.cameras[cam.name] = camera_truth(sample, cam)
         return sample
 
+    def at(self, t_utc):
+        """(lat, lon (deg), speed (m/s), true heading (deg)) of the antenna at UTC times: the car's view of the
+        drive, as `core.tesla.synthetic.TruthPath.at` (what `car_records` reads)."""
+        sample = self.truth_at(t_utc)
+        lat, lon = self.crs.to_geographic(sample.antenna[:, 0], sample.antenna[:, 1])
+        return np.asarray(lat), np.asarray(lon), sample.speed_mps, sample.heading_true_deg
+
     def trajectory(self) -> Trajectory:
         """The GNSS epochs as a `Trajectory` (UTC times; `time_scale` GPST as the .pos file says)."""
         lat, lon = self.crs.to_geographic(self.gnss_enh[:, 0], self.gnss_enh[:, 1])
