@@ -9,14 +9,12 @@ import pytest
 from cli.main import main
 from core.accuracy import assess
 from core.accuracy.leave_one_out import pnp_leave_one_out, pose_cov6_from_pnp
-from core.camera import CameraModel
 from core.geo.rotations import R_vehicle_camera_from_boresight, R_world_vehicle_from_attitude
 from core.records.marks import Mark
 from core.synthetic.independent import boresight_axes, project_world, vehicle_axes
-from core.synthetic.site import SITE
+from core.synthetic.site import SITE, default_camera_model
 
-CAMERA = CameraModel("pinhole", (1280, 960), np.array([[1000.0, 0, 642.0], [0, 1000.0, 478.0], [0, 0, 1]]),
-                     np.array([-0.1, 0.03, 0.0, 0.0, 0.0]))
+CAMERA = default_camera_model()
 ORIGIN = SITE.origin_enh()
 BLUNDER_ID, BLUNDER_M = "G05", np.array([0.12, -0.08, 0.05])
 
