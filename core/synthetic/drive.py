@@ -508,7 +508,6 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
     recording: start + duration, the duration being the end of the last frame as `core.video.probe` reads it.
     """
     from core.trajectory.writers import write_rtklib_pos
-    from core.video.reader import probe
     from core.video.writer import write_video
 
     folder = Path(folder)
@@ -525,10 +524,7 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
     writer.writerow(["camera", "video", "frame_index", "video_time_s", "utc_s", "easting", "northing", "height_m",
                      "heading_true_deg", "antenna_e", "antenna_n", "antenna_h"])
     for cam in rig.cameras:
-        calib_path = folder / f"{cam.name}.calib.json"
-        atomic_write_json(calib_path, {"format": "georig-calibration", "version": 1, **model.to_dict(),
-                                       "rmse_px": 0.0, "coverage_percent": 100.0, "health": [], "frames": [],
-                                       "std": {}, "source": "synthetic (exact)"})
+        calib_path = write_exact_calibration(folder / f"{cam.name}.calib.json", model)
         calibrations[cam.name] = calib_path
         rig_cameras.append(RigCamera(cam.name, calib_path, np.asarray(cam.lever_arm_m, float),
                                      dict(cam.boresight_deg), cam.time_offset_s, dict(cam.extra)))
@@ -538,9 +534,7 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
         poses = camera_truth(sample, cam)
         frames = _rendered_ahead(renderer, poses, len(pts))
         video_path = write_video(folder / name, frames, pts, fps=fps, crf=crf)
-        info = probe(video_path)
-        end = truth.video_start_utc + info.duration_s
-        os.utime(video_path, (end, end))
+        info = stamp_end_of_recording(video_path, truth.video_start_utc)
         videos[cam.name] = video_path
         frame_times[cam.name] = truth.video_start_utc + info.frame_times_s
         for i, t in enumerate(frame_utc):
@@ -549,11 +543,33 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
                              f"{sample.heading_true_deg[i]:.4f}", f"{sample.antenna[i, 0]:.4f}",
                              f"{sample.antenna[i, 1]:.4f}", f"{sample.antenna[i, 2]:.4f}"])
     rig_path = Rig(rig_cameras).save(folder / "rig.json")
-    gcp_lines = ["id,easting,northing,height"] + [f"{g.id},{g.easting:.4f},{g.northing:.4f},{g.height:.4f}"
-                                                  for g in truth.gcps]
-    gcps_path = atomic_write_text(folder / "gcps.csv", "\n".join(gcp_lines) + "\n")
+    gcps_path = write_points_csv(folder / "gcps.csv", {g.id: (g.easting, g.northing, g.height) for g in truth.gcps})
     truth_path = atomic_write_text(folder / "truth.csv", truth_rows.getvalue())
     return DrivePaths(folder, videos, pos_path, rig_path, calibrations, gcps_path, truth_path, frame_times)
+
+
+def write_exact_calibration(path: Path, model: CameraModel) -> Path:
+    """`model` as a Georig calibration file that claims to be exact (RMSE 0, full coverage): the true lens."""
+    return atomic_write_json(path, {"format": "georig-calibration", "version": 1, **model.to_dict(), "rmse_px": 0.0,
+                                    "coverage_percent": 100.0, "health": [], "frames": [], "std": {},
+                                    "source": "synthetic (exact)"})
+
+
+def write_points_csv(path: Path, points: dict) -> Path:
+    """Points {id: (E, N, h) in m} as `id,easting,northing,height` (0.1 mm), as a survey's CSV."""
+    lines = ["id,easting,northing,height"] + [f"{i},{x[0]:.4f},{x[1]:.4f},{x[2]:.4f}" for i, x in points.items()]
+    return atomic_write_text(path, "\n".join(lines) + "\n")
+
+
+def stamp_end_of_recording(video: Path, start_utc: float):
+    """Set the clip's mtime to the end of recording (the paper's Eq. 5): start + the duration `probe` reads (the
+    end of the last frame). Returns the probe's `VideoInfo`."""
+    from core.video.reader import probe
+
+    info = probe(video)
+    end = start_utc + info.duration_s
+    os.utime(video, (end, end))
+    return info
 
 
 def _rendered_ahead(renderer: GroundRenderer, poses: CameraTruth, count: int, depth: int = 4):

@@ -11,24 +11,22 @@ poses and pixels are built with `core.synthetic.independent`, not with the solve
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from core.camera import CameraModel
-from core.fileio import atomic_write_json, atomic_write_text
+from core.fileio import atomic_write_json
 from core.geo.crs import ProjectedCRS
 from core.geo.rotations import opk_from_R_world_camera, ypr_from_R_world_camera
 from core.measure.errors import CameraCommonErrors, ErrorModel
-from core.measure.rays import skew
 from core.records.frames_csv import FrameRecord, write_frames_csv
 from core.records.marks import Mark, write_marks
 from core.rig import Rig, RigCamera
-from core.synthetic.drive import make_drive, video_frame_times
+from core.synthetic.drive import make_drive, video_frame_times, write_points_csv
 from core.synthetic.independent import project_world
 from core.synthetic.site import default_camera_model
 
@@ -86,14 +84,6 @@ def error_model_for(spec: DriveSpec) -> ErrorModel:
                           dict(zip(("yaw", "pitch", "roll"), spec.boresight_deg)))})
 
 
-def _exp_so3(theta: np.ndarray) -> np.ndarray:
-    angle = float(np.linalg.norm(theta))
-    if angle < 1e-15:
-        return np.eye(3)
-    K = skew(theta / angle)
-    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * K @ K
-
-
 def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> SyntheticDrive:
     """Write frames.csv, marks.csv, calib.json and truth.csv into `out_dir`; return them with the truth."""
     spec = spec or DriveSpec()
@@ -137,7 +127,8 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     bore_theta = np.linalg.cholesky(common.boresight_cov_camera() + 1e-30 * np.eye(3)) @ rng.standard_normal(3)
     C_est = C_true + gnss + np.outer(clock, velocity) + lever_error
     att_sigma = math.radians(spec.sigma_attitude_deg)
-    R_est = [R_world_camera_true @ _exp_so3(att_sigma * rng.standard_normal(3) + bore_theta) for _ in range(n)]
+    R_est = [R_world_camera_true @ Rotation.from_rotvec(att_sigma * rng.standard_normal(3) + bore_theta).as_matrix()
+             for _ in range(n)]
 
     # Points beside the road.
     truth: dict[str, np.ndarray] = {}
@@ -175,11 +166,7 @@ def simulate_drive(out_dir: str | Path, spec: DriveSpec | None = None) -> Synthe
     write_marks(marks_csv, [Mark(image, pid, float(u), float(v)) for image, pid, u, v in marks_rows])
     document = {"format": "georig-calibration", "version": 1, **camera.to_dict(), "rmse_px": spec.sigma_mark_px}
     atomic_write_json(calib_json, document)
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["id", "easting", "northing", "height"])
-    writer.writerows([(pid, f"{X[0]:.4f}", f"{X[1]:.4f}", f"{X[2]:.4f}") for pid, X in truth.items()])
-    atomic_write_text(truth_csv, buf.getvalue())
+    write_points_csv(truth_csv, truth)
     return SyntheticDrive(spec, camera, truth, frames_csv, marks_csv, calib_json, truth_csv, model, bad_image,
                           counts)
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,10 +28,11 @@ import cv2
 import numpy as np
 
 from core.camera import CameraModel
-from core.fileio import atomic_write_json, atomic_write_text
+from core.fileio import atomic_write_text
 from core.prefetch import prefetched
 from core.rig import Rig, RigCamera
-from core.synthetic.drive import DriveTruth, GroundRenderer, camera_truth, make_drive, video_frame_times
+from core.synthetic.drive import (DriveTruth, GroundRenderer, camera_truth, make_drive, stamp_end_of_recording,
+                                  video_frame_times, write_exact_calibration, write_points_csv)
 from core.synthetic.site import default_camera_model
 
 _SUB = 3                     # sub-samples per pixel axis
@@ -317,7 +317,6 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
     the calibration, gcps.csv (the targets' true centres) and truth.csv (every frame's true camera pose).
     `reuse_video`: keep a clip already rendered there with the same arguments (benchmarks)."""
     from core.trajectory.writers import write_rtklib_pos
-    from core.video.reader import probe
     from core.video.writer import write_video
 
     folder = Path(folder)
@@ -335,18 +334,12 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
         renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
         frames = (renderer.render(poses.C_world[i], poses.R_world_camera[i]) for i in range(len(pts)))
         write_video(video, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
-    end = truth.video_start_utc + probe(video).duration_s
-    os.utime(video, (end, end))
-    calibration = folder / f"{rig_camera.name}.calib.json"
-    atomic_write_json(calibration, {"format": "georig-calibration", "version": 1, **camera.to_dict(),
-                                    "rmse_px": 0.0, "coverage_percent": 100.0, "health": [], "frames": [],
-                                    "std": {}, "source": "synthetic (exact)"})
+    stamp_end_of_recording(video, truth.video_start_utc)
+    calibration = write_exact_calibration(folder / f"{rig_camera.name}.calib.json", camera)
     pos = write_rtklib_pos(folder / "trajectory.pos", truth.trajectory(), time_scale="GPST")
     rig_json = Rig([RigCamera(rig_camera.name, calibration, np.asarray(rig_camera.lever_arm_m, float),
                               dict(rig_camera.boresight_deg))]).save(folder / "rig.json")
-    lines = ["id,easting,northing,height"] + [
-        f"{t.id},{t.position[0]:.4f},{t.position[1]:.4f},{t.position[2]:.4f}" for t in scene.targets]
-    gcps = atomic_write_text(folder / "gcps.csv", "\n".join(lines) + "\n")
+    gcps = write_points_csv(folder / "gcps.csv", {t.id: t.position for t in scene.targets})
     rows = io.StringIO()
     writer = csv.writer(rows, lineterminator="\n")
     writer.writerow(["frame_index", "utc_s", "easting", "northing", "height_m"])
