@@ -499,21 +499,20 @@ def teslacam_clip_name(start_utc: float, camera: str, tz_offset_h: float = -4.0)
 
 
 def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: CameraModel | None = None,
-                        rig: Rig | None = None, video_size=(1280, 960), fps: float = 36.0,
+                        video_size=(1280, 960), fps: float = 36.0,
                         jitter_s: float = 0.002, teslacam_names: bool = False, crf: int = 23,
                         texture_m_per_px: float | None = None) -> DrivePaths:
-    """Write the dataset of a drive (module docstring) into `folder`; one clip per camera of the rig.
+    """Write the dataset of a drive (module docstring) into `folder`; one clip per camera of the drive's rig.
 
-    The camera model is scaled to `video_size` when its own size differs. Each clip's mtime is set to the end of
-    recording: start + duration, the duration being the end of the last frame as `core.video.probe` reads it.
+    Every camera has `camera_model` (its image size is the clip's), default: the site's pinhole at `video_size`.
+    Each clip's mtime is set to the end of recording (`stamp_end_of_recording`).
     """
     from core.trajectory.writers import write_rtklib_pos
     from core.video.writer import write_video
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    rig = rig if rig is not None else truth.rig
-    model = _scaled_model(camera_model or default_camera_model(video_size), video_size)
+    model = camera_model or default_camera_model(video_size)
     pts = video_frame_times(truth.duration_s, fps, jitter_s)
     frame_utc = truth.video_start_utc + pts
     pos_path = write_rtklib_pos(folder / "trajectory.pos", truth.trajectory(), time_scale="GPST")
@@ -523,7 +522,7 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
     writer = csv.writer(truth_rows, lineterminator="\n")
     writer.writerow(["camera", "video", "frame_index", "video_time_s", "utc_s", "easting", "northing", "height_m",
                      "heading_true_deg", "antenna_e", "antenna_n", "antenna_h"])
-    for cam in rig.cameras:
+    for cam in truth.rig.cameras:
         calib_path = write_exact_calibration(folder / f"{cam.name}.calib.json", model)
         calibrations[cam.name] = calib_path
         rig_cameras.append(RigCamera(cam.name, calib_path, np.asarray(cam.lever_arm_m, float),
@@ -585,14 +584,3 @@ def _rendered_ahead(renderer: GroundRenderer, poses: CameraTruth, count: int, de
             if i < count:
                 pending.append(pool.submit(renderer.render, poses.C_world[i], poses.R_world_camera[i]))
             yield frame
-
-
-def _scaled_model(model: CameraModel, video_size) -> CameraModel:
-    w, h = int(video_size[0]), int(video_size[1])
-    if model.image_size == (w, h):
-        return model
-    sx, sy = w / model.image_size[0], h / model.image_size[1]
-    K = model.K.copy()
-    K[0, :] *= sx
-    K[1, :] *= sy
-    return CameraModel(model.model, (w, h), K, model.dist)

@@ -13,8 +13,9 @@ Targets and panels are drawn analytically on top of the road: for every pixel of
 sub-pixel rays (undistorted normalized coordinates, bilinear between pixel centres) meet the target's plane;
 the nearest surface wins (a z-buffer per sub-sample) and the sub-samples are averaged (area anti-aliasing).
 Then a small optical blur and sensor noise. The truth of a mark is the target centre through the true pose with
-`cv2.projectPoints`, and its visibility is decided from the scene's geometry here (in front, in the image,
-facing the camera, large enough, no panel on the line of sight), independently of any propagation code.
+the lens formulas of `core.synthetic.independent`, and its visibility is decided from the scene's geometry here
+(in front, in the image, facing the camera, large enough, no panel on the line of sight), independently of any
+propagation code.
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ from core.prefetch import prefetched
 from core.rig import Rig, RigCamera
 from core.synthetic.drive import (DriveTruth, GroundRenderer, camera_truth, make_drive, stamp_end_of_recording,
                                   video_frame_times, write_exact_calibration, write_points_csv)
+from core.synthetic.independent import project_world
 from core.synthetic.site import default_camera_model
 
 _SUB = 3                     # sub-samples per pixel axis
@@ -232,12 +234,8 @@ class TargetRenderer:
 
 # --- truth ------------------------------------------------------------------------------------------------------
 def true_pixel(camera: CameraModel, X_world: np.ndarray, C_world: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
-    """The distorted pixel of a world point through a pose, with `cv2.projectPoints` (NaN behind the camera)."""
-    Xc = np.asarray(R_world_camera).T @ (np.asarray(X_world, float) - np.asarray(C_world, float))
-    if Xc[2] <= 0:
-        return np.full(2, np.nan)
-    uv, _ = cv2.projectPoints(Xc.reshape(1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.dist)
-    return uv.reshape(2)
+    """The distorted pixel of a world point through a pose, by `core.synthetic.independent` (NaN behind)."""
+    return project_world(camera, X_world, R_world_camera, np.asarray(C_world, float))[0]
 
 
 def _segment_hits_rectangle(P0: np.ndarray, P1: np.ndarray, item: PlanarItem) -> bool:
