@@ -6,23 +6,19 @@ import calendar
 import numpy as np
 import pytest
 
+from core.synthetic.drive import make_drive
 from core.trajectory.model import Quality, Trajectory
-
-EARTH_RADIUS_M = 6371008.8
 
 
 def straight_drive(start_utc: float, n: int = 100, rate_hz: float = 5.0, speed_mps: float = 10.0,
-                   heading_deg: float = 30.0, lat0: float = 40.0011, lon0: float = -83.0154,
-                   h0: float = 250.0) -> Trajectory:
-    """A drive in a straight line at constant speed (spherical small-distance approximation for lat/lon; the
-    tests that use speed allow for it), with a slope, sigmas that vary and a FIX/FLOAT/SINGLE mix."""
+                   heading_deg: float = 30.0) -> Trajectory:
+    """`n` epochs from `start_utc` of the drive model's straight drive (`core.synthetic.drive`) up a 2 % grade,
+    with sigmas that vary and a FIX/FLOAT/SINGLE mix."""
+    drive = make_drive("straight", duration_s=(n - 1) / rate_hz, speed_mps=speed_mps, heading_deg=heading_deg,
+                       grade_percent=2.0, start_utc=start_utc, margin_s=0.0, gcp_spacing_m=None)
     t = start_utc + np.arange(n) / rate_hz
-    distance = speed_mps * (t - t[0])
-    north = distance * np.cos(np.radians(heading_deg))
-    east = distance * np.sin(np.radians(heading_deg))
-    lat = lat0 + np.degrees(north / EARTH_RADIUS_M)
-    lon = lon0 + np.degrees(east / (EARTH_RADIUS_M * np.cos(np.radians(lat0))))
-    height = h0 + 0.02 * distance
+    lat, lon, _, _ = drive.at(t)
+    height = drive.truth_at(t).antenna[:, 2]
     quality = np.full(n, int(Quality.FIX))
     quality[n // 3: n // 2] = int(Quality.FLOAT)
     quality[-5:] = int(Quality.SINGLE)
