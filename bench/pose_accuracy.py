@@ -25,12 +25,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from core.geo.rotations import angle_between_rotations_deg  # noqa: E402
-from core.georef.camera_pose import camera_poses  # noqa: E402
 from core.pose.pnp import solve_image_pose  # noqa: E402
 from core.pose.rig_solve import collect_observations, solve_rig_camera, solved_rig_camera  # noqa: E402
 from core.synthetic.drive import camera_truth  # noqa: E402
-from core.synthetic.scenes import (frame_records, interpolator_for, make_rig_scene, make_scene,  # noqa: E402
-                                 marks_by_image)
+from core.synthetic.scenes import (exported_poses, frame_records, interpolator_for, make_rig_scene,  # noqa: E402
+                                   make_scene, marks_by_image)
 
 
 def plain_pnp(scene):
@@ -64,12 +63,6 @@ def bench_pnp(n_scenes: int) -> None:
           f"{worst['plain'][1]:.3f} deg; ratio {worst['plain'][0] / worst['ours'][0]:.1f}x (centre)")
 
 
-def _export(scene, interpolator, rig_camera, offset_s):
-    frames = [f for f in scene.frames if f["camera"] == rig_camera.name]
-    vehicle = interpolator.vehicle_poses(np.array([f["utc_s"] for f in frames]) + offset_s)
-    return frames, camera_poses(vehicle, rig_camera)
-
-
 def _errors(scene, name, frames, poses, ideal):
     centre_ideal = np.linalg.norm(poses.C_world - ideal.C_world, axis=1).max()
     attitude_ideal = max(angle_between_rotations_deg(a, b) for a, b in zip(poses.R_world_camera, ideal.R_world_camera))
@@ -91,11 +84,11 @@ def bench_rig() -> None:
     for name, obs in observations.items():
         solution = solve_rig_camera(scene.camera, scene.nominal[name], obs, interpolator.vehicle_poses)
         solved = solved_rig_camera(scene.nominal[name], solution)
-        frames, ideal = _export(scene, interpolator, scene.truth[name], scene.offset_s)
+        frames, ideal = exported_poses(scene, interpolator, scene.truth[name], scene.offset_s)
         nominal = scene.nominal[name]
         for label, rig_camera, offset in (("solved", solved, solved.time_offset_s),
                                           ("nominal (baseline)", nominal, nominal.time_offset_s)):
-            _, poses = _export(scene, interpolator, rig_camera, offset)
+            _, poses = exported_poses(scene, interpolator, rig_camera, offset)
             ci, ai, ct, at = _errors(scene, name, frames, poses, ideal)
             print(f"  {name} {label}: worst centre {ci * 100:.1f} cm / attitude {ai:.3f} deg vs the ideal export; "
                   f"{ct * 100:.1f} cm / {at:.3f} deg vs the analytic truth; offset error "

@@ -243,6 +243,7 @@ def _write_simulated_marks(path: Path, frames_csv: Path, truth, camera: CameraMo
     """
     from core.records.frames_csv import read_frames_csv
     from core.records.marks import Mark, write_marks
+    from core.synthetic.independent import project
 
     rng = np.random.default_rng(seed)
     gcp_ids = [g.id for g in truth.gcps]
@@ -254,7 +255,7 @@ def _write_simulated_marks(path: Path, frames_csv: Path, truth, camera: CameraMo
         pose = sample.cameras[row.camera]
         C, R_world_camera = pose.C_world[0], pose.R_world_camera[0]
         X_camera = (gcp_xyz - C) @ R_world_camera
-        uv = camera.project(X_camera)
+        uv = project(camera.model, camera.K, camera.dist, X_camera)  # truth apart from CameraModel.project
         keep = ((X_camera[:, 2] > 1.0) & (np.linalg.norm(X_camera, axis=1) < MAX_MARK_RANGE_M)
                 & (uv[:, 0] > 20) & (uv[:, 0] < w - 21) & (uv[:, 1] > 20) & (uv[:, 1] < h - 21))
         noisy = uv + rng.normal(0.0, MARK_NOISE_PX, uv.shape)

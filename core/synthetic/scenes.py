@@ -151,6 +151,16 @@ def marks_by_image(marks: dict):
     return {image: [Mark(image, *m) for m in items] for image, items in marks.items()}
 
 
+def exported_poses(scene: RigScene, interpolator, rig_camera: RigCamera, offset_s: float):
+    """(frames, poses) of every frame of `rig_camera` as an export computes them with this rig camera and clock
+    offset through `interpolator` (`core.georef.camera_pose.camera_poses`): what a rig solve is judged by."""
+    from core.georef.camera_pose import camera_poses
+
+    frames = [f for f in scene.frames if f["camera"] == rig_camera.name]
+    vehicle = interpolator.vehicle_poses(np.array([f["utc_s"] for f in frames]) + offset_s)
+    return frames, camera_poses(vehicle, rig_camera)
+
+
 def interpolator_for(drive: DriveTruth):
     """The trajectory interpolator an export of this drive would use (the export's defaults, 1 s gaps)."""
     from core.georef.interpolate import TrajectoryInterpolator

@@ -1,24 +1,16 @@
 """Rig calibration on synthetic drives in UTM 17N with known misalignment, lever arm and clock offset."""
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
-from dataclasses import replace
-
 from core.geo.rotations import angle_between_rotations_deg
-from core.georef.camera_pose import camera_poses
 from core.pose.rig_solve import collect_observations, solve_rig_camera, solved_rig_camera
-
 from core.synthetic.drive import camera_truth
-from core.synthetic.scenes import RIG_DRIVE, frame_records, interpolator_for, make_rig_scene, marks_by_image
-
-
-def _reexport(scene, interpolator, rig_camera, offset_s):
-    """Camera poses of every frame of `rig_camera` as an export would compute them with this rig and offset."""
-    frames = [f for f in scene.frames if f["camera"] == rig_camera.name]
-    vehicle = interpolator.vehicle_poses(np.array([f["utc_s"] for f in frames]) + offset_s)
-    return frames, camera_poses(vehicle, rig_camera)
+from core.synthetic.scenes import (RIG_DRIVE, exported_poses, frame_records, interpolator_for, make_rig_scene,
+                                   marks_by_image)
 
 
 def _analytic_truth(scene, name, frame):
@@ -47,8 +39,8 @@ def test_drive_recovers_boresight_lever_and_offset(solved_drive, name):
 def test_reexport_with_the_solved_rig_places_the_frames(solved_drive, name):
     scene, interpolator, solutions = solved_drive
     solved = solved_rig_camera(scene.nominal[name], solutions[name])
-    frames, poses = _reexport(scene, interpolator, solved, solved.time_offset_s)
-    _, ideal = _reexport(scene, interpolator, scene.truth[name], scene.offset_s)
+    frames, poses = exported_poses(scene, interpolator, solved, solved.time_offset_s)
+    _, ideal = exported_poses(scene, interpolator, scene.truth[name], scene.offset_s)
     # Against the export a perfect calibration would give (same trajectory model): every frame.
     assert np.max(np.linalg.norm(poses.C_world - ideal.C_world, axis=1)) < 0.05
     assert max(angle_between_rotations_deg(a, b) for a, b in zip(poses.R_world_camera, ideal.R_world_camera)) < 0.15
@@ -99,8 +91,8 @@ def test_straight_drive_at_constant_speed_cannot_separate_lever_x_and_offset():
     assert solution.residuals["camera_centre_sigma_m"] < 0.02  # ... but not where the camera is
     # Only the sum is fixed, but that is what places the frames: the camera centres are still right.
     solved = solved_rig_camera(scene.nominal["front"], solution)
-    _, poses = _reexport(scene, interpolator, solved, solved.time_offset_s)
-    _, ideal = _reexport(scene, interpolator, scene.truth["front"], scene.offset_s)
+    _, poses = exported_poses(scene, interpolator, solved, solved.time_offset_s)
+    _, ideal = exported_poses(scene, interpolator, scene.truth["front"], scene.offset_s)
     assert np.max(np.linalg.norm(poses.C_world - ideal.C_world, axis=1)) < 0.05
     # With the lever arm measured (here: the true one), the offset is determined.
     measured = scene.nominal["front"]
