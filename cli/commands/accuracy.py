@@ -8,6 +8,8 @@ for the GCPs of a PnP, each measured from poses solved without it (leave-one-out
 without it)."""
 from __future__ import annotations
 
+from cli.arguments import add_points_datum
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser(
@@ -16,10 +18,9 @@ def register(subparsers) -> None:
     parser.add_argument("--truth", metavar="CHECKPOINTS.csv",
                         help="id,easting,northing,height (CRS of the points) or id,lat,lon,height; optional "
                              "sigma_h, sigma_v columns (m)")
-    parser.add_argument("--truth-datum", choices=("ellipsoid", "egm96", "egm2008"),
-                        help="vertical datum of the check points' heights (default WGS84 ellipsoidal, or the file's "
-                             "vertical_datum column); converted to ellipsoidal before comparing")
+    add_points_datum(parser, "--truth-datum", "check points")
     parser.add_argument("--gcps", metavar="GCPS.csv", help="leave-one-out mode: the PnP's control points")
+    add_points_datum(parser, "--gcp-datum", "control points")
     parser.add_argument("--marks", metavar="MARKS.csv", help="leave-one-out mode: the marks of the control points")
     parser.add_argument("--calib", metavar="CALIB.json", help="PnP leave-one-out: the camera calibration")
     parser.add_argument("--rig", metavar="RIG.json", help="rig leave-one-out: the rig to solve")
@@ -45,7 +46,7 @@ def run(args) -> int:
         measured=args.measured, truth=args.truth, gcps=args.gcps, marks=args.marks, calib=args.calib, rig=args.rig,
         trajectory=args.trajectory, frames=args.frames, camera=args.camera, fix_lever=args.fix_lever,
         gnss_time=args.gnss_time, mark_sigma_px=args.mark_sigma_px, crs=args.crs, output=args.output,
-        truth_datum=args.truth_datum)
+        truth_datum=args.truth_datum, gcp_datum=args.gcp_datum)
     with terminal_progress() as progress:
         result = run_accuracy(options, progress)
     report(result)

@@ -3,6 +3,8 @@
 exported frames, each with a score and a status (accepted / needs_review / rejected)."""
 from __future__ import annotations
 
+from cli.arguments import add_points_datum
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("marks", help="work on image marks (propagate seed marks to other frames)")
@@ -20,6 +22,7 @@ def register(subparsers) -> None:
     propagate.add_argument("--gcps", metavar="GCPS.csv",
                            help="coordinates of the points that have them: id,easting,northing,height or "
                                 "id,lat,lon,height")
+    add_points_datum(propagate, "--gcp-datum", "control points")
     propagate.add_argument("--crs", metavar="EPSG:xxxx",
                            help="CRS of projected GCP coordinates: must be frames.csv's (the default)")
     propagate.add_argument("--video", action="append", default=[], metavar="CLIP",
@@ -62,7 +65,7 @@ def run(args) -> int:
         if args.crs and args.crs.strip().upper() != table.crs.strip().upper():
             raise GeorigInputError(f"--crs {args.crs}: frames.csv is in {table.crs}; give projected GCPs in that CRS "
                                    "(or lat/lon)", args.gcps)
-        points = read_gcps(args.gcps, table.crs).points
+        points = read_gcps(args.gcps, table.crs, args.gcp_datum).points
     with terminal_progress() as progress:
         result = propagate_marks(table, camera, seeds, points, find_videos(table, args.video), options, progress,
                                  seeds_path=Path(args.marks))

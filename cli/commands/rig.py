@@ -3,6 +3,8 @@
 each rig camera from control points marked in exported frames."""
 from __future__ import annotations
 
+from cli.arguments import add_points_datum
+
 
 def register(subparsers) -> None:
     parser = subparsers.add_parser("rig", help="rig calibration (boresight, lever arm, clock offset)")
@@ -15,6 +17,7 @@ def register(subparsers) -> None:
     solve.add_argument("--frames", required=True, metavar="FRAMES.csv", help="frames.csv of the export")
     solve.add_argument("--gcps", required=True, metavar="GCPS.csv",
                        help="control points: id,easting,northing,height or id,lat,lon,height (WGS84)")
+    add_points_datum(solve, "--gcp-datum", "control points")
     solve.add_argument("--marks", required=True, metavar="MARKS.csv", help="marks: image,id,u,v (distorted px)")
     solve.add_argument("--camera", metavar="NAME", help="solve only this rig camera (default: every marked one)")
     solve.add_argument("--fix-lever", action="store_true", help="keep the rig's (measured) lever arm")
@@ -32,7 +35,7 @@ def run_solve(args) -> int:
 
     options = RigSolveOptions(rig=args.rig, trajectory=args.trajectory, frames=args.frames, gcps=args.gcps,
                               marks=args.marks, output=args.output, gnss_time=args.gnss_time, crs=args.crs,
-                              camera=args.camera, fix_lever=args.fix_lever)
+                              camera=args.camera, fix_lever=args.fix_lever, gcp_datum=args.gcp_datum)
     with terminal_progress() as progress:
         result = run_rig_solve(options, progress)
     report(result)

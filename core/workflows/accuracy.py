@@ -27,6 +27,7 @@ class AccuracyOptions:
     output: Path | None = None        # report folder
     truth_datum: str | None = None    # vertical datum of the check points' heights (None: ellipsoidal or the
                                       # file's vertical_datum column); converted before comparing
+    gcp_datum: str | None = None      # leave-one-out: the same for the control points
 
 
 @dataclass
@@ -50,7 +51,7 @@ def run_accuracy(options: AccuracyOptions, progress: Progress | None = None,
         from core.rig import Rig
         from core.trajectory_input import read_trajectory
 
-        gcps = read_gcps(options.gcps, crs=options.crs)
+        gcps = read_gcps(options.gcps, crs=options.crs, height_datum=options.gcp_datum)
         trajectory = read_trajectory(options.trajectory, gnss_time=options.gnss_time, progress=progress)
         points, truth = rig_leave_one_out(Rig.load(options.rig), trajectory, options.frames, gcps,
                                           group_by_image(read_marks(options.marks)), options.crs, options.camera,
@@ -64,7 +65,7 @@ def run_accuracy(options: AccuracyOptions, progress: Progress | None = None,
         from core.pose.gcps import read_gcps
         from core.records.marks import group_by_image, read_marks
 
-        gcps = read_gcps(options.gcps, crs=options.crs)
+        gcps = read_gcps(options.gcps, crs=options.crs, height_datum=options.gcp_datum)
         points, truth = pnp_leave_one_out(CameraModel.load(options.calib), gcps.points,
                                           group_by_image(read_marks(options.marks)), gcps.crs, options.mark_sigma_px,
                                           progress)

@@ -16,6 +16,7 @@ class PnpOptions:
     output: Path                    # poses.json
     crs: str | None = None          # projected CRS of the GCPs (lat/lon GCPs: default their UTM zone)
     skip_bad: bool = False          # skip images that cannot be solved instead of failing
+    gcp_datum: str | None = None    # vertical datum of the GCP heights (None: ellipsoidal or the file's column)
 
 
 @dataclass
@@ -35,7 +36,7 @@ def run_pnp(options: PnpOptions, progress: Progress | None = None, cancel: Cance
 
     progress = progress_for(progress, cancel)
     camera = CameraModel.load(options.calib)
-    gcps = read_gcps(options.gcps, crs=options.crs)
+    gcps = read_gcps(options.gcps, crs=options.crs, height_datum=options.gcp_datum)
     marks = group_by_image(read_marks(options.marks))
     if gcps.crs is None:
         progress.warn("no --crs given: the poses are in the coordinates of the GCP file, CRS unknown")

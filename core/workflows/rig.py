@@ -24,6 +24,7 @@ class RigSolveOptions:
     crs: str | None = None          # projected CRS (None: the export's, else the trajectory's UTM zone)
     camera: str | None = None       # solve only this rig camera
     fix_lever: bool = False         # keep the nominal lever arm
+    gcp_datum: str | None = None    # vertical datum of the GCP heights (None: ellipsoidal or the file's column)
 
 
 @dataclass
@@ -75,7 +76,7 @@ def run_rig_solve(options: RigSolveOptions, progress: Progress | None = None,
     marks = group_by_image(read_marks(options.marks) if isinstance(options.marks, (str, Path)) else options.marks)
     trajectory = read_trajectory(options.trajectory, gnss_time=options.gnss_time, progress=progress)
     crs = choose_crs(options.crs, frames, trajectory)
-    gcps = read_gcps(options.gcps, crs=crs.name)
+    gcps = read_gcps(options.gcps, crs=crs.name, height_datum=options.gcp_datum)
     solution = solve_rig(rig, trajectory, frames, gcps, marks, crs=crs, camera=options.camera,
                          fix_lever=options.fix_lever, progress=progress, frames_path=options.frames)
     lines = [camera_line(name, s, options.fix_lever) for name, s in solution.cameras.items()]
