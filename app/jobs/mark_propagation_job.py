@@ -12,7 +12,7 @@ from core.progress import Progress
 
 
 def find_in_other_frames(images: list[Path], calibration: Path | None, gcps: Path | None, crs: str | None,
-                         point_id: str, seed_image: str, seed_uv: tuple[float, float],
+                         gcp_datum: str, point_id: str, seed_image: str, seed_uv: tuple[float, float],
                          progress: Progress | None = None):
     """(proposals, summary line): `core.marks.records.ProposedMark`s for `point_id` in the project's other
     frames of the export the seed image belongs to, predicted from its coordinates when the GCP file has them,
@@ -29,7 +29,7 @@ def find_in_other_frames(images: list[Path], calibration: Path | None, gcps: Pat
     camera = CameraModel.load(calibration)
     points = {}
     if gcps is not None:
-        known = read_gcps(gcps, crs or table.crs)
+        known = read_gcps(gcps, crs or table.crs, gcp_datum or None)
         if point_id in known.points:
             points = {point_id: known.points[point_id]}
     result = propagate_marks(table, camera, [Seed(seed_image, point_id, float(seed_uv[0]), float(seed_uv[1]))],

@@ -28,7 +28,8 @@ def request_from(project: Project) -> RigSolveOptions:
     control_marks = tuple(m for m in cp.marks if m.point_id not in cp.check_ids)
     return RigSolveOptions(rig=project.rig, trajectory=project.trajectory.path, frames=frames_csv_for(cp.images),
                            gcps=cp.gcps, marks=control_marks, output=target,
-                           gnss_time=project.trajectory.gnss_time, camera=project.export.camera or None)
+                           gnss_time=project.trajectory.gnss_time, camera=project.export.camera or None,
+                           gcp_datum=cp.gcp_datum or None)
 
 
 def _solved_rig_path(rig: Path, inputs: list[Path]) -> Path:

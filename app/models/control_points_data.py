@@ -55,7 +55,7 @@ class ControlPointBook:
                 book.load_errors.append(exc.one_line())
         if cp.gcps is not None:
             try:
-                book.gcps = read_gcps(cp.gcps, cp.crs or None)
+                book.gcps = read_gcps(cp.gcps, cp.crs or None, cp.gcp_datum or None)
             except GeorigInputError as exc:
                 book.load_errors.append(exc.one_line())
         for path in cp.images:
@@ -158,7 +158,7 @@ def marks_from_csv(path: Path) -> list[Mark]:
 
 
 def choose_frames(export_dir: Path, mode: str, count: int, calibration: Path | None, gcps: Path | None,
-                  crs: str, progress=None) -> list[Path]:
+                  crs: str, gcp_datum: str = "", progress=None) -> list[Path]:
     """Frames of an export to click: every `count`-th (`mode` "every"), or those where at least `count` GCPs
     should be in view by the exported poses (`mode` "gcps", needs the calibration and the GCP file)."""
     from core.measure.frames import read_frame_table
@@ -170,8 +170,7 @@ def choose_frames(export_dir: Path, mode: str, count: int, calibration: Path | N
     else:
         if calibration is None or gcps is None:
             raise GeorigInputError("choosing frames by the GCPs in view needs the calibration and the GCP file")
-        names = frames_seeing_gcps(table, CameraModel.load(calibration), read_gcps(gcps, crs or table.crs or None),
-                                   min_points=count)
+        names = frames_seeing_gcps(table, CameraModel.load(calibration), read_gcps(gcps, crs or table.crs or None, gcp_datum or None), min_points=count)
     if not names:
         raise GeorigInputError("no frame of this export qualifies: lower the number", export_dir / "frames.csv")
     return [export_dir / name for name in names]
@@ -190,7 +189,7 @@ STRIP_CROP_PX = 96      # half size of the crop around the predicted position
 STRIP_MAX_FRAMES = 24
 
 
-def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_id: str,
+def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_datum: str, gcp_id: str,
               progress=None) -> list[StripFrame]:
     """The project's frames (of an export, with frames.csv beside them) where GCP `gcp_id` should appear by
     the exported poses, each with a crop of the frame around the predicted position (a cross drawn on it)."""
@@ -207,7 +206,7 @@ def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_i
     strip: list[StripFrame] = []
     for folder in folders:
         table = read_frame_table(folder / "frames.csv")
-        points = read_gcps(gcps, crs or table.crs or None)
+        points = read_gcps(gcps, crs or table.crs or None, gcp_datum or None)
         if gcp_id not in points.points:
             return []
         ours: list[FramePose] = [f for f in table.frames if Path(f.image).name in wanted]

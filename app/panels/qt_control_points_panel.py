@@ -470,7 +470,7 @@ class QtControlPointsPanel(QtPanel):
             return
         self.strip_label.setText(f"Frames that should see <b>{gcp_id}</b>: looking...")
         self.context.jobs.start("Frames that should see the GCP", gcp_strip, list(cp.images), cp.calibration,
-                                cp.gcps, cp.crs, gcp_id, key=STRIP_KEY,
+                                cp.gcps, cp.crs, cp.gcp_datum, gcp_id, key=STRIP_KEY,
                                 on_done=lambda frames: self._fill_strip(gcp_id, frames))
 
     def _fill_strip(self, gcp_id: str, frames) -> None:
@@ -501,14 +501,17 @@ class QtControlPointsPanel(QtPanel):
 
         picker = QtCrsPicker("CRS of the control points",
                              f"{path.name}: the CRS of its easting/northing columns (or, for latitude/longitude, the "
-                             "projected CRS to work in). Heights: ellipsoidal unless the CRS says otherwise.",
-                             current=self.project.control_points.crs, suggested=self._suggested_crs(), parent=self)
+                             "projected CRS to work in), and the datum of its heights.",
+                             current=self.project.control_points.crs, suggested=self._suggested_crs(), parent=self,
+                             heights=self.project.control_points.gcp_datum)
         self.crs_picker = picker
 
         def chosen() -> None:
             code = picker.chosen_code()
             if code and code != self.project.control_points.crs:
                 self.context.push(SetSetting("control_points", "crs", code))
+            if picker.chosen_datum() != self.project.control_points.gcp_datum:
+                self.context.push(SetSetting("control_points", "gcp_datum", picker.chosen_datum()))
             if self.project.control_points.gcps != path:
                 self.context.push(SetSetting("control_points", "gcps", path))
 
@@ -551,7 +554,7 @@ class QtControlPointsPanel(QtPanel):
         at least `count` GCPs should be in view (mode "gcps")."""
         cp = self.project.control_points
         self.context.jobs.start("Choosing frames to click", choose_frames, folder, mode, count, cp.calibration,
-                                cp.gcps, cp.crs, key="choose frames",
+                                cp.gcps, cp.crs, cp.gcp_datum, key="choose frames",
                                 on_done=lambda paths: self.context.push(SetSetting("control_points", "images",
                                                                                    paths)))
 

@@ -86,7 +86,7 @@ class QtMarkProposals(QWidget):
         self.point_id = point_id
         self.summary.setText(f"Finding <b>{point_id}</b> in the other frames...")
         panel.context.jobs.start(f"Finding {point_id} in the other frames", find_in_other_frames, list(cp.images),
-                                 cp.calibration, cp.gcps, cp.crs, point_id, image, (seed.u, seed.v),
+                                 cp.calibration, cp.gcps, cp.crs, cp.gcp_datum, point_id, image, (seed.u, seed.v),
                                  key=PROPAGATE_KEY, on_done=lambda found: self.show_proposals(point_id, *found))
 
     def show_proposals(self, point_id: str, proposals, summary: str) -> None:

@@ -1,11 +1,17 @@
 """A CRS picker: type part of a name or a code ("UTM zone 17N", "32617"), choose from pyproj's EPSG database
-(`core.geo.crs.crs_choices`); a suggested CRS (the trajectory's UTM zone) is listed first."""
+(`core.geo.crs.crs_choices`); a suggested CRS (the trajectory's UTM zone) is listed first. For a file of surveyed
+points it also asks the vertical datum of the heights (`heights=`), which the core converts to ellipsoidal."""
 from __future__ import annotations
 
 from functools import lru_cache
 
 from PySide6.QtCore import QSortFilterProxyModel, QStringListModel, Qt
-from PySide6.QtWidgets import QDialog, QDialogButtonBox, QLabel, QLineEdit, QListView, QVBoxLayout
+from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QFormLayout, QLabel, QLineEdit, QListView,
+                               QVBoxLayout)
+
+# (label, project value): the project's `gcp_datum` ("" is the ellipsoid).
+HEIGHT_DATUMS = (("WGS84 ellipsoidal heights", ""), ("orthometric, EGM96 geoid", "egm96"),
+                 ("orthometric, EGM2008 geoid (georig[egm2008])", "egm2008"))
 
 
 @lru_cache(maxsize=1)
@@ -16,9 +22,11 @@ def _choices() -> tuple[tuple[str, str], ...]:
 
 
 class QtCrsPicker(QDialog):
-    """`chosen_code()` is the EPSG code ("EPSG:32617") of the selected row after the dialog is accepted."""
+    """`chosen_code()` is the EPSG code ("EPSG:32617") of the selected row after the dialog is accepted;
+    `chosen_datum()` the heights' datum when `heights` (the current one) was given."""
 
-    def __init__(self, title: str, note: str, current: str = "", suggested: str = "", parent=None):
+    def __init__(self, title: str, note: str, current: str = "", suggested: str = "", parent=None,
+                 heights: str | None = None):
         super().__init__(parent)
         self.setObjectName("georig_crs_picker")
         self.setWindowTitle(title)
@@ -49,6 +57,18 @@ class QtCrsPicker(QDialog):
         layout.addWidget(text)
         layout.addWidget(self.filter)
         layout.addWidget(self.list, 1)
+        self.heights = None
+        if heights is not None:
+            self.heights = QComboBox()
+            self.heights.setObjectName("height_datum")
+            for label, value in HEIGHT_DATUMS:
+                self.heights.addItem(label, value)
+            self.heights.setCurrentIndex(max(0, self.heights.findData(heights)))
+            self.heights.setToolTip("The datum of the file's height column (rows with a vertical_datum column "
+                                    "say their own). Geoid heights are converted to ellipsoidal, the trajectory's.")
+            form = QFormLayout()
+            form.addRow("Heights in the file:", self.heights)
+            layout.addLayout(form)
         layout.addWidget(buttons)
         self.resize(560, 480)
         preselect = current or suggested
@@ -70,6 +90,9 @@ class QtCrsPicker(QDialog):
                 self.list.scrollTo(index)
                 return True
         return False
+
+    def chosen_datum(self) -> str:
+        return self.heights.currentData() if self.heights is not None else ""
 
     def chosen_code(self) -> str:
         index = self.list.currentIndex()

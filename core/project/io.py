@@ -25,6 +25,8 @@ from core.timing import DEFAULT_TIME_SOURCE, TIME_SOURCES
 PROJECT_FORMAT = "georig-project"
 PROJECT_VERSION = 1
 PROJECT_SUFFIX = ".georig.json"
+# "" is the ellipsoid (core.geo.geoid.VERTICAL_DATUMS by name; a test checks they agree).
+GCP_DATUMS = ("", "ellipsoid", "egm96", "egm2008")
 
 
 # --- reading ------------------------------------------------------------------------------------------------
@@ -162,7 +164,8 @@ def load_project(path: str | Path) -> Project:
                           u=entry.number(K.MARK_U, math.nan), v=entry.number(K.MARK_V, math.nan)))
     control_points = ControlPointSetup(calibration=cp.path_or_none(K.CALIBRATION_FILE), gcps=cp.path_or_none(K.GCPS),
                                        crs=cp.string(K.CRS), images=cp.paths(K.IMAGES), marks=marks,
-                                       check_ids=sorted(set(cp.strings(K.CHECK_IDS))))
+                                       check_ids=sorted(set(cp.strings(K.CHECK_IDS))),
+                                       gcp_datum=cp.choice(K.GCP_DATUM, GCP_DATUMS, ""))
 
     tr = root.section(K.TRAJECTORY)
     trajectory = TrajectorySetup(path=tr.path_or_none(K.PATH), gnss_time=tr.choice(K.GNSS_TIME, GNSS_TIME_SCALES, None))
@@ -211,7 +214,7 @@ def project_to_dict(project: Project, base: Path) -> dict:
             K.IMAGES: [_relative(p, base) for p in cp.images],
             K.MARKS: [{K.MARK_IMAGE: m.image, K.MARK_ID: m.point_id, K.MARK_U: m.u, K.MARK_V: m.v}
                       for m in sorted(cp.marks, key=lambda m: (m.image, m.point_id))],
-            K.CHECK_IDS: sorted(set(cp.check_ids))},
+            K.CHECK_IDS: sorted(set(cp.check_ids)), K.GCP_DATUM: cp.gcp_datum},
         K.TRAJECTORY: {K.PATH: _relative(tr.path, base), K.GNSS_TIME: tr.gnss_time},
         K.RIG: _relative(project.rig, base),
         K.EXPORT: {

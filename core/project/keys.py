@@ -36,6 +36,7 @@ class K:
     MARK_U = "u"
     MARK_V = "v"
     CHECK_IDS = "check_ids"
+    GCP_DATUM = "gcp_datum"
 
     # trajectory
     PATH = "path"

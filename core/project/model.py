@@ -50,6 +50,7 @@ class ControlPointSetup:
     calibration: Path | None = None
     gcps: Path | None = None
     crs: str = ""
+    gcp_datum: str = ""   # vertical datum of the GCP file's heights: "" (ellipsoidal), "egm96", "egm2008"
     images: list[Path] = field(default_factory=list)
     marks: list[Mark] = field(default_factory=list)
     check_ids: list[str] = field(default_factory=list)
