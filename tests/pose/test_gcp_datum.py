@@ -19,7 +19,8 @@ from core.geo.geoid import EGM96, VERTICAL_DATUMS, to_datum
 from core.pose.gcps import read_gcps
 from core.pose.poses_io import read_poses
 from core.records.marks import Mark, write_marks
-from core.synthetic.scenes import UTM17N, make_scene
+from core.synthetic.scenes import make_scene
+from core.synthetic.site import SITE
 
 # N of EGM96 at the demo site (Columbus, Ohio), from NGA's calculator: -34.40 m (docs/CONVENTIONS.md).
 N_COLUMBUS_M = -34.40
@@ -38,8 +39,8 @@ def _orthometric_rows(gcps: dict, crs: str, geographic: bool) -> list[str]:
 def test_orthometric_heights_become_ellipsoidal_by_flag_or_column(tmp_path):
     path = tmp_path / "gcps_egm96.csv"
     path.write_text("id,easting,northing,height\nA,330000.0,4430000.0,190.0\n")
-    assert read_gcps(path, UTM17N).points["A"][2] == pytest.approx(190.0)        # ellipsoidal: as given
-    h = read_gcps(path, UTM17N, height_datum="egm96").points["A"][2]
+    assert read_gcps(path, SITE.crs).points["A"][2] == pytest.approx(190.0)        # ellipsoidal: as given
+    h = read_gcps(path, SITE.crs, height_datum="egm96").points["A"][2]
     assert h == pytest.approx(190.0 + N_COLUMBUS_M, abs=0.1)
     column = tmp_path / "mixed.csv"
     column.write_text("id,lat,lon,height,vertical_datum\nA,40.0011,-83.0154,190.0,egm96\nB,40.0011,-83.0154,190.0,"
@@ -48,7 +49,7 @@ def test_orthometric_heights_become_ellipsoidal_by_flag_or_column(tmp_path):
     assert points["A"][2] == pytest.approx(190.0 + N_COLUMBUS_M, abs=0.05)
     assert points["B"][2] == pytest.approx(190.0)
     assert points["C"][2] == pytest.approx(points["A"][2])
-    truth = read_checkpoints_csv(column, UTM17N, "egm96")     # the check-point reader is the same reader
+    truth = read_checkpoints_csv(column, SITE.crs, "egm96")     # the check-point reader is the same reader
     assert [truth[i].X[2] for i in "ABC"] == pytest.approx([points[i][2] for i in "ABC"])
 
 
@@ -61,7 +62,7 @@ def test_a_projected_file_in_a_geoid_datum_needs_its_crs(tmp_path):
     bad = tmp_path / "bad.csv"
     bad.write_text("id,easting,northing,height,vertical_datum\nA,330000.0,4430000.0,190.0,navd88\n")
     with pytest.raises(GeorigInputError) as info:
-        read_gcps(bad, UTM17N)
+        read_gcps(bad, SITE.crs)
     assert "bad.csv:2:" in str(info.value) and "navd88" in str(info.value)
 
 
@@ -73,12 +74,12 @@ def test_pnp_on_orthometric_gcps_lands_on_the_ellipsoidal_camera_centre(tmp_path
                                  "rmse_px": 0.3}))
     header = "id,lat,lon,height" if geographic else "id,easting,northing,height"
     gcps = tmp_path / "gcps.csv"
-    gcps.write_text("\n".join([header] + _orthometric_rows(scene.gcps, UTM17N, geographic)) + "\n")
+    gcps.write_text("\n".join([header] + _orthometric_rows(scene.gcps, SITE.crs, geographic)) + "\n")
     marks = write_marks(tmp_path / "marks.csv", [Mark("img.jpg", i, u, v) for i, u, v in scene.marks])
     centres = {}
     for datum in ("egm96", None):
         out = tmp_path / f"poses_{datum}.json"
-        argv = ["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", UTM17N,
+        argv = ["pnp", "--calib", str(calib), "--gcps", str(gcps), "--marks", str(marks), "--crs", SITE.crs,
                 "-o", str(out)] + (["--gcp-datum", datum] if datum else [])
         assert main(argv) == 0
         centres[datum] = np.asarray(read_poses(out)["images"][0]["position"], float)
