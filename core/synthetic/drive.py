@@ -29,7 +29,6 @@ import csv
 import io
 import math
 import os
-from collections import deque
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -499,14 +498,17 @@ def teslacam_clip_name(start_utc: float, camera: str, tz_offset_h: float = -4.0)
 
 
 def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: CameraModel | None = None,
-                        video_size=(1280, 960), fps: float = 36.0,
-                        jitter_s: float = 0.002, teslacam_names: bool = False, crf: int = 23,
-                        texture_m_per_px: float | None = None) -> DrivePaths:
+                        video_size=(1280, 960), fps: float = 36.0, jitter_s: float = 0.002,
+                        teslacam_names: bool = False, crf: int = 23, texture_m_per_px: float | None = None,
+                        renderer=None, reuse_video: bool = False) -> DrivePaths:
     """Write the dataset of a drive (module docstring) into `folder`; one clip per camera of the drive's rig.
 
     Every camera has `camera_model` (its image size is the clip's), default: the site's pinhole at `video_size`.
-    Each clip's mtime is set to the end of recording (`stamp_end_of_recording`).
+    `renderer` (anything with `render(C_world, R_world_camera)`) draws the frames, default: a `GroundRenderer`.
+    Each clip's mtime is set to the end of recording (`stamp_end_of_recording`). `reuse_video`: keep a clip
+    already there (benchmarks that render once).
     """
+    from core.prefetch import prefetched
     from core.trajectory.writers import write_rtklib_pos
     from core.video.writer import write_video
 
@@ -514,7 +516,7 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
     folder.mkdir(parents=True, exist_ok=True)
     model = camera_model or default_camera_model(video_size)
     pts = video_frame_times(truth.duration_s, fps, jitter_s)
-    frame_utc = truth.video_start_utc + pts
+    sample = truth.truth_at(truth.video_start_utc + pts)
     pos_path = write_rtklib_pos(folder / "trajectory.pos", truth.trajectory(), time_scale="GPST")
     videos, calibrations, frame_times = {}, {}, {}
     rig_cameras = []
@@ -528,15 +530,16 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
         rig_cameras.append(RigCamera(cam.name, calib_path, np.asarray(cam.lever_arm_m, float),
                                      dict(cam.boresight_deg), cam.time_offset_s, dict(cam.extra)))
         name = teslacam_clip_name(truth.video_start_utc, cam.name) if teslacam_names else f"{cam.name}.mp4"
-        sample = truth.truth_at(frame_utc)
-        renderer = GroundRenderer(truth, model, texture_m_per_px)
         poses = camera_truth(sample, cam)
-        frames = _rendered_ahead(renderer, poses, len(pts))
-        video_path = write_video(folder / name, frames, pts, fps=fps, crf=crf)
+        video_path = folder / name
+        if not (reuse_video and video_path.is_file()):
+            renderer = renderer or GroundRenderer(truth, model, texture_m_per_px)
+            frames = (renderer.render(C, R) for C, R in zip(poses.C_world, poses.R_world_camera))
+            write_video(video_path, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
         info = stamp_end_of_recording(video_path, truth.video_start_utc)
         videos[cam.name] = video_path
         frame_times[cam.name] = truth.video_start_utc + info.frame_times_s
-        for i, t in enumerate(frame_utc):
+        for i, t in enumerate(sample.t_utc):
             writer.writerow([cam.name, name, i, f"{pts[i]:.6f}", f"{t:.6f}", f"{poses.C_world[i, 0]:.4f}",
                              f"{poses.C_world[i, 1]:.4f}", f"{poses.C_world[i, 2]:.4f}",
                              f"{sample.heading_true_deg[i]:.4f}", f"{sample.antenna[i, 0]:.4f}",
@@ -569,18 +572,3 @@ def stamp_end_of_recording(video: Path, start_utc: float):
     end = start_utc + info.duration_s
     os.utime(video, (end, end))
     return info
-
-
-def _rendered_ahead(renderer: GroundRenderer, poses: CameraTruth, count: int, depth: int = 4):
-    """Yield the rendered frames in order while a worker thread renders the next ones (OpenCV releases the GIL,
-    so rendering overlaps with H.264 encoding)."""
-    from concurrent.futures import ThreadPoolExecutor
-
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="georig-render") as pool:
-        pending = deque(pool.submit(renderer.render, poses.C_world[i], poses.R_world_camera[i])
-                        for i in range(min(depth, count)))
-        for i in range(depth, count + depth):
-            frame = pending.popleft().result()
-            if i < count:
-                pending.append(pool.submit(renderer.render, poses.C_world[i], poses.R_world_camera[i]))
-            yield frame

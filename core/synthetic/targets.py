@@ -19,8 +19,6 @@ propagation code.
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,11 +27,8 @@ import cv2
 import numpy as np
 
 from core.camera import CameraModel
-from core.fileio import atomic_write_text
-from core.prefetch import prefetched
-from core.rig import Rig, RigCamera
-from core.synthetic.drive import (DriveTruth, GroundRenderer, camera_truth, make_drive, stamp_end_of_recording,
-                                  video_frame_times, write_exact_calibration, write_points_csv)
+from core.synthetic.drive import (DriveTruth, GroundRenderer, camera_truth, make_drive, video_frame_times,
+                                  write_drive_dataset, write_points_csv)
 from core.synthetic.independent import project_world
 from core.synthetic.site import default_camera_model
 
@@ -311,41 +306,22 @@ class TargetDrive:
 def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float = 36.0, video_size=(640, 480),
                        n_targets: int = 8, speed_mps: float = 10.0, crf: int = 18, seed: int = 0,
                        reuse_video: bool = False) -> TargetDrive:
-    """Render the drive's clip (H.264, file mtime = end of recording) and write trajectory.pos, rig.json,
-    the calibration, gcps.csv (the targets' true centres) and truth.csv (every frame's true camera pose).
+    """The dataset of `write_drive_dataset` (front clip with steady frame times, trajectory.pos, rig.json, the
+    calibration, truth.csv) for the target scene, its gcps.csv the targets' true centres.
     `reuse_video`: keep a clip already rendered there with the same arguments (benchmarks)."""
-    from core.trajectory.writers import write_rtklib_pos
-    from core.video.writer import write_video
-
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
     truth = make_drive("straight", duration_s=duration_s, speed_mps=speed_mps, seed=seed,
                        gcp_spacing_m=None)  # this module draws its own targets
     camera = default_camera_model(video_size)
     scene = make_scene(truth, n_targets, seed=seed + 3)
-    pts = video_frame_times(duration_s, fps, jitter_s=0.0)
-    frame_utc = truth.video_start_utc + pts
-    rig_camera = truth.rig.cameras[0]
-    poses = camera_truth(truth.truth_at(frame_utc), rig_camera)
-    video = folder / f"{rig_camera.name}.mp4"
-    if not (reuse_video and video.is_file()):
-        renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
-        frames = (renderer.render(poses.C_world[i], poses.R_world_camera[i]) for i in range(len(pts)))
-        write_video(video, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
-    stamp_end_of_recording(video, truth.video_start_utc)
-    calibration = write_exact_calibration(folder / f"{rig_camera.name}.calib.json", camera)
-    pos = write_rtklib_pos(folder / "trajectory.pos", truth.trajectory(), time_scale="GPST")
-    rig_json = Rig([RigCamera(rig_camera.name, calibration, np.asarray(rig_camera.lever_arm_m, float),
-                              dict(rig_camera.boresight_deg))]).save(folder / "rig.json")
-    gcps = write_points_csv(folder / "gcps.csv", {t.id: t.position for t in scene.targets})
-    rows = io.StringIO()
-    writer = csv.writer(rows, lineterminator="\n")
-    writer.writerow(["frame_index", "utc_s", "easting", "northing", "height_m"])
-    for i, t in enumerate(frame_utc):
-        writer.writerow([i, f"{t:.6f}", *(f"{v:.4f}" for v in poses.C_world[i])])
-    atomic_write_text(folder / "truth.csv", rows.getvalue())
-    return TargetDrive(folder, video, pos, rig_json, calibration, gcps, camera, scene, poses.C_world,
-                       poses.R_world_camera, frame_utc, fps)
+    paths = write_drive_dataset(folder, truth, camera, fps=fps, jitter_s=0.0, crf=crf, reuse_video=reuse_video,
+                                renderer=TargetRenderer(truth, camera, scene, seed=seed + 5))
+    gcps = write_points_csv(paths.gcps_csv, {t.id: t.position for t in scene.targets})
+    name = truth.rig.cameras[0].name
+    frame_utc = truth.video_start_utc + video_frame_times(duration_s, fps)
+    poses = camera_truth(truth.truth_at(frame_utc), truth.rig.cameras[0])
+    return TargetDrive(paths.folder, paths.videos[name], paths.trajectory_pos, paths.rig_json,
+                       paths.calibrations[name], gcps, camera, scene, poses.C_world, poses.R_world_camera, frame_utc,
+                       fps)
 
 
 # --- scoring proposals against the truth (tests and bench) -------------------------------------------------------
