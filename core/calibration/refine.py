@@ -105,29 +105,49 @@ def rodrigues(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return R, dR
 
 
-def _project_all(model, obj, rvecs, tvecs, K, dist, jacobian=True):
-    """Residual-order projections (2N,) of every view's points, with the Jacobians on the intrinsics (2N, n_all)
-    and on the poses (2N, 6; rows of view i belong to its pose): the points are moved into the camera frame here
+class _Views:
+    """The views' board points in a zero-padded (views, points of the largest view) layout, in which the
+    per-view products are batched matrix products, and where each point and residual row of the stacked order
+    (view after view) sits in it."""
+
+    def __init__(self, obj: list[np.ndarray]):
+        counts = np.array([len(o) for o in obj])
+        self.n_views, self.size = len(obj), int(counts.max())
+        self.point_index = np.concatenate([k * self.size + np.arange(c) for k, c in enumerate(counts)])
+        self.row_index = (2 * self.point_index[:, None] + np.arange(2)).ravel()
+        self.points = self.padded(np.vstack(obj), self.point_index, self.size)  # (views, size, 3)
+
+    def padded(self, X: np.ndarray, index: np.ndarray, length: int) -> np.ndarray:
+        """Stacked rows X (len(index), ...) to (views, length, ...), zeros after a view's last row."""
+        out = np.zeros((self.n_views * length,) + X.shape[1:])
+        out[index] = X
+        return out.reshape((self.n_views, length) + X.shape[1:])
+
+    def padded_rows(self, X: np.ndarray) -> np.ndarray:
+        """Residual-order rows (2M, ...) to (views, 2 x size, ...)."""
+        return self.padded(X, self.row_index, 2 * self.size)
+
+
+def _project_all(model, views: _Views, rvecs, tvecs, K, dist):
+    """Residual-order projections (2M,) of every view's points, with the Jacobians on the intrinsics (2M, n_all)
+    and on the poses (2M, 6; rows of view i belong to its pose): the points are moved into the camera frame here
     (one OpenCV call for all views instead of one per view); the chain rule through `rodrigues` gives the
     rotation columns."""
     R, dR = rodrigues(np.hstack(rvecs).T)
-    counts = [len(o) for o in obj]
-    points = np.vstack(obj)
-    R_points = np.repeat(R, counts, axis=0)
-    X = (np.einsum("pab,pb->pa", R_points, points) + np.repeat(np.hstack(tvecs).T, counts, axis=0)).reshape(-1, 1, 3)
+    P = views.points
+    X = (np.matmul(P, R.transpose(0, 2, 1)) + np.hstack(tvecs).T[:, None, :]).reshape(-1, 3)[views.point_index]
     zero = np.zeros(3)
     if model == "pinhole":
-        proj, J = cv2.projectPoints(X, zero, zero, K, dist)
+        proj, J = cv2.projectPoints(X.reshape(-1, 1, 3), zero, zero, K, dist)
         J_point, J_intr = J[:, 3:6], J[:, 6:6 + 4 + len(dist)]
     else:
-        proj, J = cv2.fisheye.projectPoints(X, zero, zero, K, dist)
+        proj, J = cv2.fisheye.projectPoints(X.reshape(-1, 1, 3), zero, zero, K, dist)
         J_point, J_intr = J[:, 11:14], J[:, :8]
-    if not jacobian:
-        return proj.reshape(-1), None, None
-    dR_points = np.repeat(dR, counts, axis=0)                                     # (N, 3, 3, 3)
-    dXc_dr = np.einsum("nkab,nb->nak", dR_points, points)                         # (N, 3 axes, 3 components)
-    G = J_point.reshape(-1, 2, 3)
-    B = np.concatenate([np.einsum("nua,nak->nuk", G, dXc_dr), G], axis=2).reshape(-1, 6)
+    # d(R p)/d r_k = dR_k p for every point: (views, size, 3 k x 3 components), then in stacked order.
+    dX_dr = np.matmul(P, dR.reshape(-1, 9, 3).transpose(0, 2, 1)).reshape(-1, 3, 3)[views.point_index]
+    G = J_point.reshape(-1, 2, 3)                                   # d pixel / d camera-frame point
+    B_rotation = np.sum(G[:, :, None, :] * dX_dr[:, None, :, :], axis=3)  # (M, 2, 3 k)
+    B = np.concatenate([B_rotation, G], axis=2).reshape(-1, 6)
     return proj.reshape(-1), J_intr, B
 
 
@@ -135,7 +155,8 @@ def point_jacobians(fit: Fit, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For camera-frame points X (P, 3): the pixels' Jacobian on the fit's free intrinsics (P, 2, n) and on the
     point itself (P, 2, 3)."""
     zero = np.zeros((3, 1))
-    _, J_intr, B = _project_all(fit.model, [np.asarray(X, dtype=np.float64)], [zero], [zero], fit.K, fit.dist)
+    views = _Views([np.asarray(X, dtype=np.float64).reshape(-1, 3)])
+    _, J_intr, B = _project_all(fit.model, views, [zero], [zero], fit.K, fit.dist)
     A = _intrinsic_jacobian(J_intr, _columns(fit.model, fit.names, fit.K[0, 0] / fit.K[1, 1]))
     return A.reshape(len(X), 2, -1), B[:, 3:6].reshape(len(X), 2, 3)
 
@@ -166,23 +187,23 @@ def _apply(model, K, dist, names, delta, aspect):
     return K, dist
 
 
-def _ssr(model, obj, img_flat, K, dist, rvecs, tvecs) -> float:
-    proj, _, _ = _project_all(model, obj, rvecs, tvecs, K, dist, jacobian=False)
-    e = proj - img_flat
-    return float(e @ e)
+def _normal_blocks(model, views: _Views, img_flat, K, dist, rvecs, tvecs, columns):
+    """U, g (intrinsics), W (N, n, 6), V (N, 6, 6), gb (N, 6) (per view), SSR, observation count.
 
-
-def _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns, starts):
-    """U, g (intrinsics), W (N, n, 6), V (N, 6, 6), gb (N, 6) (per view), SSR, observation count; `starts` are
-    the first residual row of each view."""
-    proj, J_intr, B_all = _project_all(model, obj, rvecs, tvecs, K, dist)
+    Sums of squares and the thin products are einsums, not BLAS: OpenBLAS threads its dot product and
+    matrix-vector product from about 10,000 elements, and on a busy machine waiting for its second thread
+    costs 50x the arithmetic (measured: a 10,044-element dot 0.73 ms threaded, 0.013 ms not)."""
+    proj, J_intr, B_all = _project_all(model, views, rvecs, tvecs, K, dist)
     e_all = proj - img_flat
     A_all = _intrinsic_jacobian(J_intr, columns)
-    U, g = A_all.T @ A_all, A_all.T @ e_all
-    W = np.add.reduceat(A_all[:, :, None] * B_all[:, None, :], starts, axis=0)
-    V = np.add.reduceat(B_all[:, :, None] * B_all[:, None, :], starts, axis=0)
-    gb = np.add.reduceat(B_all * e_all[:, None], starts, axis=0)
-    return U, g, W, V, gb, float(e_all @ e_all), e_all.size
+    A_views, B_views, e_views = views.padded_rows(A_all), views.padded_rows(B_all), views.padded_rows(e_all)
+    A_views_T, B_views_T = A_views.transpose(0, 2, 1), B_views.transpose(0, 2, 1)
+    U = np.matmul(A_views_T, A_views).sum(axis=0)
+    g = np.einsum("ri,r->i", A_all, e_all)
+    W = np.matmul(A_views_T, B_views)
+    V = np.matmul(B_views_T, B_views)
+    gb = np.matmul(B_views_T, e_views[:, :, None])[:, :, 0]
+    return U, g, W, V, gb, float(np.einsum("r,r->", e_all, e_all)), e_all.size
 
 
 def _schur(U, W, V_inv):
@@ -194,10 +215,11 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
     """Minimise the squared reprojection error over the intrinsics in `names` and every view's pose.
 
     `obj` (M_i, 3) board points (m), `img` (M_i, 2) pixels; `K`, `dist` (any length, padded to the full set)
-    and the poses start the iteration. Fixed intrinsics keep their starting values."""
+    and the poses start the iteration. Fixed intrinsics keep their starting values. Each iteration projects
+    once: the normal blocks at the trial point also give its SSR, which decides whether the step is taken."""
     obj = [np.asarray(o, dtype=np.float64).reshape(-1, 3) for o in obj]
     img_flat = np.concatenate([np.asarray(i, dtype=np.float64).reshape(-1) for i in img])
-    starts = np.concatenate([[0], np.cumsum([2 * len(o) for o in obj])[:-1]]).astype(int)
+    views = _Views(obj)
     K = np.asarray(K, dtype=np.float64).copy()
     dist = full_dist(model, dist)
     rvecs = [np.asarray(r, dtype=np.float64).reshape(3, 1).copy() for r in rvecs]
@@ -206,7 +228,7 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
     columns = _columns(model, names, aspect)
     n = len(columns)
     lam = 1e-4
-    blocks = _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns, starts)
+    blocks = _normal_blocks(model, views, img_flat, K, dist, rvecs, tvecs, columns)
     eye6 = np.eye(6)
     for _ in range(iterations):
         U, g, W, V, gb, ssr, _ = blocks
@@ -221,10 +243,10 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
         delta_b = -np.einsum("ijk,ik->ij", V_inv, gb + np.einsum("inj,n->ij", W, delta_a))
         new_r = [r + d[:3, None] for r, d in zip(rvecs, delta_b)]
         new_t = [t + d[3:, None] for t, d in zip(tvecs, delta_b)]
-        new_ssr = _ssr(model, obj, img_flat, new_K, new_dist, new_r, new_t)
+        trial = _normal_blocks(model, views, img_flat, new_K, new_dist, new_r, new_t, columns)
+        new_ssr = trial[5]
         if np.isfinite(new_ssr) and new_ssr <= ssr:
-            K, dist, rvecs, tvecs = new_K, new_dist, new_r, new_t
-            blocks = _normal_blocks(model, obj, img_flat, K, dist, rvecs, tvecs, columns, starts)
+            K, dist, rvecs, tvecs, blocks = new_K, new_dist, new_r, new_t, trial
             lam = max(lam / 10, 1e-9)
             if ssr - new_ssr < 1e-10 * ssr:
                 break
