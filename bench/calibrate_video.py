@@ -1,31 +1,37 @@
-"""Benchmark: calibrating a 20 s 1280x960 board video, Georig against the naive OpenCV loop.
+"""Benchmark: calibrating a 20 s 1280x960 board video, Georig against the naive OpenCV loop, as whole processes.
 
-Naive loop (the baseline, measured in the same run): decode every frame, full-resolution `findChessboardCorners`
-+ `cornerSubPix` with OpenCV's classic 11x11 window on each, then one `calibrateCamera` on every detected view.
-Georig: `core.calibration.calibrate` on the same file (5 candidate frames per second, downscaled detection on
-both cores, spacing-following refinement windows, diversity selection of 40 views, minimal parameter set, robust
-second pass, diagnostics and cross-validation included).
+Both are timed the way a user runs them, start-up and imports included, on the same file:
+- Georig: `python -m cli calibrate VIDEO --board 9x6 --square 0.03 -o CALIB.json --quiet` (5 candidate frames
+  per second, downscaled detection while decoding, diversity selection, F-test parameter selection, robust
+  second pass, repeated half-split uncertainty, diagnostics, the calibration JSON and the report);
+- naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the
+  same PyAV decoder, full-resolution `findChessboardCorners` + 11x11 `cornerSubPix` on each, one
+  `calibrateCamera` on every detected view.
+Both decode every frame (H.264 frames depend on each other), so the decode floor is printed too.
 Accuracy of both: the projection difference to the true camera (mrcal style, after the best small rotation) on a
-pixel grid over the image cells the views cover, and each solve's RMSE.
+pixel grid over the image cells the views cover, and each solve's RMSE; Georig's stated 1-sigma against its true
+RMS error.
 
-Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3]` (times: fastest of the
-alternated runs of each method).
+Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR]`
+(times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run; `--cache`
+keeps the rendered clip for the next run).
 """
 from __future__ import annotations
 
 import argparse
+import json
+import resource
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
-from core.calibration import calibrate  # noqa: E402
-from core.calibration.board import board_object_points  # noqa: E402
 from core.calibration.diagnostics import data_pixels, heat_map, projection_difference  # noqa: E402
 from core.camera.model import CameraModel  # noqa: E402
 from core.synthetic.checkerboard import render_calibration_video  # noqa: E402
@@ -38,18 +44,25 @@ TRUTH = CameraModel("pinhole", (1280, 960), np.array([[1105.0, 0, 645.3], [0, 11
                     [-0.28, 0.08, 0.0005, -0.0003, 0.0])
 
 
-def naive_loop(path: Path) -> tuple[CameraModel, float, np.ndarray, int]:
-    """Full-resolution detection + 11x11 cornerSubPix on every frame, then calibrateCamera on all views."""
-    criteria = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_MAX_ITER, 30, 0.001)
-    image_points = []
-    for frame in iter_frames(path, gray=True):
-        ok, corners = cv2.findChessboardCorners(frame.image, BOARD, None)
-        if ok:
-            image_points.append(cv2.cornerSubPix(frame.image, corners, (11, 11), (-1, -1), criteria))
-    obj = board_object_points(BOARD, SQUARE_M).astype(np.float32)
-    rms, K, dist, _, _ = cv2.calibrateCamera([obj] * len(image_points), image_points, TRUTH.image_size, None, None)
-    points = np.vstack([p.reshape(-1, 2) for p in image_points])
-    return CameraModel("pinhole", TRUTH.image_size, K, dist.ravel()[:5]), float(rms), points, len(image_points)
+def timed(command: list[str]) -> tuple[float, float]:
+    """Run a command to completion; (wall s, CPU s of the child: user + system)."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(command, cwd=ROOT, check=True, stdout=subprocess.DEVNULL)
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def rendered_clip(folder: Path, fps: float, seconds: float) -> Path:
+    video = folder / f"board_{fps:g}fps_{seconds:g}s_seed7.mp4"
+    if not video.exists():
+        t0 = time.perf_counter()
+        partial = video.with_suffix(".part.mp4")
+        render_calibration_video(partial, TRUTH, BOARD, SQUARE_M, duration_s=seconds, fps=fps, seed=7)
+        partial.rename(video)
+        print(f"rendered {video.name} in {time.perf_counter() - t0:.1f} s")
+    return video
 
 
 def main() -> int:
@@ -59,51 +72,58 @@ def main() -> int:
     parser.add_argument("--repeat", type=int, default=3,
                         help="time each method this many times, alternating, and keep the fastest (the machine is "
                              "shared: the minimum is the least disturbed run)")
+    parser.add_argument("--cache", type=Path, help="keep the rendered clip in this folder and reuse it")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        video = Path(tmp) / "board.mp4"
-        t0 = time.perf_counter()
-        truth = render_calibration_video(video, TRUTH, BOARD, SQUARE_M, duration_s=args.seconds, fps=args.fps,
-                                         seed=7)
-        render_s = time.perf_counter() - t0
-        print(f"rendered {len(truth.frame_times_s)} frames {TRUTH.image_size[0]}x{TRUTH.image_size[1]} "
-              f"({args.seconds:.0f} s at {args.fps:g} fps) in {render_s:.1f} s")
-
-        georig_times, naive_times = [], []
+        tmp = Path(tmp)
+        folder = args.cache or tmp
+        folder.mkdir(parents=True, exist_ok=True)
+        video = rendered_clip(folder, args.fps, args.seconds)
+        calib, naive_out = tmp / "calibration.json", tmp / "naive.npz"
+        georig_cmd = [sys.executable, "-m", "cli", "calibrate", str(video), "--board", f"{BOARD[0]}x{BOARD[1]}",
+                      "--square", str(SQUARE_M), "-o", str(calib), "--quiet"]
+        naive_cmd = [sys.executable, str(ROOT / "bench" / "naive_video_calibration.py"), str(video),
+                     f"{BOARD[0]}x{BOARD[1]}", str(SQUARE_M), str(naive_out)]
+        georig_runs, naive_runs = [], []
         for _ in range(max(1, args.repeat)):
-            t0 = time.perf_counter()
-            result = calibrate([video], BOARD, SQUARE_M, model="pinhole")
-            georig_times.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            naive_camera, naive_rms, naive_points, naive_views = naive_loop(video)
-            naive_times.append(time.perf_counter() - t0)
-        georig_s, naive_s = min(georig_times), min(naive_times)
+            georig_runs.append(timed(georig_cmd))
+            naive_runs.append(timed(naive_cmd))
+        georig_s, georig_cpu = min(georig_runs)
+        naive_s, naive_cpu = min(naive_runs)
         t0 = time.perf_counter()
         for _ in iter_frames(video, gray=True):
             pass
         decode_s = time.perf_counter() - t0
-        print("runs (s): georig " + ", ".join(f"{t:.1f}" for t in georig_times) + "; naive "
-              + ", ".join(f"{t:.1f}" for t in naive_times))
+        document = json.loads(calib.read_text())
+        naive = np.load(naive_out)
 
-    georig_points = np.vstack([d.corners for d in result.detections if d.found])
-    region = heat_map(np.vstack([georig_points, naive_points]), TRUTH.image_size)
+    print(f"clip: {args.seconds:g} s at {args.fps:g} fps, {TRUTH.image_size[0]}x{TRUTH.image_size[1]}")
+    print("runs (wall s): georig " + ", ".join(f"{w:.2f}" for w, _ in georig_runs) + "; naive "
+          + ", ".join(f"{w:.2f}" for w, _ in naive_runs))
+    camera = CameraModel.from_dict(document)
+    naive_camera = CameraModel("pinhole", TRUTH.image_size, naive["K"], naive["dist"])
+    georig_points = np.vstack([np.asarray(f["corners"]).reshape(-1, 2) for f in document["frames"]
+                               if f.get("corners") is not None])
+    region = heat_map(np.vstack([georig_points, naive["points"]]), TRUTH.image_size)
     pixels = data_pixels(region, TRUTH.image_size)
-    diff_georig = projection_difference(result.camera, TRUTH, pixels)
+    diff_georig = projection_difference(camera, TRUTH, pixels)
     diff_naive = projection_difference(naive_camera, TRUTH, pixels)
-    print(f"naive  : {naive_s:6.1f} s  {naive_views} views  RMSE {naive_rms:.3f} px  vs truth median "
-          f"{np.nanmedian(diff_naive):.3f} px, p95 {np.nanpercentile(diff_naive, 95):.3f} px, "
-          f"max {np.nanmax(diff_naive):.3f} px")
-    print(f"georig : {georig_s:6.1f} s  {result.n_used} views  RMSE {result.rmse_px:.3f} px  vs truth median "
-          f"{np.nanmedian(diff_georig):.3f} px, p95 {np.nanpercentile(diff_georig, 95):.3f} px, "
+    used = sum(f.get("used", False) for f in document["frames"])
+    print(f"naive  : {naive_s:6.2f} s (CPU {naive_cpu:5.2f} s)  {int(naive['views'])} views  RMSE "
+          f"{float(naive['rms']):.3f} px  vs truth median {np.nanmedian(diff_naive):.3f} px, p95 "
+          f"{np.nanpercentile(diff_naive, 95):.3f} px, max {np.nanmax(diff_naive):.3f} px")
+    print(f"georig : {georig_s:6.2f} s (CPU {georig_cpu:5.2f} s)  {used} views  RMSE {document['rmse_px']:.3f} px  "
+          f"vs truth median {np.nanmedian(diff_georig):.3f} px, p95 {np.nanpercentile(diff_georig, 95):.3f} px, "
           f"max {np.nanmax(diff_georig):.3f} px")
+    stated = document["projection_uncertainty_px"]
     true_rms = float(np.sqrt(np.nanmean(diff_georig ** 2)))
-    print(f"georig : fx/fy {result.camera.fx / result.camera.fy:.5f} (truth {TRUTH.fx / TRUTH.fy:.5f}); held: "
-          f"{', '.join(result.fixed) or 'none'}; stated 1-sigma {result.uncertainty_px:.3f} px against a true RMS "
-          f"error of {true_rms:.3f} px (ratio {true_rms / result.uncertainty_px:.2f})")
-    print(f"decode floor: {decode_s:.1f} s to decode every frame (both methods pay it: H.264 frames depend on "
-          "each other)")
-    print(f"speed-up {naive_s / georig_s:.1f}x (naive {naive_s:.1f} s / georig {georig_s:.1f} s); accuracy ratio "
-          f"(p95 vs truth, naive / georig) {np.nanpercentile(diff_naive, 95) / np.nanpercentile(diff_georig, 95):.2f}")
+    print(f"georig : fx/fy {camera.fx / camera.fy:.5f} (truth {TRUTH.fx / TRUTH.fy:.5f}); held: "
+          f"{', '.join(document['fixed']) or 'none'}; stated 1-sigma {stated:.3f} px against a true RMS "
+          f"error of {true_rms:.3f} px (ratio {true_rms / stated:.2f})")
+    print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (both methods pay it)")
+    print(f"speed-up {naive_s / georig_s:.1f}x (naive {naive_s:.2f} s / georig {georig_s:.2f} s, whole processes; "
+          f"CPU {naive_cpu / georig_cpu:.1f}x); accuracy ratio (p95 vs truth, naive / georig) "
+          f"{np.nanpercentile(diff_naive, 95) / np.nanpercentile(diff_georig, 95):.2f}")
     return 0
 
 
