@@ -148,7 +148,7 @@ def ensure_demo_dataset(folder: str | Path, progress: Progress | None = None, sc
 def build_demo_dataset(folder: str | Path, progress: Progress | None = None, scale: DemoScale = FULL) -> DemoDataset:
     """Render and prepare the demo (module docstring, steps 1-4) in `folder` (created; files replaced)."""
     from core.calibration.formats import write_calibration_json
-    from core.calibration.pipeline import calibrate
+    from core.calibration import calibrate
     from core.export.engine import export_frames
     from core.rig import Rig, RigCamera
     from core.synthetic.checkerboard import render_calibration_video

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 
 from core.calibration.detect import Detection
-from core.calibration.pipeline import CalibrationResult, calibrate
+from core.calibration.pipeline import CalibrationResult
 from core.calibration.preview import draw_detection, grid_overlay, undistorted
 from core.calibration.sources import read_frame_gray
 from core.camera.model import CameraModel
@@ -32,8 +32,13 @@ class Thumbnail:
 
 def run_calibration(sources: list[Path], board_size: tuple[int, int], square_m: float, model: str,
                     excluded: set[str], progress: Progress | None = None) -> CalibrationResult:
-    """Detect and solve from the sources, then apply the user's exclusions."""
-    result = calibrate([str(s) for s in sources], board_size, square_m, model, progress=progress)
+    """Detect and solve from the sources (the workflow behind `georig calibrate`, writing nothing: the user
+    saves when they choose), then apply the user's exclusions."""
+    from core.workflows.calibrate import CalibrateOptions, run_calibrate
+
+    options = CalibrateOptions(sources=tuple(str(s) for s in sources), output=None, board=tuple(board_size),
+                               square=square_m, model=model)
+    result = run_calibrate(options, progress).calibration
     labels = {v.label for v in result.views}
     return result.resolve(excluded=excluded & labels) if excluded & labels else result
 

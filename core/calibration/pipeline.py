@@ -1,7 +1,10 @@
-"""`calibrate(...)`: detection, diversity selection, solve and diagnostics, for the CLI and the GUI alike.
+"""`calibrate_frames(...)`: detection, diversity selection, solve and diagnostics, for the CLI and the GUI alike.
 
-`calibrate` detects the board in every candidate frame (both cores), then calls `solve_views`, which the GUI can
-call again cheaply (no detection) after excluding or restoring views: `result.resolve(excluded={"left03.jpg"})`.
+The computation takes frames, not files: `calibrate_frames(frames, ...)` detects the board in every
+`(description, gray image)` it is given (both cores), checks what was found, then calls `solve_views`, which
+takes detections and which the GUI can call again cheaply (no detection) after excluding or restoring views:
+`result.resolve(excluded={"left03.jpg"})`. Reading the user's images, folders and videos is the thin wrapper
+`core.calibration.sources.calibrate` (what `core.workflows.calibrate` calls).
 
 What a `CalibrationResult` keeps for the GUI:
 - `detections`: every candidate frame's `Detection` (label, source, frame_index, t_video_s, corners (M, 2) or
@@ -38,19 +41,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Sequence
+from typing import Iterable, Sized
 
 import numpy as np
 
 from core.calibration import diagnostics as diag
 from core.calibration.board import board_object_points
-from core.calibration.detect import Detection, DetectorSettings, detect_many
+from core.calibration.detect import Detection, DetectorSettings, FrameItem, detect_many
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
 from core.calibration.solve import Solution, parameter_report, solve
 from core.calibration.uncertainty import (projection_sigma, projection_sigma_at_distance, split_sigmas,
                                          stated_sigma)
-from core.calibration.sources import count_candidates, expand_sources, iter_gray_frames
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
@@ -184,12 +186,8 @@ def _reason_key(reason: str) -> str:
     return reason or "other"
 
 
-def calibrate(sources: Sequence[str | Path], board_size: tuple[int, int], square_m: float, model: str = "pinhole",
-              progress: Progress | None = None, max_views: int = DEFAULT_MAX_VIEWS,
-              sample_fps: float | None = DEFAULT_VIDEO_SAMPLE_FPS, detector: DetectorSettings | None = None,
-              workers: int | None = None, cross_validate: bool = True) -> CalibrationResult:
-    """Calibrate one camera from images, folders and videos of a `board_size = (cols, rows)` inner-corner board
-    with squares of `square_m` metres. Videos are sampled at `sample_fps` (None: every frame)."""
+def check_board(model: str, board_size: tuple[int, int], square_m: float) -> tuple[int, int]:
+    """The model, the board's inner-corner count (cols, rows) and its square size (m), checked; (cols, rows)."""
     if model not in MODELS:
         raise GeorigInputError(f"unknown model {model!r} (expected pinhole, fisheye or auto)")
     cols, rows = int(board_size[0]), int(board_size[1])
@@ -198,26 +196,42 @@ def calibrate(sources: Sequence[str | Path], board_size: tuple[int, int], square
                                "(a square grid has no orientation)")
     if not square_m > 0:
         raise GeorigInputError(f"square size {square_m} m: must be positive (metres)")
+    return cols, rows
+
+
+def calibrate_frames(frames: Iterable[FrameItem], board_size: tuple[int, int], square_m: float,
+                     model: str = "pinhole", progress: Progress | None = None, max_views: int = DEFAULT_MAX_VIEWS,
+                     detector: DetectorSettings | None = None, workers: int | None = None,
+                     cross_validate: bool = True) -> CalibrationResult:
+    """Calibrate one camera from gray frames of a `board_size = (cols, rows)` inner-corner board with squares of
+    `square_m` metres: detection (both cores), the checks on what was found, then `solve_views`.
+
+    `frames` yields `(description, gray uint8 image or None)` (detect.FrameItem: `label`, `source`,
+    `frame_index`, `t_video_s`, and `reason` for an unreadable frame). When the fast pass finds too few boards,
+    `frames` is iterated a second time for a full-resolution search: give a re-iterable (a list, or
+    `sources.CandidateFrames`, which decodes again); a one-shot iterator gets no second pass. Its `len()`, when
+    it has one, is the progress total. Reading the user's files is `sources.calibrate`."""
+    cols, rows = check_board(model, board_size, square_m)
     progress = ensure_progress(progress)
-    files = expand_sources(sources)
-    total = count_candidates(files, sample_fps)
+    total = len(frames) if isinstance(frames, Sized) else None
     settings = detector or DetectorSettings()
-    detections = _detect_all(files, (cols, rows), settings, sample_fps, workers, progress, total)
+    detections = _detect_all(frames, (cols, rows), settings, workers, progress, total)
     found = [d for d in detections if d.found]
     largest = max((max(d.image_size) for d in detections), default=0)
-    if _too_few(len(found), len(detections)) and largest > settings.find_max_side:
+    if (_too_few(len(found), len(detections)) and largest > settings.find_max_side
+            and iter(frames) is not frames):
         # Small squares can vanish in the downscaled copy: search again at full resolution (slower, but only
         # when the fast pass found too little to calibrate well).
         progress.warn(f"the board was found in {len(found)} frame(s) at {settings.find_max_side} px; searching "
                       "again at full resolution")
         full = replace(settings, find_max_side=largest, retry_max_side=None)
-        detections = _detect_all(files, (cols, rows), full, sample_fps, workers, progress, total)
+        detections = _detect_all(frames, (cols, rows), full, workers, progress, total)
         found = [d for d in detections if d.found]
     if not found:
-        where = files[0] if len(files) == 1 else None
+        sources = {d.source for d in detections}
         raise GeorigInputError(
             f"no {cols}x{rows} board found in any of the {len(detections)} images/frames; --board counts INNER "
-            f"corners (a board of 10x7 squares is 9x6)", where)
+            f"corners (a board of 10x7 squares is 9x6)", sources.pop() if len(sources) == 1 else None)
     if len(found) < 3:
         raise GeorigInputError(
             f"the {cols}x{rows} board was found in only {len(found)} of {len(detections)} images/frames; at least 3 "
@@ -241,10 +255,10 @@ def _too_few(found: int, candidates: int) -> bool:
     return found < 3 or (found < 10 and found < 0.25 * candidates)
 
 
-def _detect_all(files, board_size, settings, sample_fps, workers, progress, total) -> list[Detection]:
+def _detect_all(frames, board_size, settings, workers, progress, total) -> list[Detection]:
     progress.start(total, "detecting the board")
     detections = []
-    for det in detect_many(iter_gray_frames(files, sample_fps, progress), board_size, settings, workers=workers):
+    for det in detect_many(frames, board_size, settings, workers=workers):
         detections.append(det)
         progress.advance()
     return detections

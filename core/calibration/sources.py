@@ -1,4 +1,6 @@
-"""Calibration inputs: image files, folders of images or videos, and videos (decoded in memory, never to disk).
+"""Calibration inputs: image files, folders of images or videos, and videos (decoded in memory, never to disk),
+and `calibrate(paths, ...)`, the thin wrapper that reads them and calls the computation on frames
+(`pipeline.calibrate_frames`).
 
 `expand_sources(paths)` turns what the user named into a sorted list of image and video files;
 `iter_gray_frames(files, sample_fps, progress)` yields `(description, gray uint8 image | None)` for every
@@ -6,7 +8,8 @@ candidate frame: every image, and for videos the frames nearest to a regular gri
 (PTS-based, so variable-frame-rate clips are right), never more than MAX_CANDIDATES_PER_VIDEO per video (a long
 clip is sampled more sparsely); `sample_fps=None` keeps every frame. An image that cannot
 be decoded is yielded as None with a reason and a warning on `progress`, so one corrupt file among good ones is
-skipped, not fatal. Every source is opened read-only.
+skipped, not fatal. Every source is opened read-only. `CandidateFrames(files, sample_fps, progress)` is the same
+stream as a re-iterable with a length (each pass decodes again; `len` probes videos without decoding).
 """
 from __future__ import annotations
 
@@ -16,6 +19,9 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
+from core.calibration.detect import DetectorSettings
+from core.calibration.pipeline import (DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS, CalibrationResult,
+                                       calibrate_frames, check_board)
 from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
 from core.video.reader import VIDEO_SUFFIXES, frame_indices_at_rate, iter_frames, probe
@@ -111,6 +117,32 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None,
                 progress.warn(f"{path}: cannot decode this image; skipped")
                 description["reason"] = "unreadable image (corrupt or not an image)"
             yield description, image
+
+
+class CandidateFrames:
+    """The candidate frames of `files` (`iter_gray_frames`), iterable more than once, with their count."""
+
+    def __init__(self, files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None):
+        self.files, self.sample_fps, self.progress = list(files), sample_fps, progress
+
+    def __len__(self) -> int:
+        return count_candidates(self.files, self.sample_fps)
+
+    def __iter__(self) -> Iterator[tuple[dict, np.ndarray | None]]:
+        return iter_gray_frames(self.files, self.sample_fps, self.progress)
+
+
+def calibrate(sources: Sequence[str | Path], board_size: tuple[int, int], square_m: float, model: str = "pinhole",
+              progress: Progress | None = None, max_views: int = DEFAULT_MAX_VIEWS,
+              sample_fps: float | None = DEFAULT_VIDEO_SAMPLE_FPS, detector: DetectorSettings | None = None,
+              workers: int | None = None, cross_validate: bool = True) -> CalibrationResult:
+    """Calibrate one camera from images, folders and videos (`expand_sources`) of a `board_size = (cols, rows)`
+    inner-corner board with squares of `square_m` metres; videos sampled at `sample_fps` (None: every frame).
+    The board is checked before any file is read; the rest is `pipeline.calibrate_frames`."""
+    check_board(model, board_size, square_m)
+    frames = CandidateFrames(expand_sources(sources), sample_fps, progress)
+    return calibrate_frames(frames, board_size, square_m, model, progress=progress, max_views=max_views,
+                            detector=detector, workers=workers, cross_validate=cross_validate)
 
 
 def read_frame_gray(source: str | Path, frame_index: int | None) -> np.ndarray | None:

@@ -1,5 +1,10 @@
 """`calibrate`: intrinsic calibration from checkerboard images, folders or videos (or a data sheet), written as
-the calibration JSON and, on request, OpenCV / COLMAP / Metashape files and previews."""
+the calibration JSON and, on request, OpenCV / COLMAP / Metashape files and previews.
+
+`run_calibrate` is the one function behind `georig calibrate` and the app's calibration job; the app passes
+`output=None` (it saves when the user asks) and keeps `CalibrateResult.calibration` to re-solve from. The files
+are read by `core.calibration.sources.calibrate`, the computation is `core.calibration.pipeline.calibrate_frames`.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -12,7 +17,7 @@ from core.workflows.base import WorkflowResult, progress_for
 @dataclass(frozen=True)
 class CalibrateOptions:
     sources: tuple = ()                     # images, folders, videos
-    output: Path = Path("calibration.json")
+    output: Path | None = Path("calibration.json")  # None: nothing written (the app saves on request)
     board: tuple[int, int] | None = None    # inner corners (cols, rows)
     square: float | None = None             # square size, m
     model: str = "pinhole"                  # pinhole, fisheye or auto
@@ -49,7 +54,8 @@ def run_calibrate(options: CalibrateOptions, progress: Progress | None = None,
     result = calibrate(list(options.sources), options.board, options.square, model=options.model,
                        progress=progress, max_views=options.max_views, sample_fps=options.sample_fps or None)
     with written_together():  # the calibration, its copies and previews: all or none
-        formats.write_calibration_json(options.output, result.to_document())
+        if options.output is not None:
+            formats.write_calibration_json(options.output, result.to_document())
         if options.export_opencv:
             formats.write_opencv_yaml(options.export_opencv, result.camera, result.rmse_px)
         if options.export_colmap:
@@ -66,8 +72,8 @@ def run_calibrate(options: CalibrateOptions, progress: Progress | None = None,
     cv = "n/a" if result.cross_validation_px is None else f"{result.cross_validation_px:.2f} px"
     line = (f"calibrated {result.model} {result.image_size[0]}x{result.image_size[1]}: {len(result.views)} frames, "
             f"{found} boards found, {used} used, {rejected} rejected; RMSE {result.rmse_px:.3f} px, coverage "
-            f"{result.coverage_percent:.0f} %, cross-validation {cv}; verdict {result.verdict.upper()} "
-            f"-> {options.output}")
+            f"{result.coverage_percent:.0f} %, cross-validation {cv}; verdict {result.verdict.upper()}"
+            + (f" -> {options.output}" if options.output is not None else ""))
     return CalibrateResult(lines=lines, summary=line, warnings=list(progress.warnings), calibration=result)
 
 

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from calibration_truth import BOARD, FISHEYE_TRUTH, SQUARE_M
+from calibration_truth import BOARD, FISHEYE_TRUTH, PINHOLE_TRUTH, SQUARE_M
 from cli.main import main
 from core.calibration import calibrate, solve as solve_module
 from core.calibration.board import board_object_points
@@ -198,3 +198,24 @@ def test_a_board_view_that_breaks_the_fisheye_solve_is_reported_in_the_result(fi
     result = solve_views(detections + [broken], BOARD, SQUARE_M, "fisheye", cross_validate=False)
     assert result.views[-1].status == "dropped" and "fisheye solve" in result.views[-1].reason
     assert result.n_used == 12 and result.rejection_counts() == {"fisheye solve failure": 1}
+
+
+def test_the_computation_takes_frames_and_the_file_wrapper_only_reads(pinhole_views):
+    """Issue 17: `calibrate_frames` calibrates images held in memory (no file behind them) to the result the
+    files give through `sources.calibrate`; a one-shot stream gets no second, full-resolution pass."""
+    from core.calibration import calibrate_frames
+    from core.calibration.detect import DetectorSettings
+    from core.calibration.diagnostics import projection_difference
+
+    folder, views = pinhole_views
+    frames = [({"label": f"view{k:02d}.png", "source": "rendered in memory", "frame_index": None,
+                "t_video_s": None}, image) for k, image in enumerate(views.images)]
+    from_memory = calibrate_frames(frames, BOARD, SQUARE_M, cross_validate=False)
+    from_files = calibrate([folder], BOARD, SQUARE_M, cross_validate=False)
+    assert from_memory.n_used == from_files.n_used >= 20
+    np.testing.assert_allclose(from_memory.camera.K, from_files.camera.K, rtol=0, atol=1e-6)
+    grid = np.stack(np.meshgrid(np.arange(40, 760, 40.0), np.arange(40, 560, 40.0)), -1).reshape(-1, 2)
+    assert np.nanpercentile(projection_difference(from_memory.camera, PINHOLE_TRUTH, grid), 95) < 0.1  # px (0.025 measured)
+    tiny = DetectorSettings(find_max_side=100, retry_max_side=None)  # nothing found at 100 px
+    with pytest.raises(GeorigInputError, match="no 9x6 board found in any of the 24"):
+        calibrate_frames(iter(frames), BOARD, SQUARE_M, detector=tiny, cross_validate=False)
