@@ -146,7 +146,7 @@ def _project_all(model, views: _Views, rvecs, tvecs, K, dist):
     # d(R p)/d r_k = dR_k p for every point: (views, size, 3 k x 3 components), then in stacked order.
     dX_dr = np.matmul(P, dR.reshape(-1, 9, 3).transpose(0, 2, 1)).reshape(-1, 3, 3)[views.point_index]
     G = J_point.reshape(-1, 2, 3)                                   # d pixel / d camera-frame point
-    B_rotation = np.sum(G[:, :, None, :] * dX_dr[:, None, :, :], axis=3)  # (M, 2, 3 k)
+    B_rotation = np.matmul(G, dX_dr.transpose(0, 2, 1))             # (M, 2, 3 k)
     B = np.concatenate([B_rotation, G], axis=2).reshape(-1, 6)
     return proj.reshape(-1), J_intr, B
 
@@ -190,8 +190,8 @@ def _apply(model, K, dist, names, delta, aspect):
 def _normal_blocks(model, views: _Views, img_flat, K, dist, rvecs, tvecs, columns):
     """U, g (intrinsics), W (N, n, 6), V (N, 6, 6), gb (N, 6) (per view), SSR, observation count.
 
-    Sums of squares and the thin products are einsums, not BLAS: OpenBLAS threads its dot product and
-    matrix-vector product from about 10,000 elements, and on a busy machine waiting for its second thread
+    Every product is per view (small matrices), the sum of squares an einsum: OpenBLAS threads its dot product
+    and matrix-vector product from about 10,000 elements, and on a busy machine waiting for its second thread
     costs 50x the arithmetic (measured: a 10,044-element dot 0.73 ms threaded, 0.013 ms not)."""
     proj, J_intr, B_all = _project_all(model, views, rvecs, tvecs, K, dist)
     e_all = proj - img_flat
@@ -199,7 +199,7 @@ def _normal_blocks(model, views: _Views, img_flat, K, dist, rvecs, tvecs, column
     A_views, B_views, e_views = views.padded_rows(A_all), views.padded_rows(B_all), views.padded_rows(e_all)
     A_views_T, B_views_T = A_views.transpose(0, 2, 1), B_views.transpose(0, 2, 1)
     U = np.matmul(A_views_T, A_views).sum(axis=0)
-    g = np.einsum("ri,r->i", A_all, e_all)
+    g = np.matmul(A_views_T, e_views[:, :, None]).sum(axis=0)[:, 0]
     W = np.matmul(A_views_T, B_views)
     V = np.matmul(B_views_T, B_views)
     gb = np.matmul(B_views_T, e_views[:, :, None])[:, :, 0]
@@ -207,7 +207,8 @@ def _normal_blocks(model, views: _Views, img_flat, K, dist, rvecs, tvecs, column
 
 
 def _schur(U, W, V_inv):
-    return U - np.einsum("inj,ijk,imk->nm", W, V_inv, W)
+    """U - sum_i W_i V_i^-1 W_i^T: the intrinsics' normal matrix with the poses eliminated."""
+    return U - np.matmul(np.matmul(W, V_inv), W.transpose(0, 2, 1)).sum(axis=0)
 
 
 def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarray, dist: np.ndarray,
@@ -234,13 +235,13 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
         U, g, W, V, gb, ssr, _ = blocks
         V_inv = np.linalg.inv(V + lam * V * eye6)  # damped on the diagonal
         S = _schur(U + lam * U * np.eye(n), W, V_inv)
-        rhs = g - np.einsum("inj,ijk,ik->n", W, V_inv, gb)
+        rhs = g - np.matmul(np.matmul(W, V_inv), gb[:, :, None]).sum(axis=0)[:, 0]
         try:
             delta_a = -np.linalg.solve(S, rhs) if n else np.zeros(0)
         except np.linalg.LinAlgError:
             break
         new_K, new_dist = _apply(model, K, dist, names, delta_a, aspect)
-        delta_b = -np.einsum("ijk,ik->ij", V_inv, gb + np.einsum("inj,n->ij", W, delta_a))
+        delta_b = -np.matmul(V_inv, (gb + np.matmul(delta_a, W))[:, :, None])[:, :, 0]
         new_r = [r + d[:3, None] for r, d in zip(rvecs, delta_b)]
         new_t = [t + d[3:, None] for t, d in zip(tvecs, delta_b)]
         trial = _normal_blocks(model, views, img_flat, new_K, new_dist, new_r, new_t, columns)
