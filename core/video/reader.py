@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 import av
+import cv2
 import numpy as np
 
 from core.errors import GeorigInputError
@@ -176,7 +177,9 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
     """Decode a video once and yield the frames whose presentation index is in `keep` (all when None).
 
     `luma`: yield the decoded Y plane as it is (video range, no conversion: the fastest gray, for tracking) when
-    the stream is YUV; other streams give `gray`.
+    the stream is YUV; other streams give `gray`. `gray` of an 8-bit limited-range YUV frame is its Y plane
+    stretched to full range by a lookup table, the same values as swscale's gray (`to_ndarray(format="gray")`,
+    which builds a new scaler context per frame: 1-4 ms a frame, against 0.5 ms for the table).
 
     Frames are yielded in presentation order with their PTS time. A damaged stream ends the iteration after the
     last good frame with a warning on `progress` (the frames before the damage are kept).
@@ -199,7 +202,7 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
                 if frame.pts is None:
                     continue
                 if wanted is None or index in wanted:
-                    image = _luma(frame) if luma else None
+                    image = _luma(frame) if luma else _gray_from_luma(frame) if gray else None
                     yield DecodedFrame(index=index, t_video_s=(frame.pts - start) * tb,
                                        image=image if image is not None else frame.to_ndarray(format=fmt))
                 index += 1
@@ -219,6 +222,20 @@ def _luma(frame) -> np.ndarray | None:
     plane = frame.planes[0]
     rows = np.frombuffer(plane, dtype=np.uint8).reshape(-1, plane.line_size)
     return np.ascontiguousarray(rows[:frame.height, :frame.width])
+
+
+# swscale's limited-range luma to full-range gray: (Y - 16) * 255 / 219, rounded and clipped.
+_LIMITED_TO_FULL = np.clip(np.round((np.arange(256) - 16) * 255.0 / 219.0), 0, 255).astype(np.uint8)
+_LIMITED_RANGE_8BIT = ("yuv420p", "yuv422p", "yuv444p", "nv12", "nv21")
+_MPEG_RANGE = (0, 1)  # AVColorRange: unspecified (swscale reads it as limited) or MPEG (limited)
+
+
+def _gray_from_luma(frame) -> np.ndarray | None:
+    """Full-range gray from an 8-bit limited-range YUV frame's Y plane, None for other frames."""
+    if frame.format.name not in _LIMITED_RANGE_8BIT or int(frame.color_range) not in _MPEG_RANGE:
+        return None
+    y = _luma(frame)
+    return cv2.LUT(y, _LIMITED_TO_FULL)
 
 
 def frame_indices_at_rate(frame_times_s: np.ndarray, fps: float, start_s: float | None = None,

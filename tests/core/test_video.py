@@ -47,3 +47,20 @@ def test_garbage_is_a_clear_error(tmp_path):
     bad.write_bytes(b"\x00garbage" * 100)
     with pytest.raises(GeorigInputError, match="bad.mp4"):
         probe(bad)
+
+
+def test_gray_is_swscales_gray_of_every_level(tmp_path):
+    """`gray` stretches the Y plane by a table instead of calling swscale per frame: the same values, for every
+    luma level of a limited-range clip (a gray ramp over all 256 levels, then colour so chroma varies)."""
+    import av
+
+    ramp = np.tile(np.arange(256, dtype=np.uint8), (64, 1))
+    frames = [np.dstack([ramp] * 3)] + [np.dstack([ramp, np.roll(ramp, 40 * k, axis=1), ramp[:, ::-1]])
+                                        for k in (1, 2)]
+    path = write_video(tmp_path / "ramp.mp4", frames, fps=10, crf=0)
+    ours = [f.image for f in iter_frames(path, gray=True)]
+    with av.open(str(path)) as container:
+        swscale = [f.to_ndarray(format="gray") for f in container.decode(video=0)]
+    assert len(ours) == len(swscale) == 3
+    assert all(np.array_equal(a, b) for a, b in zip(ours, swscale))
+    assert np.unique(ours[0]).size >= 200  # the ramp's Y covers the table's limited range (16..235)
