@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
     QComboBox, QDoubleSpinBox, QFileDialog, QHBoxLayout, QLabel, QListView, QPushButton, QSpinBox, QSplitter,
     QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
 
+from app.widgets.qt_plot import QtPlotWidget
 from app.models.calibration_data import (
     draw_straight_grid, frame_with_corners, make_thumbnails, resolve, run_calibration, save_calibration,
     undistortion_preview)
@@ -141,7 +142,7 @@ class QtCalibrationPanel(QtPanel):
         self.results.setObjectName("calibration_results")
         self.coverage = QtCoverageGrid()
         self.heat = QtHeatMap()
-        self.chart = pg.PlotWidget(title="Per-view RMSE (click a bar to exclude or restore that view)")
+        self.chart = QtPlotWidget(title="Per-view RMSE (click a bar to exclude or restore that view)")
         self.chart.setLabel("left", "RMSE", units="px")
         self.chart.setLabel("bottom", "view")
         self.chart.setMouseEnabled(x=False, y=False)
@@ -418,7 +419,8 @@ class QtCalibrationPanel(QtPanel):
         self.chart.addItem(pg.InfiniteLine(result.rmse_px, angle=0, pen=pg.mkPen((0, 0, 0), width=1.5,
                                                                                  style=Qt.PenStyle.DashLine),
                                            label=f"overall {result.rmse_px:.3f} px",
-                                           labelOpts={"position": 0.95, "color": (0, 0, 0)}))
+                                           labelOpts={"position": 0.98, "anchors": [(1, 1), (1, 1)],
+                                                      "color": (0, 0, 0), "fill": (255, 255, 255, 200)}))
         self.chart.setXRange(-0.7, max(len(rows), 1) - 0.3, padding=0)
 
     def _show_result(self) -> None:

@@ -13,6 +13,7 @@ from PySide6.QtWidgets import (
     QAbstractItemView, QComboBox, QFileDialog, QFormLayout, QHBoxLayout, QHeaderView, QLabel, QLineEdit,
     QPushButton, QSplitter, QTableView, QVBoxLayout, QWidget)
 
+from app.widgets.qt_plot import QtPlotWidget
 from app.models.qt_table_model import Column, QtRecordTableModel
 from app.models.survey_data import TIME_SOURCE_TEXT, SurveyOverview, survey_overview
 from app.panels.qt_panel import QtPanel
@@ -107,7 +108,7 @@ class QtSurveyPanel(QtPanel):
         self.rig_label.setObjectName("survey_rig_label")
         self.rig_label.setWordWrap(True)
 
-        self.timeline = pg.PlotWidget(title="Sync: GNSS span (grey), clips (blue; red: not covered)",
+        self.timeline = QtPlotWidget(title="Sync: GNSS span (grey), clips (blue; red: not covered)",
                                       axisItems={"bottom": pg.DateAxisItem(orientation="bottom", utcOffset=0)})
         self.timeline.setMouseEnabled(y=False)
         self.timeline.showGrid(x=True, alpha=0.3)

@@ -17,6 +17,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import (
     QFileDialog, QHBoxLayout, QLabel, QPushButton, QSplitter, QVBoxLayout)
 
+from app.widgets.qt_plot import QtPlotWidget
 from app.panels.qt_panel import QtPanel
 from app.widgets.qt_sync_view import SEI_COLOUR, QtSyncView
 from app.models.trajectory_data import (
@@ -82,20 +83,20 @@ class QtTrajectoryPanel(QtPanel):
         self.sync_view = QtSyncView()
         self.sync_view.setObjectName("trajectory_sync")
 
-        self.plan = pg.PlotWidget(title="Plan view (antenna), coloured by fix quality")
+        self.plan = QtPlotWidget(title="Plan view (antenna), coloured by fix quality")
         self.plan.setAspectLocked(True)
         self.plan.showGrid(x=True, y=True, alpha=0.3)
         self.plan.setLabel("bottom", "easting", units="m")
         self.plan.setLabel("left", "northing", units="m")
         self.plan_legend = self.plan.addLegend(offset=(10, 10))
 
-        self.heading = pg.PlotWidget(title="Heading (true north)",
+        self.heading = QtPlotWidget(title="Heading (true north)",
                                      axisItems={"bottom": pg.DateAxisItem(orientation="bottom", utcOffset=0)})
         self.heading.setLabel("left", "heading", units="deg")
-        self.speed = pg.PlotWidget(title="Speed", axisItems={"bottom": pg.DateAxisItem(orientation="bottom",
+        self.speed = QtPlotWidget(title="Speed", axisItems={"bottom": pg.DateAxisItem(orientation="bottom",
                                                                                         utcOffset=0)})
         self.speed.setLabel("left", "speed", units="m/s")
-        self.timeline = pg.PlotWidget(title="Coverage: GNSS span (grey), videos (blue), gaps (red)",
+        self.timeline = QtPlotWidget(title="Coverage: GNSS span (grey), videos (blue), gaps (red)",
                                       axisItems={"bottom": pg.DateAxisItem(orientation="bottom", utcOffset=0)})
         self.timeline.setMaximumHeight(150)
         self.timeline.getAxis("left").setTicks([[(0, "GNSS"), (1, "video")]])

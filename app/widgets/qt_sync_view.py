@@ -13,6 +13,8 @@ import pyqtgraph as pg
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QComboBox, QHBoxLayout, QLabel, QVBoxLayout, QWidget
 
+from app.widgets.qt_plot import QtPlotWidget
+
 QWIDGETSIZE_MAX = (1 << 24) - 1
 
 SEI_COLOUR = (200, 0, 140)          # the car's own telemetry, here and on the plan view
@@ -54,7 +56,7 @@ class QtSyncView(QWidget):
         self.result.setObjectName("sync_result")
         self.result.setWordWrap(True)
         self.result.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
-        self.plot = pg.PlotWidget(title="Clock sync: speed, GNSS trajectory and car (SEI)",
+        self.plot = QtPlotWidget(title="Clock sync: speed, GNSS trajectory and car (SEI)",
                                   axisItems={"bottom": pg.DateAxisItem(orientation="bottom", utcOffset=0)})
         self.plot.setLabel("left", "speed", units="m/s")
         self.plot.setLabel("bottom", "UTC")

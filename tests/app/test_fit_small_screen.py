@@ -1,0 +1,58 @@
+"""At 1366x768 (a surveyor's laptop) every panel's content stays inside the window: nothing cut at a pane's edge."""
+from __future__ import annotations
+
+from PySide6.QtWidgets import QApplication
+
+from app.shell.qt_main_window import PANELS
+
+SCREEN = (1366, 768)
+
+
+def _settle() -> None:
+    for _ in range(10):
+        QApplication.processEvents()
+
+
+def test_every_plot_fits_its_pane_at_1366x768(window):
+    """A long plot title made the plot wider than its pane (survey sync, per-view RMSE chart): the right of the
+    plot, its last time ticks and bars, was cut off. The title wraps instead; the words stay."""
+    from app.widgets.qt_plot import QtPlotWidget
+    import pyqtgraph as pg
+
+    window.resize(*SCREEN)
+    seen = []
+    for name, _, _, _ in PANELS:
+        window.show_panel(name)
+        _settle()
+        for plot in window.panel(name).findChildren(pg.PlotWidget):
+            if not plot.isVisible():
+                continue
+            assert isinstance(plot, QtPlotWidget), f"{name}: a plot without the fitted title"
+            title = plot.plotItem.titleLabel
+            seen.append(title.text)
+            width = plot.centralWidget.size().width()
+            assert width <= plot.viewport().width() + 1, (
+                f"{name}: plot {title.text!r} is {width:.0f} px wide in a {plot.viewport().width()} px pane")
+            if title.isVisible():
+                assert title.item.boundingRect().height() <= plot.plotItem.layout.itemAt(0, 1).geometry().height() + 1
+    assert "Sync: GNSS span (grey), clips (blue; red: not covered)" in seen
+    assert any(t.startswith("Per-view RMSE") for t in seen)
+
+
+def test_the_per_view_chart_says_px_and_shows_its_overall_line_label(window):
+    """The per-view RMSE axis read "RMSE (mpx)" (pyqtgraph's SI prefix on 0.08 px: megapixels to a reader) and the
+    "overall ... px" label of the dashed line ran off the chart's right edge."""
+    import pyqtgraph as pg
+
+    window.resize(*SCREEN)
+    window.show_panel("calibration")
+    panel = window.panel("calibration")
+    assert panel.result is not None and panel.result.rmse_px < 0.5   # the demo's calibration, well under 1 px
+    _settle()
+    axis = panel.chart.getAxis("left")
+    assert "(px)" in axis.labelString() and "mpx" not in axis.labelString()
+    line = next(i for i in panel.chart.plotItem.items if isinstance(i, pg.InfiniteLine))
+    assert line.label.toPlainText() == f"overall {panel.result.rmse_px:.3f} px"
+    box = panel.chart.plotItem.vb.sceneBoundingRect()
+    label = line.label.sceneBoundingRect()
+    assert box.left() - 1 <= label.left() and label.right() <= box.right() + 1, (label, box)
