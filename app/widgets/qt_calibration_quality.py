@@ -95,4 +95,7 @@ class QtCalibrationQuality(QWidget):
         for key, bar in self.bars.items():
             bar.setValue(int(round(100 * coverage.get("bars", {}).get(key, 0.0))))
         hints = coverage.get("next_views") or []
-        self.hints.setText("<b>Next views:</b> " + ("; ".join(hints) if hints else "the set is complete"))
+        if not coverage:   # no board views (none yet, or a calibration from a file): nothing is complete
+            self.hints.setText("<b>Next views:</b> no board views yet")
+        else:
+            self.hints.setText("<b>Next views:</b> " + ("; ".join(hints) if hints else "the set is complete"))

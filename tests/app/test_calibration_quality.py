@@ -50,3 +50,10 @@ def test_the_calibration_panel_shows_the_quality_of_the_reopened_calibration(win
     panel = window.panel("calibration")
     assert f"{panel.result.uncertainty_px:.3f} px" in panel.quality.summary.text()
     assert panel.quality.map.grid is not None
+
+def test_no_board_views_is_not_a_complete_set(qtbot):
+    """Before any calibration (and for a calibration from a file) the hints said "the set is complete"."""
+    widget = QtCalibrationQuality()
+    qtbot.addWidget(widget)
+    widget.set_result(None)
+    assert "complete" not in widget.hints.text() and "no board views yet" in widget.hints.text()
