@@ -218,9 +218,16 @@ class QtMainWindow(QMainWindow):
         return self._save_to(Path(path)) if path else False
 
     def _save_to(self, path: Path) -> bool:
+        """Save to `path`; a project still called by the default name takes the file's name (the title said
+        "Untitled" over a project saved as "day one.georig.json")."""
+        project = self.context.project
+        name = project.name
+        if name == Project().name:
+            project.name = Path(path).name.removesuffix(PROJECT_SUFFIX).removesuffix(".json") or name
         try:
-            saved = save_project(self.context.project, path)
+            saved = save_project(project, path)
         except (GeorigInputError, OSError) as exc:
+            project.name = name
             self.context.show_error("Cannot save the project", exc)
             return False
         self.context.undo_stack.setClean()

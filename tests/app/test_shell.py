@@ -42,6 +42,19 @@ def test_save_writes_the_project_and_marks_it_clean(window, tmp_path):
     assert window.context.undo_stack.isClean() and "*" not in window.windowTitle()
 
 
+def test_an_untitled_project_takes_the_name_it_is_saved_under(qtbot, tmp_path):
+    from app.shell.qt_main_window import QtMainWindow
+    from core.project import load_project
+
+    window = QtMainWindow()
+    qtbot.addWidget(window)
+    assert window.windowTitle() == "Untitled - Georig"
+    target = tmp_path / "day one \u00fc.georig.json"
+    assert window._save_to(target)
+    assert window.windowTitle() == "day one \u00fc - Georig" and load_project(target).name == "day one \u00fc"
+    assert "day one \u00fc (" in window.project_label.text()
+
+
 def _slow_job(steps: int, release: threading.Event, progress: Progress):
     progress.start(steps, "counting")
     for _ in range(steps):
