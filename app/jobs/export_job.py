@@ -46,15 +46,33 @@ def preflight(project: Project) -> GeorigInputError | None:
     from core.rig import Rig, rig_problems
 
     try:
-        problems = rig_problems(Rig.load(project.rig), need_calibration=ex.undistort)
+        rig = Rig.load(project.rig)
     except GeorigInputError as exc:
         return exc
+    problems = rig_problems(rig, need_calibration=ex.undistort)
     if problems:
         return GeorigInputError("the rig is not ready: " + "; ".join(problems), project.rig)
     if project.trajectory.path is None:
         return GeorigInputError("open a GNSS trajectory in the Trajectory step first")
+    if ex.crs:
+        from core.geo.crs import ProjectedCRS
+
+        try:
+            ProjectedCRS(ex.crs)   # an unknown or geographic CRS: said here, not after "Ready."
+        except GeorigInputError as exc:
+            return exc
     if ex.output_dir is None:
         return GeorigInputError("choose an output folder")
+    if not ex.output_dir.is_absolute():
+        return GeorigInputError("give the output folder as a full path (a relative one would land wherever the "
+                                "app was started)", ex.output_dir)
+    from core.fileio.guards import FOLDER, Output, check_outputs
+
+    inputs = [*ex.videos, project.rig, project.trajectory.path, *(c.calibration for c in rig.cameras)]
+    try:   # the export's own rule (core.export.engine), checked before "Ready.": never into an input's folder
+        check_outputs([p for p in inputs if p is not None], [Output(ex.output_dir, FOLDER, "the output folder")])
+    except GeorigInputError as exc:
+        return exc
     if ex.output_dir.is_dir() and any(ex.output_dir.iterdir()) and not ex.overwrite:
         return GeorigInputError("output folder is not empty: choose another, or tick 'write into a folder that "
                                 "already holds files'", ex.output_dir)

@@ -398,6 +398,12 @@ class RunPage(_Page):
         self.job.signals.progress.connect(self._progress)
         self.job.signals.warning.connect(lambda text: self.log.appendPlainText(f"warning: {text}"))
         self.job.signals.cancelled.connect(self._cancelled)
+        self._hold_back(True)
+
+    def _hold_back(self, running: bool) -> None:
+        """No Back while the export runs: Back then Start began a second export into the same staging folder
+        (named after the process) while the first was still stopping. QWizard disables Back after a commit page."""
+        self.w.review_page.setCommitPage(running)
         self.completeChanged.emit()
 
     def _progress(self, done: int, total: int, label: str) -> None:
@@ -417,21 +423,23 @@ class RunPage(_Page):
         self.bar.setValue(1)
         self.cancel.setEnabled(False)
         self.label.setText(f"done: {outcome.frames_written} frames written")
-        self.completeChanged.emit()
+        self._hold_back(False)
         self.w.export_finished(outcome)
 
     def _failed(self, exc) -> None:
         self.state = "failed"
+        self.bar.setRange(0, 1)
+        self.bar.setValue(0)   # a failed export leaves nothing behind: not "100 %" of the step that failed
         self.cancel.setEnabled(False)
         self.label.setText("failed (see the message)")
         self.log.appendPlainText(f"error: {exc}")
-        self.completeChanged.emit()
+        self._hold_back(False)
 
     def _cancelled(self) -> None:
         self.state = "cancelled"
         self.cancel.setEnabled(False)
         self.label.setText("cancelled: the frames written so far are whole; nothing half-written is left")
-        self.completeChanged.emit()
+        self._hold_back(False)
 
     def isComplete(self) -> bool:
         return self.state == "done"

@@ -8,6 +8,7 @@ import pytest
 from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QWizard
 
+from app.jobs import export_job
 from app_waits import wait_for_jobs
 
 
@@ -54,7 +55,6 @@ def test_export_through_the_wizard_writes_tagged_jpegs(window, qtbot):
 def test_cancel_stops_a_running_export(window, qtbot, monkeypatch):
     """Cancel in the middle of writing JPEGs: the export is held after its third frame until Cancel is clicked,
     so the click always lands mid-export; the core then raises Cancelled at its next frame."""
-    from app.jobs import export_job
 
     gate = threading.Event()
     real_run_export = export_job.run_export
@@ -110,6 +110,86 @@ def test_export_into_a_full_folder_is_refused_before_running(window, qtbot, tmp_
     assert sorted(p.name for p in full.iterdir()) == ["keep.txt"]
 
 
+@pytest.mark.parametrize("case", ["input folder", "unknown crs", "geographic crs", "relative folder"])
+def test_the_wizard_refuses_before_ready_what_the_export_would_refuse(window, qtbot, case):
+    """The review said "Ready." for an output folder holding the survey's video (with "write into a folder that
+    already holds files" ticked) and for CRS EPSG:999999; the export then failed after Start. Now the output page
+    names the problem and nothing is written."""
+    window.show_panel("export")
+    wizard = window.panel("export").wizard
+    project = window.context.project
+    video_folder = project.export.videos[0].parent
+    before = sorted(p.name for p in video_folder.iterdir())
+    project.export.overwrite = True
+    if case == "input folder":
+        project.export.output_dir, expected = video_folder, "holds an input"
+    elif case == "relative folder":
+        project.export.output_dir, expected = type(video_folder)("survey/export"), "full path"
+    else:
+        project.export.crs = "EPSG:999999" if case == "unknown crs" else "EPSG:4326"
+        expected = "unknown CRS 'EPSG:999999'" if case == "unknown crs" else "not a projected CRS"
+    wizard.restart()
+    _click_next_until(qtbot, wizard, wizard.output_page)
+    qtbot.mouseClick(wizard.button(QWizard.WizardButton.NextButton), Qt.MouseButton.LeftButton)
+    assert wizard.currentPage() is wizard.output_page
+    assert expected in window.context.last_error_dialog.text()
+    assert "Not ready" in export_job.review_html(project)
+    assert sorted(p.name for p in video_folder.iterdir()) == before
+
+
+def test_a_failed_export_does_not_show_a_full_progress_bar(window, qtbot, monkeypatch):
+    from core.errors import GeorigInputError
+
+    def failing_export(request, progress=None):
+        progress.start(4, "reading the trajectory")
+        for _ in range(4):
+            progress.advance()
+        raise GeorigInputError("the disk went away", request.setup.output_dir)
+
+    monkeypatch.setattr(export_job, "run_export", failing_export)
+    window.show_panel("export")
+    wizard = window.panel("export").wizard
+    wizard.restart()
+    _click_next_until(qtbot, wizard, wizard.run_page)
+    wait_for_jobs(qtbot, window)
+    page = wizard.run_page
+    assert page.state == "failed" and "the disk went away" in page.log.toPlainText()
+    assert page.bar.value() < page.bar.maximum()
+
+
+def test_no_back_while_the_export_runs(window, qtbot, monkeypatch):
+    """Back during a running export, then Start again, began a second export into the same staging folder while
+    the first was still stopping. Back is off until the export has ended (here: cancelled), then on again."""
+    from core.errors import Cancelled
+
+    gate = threading.Event()
+
+    def held_export(request, progress=None):
+        progress.start(10, "exporting")
+        progress.advance()
+        gate.wait(30)
+        progress.check()
+        raise Cancelled()
+
+    monkeypatch.setattr(export_job, "run_export", held_export)
+    window.show_panel("export")
+    wizard = window.panel("export").wizard
+    wizard.restart()
+    _click_next_until(qtbot, wizard, wizard.run_page)
+    back = wizard.button(QWizard.WizardButton.BackButton)
+    assert wizard.run_page.state == "running" and not back.isEnabled()
+    qtbot.mouseClick(back, Qt.MouseButton.LeftButton)
+    assert wizard.currentPage() is wizard.run_page
+    qtbot.mouseClick(wizard.run_page.cancel, Qt.MouseButton.LeftButton)
+    gate.set()
+    wait_for_jobs(qtbot, window)
+    qtbot.waitUntil(lambda: wizard.run_page.state == "cancelled", timeout=10000)
+    assert back.isEnabled()
+    qtbot.mouseClick(back, Qt.MouseButton.LeftButton)
+    assert wizard.currentPage() is wizard.review_page
+    assert wizard.button(QWizard.WizardButton.NextButton).text() == "Start the export"
+
+
 @pytest.mark.slow
 def test_the_wizard_runs_the_same_export_on_a_dask_scheduler(window, qtbot):
     """The output page's scheduler field ('local': Dask worker processes on this computer) runs the same export
@@ -117,7 +197,6 @@ def test_the_wizard_runs_the_same_export_on_a_dask_scheduler(window, qtbot):
     pytest.importorskip("distributed")
     from dataclasses import replace
 
-    from app.jobs import export_job
 
     window.show_panel("export")
     wizard = window.panel("export").wizard
