@@ -56,6 +56,7 @@ class ControlPointBook:
         if cp.gcps is not None:
             try:
                 book.gcps = read_gcps(cp.gcps, cp.crs or None)
+                check_gcp_crs(book.gcps, project)
             except GeorigInputError as exc:
                 book.load_errors.append(exc.one_line())
         for path in cp.images:
@@ -148,6 +149,33 @@ class ControlPointBook:
         w, h = self.camera.image_size
         return {i: p for i, p, d in zip(ids, uv, distance)
                 if d < max_range_m and np.all(np.isfinite(p)) and -0.5 <= p[0] < w - 0.5 and -0.5 <= p[1] < h - 0.5}
+
+
+def check_gcp_crs(gcps: GcpSet, project: Project) -> None:
+    """Say at once when the CRS picked for the GCPs cannot be theirs: a geographic or unknown CRS for an
+    easting/northing file, or points far from the survey's trajectory in it (`core.pose.rig_solve`'s rule; a GCP
+    file read in the wrong CRS loaded silently, and only the rig solve said so, much later)."""
+    from core.geo.crs import ProjectedCRS
+    from core.pose.rig_solve import check_gcps_near_trajectory
+    from core.trajectory_input import read_trajectory
+
+    if gcps.crs is None:
+        return
+    try:
+        crs = ProjectedCRS(gcps.crs)
+    except GeorigInputError as exc:   # unknown, or not projected
+        raise GeorigInputError(f"{exc.message}: pick the CRS of its easting/northing columns", gcps.source) from None
+    if project.trajectory.path is None:
+        return
+    try:
+        trajectory = read_trajectory(project.trajectory.path, gnss_time=project.trajectory.gnss_time)
+    except GeorigInputError:
+        return   # the trajectory's own problem is shown where it is read
+    try:
+        check_gcps_near_trajectory(gcps, trajectory, crs)
+    except GeorigInputError as exc:
+        raise GeorigInputError(exc.message.replace("wrong --crs", "wrong CRS picked for the file"),
+                               gcps.source) from None
 
 
 def marks_from_csv(path: Path) -> list[Mark]:

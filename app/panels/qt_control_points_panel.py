@@ -351,7 +351,8 @@ class QtControlPointsPanel(QtPanel):
         self.measured_from = None
         self._show_staleness()
         self._refresh()
-        snapshot = Project(control_points=copy.deepcopy(self.project.control_points))
+        snapshot = Project(control_points=copy.deepcopy(self.project.control_points),
+                           trajectory=copy.deepcopy(self.project.trajectory))   # to check the GCPs' CRS
         self.context.jobs.start("Loading the control points", load_book, snapshot, key=BOOK_KEY,
                                 on_done=self._book_loaded)
 
@@ -380,7 +381,7 @@ class QtControlPointsPanel(QtPanel):
             self.book.check_ids = set(self.project.control_points.check_ids)
             self.book.solve_all(self.project)
             self._refresh()
-        elif topic.startswith("control_points."):
+        elif topic.startswith("control_points.") or topic in ("trajectory.path", "trajectory.gnss_time"):
             self.on_project_replaced()
         elif topic in ("rig", "export.done"):
             self._show_staleness()

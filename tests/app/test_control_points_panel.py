@@ -206,3 +206,27 @@ def test_a_mark_edit_re_solves_only_the_frame_it_touched(window):
     assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)
     window.undo_action.trigger()   # the undo touches the same frame only
     assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)
+
+
+def test_a_gcp_file_read_in_the_wrong_crs_is_said_at_once(window, qtbot):
+    """The demo's GCPs are UTM 17N eastings/northings. Picked as UTM 16N (the neighbouring zone) they lie 512 km
+    from the trajectory, and as WGS 84 (geographic) they cannot be eastings at all: both loaded silently, and
+    only the rig solve, much later, said so. Now the panel says it when the file is loaded."""
+    from app_waits import wait_for_jobs
+    from core.project import SetSetting
+
+    panel = window.panel("control_points")
+    assert window.context.project.control_points.crs == "EPSG:32617" and panel.messages.text() == ""
+    gcps = window.context.project.control_points.gcps
+    for crs, expected in (("EPSG:32616", "km from the trajectory in EPSG:32616"),
+                          ("EPSG:4326", "is not a projected CRS")):
+        window.context.push(SetSetting("control_points", "crs", crs))
+        wait_for_jobs(qtbot, window)
+        assert expected in panel.messages.text() and str(gcps) in panel.messages.text()
+        distance_km = panel.messages.text().split(" km ")[0].split()[-1] if "km" in expected else None
+        if distance_km is not None:
+            assert 500 < float(distance_km) < 525   # one UTM zone: 6 degrees of longitude at 40 N, less the offset
+    window.context.undo_stack.undo()
+    window.context.undo_stack.undo()
+    wait_for_jobs(qtbot, window)
+    assert panel.messages.text() == "" and panel.book.gcps is not None
