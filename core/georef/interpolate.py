@@ -6,10 +6,14 @@ degrees. Positions are interpolated by a cubic spline through the epochs (defaul
 
 Heading, pitch and speed come from the antenna's velocity. Three models, `heading_model`:
 
-- `"spline"` (default): the velocity of a smoothing spline fitted to the epochs (`core.georef.splines`, its
-  smoothing chosen by generalised cross-validation as scipy's `make_smoothing_spline` does, epochs weighted by
-  their 1-sigma). It follows the track through turns (0.001 deg on an exact 5 Hz track in a 90-degree turn at
-  11.2 m/s, 0.18 deg with 5 mm noise; bench/heading_models.py) and smooths noise as much as the data call for. Below
+- `"spline"` (default): the velocity of a smoothing spline fitted to the epochs (`core.georef.splines`). Where
+  the trajectory states every epoch's sigmas (RTKLIB .pos sdn/sde/sdu, NMEA GST, a CSV's sigma columns) the
+  epochs are weighted by 1/sigma^2 (per horizontal axis sigma_h / sqrt(2), sigma_h being the horizontal RMS)
+  and the smoothing matches the weighted residuals to the stated noise (the discrepancy principle, guarded
+  against optimistic and pessimistic sigmas: see `core.georef.splines`); without sigmas it is chosen by
+  generalised cross-validation. It follows the track through turns (0.001 deg on an exact 5 Hz track in a
+  90-degree turn at 11.2 m/s; with the paper's PPK noise, 3.2 mm per axis, 9 mm up, stated 4 and 11 mm, 0.10 deg
+  worst in the turn with the stated sigmas against 0.15 deg by GCV; bench/heading_models.py). Below
   `SPLINE_HEADING_MIN_SPEED_MPS`, where noise dominates the direction, the centred chords below take over.
 - `"centred"`: the paper's 3-point moving average of the epochs, then the circular mean of the bearings of
   chords **centred on t**, from p(t - w) to p(t + w) for w in `heading_windows_s` (0.1, 0.2, 0.3 s): no lag,
@@ -277,6 +281,11 @@ class TrajectoryInterpolator:
         quality = np.where(at_epoch, tr.quality[idx], np.maximum(tr.quality[idx], tr.quality[nxt]))
         return sigma_h, sigma_v, quality
 
+    def velocity_smoothing_rules(self) -> list[str]:
+        """How the spline heading model's smoothing was set, per axis (E, N, up) of every chunk fitted so far:
+        `core.georef.splines.RULE_*` ("discrepancy" where the stated sigmas set it, "gcv" where there are none)."""
+        return self._velocity.rules()
+
     def lookahead_heading_grid_deg(self, t_utc, lookahead_s=PAPER_LOOKAHEAD_S) -> np.ndarray:
         """The paper's heading: circular mean of bearings from p(t) to p(t + dt), dt in 200/400/600 ms.
 
@@ -292,10 +301,12 @@ class TrajectoryInterpolator:
 class _SmoothedVelocity:
     """Antenna velocity (dE/dt, dN/dt, dh/dt in m/s) from smoothing splines fitted over chunks of each segment.
 
-    `core.georef.splines.smoothing_spline` chooses its smoothing by generalised cross-validation; epochs are
-    weighted by 1/sigma^2 (equal weights where sigmas are unknown). Its cost grows with the number of epochs, so
-    a segment is fitted in chunks of `CHUNK` epochs with `OVERLAP` epochs on each side, lazily, only where times are asked
-    for. Segments shorter than `MIN_EPOCHS` give NaN (the caller falls back to chords).
+    `core.georef.splines.smoothing_spline` sets the smoothing: from the stated sigmas where every epoch of a
+    chunk has them (1-sigma per axis: sigma_h / sqrt(2) for east and north, sigma_v up), else by generalised
+    cross-validation with epochs weighted by their relative 1/sigma^2 (equal where unknown). Its cost grows with
+    the number of epochs, so a segment is fitted in chunks of `CHUNK` epochs with `OVERLAP` epochs on each side,
+    lazily, only where times are asked for. Segments shorter than `MIN_EPOCHS` give NaN (the caller falls back
+    to chords). `rules()` lists the smoothing rules the fits so far used.
     """
 
     CHUNK = 400
@@ -305,8 +316,10 @@ class _SmoothedVelocity:
     def __init__(self, t, enh, sigma_h, sigma_v, segment_starts, segment_ends):
         self._t, self._enh = t, enh
         self._weights = np.column_stack([_inverse_variance(sigma_h)] * 2 + [_inverse_variance(sigma_v)])
+        horizontal_axis = np.asarray(sigma_h, dtype=np.float64) / np.sqrt(2.0)
+        self._sigma = np.column_stack([horizontal_axis, horizontal_axis, np.asarray(sigma_v, dtype=np.float64)])
         self._starts, self._ends = segment_starts, segment_ends
-        self._fits: dict[tuple[int, int], list] = {}
+        self._fits: dict[tuple[int, int], tuple] = {}
 
     def __call__(self, t_query: np.ndarray, segment: np.ndarray) -> np.ndarray:
         out = np.full((t_query.shape[0], 3), np.nan)
@@ -318,12 +331,17 @@ class _SmoothedVelocity:
             epoch = np.clip(np.searchsorted(self._t[s:e], t_query[rows]) - 1, 0, e - s - 1)
             chunk = epoch // self.CHUNK
             for c in np.unique(chunk):
-                fit = self._fit(k, int(c))
+                t0, horizontal, vertical = self._fit(k, int(c))
                 members = rows[chunk == c]
-                tau = t_query[members] - fit[0]
-                out[members, :2] = fit[1](tau)
-                out[members, 2] = fit[2](tau)
+                tau = t_query[members] - t0
+                out[members, :2] = horizontal(tau, nu=1)
+                out[members, 2] = vertical(tau, nu=1)
         return out
+
+    def rules(self) -> list[str]:
+        """The smoothing rule of every axis (E, N, up) of every chunk fitted so far, in the order fitted."""
+        return [rule for _, horizontal, vertical in self._fits.values()
+                for rule in (*horizontal.rules, *vertical.rules)]
 
     def _fit(self, segment: int, chunk: int):
         key = (segment, chunk)
@@ -336,9 +354,9 @@ class _SmoothedVelocity:
             t0 = self._t[lo]
             tau = self._t[lo:hi] - t0
             values = self._enh[lo:hi] - self._enh[lo]
-            weights = self._weights[lo:hi]
-            horizontal = smoothing_spline(tau, values[:, :2], weights[:, 0]).derivative()
-            vertical = smoothing_spline(tau, values[:, 2], weights[:, 2]).derivative()
+            weights, sigma = self._weights[lo:hi], self._sigma[lo:hi]
+            horizontal = smoothing_spline(tau, values[:, :2], weights[:, 0], sigma[:, 0])
+            vertical = smoothing_spline(tau, values[:, 2], weights[:, 2], sigma[:, 2])
             self._fits[key] = (t0, horizontal, vertical)
         return self._fits[key]
 

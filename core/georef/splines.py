@@ -1,4 +1,4 @@
-"""Natural cubic splines and the cubic smoothing spline with its smoothing chosen by GCV, in NumPy.
+"""Natural cubic splines and the cubic smoothing spline, its smoothing set by stated sigmas or by GCV, in NumPy.
 
 Written here rather than taken from `scipy.interpolate` (`CubicSpline(bc_type="natural")`,
 `make_smoothing_spline`) because importing scipy.interpolate costs about half a second, more than the rest of a
@@ -7,10 +7,25 @@ Generalized Linear Models", ch. 2-3; Reinsch 1967), and tests compare them with 
 
 - `NaturalCubicSpline(t, y)`: the interpolating cubic with zero second derivative at both ends; `(t_query, nu)`
   evaluates it (nu = 0) or its first derivative (nu = 1). Outside [t0, tn] the end pieces are extended.
-- `smoothing_spline(t, y, w)`: the natural cubic spline g minimising sum w_i (y_i - g(t_i))^2 + lam * int g''^2,
-  lam chosen by generalised cross-validation (GCV = n RSS_w / (n - tr A)^2, A the hat matrix), as scipy's
-  `make_smoothing_spline` does. The fit uses the Demmler-Reinsch basis: one symmetric eigendecomposition of the
-  weighted penalty per (times, weights), after which each lam costs O(n); several columns share it.
+- `smoothing_spline(t, y, w, sigma)`: the natural cubic spline g minimising sum w_i (y_i - g(t_i))^2 +
+  lam * int g''^2. The fit uses the Demmler-Reinsch basis: one symmetric eigendecomposition of the weighted
+  penalty per (times, weights), after which each lam costs O(n); several columns share it. lam:
+
+  * without stated sigmas (`sigma` None or any unknown): generalised cross-validation, GCV = n RSS_w /
+    (n - tr A)^2 (A the hat matrix), as scipy's `make_smoothing_spline` does, `w` relative weights;
+  * with stated 1-sigmas: w = 1/sigma^2 and the discrepancy principle, RSS_w(lam) = n - tr A(lam) (the
+    weighted residual sum matches its expectation), with two guards measured on analytic drives
+    (bench/heading_models.py) because stated sigmas are not always honest. GCV's own noise estimate,
+    s^2 = RSS_w / (n - tr A) at its lam (in units of the stated variance), is the check: data noisier than
+    stated (s > 1; PPK sigmas are often optimistic) keep GCV's lam, which is the discrepancy root for the
+    data's own variance, so the stated sigma acts as a floor on the noise; stated sigmas more than
+    `PESSIMISTIC_RATIO` times the data's noise (s < 1/2: a constant "accuracy" figure, exact synthetic epochs)
+    also keep GCV's lam, since smoothing to the stated level would only add bias. The pure discrepancy
+    principle, without the guards, turned a 0.32 deg worst heading error into 1.6 deg with sigmas 3x
+    optimistic, and was worse than GCV on straights and in pitch even with exactly honest ones.
+
+  `SmoothingSpline.rules` says which rule set each column's lam ("gcv", "discrepancy", "gcv: noisier than
+  stated", "gcv: stated sigmas pessimistic").
 """
 from __future__ import annotations
 
@@ -125,22 +140,92 @@ def _gcv_lambda(s: np.ndarray, z: np.ndarray, n: int) -> float:
     return 10.0 ** (0.5 * (lo + hi)) / scale
 
 
-def smoothing_spline(t, y, w=None) -> NaturalCubicSpline:
-    """The GCV cubic smoothing spline of (t, y) with weights `w` (1/sigma^2; None: equal). `y` (n,) or (n, k):
-    the columns share the weights and are fitted independently. Fewer than 5 points: the interpolating spline."""
+# Stated sigmas more than this many times the noise the data show (GCV's estimate) are not used to set lam.
+PESSIMISTIC_RATIO = 2.0
+RULE_GCV = "gcv"
+RULE_DISCREPANCY = "discrepancy"
+RULE_NOISIER = "gcv: noisier than stated"
+RULE_PESSIMISTIC = "gcv: stated sigmas pessimistic"
+
+
+def _discrepancy_lambda(s: np.ndarray, z: np.ndarray) -> float:
+    """The lam at which RSS_w(lam) = n - tr A(lam), for weights 1/sigma^2 of stated sigmas (so that the noise in
+    `z` is N(0, 1) in the Demmler-Reinsch basis). RSS_w - (n - tr A) = sum_j u_j (u_j z_j^2 - 1) with
+    u_j = lam s_j / (1 + lam s_j): zero at lam = 0, positive for large lam when the data hold more than noise.
+    The root taken is the largest (the last sign change on the grid, refined by bisection): a few large noise
+    coordinates can make the sum positive at tiny lam, a spurious root that would interpolate the noise. Never
+    positive (data no rougher than their noise): the largest lam on the grid (nearly the least-squares line)."""
+    scale = max(float(s.max()), 1e-300)
+
+    def excess(log_lam):
+        lam = 10.0 ** np.atleast_1d(log_lam)[:, None] / scale
+        rough = lam * s[None, :] / (1.0 + lam * s[None, :])
+        return np.sum(rough * (rough * z[None, :] ** 2 - 1.0), axis=1)
+
+    values = excess(_LOG_GRID)
+    below = np.flatnonzero(values <= 0)
+    if below.size == 0:
+        return 10.0 ** _LOG_GRID[0] / scale
+    k = int(below[-1])
+    if k == len(_LOG_GRID) - 1:
+        return 10.0 ** _LOG_GRID[-1] / scale
+    lo, hi = _LOG_GRID[k], _LOG_GRID[k + 1]
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if excess(mid)[0] > 0:
+            hi = mid
+        else:
+            lo = mid
+    return 10.0 ** (0.5 * (lo + hi)) / scale
+
+
+def _stated_sigma_lambda(s: np.ndarray, z: np.ndarray, n: int) -> tuple[float, str]:
+    """lam and its rule for data weighted by stated sigmas (the module docstring's guards)."""
+    lam = _gcv_lambda(s, z, n)
+    shrink = 1.0 / (1.0 + lam * s)
+    noise_variance = np.sum(((1.0 - shrink) * z) ** 2) / max(n - shrink.sum(), 1e-12)
+    if noise_variance >= 1.0:
+        return lam, RULE_NOISIER
+    if noise_variance < PESSIMISTIC_RATIO ** -2:
+        return lam, RULE_PESSIMISTIC
+    return _discrepancy_lambda(s, z), RULE_DISCREPANCY
+
+
+class SmoothingSpline(NaturalCubicSpline):
+    """A `NaturalCubicSpline` through the smoothed values, with the lam of each column and the rule that set it."""
+
+    def __init__(self, t, y, lam: list[float], rules: list[str]):
+        super().__init__(t, y)
+        self.lam, self.rules = lam, rules
+
+
+def smoothing_spline(t, y, w=None, sigma=None) -> NaturalCubicSpline:
+    """The cubic smoothing spline of (t, y). `y` (n,) or (n, k): the columns share the weights and are fitted
+    independently. Fewer than 5 points: the interpolating spline (a plain `NaturalCubicSpline`).
+
+    `sigma` (n,): the stated 1-sigma of every point, in the units of `y`: weights 1/sigma^2, lam by the
+    discrepancy principle with the module docstring's guards. None, or any sigma unknown or not positive:
+    relative weights `w` (None: equal), lam by GCV."""
     t = np.asarray(t, dtype=np.float64)
     values = np.asarray(y, dtype=np.float64)
     columns = values.reshape(t.shape[0], -1)
     n = t.shape[0]
     if n < 5:
         return NaturalCubicSpline(t, values)
-    weights = np.ones(n) if w is None else np.asarray(w, dtype=np.float64)
+    stated = sigma is not None and bool(np.all(np.isfinite(sigma) & (np.asarray(sigma) > 0)))
+    if stated:
+        weights = 1.0 / np.asarray(sigma, dtype=np.float64) ** 2
+    else:
+        weights = np.ones(n) if w is None else np.asarray(w, dtype=np.float64)
     root = np.sqrt(weights)
     s, U = np.linalg.eigh(_penalty(t) / np.outer(root, root))
     s = np.clip(s, 0.0, None)
     fitted = np.empty_like(columns)
+    lams, rules = [], []
     for k in range(columns.shape[1]):
         z = U.T @ (root * columns[:, k])
-        lam = _gcv_lambda(s, z, n)
+        lam, rule = _stated_sigma_lambda(s, z, n) if stated else (_gcv_lambda(s, z, n), RULE_GCV)
         fitted[:, k] = (U @ (z / (1.0 + lam * s))) / root
-    return NaturalCubicSpline(t, fitted.reshape(values.shape))
+        lams.append(lam)
+        rules.append(rule)
+    return SmoothingSpline(t, fitted.reshape(values.shape), lams, rules)
