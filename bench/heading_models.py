@@ -111,7 +111,7 @@ def _errors(kind: str, scenario: str, seed: int) -> dict:
 
 
 def _fit_ms_per_1000_epochs(with_sigmas: bool, repeat: int = 3) -> float:
-    """Best wall time of an interpolator of a 400 s drive (2000 epochs, 5 chunks) and its poses at 5 Hz, per
+    """Best CPU time of an interpolator of a 400 s drive (2000 epochs, 5 chunks) and its poses at 5 Hz, per
     1000 epochs: the velocity fits dominate."""
     truth = make_drive(kind="turn", duration_s=400, speed_mps=11.2, rig=RIG, seed=3, noise_h_m=0.0045,
                        noise_v_m=0.009)
@@ -119,9 +119,9 @@ def _fit_ms_per_1000_epochs(with_sigmas: bool, repeat: int = 3) -> float:
     t = truth.video_start_utc + np.arange(0.0, 400.0, 0.2)
     best = np.inf
     for _ in range(repeat):
-        start = time.perf_counter()  # the constructor fits every chunk (headings at the epochs)
+        start = time.process_time()  # the constructor fits every chunk (headings at the epochs)
         TrajectoryInterpolator(trajectory, CRS).vehicle_poses(t)
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return 1000.0 * best / (len(trajectory) / 1000.0)
 
 
@@ -145,7 +145,7 @@ def main() -> int:
             pitch = cells[2:] if model not in ("look-ahead",) else ["", ""]
             print(f"  {model:36s} {cells[0]:>15} {cells[1]:>17} {pitch[0]:>15} {pitch[1]:>15}")
     stated, gcv = _fit_ms_per_1000_epochs(True), _fit_ms_per_1000_epochs(False)
-    print(f"velocity fits + poses per 1000 epochs (400 s drive, best of 3): stated sigmas {stated:.0f} ms, "
+    print(f"velocity fits + poses per 1000 epochs (400 s drive, CPU, best of 3): stated sigmas {stated:.0f} ms, "
           f"GCV {gcv:.0f} ms (ratio {stated / gcv:.2f})")
     return 0
 

@@ -355,10 +355,34 @@ class _SmoothedVelocity:
             tau = self._t[lo:hi] - t0
             values = self._enh[lo:hi] - self._enh[lo]
             weights, sigma = self._weights[lo:hi], self._sigma[lo:hi]
-            horizontal = smoothing_spline(tau, values[:, :2], weights[:, 0], sigma[:, 0])
-            vertical = smoothing_spline(tau, values[:, 2], weights[:, 2], sigma[:, 2])
+            # Heights whose sigmas are a constant c times the horizontal ones: h / c has the horizontal sigmas,
+            # and the fit of h / c is the fit of h divided by c (lam scales by c^2; the GCV and discrepancy
+            # criteria do not change), so the three axes share one eigendecomposition.
+            ratio = sigma[:, 2] / sigma[:, 0]
+            if np.all(np.isfinite(ratio)) and np.allclose(ratio, ratio[0], rtol=1e-9) and ratio[0] > 0:
+                c = float(ratio[0])
+                both = smoothing_spline(tau, values * [1.0, 1.0, 1.0 / c], weights[:, 0], sigma[:, 0])
+                horizontal, vertical = _Columns(both, [0, 1]), _Columns(both, [2], c)
+            elif np.array_equal(weights[:, 0], weights[:, 2]) and not np.any(np.isfinite(sigma)):
+                both = smoothing_spline(tau, values, weights[:, 0])
+                horizontal, vertical = _Columns(both, [0, 1]), _Columns(both, [2])
+            else:
+                horizontal = smoothing_spline(tau, values[:, :2], weights[:, 0], sigma[:, 0])
+                vertical = smoothing_spline(tau, values[:, 2], weights[:, 2], sigma[:, 2])
             self._fits[key] = (t0, horizontal, vertical)
         return self._fits[key]
+
+
+class _Columns:
+    """Columns `columns` of a smoothing spline fitted to several, times `scale`: called and `rules` like one."""
+
+    def __init__(self, spline, columns: list[int], scale: float = 1.0):
+        self._spline, self._columns, self._scale = spline, columns, scale
+        self.rules = [spline.rules[k] for k in columns]
+
+    def __call__(self, t_query, nu: int = 0) -> np.ndarray:
+        out = self._scale * self._spline(t_query, nu)[:, self._columns]
+        return out[:, 0] if len(self._columns) == 1 else out
 
 
 def _inverse_variance(sigma: np.ndarray) -> np.ndarray:

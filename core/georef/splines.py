@@ -32,19 +32,10 @@ from __future__ import annotations
 import numpy as np
 
 
-def _second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """(n, k) second derivatives of the natural cubic spline through (t, y): zero at the ends, the tridiagonal
-    system of the interior ones solved by the Thomas algorithm (all columns at once)."""
-    n = t.shape[0]
-    M = np.zeros_like(y)
-    if n < 3:
-        return M
-    h = np.diff(t)
-    slope = np.diff(y, axis=0) / h[:, None]
-    rhs = 6.0 * (slope[1:] - slope[:-1])              # (n-2, k)
-    diag = 2.0 * (h[:-1] + h[1:])                      # (n-2,)
-    off = h[1:-1]                                      # (n-3,) super- and sub-diagonal
-    m = n - 2
+def _solve_tridiagonal(diag: np.ndarray, off: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """Solve the symmetric tridiagonal system (diagonal `diag` (m,), off-diagonal `off` (m-1,)) for the (m, k)
+    right-hand sides, all columns at once (the Thomas algorithm)."""
+    m = diag.shape[0]
     c = np.zeros(m)
     d = np.zeros_like(rhs)
     c[0] = off[0] / diag[0] if m > 1 else 0.0
@@ -56,7 +47,19 @@ def _second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
         d[i] = (rhs[i] - off[i - 1] * d[i - 1]) / denominator
     for i in range(m - 2, -1, -1):
         d[i] -= c[i] * d[i + 1]
-    M[1:-1] = d
+    return d
+
+
+def _second_derivatives(t: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """(n, k) second derivatives of the natural cubic spline through (t, y): zero at the ends, the tridiagonal
+    system of the interior ones solved by the Thomas algorithm."""
+    n = t.shape[0]
+    M = np.zeros_like(y)
+    if n < 3:
+        return M
+    h = np.diff(t)
+    slope = np.diff(y, axis=0) / h[:, None]
+    M[1:-1] = _solve_tridiagonal(2.0 * (h[:-1] + h[1:]), h[1:-1], 6.0 * (slope[1:] - slope[:-1]))
     return M
 
 
@@ -98,18 +101,20 @@ class _Derivative:
 
 
 def _penalty(t: np.ndarray) -> np.ndarray:
-    """K (n x n) with g' K g = int g''^2 for the natural cubic spline through g (K = Q R^-1 Q')."""
+    """K (n x n) with g' K g = int g''^2 for the natural cubic spline through g: K = Q R^-1 Q', Q (n, n-2) the
+    second divided differences, R (n-2, n-2) tridiagonal (solved by the Thomas algorithm, O(n^2) for all of Q')."""
     n = t.shape[0]
     h = np.diff(t)
-    Q = np.zeros((n, n - 2))
+    q = np.stack([1.0 / h[:-1], -1.0 / h[:-1] - 1.0 / h[1:], 1.0 / h[1:]])  # Q[j + r, j] = q[r, j]
+    Qt = np.zeros((n - 2, n))
     j = np.arange(n - 2)
-    Q[j, j] = 1.0 / h[:-1]
-    Q[j + 1, j] = -1.0 / h[:-1] - 1.0 / h[1:]
-    Q[j + 2, j] = 1.0 / h[1:]
-    R = np.diag((h[:-1] + h[1:]) / 3.0)
-    if n > 3:
-        R[j[:-1], j[:-1] + 1] = R[j[:-1] + 1, j[:-1]] = h[1:-1] / 6.0
-    return Q @ np.linalg.solve(R, Q.T)
+    for r in range(3):
+        Qt[j, j + r] = q[r]
+    X = _solve_tridiagonal((h[:-1] + h[1:]) / 3.0, h[1:-1] / 6.0, Qt)  # R^-1 Q', (n-2, n)
+    K = np.zeros((n, n))
+    for r in range(3):
+        K[r:n - 2 + r] += q[r][:, None] * X
+    return K
 
 
 # GCV is minimised over log10(lam * s_max) on this grid, then refined by golden-section search.
