@@ -1,4 +1,5 @@
-"""`georig export VIDEO_OR_FOLDER... --trajectory FILE --rig RIG.json -o OUTDIR`: geotagged JPEGs for SfM."""
+"""`georig export VIDEO_OR_FOLDER... --trajectory FILE --rig RIG.json -o OUTDIR`: geotagged JPEGs for SfM (from
+videos, or folders of JPEG stills)."""
 from __future__ import annotations
 
 
@@ -15,7 +16,8 @@ def register(subparsers) -> None:
                     "colmap_ref_images.txt, the OpenSfM / ODM camera and accuracy files, and IMPORT.md, the import "
                     "guide for this export.")
     parser.add_argument("sources", nargs="+", metavar="VIDEO_OR_FOLDER",
-                        help="video files, or folders of them (TeslaCam names are matched to rig cameras)")
+                        help="video files, folders of them (TeslaCam names are matched to rig cameras), or "
+                             "folders of JPEG stills (timed by their EXIF; copied without re-encoding)")
     parser.add_argument("--trajectory", required=True, metavar="FILE",
                         help="GNSS trajectory (.pos, NMEA, GPX, CSV), or a clip whose own telemetry has GNSS")
     parser.add_argument("--gnss-time", choices=("gpst", "utc"),
@@ -29,7 +31,12 @@ def register(subparsers) -> None:
                         help="clip start: auto (default: the GPS clock of a clip's own telemetry, GoPro GPMF or "
                              "CAMM, else mtime), mtime - duration (Eq. 5), TeslaCam file name (needs --tz), "
                              "container creation_time, manual (--start or --end), or telemetry")
-    parser.add_argument("--tz", metavar="ZONE", help="time zone of file names and naive times (America/New_York)")
+    parser.add_argument("--tz", metavar="ZONE",
+                        help="time zone of file names, naive times and EXIF times without OffsetTimeOriginal "
+                             "(America/New_York, or +HH:MM)")
+    parser.add_argument("--interval", type=float, metavar="S",
+                        help="with --time-source manual on a folder of stills: seconds between images (in file "
+                             "name order; --start is the first image's time, --end the last's)")
     parser.add_argument("--start", metavar="ISO8601",
                         help="with --time-source manual: the clip's start; otherwise: export from this time on")
     parser.add_argument("--end", metavar="ISO8601",
@@ -64,7 +71,8 @@ def register(subparsers) -> None:
                         help="with --scheduler local: number of worker processes (default: one per core)")
     parser.add_argument("-o", "--output", required=True, metavar="OUTDIR", help="output folder")
     parser.set_defaults(run=run, outputs={"output": "folder"},
-                        ranges={"fps": "positive", "max_gap": "positive", "quality": (1, 100)})
+                        ranges={"fps": "positive", "max_gap": "positive", "quality": (1, 100),
+                                "interval": "positive"})
 
 
 def run(args) -> int:
@@ -84,7 +92,7 @@ def run(args) -> int:
         quality=args.quality, undistort=args.undistort, overwrite=args.overwrite,
         vertical_datum=args.vertical_datum, xmp_angles=args.xmp_angles,
         boresight_from_telemetry=args.boresight_from_telemetry, resume=args.resume, scheduler=args.scheduler,
-        workers=args.workers)
+        workers=args.workers, still_interval_s=args.interval)
     with terminal_progress() as progress:
         try:
             result = run_export(options, progress, on_cluster=lambda text: print(text, flush=True))

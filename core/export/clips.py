@@ -1,7 +1,8 @@
 """Which clips to export and which rig camera filmed each: files and folders given on the command line.
 
-A folder contributes the video files directly inside it; a folder with none (a `TeslaCam/` folder, or any
-folder above one) is searched below for TeslaCam clips (`core.tesla.clips.find_clips`: RecentClips, SavedClips
+A folder contributes the video files directly inside it; a folder without videos that holds JPEG images is one
+clip of stills (`core.export.stills`; its camera named by the folder, as a video's by its stem); a folder with
+neither (a `TeslaCam/` folder, or any folder above one) is searched below for TeslaCam clips (`core.tesla.clips.find_clips`: RecentClips, SavedClips
 and SentryClips events, a clip saved twice kept once). A clip belongs to the rig camera named by its TeslaCam
 suffix (`...-front.mp4`, `...-left_repeater.mp4`, matched as `core.tesla.clips.map_cameras_to_rig` does: case,
 aliases such as `rear`, or a rig entry's `tesla_camera` key), else by its file stem (`front.mp4`), else to the
@@ -15,15 +16,20 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from core.errors import GeorigInputError
+from core.export.stills import STILLS, jpeg_files
 from core.rig import Rig, RigCamera
 from core.timing.filenames import parse_teslacam_name
 from core.video.reader import VIDEO_SUFFIXES
+
+
+VIDEO = "video"
 
 
 @dataclass(frozen=True)
 class Clip:
     path: Path
     camera: RigCamera
+    kind: str = VIDEO      # or `core.export.stills.STILLS`: `path` is a folder of JPEG stills
 
 
 def _video_files(sources, warnings: list[str]) -> dict[Path, bool]:
@@ -36,13 +42,20 @@ def _video_files(sources, warnings: list[str]) -> dict[Path, bool]:
         if source.is_dir():
             found = sorted(p for p in source.iterdir() if p.is_file() and p.suffix.lower() in VIDEO_SUFFIXES
                            and not p.name.startswith("."))
+            stills = jpeg_files(source)
             if found:
                 files.update((p.resolve(), True) for p in found)
+                if stills:
+                    warnings.append(f"{source}: {len(stills)} JPEG still(s) beside the videos not exported (give "
+                                    "a folder that holds only the stills to export them)")
+                continue
+            if stills:
+                files[source.resolve()] = True
                 continue
             tesla_clips, duplicates, _ = find_clips(source)
             if not tesla_clips:
-                raise GeorigInputError(f"no video files ({', '.join(VIDEO_SUFFIXES)}) in this folder, nor TeslaCam "
-                                       "clips below it", source)
+                raise GeorigInputError(f"no video files ({', '.join(VIDEO_SUFFIXES)}) or JPEG stills in this "
+                                       "folder, nor TeslaCam clips below it", source)
             if duplicates:
                 warnings.append(f"{source}: {len(duplicates)} clip(s) saved twice (RecentClips and an event "
                                 "folder) exported once")
@@ -82,7 +95,7 @@ def _camera_for(path: Path, rig: Rig, only: str | None, named_by_user: bool,
     if len(rig.cameras) == 1:
         return rig.cameras[0]
     raise GeorigInputError(f"cannot tell which rig camera filmed this clip (rig has: {', '.join(rig.names)}): "
-                           "name it <camera>.mp4 or pass --camera NAME", path)
+                           f"name it <camera>{'' if path.is_dir() else '.mp4'} or pass --camera NAME", path)
 
 
 def discover_clips(sources, rig: Rig, camera: str | None = None, warnings: list[str] | None = None) -> list[Clip]:
@@ -95,7 +108,7 @@ def discover_clips(sources, rig: Rig, camera: str | None = None, warnings: list[
     for path, named_by_user in _video_files(sources, warnings).items():
         rig_camera = _camera_for(path, rig, camera, named_by_user, warnings)
         if rig_camera is not None:
-            clips.append(Clip(path, rig_camera))
+            clips.append(Clip(path, rig_camera, STILLS if path.is_dir() else VIDEO))
     if not clips:
         raise GeorigInputError(f"no clip of camera {camera!r} among the inputs" if camera else "no clips to export")
 

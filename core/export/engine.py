@@ -216,8 +216,11 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                   start=None, end=None, quality: int = 95, undistort: bool = False, overwrite: bool = False,
                   interp: str = DEFAULT_METHOD, max_gap_s: float = 1.0, boresight_from_telemetry: bool = False,
                   progress: Progress | None = None, vertical: str = DEFAULT_VERTICAL_DATUM,
-                  xmp_angles: bool = False, resume: bool = False, runner: ClipRunner | None = None) -> ExportResult:
-    """Export the frames of `sources` (videos or folders) at `fps` as geotagged JPEGs into `outdir`.
+                  xmp_angles: bool = False, resume: bool = False, runner: ClipRunner | None = None,
+                  still_interval_s: float | None = None) -> ExportResult:
+    """Export the frames of `sources` (videos, folders of them, or folders of JPEG stills) at `fps` as
+    geotagged JPEGs into `outdir`. Stills are timed by their EXIF, or by `start`/`end` and `still_interval_s`
+    with `time_source` manual, and copied without re-encoding (`core.export.stills`).
 
     `time_source` auto (a clip's telemetry GPS clock, else mtime), mtime (paper Eq. 5), filename (TeslaCam, needs
     `tz`), container, telemetry or manual; with manual,
@@ -260,7 +263,7 @@ def export_frames(sources, trajectory: Trajectory, rig: Rig, outdir, fps: float 
                                "one, or use mtime / filename)")
     options = PlanOptions(outdir=outdir, fps=fps, clock=clock, window_utc=clock.window_utc(),
                           quality=int(quality), undistort=undistort, datum=datum, include_angles=xmp_angles,
-                          boresight_from_telemetry=boresight_from_telemetry)
+                          boresight_from_telemetry=boresight_from_telemetry, still_interval_s=still_interval_s)
     models = _camera_models(clips, undistort, rig, progress)
     requests = [ClipRequest(clip, _offset_for(clip, time_offset_s), models[clip.camera.name]) for clip in clips]
     progress.start(len(clips), "planning")

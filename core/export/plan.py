@@ -63,6 +63,8 @@ class ClipJob:
     image_model: CameraModel | None = None    # the lens of the written JPEGs (pinhole without distortion if
                                               # undistorted): what the SfM hand-off files give
     include_angles: bool = False              # XMP Camera:Yaw/Pitch/Roll (core/export/tags.py says why not)
+    stills: tuple = ()                        # a folder of stills: its `core.export.stills.StillImage`s by
+                                              # frame index (copied, not decoded); empty for a video
 
     def frame_tags(self, record: FrameRecord) -> FrameTags:
         return FrameTags(utc_s=record.utc_s, lat=record.lat, lon=record.lon, altitude_m=record.height_exported_m,

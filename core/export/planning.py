@@ -1,5 +1,8 @@
 """Planning one clip of an export (the first unit of work): probe it, time it, pose its frames.
 
+A clip of stills (a folder of JPEGs) is read by `core.export.stills.read_stills` instead of probed, and then
+planned as any clip.
+
 `plan_one_clip` is a pure function of its arguments (the clip, its options, the trajectory interpolator), with
 warnings sent to the `Progress` it is given: `core.export.engine` runs it in process, a cluster worker runs it
 with the interpolator scattered once per worker (`core.export.distributed`).
@@ -16,6 +19,7 @@ from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.export.clips import Clip
 from core.export.plan import ClipPlan, plan_clip
+from core.export.stills import STILLS, read_stills
 from core.geo.geoid import EGM96, VerticalDatum
 from core.georef.interpolate import TrajectoryInterpolator
 from core.progress import Progress
@@ -61,6 +65,7 @@ class PlanOptions:
     datum: VerticalDatum = EGM96  # the exported heights' datum (core.geo.geoid)
     include_angles: bool = False  # yaw/pitch/roll in the XMP too (--xmp-angles)
     boresight_from_telemetry: bool = False  # each clip's camera angles from its own orientation
+    still_interval_s: float | None = None   # seconds between stills timed by hand (`core.export.stills`)
 
 
 @dataclass(frozen=True)
@@ -85,8 +90,18 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
     """Probe one clip (no decoding), time it, estimate its offset if asked, plan its frames: a pure function of
     its arguments (warnings go to `progress`), so a cluster worker can run it."""
     clip, offset = request.clip, request.time_offset_s
-    info = probe(clip.path)
-    timing = options.clock.timing(info)
+    stills = None
+    if clip.kind == STILLS:
+        stills = read_stills(clip.path, options.clock, options.still_interval_s, progress.warn)
+        info, timing = stills.info, stills.timing
+        for option, given in (("--time-offset auto", offset == AUTO), ("--undistort", options.undistort),
+                              ("--boresight-from-telemetry", options.boresight_from_telemetry)):
+            if given:
+                raise GeorigInputError(f"{option} is for videos; still images are copied as they are and carry "
+                                       "no telemetry", clip.path)
+    else:
+        info = probe(clip.path)
+        timing = options.clock.timing(info)
     method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
     if offset == AUTO:
         estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
@@ -108,6 +123,8 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
     plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, options.outdir, options.fps,
                      options.window_utc, options.quality, options.undistort, model, offset_sigma,
                      datum=options.datum, include_angles=options.include_angles)
+    if stills is not None:
+        plan = stills.finish_plan(plan, rig_camera.name)
     for warning in plan.warnings:
         progress.warn(warning)
     return PlannedClip(plan, method, float(offset_sigma), verdict)

@@ -76,7 +76,12 @@ def _collect(outcome: ClipOutcome, written: Future) -> None:
 
 
 def export_clip(job: ClipJob, progress: Progress | None = None) -> ClipOutcome:
-    """Decode `job.video` once and write every planned frame; frames the video cannot deliver are skipped."""
+    """Decode `job.video` once and write every planned frame; frames the video cannot deliver are skipped.
+    A job of stills copies its images instead (`core.export.stills.export_stills`)."""
+    if job.stills:
+        from core.export.stills import export_stills
+
+        return export_stills(job, progress)
     progress = ensure_progress(progress)
     outcome = ClipOutcome(video=job.video.name, camera=job.camera)
     by_index = {record.frame_index: record for record in job.records}

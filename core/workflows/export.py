@@ -23,7 +23,8 @@ from core.workflows.base import WorkflowResult, progress_for
 
 @dataclass(frozen=True)
 class ExportOptions:
-    sources: tuple                  # video files or folders (TeslaCam names are matched to rig cameras)
+    sources: tuple                  # video files or folders (TeslaCam names are matched to rig cameras), or
+                                    # folders of JPEG stills
     trajectory: Path
     rig: Path
     output: Path
@@ -49,6 +50,7 @@ class ExportOptions:
     resume: bool = False            # keep the clips the output's manifest lists as complete (hashes checked)
     scheduler: str | None = None    # None: in this process; "local" or "tcp://HOST:PORT": on Dask
     workers: int | None = None      # worker processes of scheduler "local" (None: one per core)
+    still_interval_s: float | None = None  # folders of stills timed by hand (manual): seconds between images
 
 
 @dataclass
@@ -135,7 +137,7 @@ def run_export(options: ExportOptions, progress: Progress | None = None, cancel:
                                max_gap_s=options.max_gap_s, vertical=options.vertical_datum,
                                xmp_angles=options.xmp_angles,
                                boresight_from_telemetry=options.boresight_from_telemetry, resume=options.resume,
-                               runner=runner, progress=progress)
+                               runner=runner, progress=progress, still_interval_s=options.still_interval_s)
     runs = runner.runs if runner is not None else {}
     lines = [line for clip in result.clips if (line := clip_line(clip, runs.get((clip.path, clip.camera))))]
     lines.append(f"import guide: {result.import_guide}")
