@@ -134,8 +134,13 @@ def rig_camera_names(rig_path: Path | None) -> tuple[list[str], str]:
 
 
 def describe_videos(videos: list[Path], progress: Progress | None = None) -> list[str]:
+    from core.export.stills import jpeg_files
+
     lines = []
     for video in videos:
+        if video.is_dir():  # a folder of stills (core.export.stills)
+            lines.append(f"{html.escape(video.name)}/: {len(jpeg_files(video))} JPEG stills (copied as they are)")
+            continue
         try:
             info = probe_cached(video)
         except GeorigInputError as exc:
@@ -156,6 +161,7 @@ def timing_report(ex: ExportSetup, trajectory: Path | None, gnss_time: str | Non
                   progress: Progress | None = None) -> str:
     """Each clip's UTC span by the chosen time source, and whether the trajectory covers it (a job: pass a
     copy of the export settings)."""
+    from core.export.planning import clip_frames
     from core.timing.frame_times import frame_times_utc
 
     span = None
@@ -168,8 +174,8 @@ def timing_report(ex: ExportSetup, trajectory: Path | None, gnss_time: str | Non
             lines.append(f"<span style='color:#b00'>{html.escape(exc.one_line())}</span>")
     for video in ex.videos:
         try:
-            info = probe_cached(video)
-            timing = ClipClock(ex.time_source, ex.time_zone, ex.start, ex.end).timing(info)
+            info, timing, _ = clip_frames(video, ClipClock(ex.time_source, ex.time_zone, ex.start, ex.end),
+                                          probe=probe_cached)
             times = frame_times_utc(info, timing, ex.time_offset_s)
         except GeorigInputError as exc:
             lines.append(f"<span style='color:#b00'>{html.escape(exc.one_line())}</span>")
@@ -183,10 +189,14 @@ def timing_report(ex: ExportSetup, trajectory: Path | None, gnss_time: str | Non
 
 
 def frame_count_report(videos: list[Path], fps: float, progress: Progress | None = None) -> str:
+    from core.export.stills import jpeg_files
     from core.video.reader import frame_indices_at_rate
 
     total = 0
     for video in videos:
+        if video.is_dir():  # a folder of stills: each image a frame (--fps caps a faster sequence)
+            total += len(jpeg_files(video))
+            continue
         try:
             total += len(frame_indices_at_rate(probe_cached(video).frame_times_s, fps))
         except GeorigInputError as exc:

@@ -57,11 +57,12 @@ def survey_overview(paths: list[Path], trajectory: Path | None, gnss_time: str |
                     progress: Progress | None = None) -> SurveyOverview:
     """Sort the survey's files into clips (`scan_survey`: a TeslaCam drive may hold thousands), probe them, time
     them by `time_source` and compare with the trajectory's span."""
-    from core.timing.frame_times import clip_start_utc, frame_times_utc
+    from core.timing.frame_times import ClipClock, clip_start_utc, frame_times_utc
     from core.video.reader import probe
 
     progress = ensure_progress(progress)
-    clips = scan_survey(paths, progress).clips
+    scan = scan_survey(paths, progress)
+    clips, export_sources = scan.clips, set(scan.export_sources)
     progress.start(len(clips) + 1, "probing the clips")
     span = None
     warnings: list[str] = []
@@ -80,19 +81,26 @@ def survey_overview(paths: list[Path], trajectory: Path | None, gnss_time: str |
         progress.check()
         row = ClipRow(clip)
         rows.append(row)
-        if clip.kind != "video":
+        stills = clip.kind != "video" and clip.path in export_sources   # a folder of JPEGs: exported as stills
+        if clip.kind != "video" and not stills:
             from core.project.survey import IMAGE_SUFFIXES
 
             row.frames = sum(1 for p in clip.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
-            row.problem = "frames to calibrate or click (an export needs the video)"
+            row.problem = "frames to calibrate or click (an export needs a video or JPEG stills)"
             progress.advance()
             continue
         try:
-            info = probe(clip.path)
-            infos.append(info)
+            if stills:
+                from core.export.planning import clip_frames
+
+                info, timing, _ = clip_frames(clip.path, ClipClock(time_source, time_zone or None, start, end))
+            else:
+                info = probe(clip.path)
+                infos.append(info)
+                timing = clip_start_utc(info, time_source, tz=time_zone or None,
+                                        start=(start or None) if manual else None,
+                                        end=None if not manual or start else (end or None))
             row.frames, row.duration_s, row.size = info.frame_count, info.duration_s, f"{info.width}x{info.height}"
-            timing = clip_start_utc(info, time_source, tz=time_zone or None, start=(start or None) if manual else None,
-                                    end=None if not manual or start else (end or None))
             times = frame_times_utc(info, timing, time_offset_s)
             row.start_utc, row.end_utc = float(times[0]), float(times[-1])
             warnings += timing.warnings

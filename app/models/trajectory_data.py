@@ -54,14 +54,13 @@ def _sampling(t_start: float, t_end: float, fps: float) -> np.ndarray:
 def video_spans(videos: list[Path], time_source: str, time_offset_s: float, fps: float,
                 start: str = "", end: str = "") -> list[VideoSpan]:
     """When each video ran (UTC), by the export's time source, and the frame times the export would take."""
+    from core.export.planning import clip_frames
     from core.timing.frame_times import ClipClock, frame_times_utc
-    from core.video.reader import probe
 
     spans = []
     clock = ClipClock(time_source, None, start, end)
     for video in videos:
-        info = probe(video)
-        timing = clock.timing(info)
+        info, timing, _ = clip_frames(video, clock)  # a video, or a folder of stills
         times = frame_times_utc(info, timing, time_offset_s)
         taken = times[np.searchsorted(times, _sampling(times[0], times[-1], fps)).clip(0, len(times) - 1)]
         spans.append(VideoSpan(video, float(times[0]), float(times[-1]), np.unique(taken), list(timing.warnings)))

@@ -161,7 +161,7 @@ class QtSurveyPanel(QtPanel):
 
     def _add_scan(self, scan) -> None:
         videos = list(self.project.export.videos)
-        videos += [v for v in scan.videos if v not in videos]
+        videos += [v for v in scan.export_sources if v not in videos]  # videos and folders of JPEG stills
         if videos != self.project.export.videos:
             self.context.push(SetSetting("export", "videos", videos))
         frames = [c for c in scan.clips if c.kind == "frames"]

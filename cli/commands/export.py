@@ -25,7 +25,8 @@ def register(subparsers) -> None:
     parser.add_argument("--min-quality", metavar="Q", help="drop trajectory epochs worse than Q (fix, float, ...)")
     parser.add_argument("--rig", required=True, metavar="RIG.json", help="rig: calibration, lever arm, boresight")
     parser.add_argument("--camera", metavar="NAME", help="export only this rig camera")
-    parser.add_argument("--fps", type=float, default=5.0, help="frames per second to keep (default 5)")
+    parser.add_argument("--fps", type=float, default=5.0,
+                        help="frames per second to keep of a video (default 5; every still of a folder is kept)")
     parser.add_argument("--crs", metavar="EPSG:xxxx", help="projected CRS (default: UTM zone of the trajectory)")
     parser.add_argument("--time-source", choices=TIME_SOURCES, default=DEFAULT_TIME_SOURCE,
                         help="clip start: auto (default: the GPS clock of a clip's own telemetry, GoPro GPMF or "

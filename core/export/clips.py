@@ -2,13 +2,14 @@
 
 A folder contributes the video files directly inside it; a folder without videos that holds JPEG images is one
 clip of stills (`core.export.stills`; its camera named by the folder, as a video's by its stem); a folder with
-neither (a `TeslaCam/` folder, or any folder above one) is searched below for TeslaCam clips (`core.tesla.clips.find_clips`: RecentClips, SavedClips
-and SentryClips events, a clip saved twice kept once). A clip belongs to the rig camera named by its TeslaCam
-suffix (`...-front.mp4`, `...-left_repeater.mp4`, matched as `core.tesla.clips.map_cameras_to_rig` does: case,
-aliases such as `rear`, or a rig entry's `tesla_camera` key), else by its file stem (`front.mp4`), else to the
-only camera of the rig (or the one `--camera` names). Clips found by searching a folder whose camera the rig
-lacks are left out with a warning; a clip named on the command line is an error then. Clips are ordered by
-camera, then by start (TeslaCam name, else file name), so consecutive one-minute clips come in order.
+neither (a `TeslaCam/` folder, or any folder above one) is searched below for TeslaCam clips
+(`core.tesla.clips.find_clips`: RecentClips, SavedClips and SentryClips events, a clip saved twice kept once).
+A clip belongs to the rig camera named by its TeslaCam suffix (`...-front.mp4`, `...-left_repeater.mp4`, matched
+as `core.tesla.clips.map_cameras_to_rig` does: case, aliases such as `rear`, or a rig entry's `tesla_camera`
+key), else by its file stem (`front.mp4`), else to the only camera of the rig (or the one `--camera` names).
+Clips found by searching a folder whose camera the rig lacks are left out with a warning; a clip named on the
+command line is an error then. Clips are ordered by camera, then by start (TeslaCam name, else file name), so
+consecutive one-minute clips come in order.
 """
 from __future__ import annotations
 
@@ -16,20 +17,16 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from core.errors import GeorigInputError
-from core.export.stills import STILLS, jpeg_files
+from core.export.stills import jpeg_files
 from core.rig import Rig, RigCamera
 from core.timing.filenames import parse_teslacam_name
 from core.video.reader import VIDEO_SUFFIXES
 
 
-VIDEO = "video"
-
-
 @dataclass(frozen=True)
 class Clip:
-    path: Path
+    path: Path             # a video file, or a folder of JPEG stills (`core.export.stills`)
     camera: RigCamera
-    kind: str = VIDEO      # or `core.export.stills.STILLS`: `path` is a folder of JPEG stills
 
 
 def _video_files(sources, warnings: list[str]) -> dict[Path, bool]:
@@ -108,7 +105,7 @@ def discover_clips(sources, rig: Rig, camera: str | None = None, warnings: list[
     for path, named_by_user in _video_files(sources, warnings).items():
         rig_camera = _camera_for(path, rig, camera, named_by_user, warnings)
         if rig_camera is not None:
-            clips.append(Clip(path, rig_camera, STILLS if path.is_dir() else VIDEO))
+            clips.append(Clip(path, rig_camera))
     if not clips:
         raise GeorigInputError(f"no clip of camera {camera!r} among the inputs" if camera else "no clips to export")
 

@@ -97,15 +97,22 @@ def image_name(video: Path, camera: str, frame_index: int) -> str:
 def plan_clip(info: VideoInfo, rig_camera: RigCamera, timing: ClipTiming, time_offset_s: float,
               interpolator: TrajectoryInterpolator, outdir: Path, fps: float, window_utc=(None, None),
               quality: int = 95, undistort: bool = False, camera_model: CameraModel | None = None,
-              offset_sigma_s: float = 0.0, datum: VerticalDatum = EGM96, include_angles: bool = False) -> ClipPlan:
-    """Choose frames at `fps` by PTS inside `window_utc`, time them, pose them; frames without a pose skipped.
+              offset_sigma_s: float = 0.0, datum: VerticalDatum = EGM96, include_angles: bool = False,
+              every_frame: bool = False) -> ClipPlan:
+    """Choose frames at `fps` by PTS inside `window_utc` (`every_frame`: all of them, a folder of stills), time
+    them, pose them; frames without a pose skipped.
 
     Each frame's exported height is its ellipsoidal height in `datum` (one vectorised geoid lookup per clip)."""
     total_offset = float(time_offset_s) + float(rig_camera.time_offset_s)
     times_all = frame_times_utc(info, timing, total_offset)
     start_s = None if window_utc[0] is None else window_utc[0] - (timing.start_utc + total_offset)
     end_s = None if window_utc[1] is None else window_utc[1] - (timing.start_utc + total_offset)
-    indices = frame_indices_at_rate(info.frame_times_s, fps, start_s, end_s)
+    if every_frame:
+        relative = np.asarray(info.frame_times_s)
+        indices = np.flatnonzero((relative >= (-np.inf if start_s is None else start_s))
+                                 & (relative <= (np.inf if end_s is None else end_s)))
+    else:
+        indices = frame_indices_at_rate(info.frame_times_s, fps, start_s, end_s)
     t = times_all[indices]
     vehicle = interpolator.vehicle_poses(t)
     poses = camera_poses(vehicle, rig_camera)

@@ -19,7 +19,7 @@ from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.export.clips import Clip
 from core.export.plan import ClipPlan, plan_clip
-from core.export.stills import STILLS, read_stills
+from core.export.stills import read_stills
 from core.geo.geoid import EGM96, VerticalDatum
 from core.georef.interpolate import TrajectoryInterpolator
 from core.progress import Progress
@@ -85,23 +85,29 @@ class PlannedClip:
     offset_verdict: str
 
 
+def clip_frames(path: Path, clock: ClipClock, still_interval_s: float | None = None, warn=None, probe=probe):
+    """(VideoInfo, ClipTiming, StillsSequence or None) of one clip: a video probed (no decoding; `probe`, the
+    app passes its cached one) and timed by `clock`, or a folder of stills read (`core.export.stills.read_stills`;
+    `warn(text)` hears what it left out). What the export plans from, and what the app shows of a clip."""
+    if Path(path).is_dir():
+        stills = read_stills(Path(path), clock, still_interval_s, warn)
+        return stills.info, stills.timing, stills
+    info = probe(path)
+    return info, clock.timing(info), None
+
+
 def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: TrajectoryInterpolator,
                   progress: Progress) -> PlannedClip:
     """Probe one clip (no decoding), time it, estimate its offset if asked, plan its frames: a pure function of
     its arguments (warnings go to `progress`), so a cluster worker can run it."""
     clip, offset = request.clip, request.time_offset_s
-    stills = None
-    if clip.kind == STILLS:
-        stills = read_stills(clip.path, options.clock, options.still_interval_s, progress.warn)
-        info, timing = stills.info, stills.timing
+    info, timing, stills = clip_frames(clip.path, options.clock, options.still_interval_s, progress.warn)
+    if stills is not None:
         for option, given in (("--time-offset auto", offset == AUTO), ("--undistort", options.undistort),
                               ("--boresight-from-telemetry", options.boresight_from_telemetry)):
             if given:
                 raise GeorigInputError(f"{option} is for videos; still images are copied as they are and carry "
                                        "no telemetry", clip.path)
-    else:
-        info = probe(clip.path)
-        timing = options.clock.timing(info)
     method, offset_sigma, verdict = "given", timing.clock_sigma_s, "given"
     if offset == AUTO:
         estimate = _estimate_offset(info, frame_times_utc(info, timing, clip.camera.time_offset_s),
@@ -122,7 +128,7 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
         rig_camera = _camera_with_telemetry_boresight(clip, clip_start, interpolator.trajectory, progress)
     plan = plan_clip(info, rig_camera, timing, float(offset), interpolator, options.outdir, options.fps,
                      options.window_utc, options.quality, options.undistort, model, offset_sigma,
-                     datum=options.datum, include_angles=options.include_angles)
+                     datum=options.datum, include_angles=options.include_angles, every_frame=stills is not None)
     if stills is not None:
         plan = stills.finish_plan(plan, rig_camera.name)
     for warning in plan.warnings:

@@ -1,21 +1,24 @@
 """Folders of still images as export clips: each JPEG timed by its EXIF, copied without re-encoding, then tagged.
 
-A folder that holds JPEG files directly (and no video) is one clip of kind `STILLS` (`core.export.clips`). Its
-images, in capture order, are the clip's frames: `read_stills` turns the folder into the `VideoInfo` + `ClipTiming`
-that `core.export.plan.plan_clip` plans any clip from (image k at `frame_times_s[k]` seconds after the first),
-so the frames are picked (`--fps` caps the rate), timed (`--time-offset`, the rig camera's `time_offset_s`),
-posed and skipped outside the trajectory by the same code as a video's.
+A folder that holds JPEG files directly (and no video) is one clip (`core.export.clips`; a clip whose path is a
+folder is a folder of stills: `core.export.planning.clip_frames`). Its images, in capture order, are the clip's
+frames: `read_stills` turns the folder into the `VideoInfo` + `ClipTiming` that `core.export.plan.plan_clip`
+plans any clip from (image k at `frame_times_s[k]` seconds after the first), so the frames are timed
+(`--time-offset`, the rig camera's `time_offset_s`), kept inside `--start`/`--end`, posed and skipped outside the
+trajectory by the same code as a video's. Every image is exported: `--fps` picks a video's frames, not stills.
 
-Capture time: EXIF `DateTimeOriginal` + `SubSecTimeOriginal` + `OffsetTimeOriginal` (time source `exif`, what
-`auto` means for stills). A time without `OffsetTimeOriginal` is local time and needs the user's zone (`--tz`):
-the rule of `core.timing.frame_times.parse_datetime_utc`, never a guess. Images without times: `--time-source
-manual` with `--start` (first image) or `--end` (last image) and `--interval` (seconds between images, in file
-name order), the `ClipClock` rule with the images as frames.
+Capture time: EXIF `DateTimeOriginal` + `SubSecTimeOriginal` + `OffsetTimeOriginal` (time source `exif`: what
+any source but `manual` means for stills, said in a warning unless `auto`). A time without `OffsetTimeOriginal`
+is local time and needs the user's zone (`--tz`): the rule of `core.timing.frame_times.parse_datetime_utc`,
+never a guess. Images without times: `--time-source manual` with `--start` (first image) or `--end` (last
+image) and `--interval` (seconds between images, in file name order), the `ClipClock` rule with the images as
+frames.
 
 Export (`export_stills`, the unit of work for a stills job): the input's bytes with its leading APP segments
 replaced by Georig's EXIF and XMP (`core.export.tags.tag_jpeg`): the compressed image data is copied, so no
-quality is lost; the ICC profile and an Adobe colour-transform segment are kept. The camera's own EXIF (and its Orientation tag) is not carried over: the pixels are exported as
-stored, which is what the calibration describes. Inputs are only ever opened for reading.
+quality is lost; the ICC profile and an Adobe colour-transform segment are kept. The camera's own EXIF (and
+its Orientation tag) is not carried over: the pixels are exported as stored, which is what the calibration
+describes. Inputs are only ever opened for reading.
 """
 from __future__ import annotations
 
@@ -33,12 +36,11 @@ from core.export.tags import (_EXIV2_LOCK, XMP_HEADER, _app1, _segments, _templa
                               xmp_packet)
 from core.fileio import atomic_write_bytes
 from core.progress import Progress, ensure_progress
+from core.project.survey import JPEG_SUFFIXES
 from core.timing.frame_times import ClipClock, ClipTiming, parse_datetime_utc
 from core.video.reader import VideoInfo
 
-STILLS = "stills"
-EXIF_SOURCE = "exif"                     # the time source of stills timed by their EXIF
-JPEG_SUFFIXES = (".jpg", ".jpeg")
+EXIF_SOURCE = "exif"                     # stills timed by their EXIF (frames.csv time_source, export.json)
 _HEADER_BYTES = 256 * 1024               # enough for the APP segments and the frame header of nearly every JPEG
 # SOF markers (frame headers) carry the image size; C4 (DHT), C8 (JPG) and CC (DAC) share the range but are not.
 _SOF_MARKERS = set(range(0xC0, 0xD0)) - {0xC4, 0xC8, 0xCC}
@@ -153,8 +155,8 @@ class StillsSequence:
                                  f"({'; '.join(sorted({s.reason for s in outside}))})")
         dropped = len(self.images) - len(plan.job.records) - len(outside)
         if dropped:
-            plan.warnings.append(f"{self.info.path}: {dropped} of {len(self.images)} images not exported: "
-                                 "closer together than 1/--fps or outside --start/--end (raise --fps to keep them)")
+            plan.warnings.append(f"{self.info.path}: {dropped} of {len(self.images)} images outside --start/--end "
+                                 "not exported")
         return plan
 
 
@@ -194,9 +196,6 @@ def read_stills(folder: Path, clock: ClipClock, interval_s: float | None, warn=N
         order = list(range(len(paths)))
         relative = np.arange(len(paths), dtype=np.float64) * float(interval_s)
     else:
-        if clock.source != "auto" and clock.source != EXIF_SOURCE:
-            raise GeorigInputError(f"--time-source {clock.source} does not apply to still images: they are timed "
-                                   "by their EXIF (auto) or by hand (manual --start/--end --interval)", folder)
         if interval_s is not None:
             raise GeorigInputError("--interval times stills by hand: use it with --time-source manual", folder)
         timed = [capture_time_utc(h.exif, clock.tz, p) for p, h in zip(paths, headers)]
@@ -212,6 +211,9 @@ def read_stills(folder: Path, clock: ClipClock, interval_s: float | None, warn=N
     else:
         digits = min(timed[k][1] for k in order)
         timing = ClipTiming(start_utc=float(times[0]), source=EXIF_SOURCE, resolution_s=10.0 ** -digits)
+        if clock.source != "auto":  # an export of videos and stills: the source the videos are timed by
+            timing.warnings.append(f"{folder}: still images are timed by their EXIF (--time-source {clock.source} "
+                                   "times the videos)")
         if digits == 0:
             timing.warnings.append(f"{folder}: the EXIF times have whole seconds only (no SubSecTimeOriginal): "
                                    "image times are uncertain by up to 1 s")

@@ -3,7 +3,8 @@ and the time source their clocks suggest. The app's "Add survey files" and the C
 
 A clip's camera is the TeslaCam camera of its name (`2024-06-12_15-30-00-front.mp4`), else its file stem
 (`front.mp4`): the names `core.export.clips` matches against the rig, so a rig made from these names exports the
-clips without a `--camera`. A folder of images (JPEG, PNG, TIFF) is a frame sequence named after the folder.
+clips without a `--camera`. A folder of images (JPEG, PNG, TIFF) is a frame sequence named after the folder; one
+that holds JPEGs is also a clip of the export (`export_sources`).
 """
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from core.timing.filenames import parse_teslacam_name
 from core.video.reader import VIDEO_SUFFIXES
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
+JPEG_SUFFIXES = (".jpg", ".jpeg")   # the frames an export takes from a folder (core.export.stills)
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,13 @@ class SurveyScan:
     @property
     def videos(self) -> list[Path]:
         return [c.path for c in self.clips if c.kind == "video"]
+
+    @property
+    def export_sources(self) -> list[Path]:
+        """What the export takes as clips: the videos, and the frame folders that hold JPEGs (exported as stills,
+        `core.export.stills`)."""
+        return [c.path for c in self.clips if c.kind == "video" or (c.kind == "frames" and any(
+            p.suffix.lower() in JPEG_SUFFIXES for p in _images_in(c.path)))]
 
     def clips_of(self, camera: str) -> list[SurveyClip]:
         return [c for c in self.clips if c.camera == camera]

@@ -373,3 +373,28 @@ def test_colour_profile_and_adobe_segment_are_kept(stills_data, tmp_path):
     assert markers[:4] == [0xE1, 0xE1, 0xE2, 0xEE]
     assert exported.count(icc) == 1 and exported.count(adobe) == 1
     assert _scan(exported) == _scan(path.read_bytes())
+
+
+def test_resume_redoes_a_folder_whose_image_changed(stills_data, tmp_path):
+    import os
+
+    folder = _copy_stills(stills_data, tmp_path / "front")
+    outdir = tmp_path / "out"
+    assert _export(_args(stills_data, folder, outdir))[0] == 0
+    image = sorted(folder.iterdir())[1]
+    stat = image.stat()
+    os.utime(image, ns=(stat.st_atime_ns, stat.st_mtime_ns + 10**9))   # the same bytes, touched
+    status, _, err = _export(_args(stills_data, folder, outdir, "--resume"))
+    assert status == 0 and "clips are complete" not in err
+    assert len(_frames_csv(outdir)) == 4
+
+
+def test_start_and_end_keep_the_stills_between(stills_data, tmp_path):
+    from core.timing.utc import iso_utc_ms
+
+    folder = _copy_stills(stills_data, tmp_path / "front", count=6)
+    times = sorted(s.utc_s for s in stills_data.stills)[:6]
+    status, _, err = _export(_args(stills_data, folder, tmp_path / "out", "--start", iso_utc_ms(times[1] - 0.1),
+                                   "--end", iso_utc_ms(times[4] + 0.1)))
+    assert status == 0, err
+    assert len(_frames_csv(tmp_path / "out")) == 4 and "2 of 6 images outside --start/--end" in err
