@@ -8,8 +8,6 @@ import io
 
 import numpy as np
 import piexif
-from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QWizard
 
 from app_waits import wait_for_jobs
 
@@ -60,10 +58,11 @@ def test_a_folder_of_stills_from_the_survey_step_is_exported(window, qtbot, smal
     window.show_panel("export")
     wizard = window.panel("export").wizard
     wizard.restart()
-    for _ in range(10):
-        if wizard.currentPage() is wizard.run_page:
-            break
-        qtbot.mouseClick(wizard.button(QWizard.WizardButton.NextButton), Qt.MouseButton.LeftButton)
+    visited = []
+    while wizard.currentPage() is not wizard.run_page:   # Next, page by page, to the run (which starts it)
+        assert wizard.currentId() not in visited, f"the wizard stays on {wizard.currentPage().title()!r}"
+        visited.append(wizard.currentId())
+        wizard.next()
         wait_for_jobs(qtbot, window)
     wait_for_jobs(qtbot, window)
     assert wizard.run_page.state == "done"

@@ -279,50 +279,44 @@ def test_manual_start_and_interval_for_stills_without_times(stills_data, turn_dr
     assert np.abs(got - exact).max() < 0.01
 
 
-def test_image_without_exif_time_is_refused_naming_it(stills_data, tmp_path):
-    folder = _copy_stills(stills_data, tmp_path / "front")
-    bad = folder / "NO_TIME.JPG"
-    write_still(bad, np.zeros((240, 320, 3), np.uint8), {})
-    status, _, err = _export(_args(stills_data, folder, tmp_path / "out"))
-    assert status == 2 and "DateTimeOriginal" in err
-    _one_line_naming(err, bad)
-    assert not (tmp_path / "out").exists()
+def _no_exif_time(data: StillsData, folder: Path) -> tuple[Path, str]:
+    _copy_stills(data, folder)
+    write_still(folder / "NO_TIME.JPG", np.zeros((240, 320, 3), np.uint8), {})
+    return folder / "NO_TIME.JPG", "DateTimeOriginal"
 
 
-def test_a_png_named_jpg_is_refused_naming_it(stills_data, tmp_path):
-    folder = _copy_stills(stills_data, tmp_path / "front")
-    bad = folder / "IMG_9999.jpg"
-    bad.write_bytes(cv2.imencode(".png", np.zeros((240, 320, 3), np.uint8))[1].tobytes())
-    status, _, err = _export(_args(stills_data, folder, tmp_path / "out"))
-    assert status == 2 and "not a JPEG" in err
-    _one_line_naming(err, bad)
+def _png_named_jpg(data: StillsData, folder: Path) -> tuple[Path, str]:
+    _copy_stills(data, folder)
+    (folder / "IMG_9999.jpg").write_bytes(cv2.imencode(".png", np.zeros((240, 320, 3), np.uint8))[1].tobytes())
+    return folder / "IMG_9999.jpg", "not a JPEG"
 
 
-def test_a_folder_of_pngs_is_refused(stills_data, tmp_path):
-    folder = tmp_path / "front"
+def _only_pngs(data: StillsData, folder: Path) -> tuple[Path, str]:
     folder.mkdir()
     cv2.imwrite(str(folder / "a.png"), np.zeros((240, 320, 3), np.uint8))
-    status, _, err = _export(_args(stills_data, folder, tmp_path / "out"))
-    assert status == 2
-    _one_line_naming(err, folder)
+    return folder, "JPEG"
 
 
-def test_mixed_sizes_are_refused_naming_the_odd_image(stills_data, tmp_path):
-    folder = _copy_stills(stills_data, tmp_path / "front")
-    odd = folder / "IMG_8888.JPG"
-    write_still(odd, np.zeros((480, 640, 3), np.uint8), _exif_time(stills_data.stills[0].utc_s + 0.5))
-    status, _, err = _export(_args(stills_data, folder, tmp_path / "out"))
-    assert status == 2 and "640x480" in err
-    _one_line_naming(err, odd)
+def _mixed_sizes(data: StillsData, folder: Path) -> tuple[Path, str]:
+    _copy_stills(data, folder)
+    write_still(folder / "IMG_8888.JPG", np.zeros((480, 640, 3), np.uint8), _exif_time(data.stills[0].utc_s + 0.5))
+    return folder / "IMG_8888.JPG", "640x480"
 
 
-def test_stills_of_another_aspect_than_the_calibration_are_refused(stills_data, tmp_path):
-    folder = tmp_path / "front"
+def _other_aspect_than_the_calibration(data: StillsData, folder: Path) -> tuple[Path, str]:
     folder.mkdir()
-    write_still(folder / "wide.jpg", np.zeros((180, 320, 3), np.uint8), _exif_time(stills_data.stills[0].utc_s))
-    status, _, err = _export(_args(stills_data, folder, tmp_path / "out"))
-    assert status == 2 and "aspect ratio" in err
-    _one_line_naming(err, folder)
+    write_still(folder / "wide.jpg", np.zeros((180, 320, 3), np.uint8), _exif_time(data.stills[0].utc_s))
+    return folder, "aspect ratio"
+
+
+@pytest.mark.parametrize("make_bad_input", [_no_exif_time, _png_named_jpg, _only_pngs, _mixed_sizes,
+                                            _other_aspect_than_the_calibration])
+def test_bad_stills_are_refused_in_one_line_naming_the_file(stills_data, tmp_path, make_bad_input):
+    named, problem = make_bad_input(stills_data, tmp_path / "front")
+    status, _, err = _export(_args(stills_data, tmp_path / "front", tmp_path / "out"))
+    assert status == 2 and problem in err
+    _one_line_naming(err, named)
+    assert not (tmp_path / "out").exists()
 
 
 def test_an_image_outside_the_trajectory_is_skipped_and_named(stills_data, turn_drive, tmp_path):
