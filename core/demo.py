@@ -32,6 +32,7 @@ import numpy as np
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, read_json
 from core.progress import Progress, ensure_progress
+from core.synthetic.site import SITE
 
 DEMO_FORMAT = "georig-demo"
 DEMO_VERSION = 3
@@ -43,7 +44,7 @@ MARK_NOISE_PX = 0.3
 MARKED_FRAME_STEP = 4          # mark every 4th exported frame
 MAX_MARK_RANGE_M = 45.0
 TAPE_LEVER_ERROR_M = (0.03, -0.02, 0.025)
-CRS = "EPSG:32617"
+CRS = SITE.crs
 GCP_SPACING_M = 6.0           # surveyed targets along the road, alternately left and right
 MIN_MARKS_PER_FRAME = 5
 FIX_LEVER = False
@@ -87,11 +88,10 @@ def true_camera(image_size=FULL.video_size) -> CameraModel:
 
 def demo_drive(scale: DemoScale):
     """The demo's drive (a `core.synthetic.drive.DriveTruth`): the truth every demo number is compared with."""
-    from core.synthetic.drive import default_rig, make_drive
+    from core.synthetic.drive import make_drive
 
-    return make_drive(kind="turn", duration_s=scale.drive_seconds, speed_mps=11.2, rig=default_rig(("front",)),
-                      crs=CRS, gcp_spacing_m=GCP_SPACING_M, noise_h_m=PPK_NOISE_H_M, noise_v_m=PPK_NOISE_V_M,
-                      sigma_h_m=PPK_NOISE_H_M, sigma_v_m=PPK_NOISE_V_M, seed=3)
+    return make_drive("turn", duration_s=scale.drive_seconds, gcp_spacing_m=GCP_SPACING_M, noise_h_m=PPK_NOISE_H_M,
+                      noise_v_m=PPK_NOISE_V_M, sigma_h_m=PPK_NOISE_H_M, sigma_v_m=PPK_NOISE_V_M, seed=3)
 
 
 @dataclass
@@ -148,7 +148,7 @@ def ensure_demo_dataset(folder: str | Path, progress: Progress | None = None, sc
 def build_demo_dataset(folder: str | Path, progress: Progress | None = None, scale: DemoScale = FULL) -> DemoDataset:
     """Render and prepare the demo (module docstring, steps 1-4) in `folder` (created; files replaced)."""
     from core.calibration.formats import write_calibration_json
-    from core.calibration.pipeline import calibrate
+    from core.calibration import calibrate
     from core.export.engine import export_frames
     from core.rig import Rig, RigCamera
     from core.synthetic.checkerboard import render_calibration_video
@@ -199,19 +199,6 @@ def build_demo_dataset(folder: str | Path, progress: Progress | None = None, sca
     return dataset
 
 
-class _CarView:
-    """The demo's truth as `core.tesla.synthetic.car_records` reads a path: `.at(t_utc)` gives (lat, lon,
-    speed (m/s), true heading (deg)) of the antenna (where the car's GPS is)."""
-
-    def __init__(self, truth):
-        self.truth = truth
-
-    def at(self, t_utc):
-        sample = self.truth.truth_at(t_utc)
-        lat, lon = self.truth.crs.to_geographic(sample.antenna[:, 0], sample.antenna[:, 1])
-        return np.asarray(lat), np.asarray(lon), sample.speed_mps, sample.heading_true_deg
-
-
 def _add_tesla_sei(video: Path, truth, seed: int = CAR_GPS_SEED) -> Path:
     """Remux `video` (packets copied, not re-encoded) with one Tesla SEI record per frame (module docstring).
 
@@ -231,7 +218,7 @@ def _add_tesla_sei(video: Path, truth, seed: int = CAR_GPS_SEED) -> Path:
     frame_times = [float(t) for t in info.frame_times_s]
     frame_utc = truth.video_start_utc + np.asarray(info.frame_times_s, dtype=np.float64)
     sample = truth.truth_at(frame_utc)
-    records = car_records(_CarView(truth), frame_utc, np.random.default_rng(seed), speed_noise=0.0)
+    records = car_records(truth, frame_utc, np.random.default_rng(seed), speed_noise=0.0)
     for record, speed, heading in zip(records, sample.speed_mps, sample.heading_true_deg):
         record.update(gear_state=1, vehicle_speed_mps=float(speed), heading_deg=float(heading % 360.0))
     creation = info.creation_time.strftime("%Y-%m-%dT%H:%M:%S.%fZ") if info.creation_time else None
@@ -256,6 +243,7 @@ def _write_simulated_marks(path: Path, frames_csv: Path, truth, camera: CameraMo
     """
     from core.records.frames_csv import read_frames_csv
     from core.records.marks import Mark, write_marks
+    from core.synthetic.independent import project
 
     rng = np.random.default_rng(seed)
     gcp_ids = [g.id for g in truth.gcps]
@@ -267,7 +255,7 @@ def _write_simulated_marks(path: Path, frames_csv: Path, truth, camera: CameraMo
         pose = sample.cameras[row.camera]
         C, R_world_camera = pose.C_world[0], pose.R_world_camera[0]
         X_camera = (gcp_xyz - C) @ R_world_camera
-        uv = camera.project(X_camera)
+        uv = project(camera.model, camera.K, camera.dist, X_camera)  # truth apart from CameraModel.project
         keep = ((X_camera[:, 2] > 1.0) & (np.linalg.norm(X_camera, axis=1) < MAX_MARK_RANGE_M)
                 & (uv[:, 0] > 20) & (uv[:, 0] < w - 21) & (uv[:, 1] > 20) & (uv[:, 1] < h - 21))
         noisy = uv + rng.normal(0.0, MARK_NOISE_PX, uv.shape)

@@ -13,15 +13,15 @@ Targets and panels are drawn analytically on top of the road: for every pixel of
 sub-pixel rays (undistorted normalized coordinates, bilinear between pixel centres) meet the target's plane;
 the nearest surface wins (a z-buffer per sub-sample) and the sub-samples are averaged (area anti-aliasing).
 Then a small optical blur and sensor noise. The truth of a mark is the target centre through the true pose with
-`cv2.projectPoints`, and its visibility is decided from the scene's geometry here (in front, in the image,
-facing the camera, large enough, no panel on the line of sight), independently of any propagation code.
+the lens formulas of `core.synthetic.independent`, and its visibility is decided from the scene's geometry here
+(in front, in the image, facing the camera, large enough, no panel on the line of sight), independently of any
+propagation code.
 """
 from __future__ import annotations
 
 import csv
 import io
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,11 +29,13 @@ import cv2
 import numpy as np
 
 from core.camera import CameraModel
-from core.fileio import atomic_write_json, atomic_write_text
+from core.fileio import atomic_write_text
 from core.prefetch import prefetched
 from core.rig import Rig, RigCamera
-from core.synthetic.drive import (DriveTruth, GroundRenderer, _scaled_model, camera_truth, default_camera_model,
-                                  make_drive, video_frame_times)
+from core.synthetic.drive import (DriveTruth, GroundRenderer, camera_truth, make_drive, stamp_end_of_recording,
+                                  video_frame_times, write_exact_calibration, write_points_csv)
+from core.synthetic.independent import project_world
+from core.synthetic.site import default_camera_model
 
 _SUB = 3                     # sub-samples per pixel axis
 BLACK, WHITE, POLE, PANEL = 25.0, 225.0, 40.0, 150.0
@@ -98,11 +100,9 @@ def make_scene(truth: DriveTruth, n_targets: int, first_m: float = 12.0, spacing
     """Targets along the drive's straight path: ground and post targets alternating, one occluding panel before
     every third post target, and one twin of the first ground target 0.3 m beyond its edge (a repeated pattern)."""
     rng = np.random.default_rng(seed)
-    E0, N0 = truth._enh[int(round(3.0 / 0.001)), :2]  # the antenna at the clip start (margin 3 s, 1 ms grid)
-    psi = math.radians(float(truth._heading_grid[0]))
-    forward = np.array([math.sin(psi), math.cos(psi), 0.0])
-    left = np.array([-math.cos(psi), math.sin(psi), 0.0])
-    up = np.array([0.0, 0.0, 1.0])
+    start = truth.truth_at(truth.video_start_utc)
+    E0, N0 = start.antenna[0, :2]
+    forward, left, up = start.R_world_vehicle[0].T  # level: the straight drive has no grade
 
     def ground_at(along, lateral):
         e, n = np.array([E0, N0]) + along * forward[:2] + lateral * left[:2]
@@ -234,12 +234,8 @@ class TargetRenderer:
 
 # --- truth ------------------------------------------------------------------------------------------------------
 def true_pixel(camera: CameraModel, X_world: np.ndarray, C_world: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
-    """The distorted pixel of a world point through a pose, with `cv2.projectPoints` (NaN behind the camera)."""
-    Xc = np.asarray(R_world_camera).T @ (np.asarray(X_world, float) - np.asarray(C_world, float))
-    if Xc[2] <= 0:
-        return np.full(2, np.nan)
-    uv, _ = cv2.projectPoints(Xc.reshape(1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.dist)
-    return uv.reshape(2)
+    """The distorted pixel of a world point through a pose, by `core.synthetic.independent` (NaN behind)."""
+    return project_world(camera, X_world, R_world_camera, np.asarray(C_world, float))[0]
 
 
 def _segment_hits_rectangle(P0: np.ndarray, P1: np.ndarray, item: PlanarItem) -> bool:
@@ -319,14 +315,13 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
     the calibration, gcps.csv (the targets' true centres) and truth.csv (every frame's true camera pose).
     `reuse_video`: keep a clip already rendered there with the same arguments (benchmarks)."""
     from core.trajectory.writers import write_rtklib_pos
-    from core.video.reader import probe
     from core.video.writer import write_video
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    truth = make_drive("straight", duration_s=duration_s, speed_mps=speed_mps, seed=seed)
-    truth.gcps = []  # this module draws its own targets
-    camera = _scaled_model(default_camera_model(video_size), video_size)
+    truth = make_drive("straight", duration_s=duration_s, speed_mps=speed_mps, seed=seed,
+                       gcp_spacing_m=None)  # this module draws its own targets
+    camera = default_camera_model(video_size)
     scene = make_scene(truth, n_targets, seed=seed + 3)
     pts = video_frame_times(duration_s, fps, jitter_s=0.0)
     frame_utc = truth.video_start_utc + pts
@@ -337,18 +332,12 @@ def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float =
         renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
         frames = (renderer.render(poses.C_world[i], poses.R_world_camera[i]) for i in range(len(pts)))
         write_video(video, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
-    end = truth.video_start_utc + probe(video).duration_s
-    os.utime(video, (end, end))
-    calibration = folder / f"{rig_camera.name}.calib.json"
-    atomic_write_json(calibration, {"format": "georig-calibration", "version": 1, **camera.to_dict(),
-                                    "rmse_px": 0.0, "coverage_percent": 100.0, "health": [], "frames": [],
-                                    "std": {}, "source": "synthetic (exact)"})
+    stamp_end_of_recording(video, truth.video_start_utc)
+    calibration = write_exact_calibration(folder / f"{rig_camera.name}.calib.json", camera)
     pos = write_rtklib_pos(folder / "trajectory.pos", truth.trajectory(), time_scale="GPST")
     rig_json = Rig([RigCamera(rig_camera.name, calibration, np.asarray(rig_camera.lever_arm_m, float),
                               dict(rig_camera.boresight_deg))]).save(folder / "rig.json")
-    lines = ["id,easting,northing,height"] + [
-        f"{t.id},{t.position[0]:.4f},{t.position[1]:.4f},{t.position[2]:.4f}" for t in scene.targets]
-    gcps = atomic_write_text(folder / "gcps.csv", "\n".join(lines) + "\n")
+    gcps = write_points_csv(folder / "gcps.csv", {t.id: t.position for t in scene.targets})
     rows = io.StringIO()
     writer = csv.writer(rows, lineterminator="\n")
     writer.writerow(["frame_index", "utc_s", "easting", "northing", "height_m"])
