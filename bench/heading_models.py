@@ -113,7 +113,7 @@ def _errors(kind: str, scenario: str, seed: int) -> dict:
 def _fit_ms_per_1000_epochs(with_sigmas: bool, repeat: int = 3) -> float:
     """Best CPU time of an interpolator of a 400 s drive (2000 epochs, 5 chunks) and its poses at 5 Hz, per
     1000 epochs: the velocity fits dominate."""
-    truth = make_drive(kind="turn", duration_s=400, speed_mps=11.2, rig=RIG, seed=3, noise_h_m=0.0045,
+    truth = make_drive("turn", duration_s=400, speed_mps=11.2, rig=RIG, seed=3, noise_h_m=0.0045,
                        noise_v_m=0.009)
     trajectory = truth.trajectory() if with_sigmas else _without_sigmas(truth.trajectory())
     t = truth.video_start_utc + np.arange(0.0, 400.0, 0.2)

@@ -45,15 +45,15 @@ def test_spline_heading_with_5mm_noise(seed):
 
 def _spline_errors(noise_h_m: float, noise_v_m: float, seed: int, with_sigmas: bool):
     """Heading and pitch errors of the spline model, and the smoothing rules its fits used."""
-    truth = make_drive(kind="turn", duration_s=20, speed_mps=11.2, rig=default_rig(("front",)), seed=seed,
-                       noise_h_m=noise_h_m, noise_v_m=noise_v_m)  # states 4 mm per horizontal axis, 11 mm up
+    # the drive states 5.7 mm horizontal RMS (4 mm per axis) and 11 mm up
+    truth = make_drive("turn", duration_s=20, speed_mps=11.2, seed=seed, noise_h_m=noise_h_m, noise_v_m=noise_v_m)
     trajectory = truth.trajectory()
     if not with_sigmas:
         trajectory.sigma_h[:] = np.nan
         trajectory.sigma_v[:] = np.nan
     t = truth.video_start_utc + np.arange(0.0, 20.0, 0.05)
     sample = truth.truth_at(t)
-    interpolator = TrajectoryInterpolator(trajectory, ProjectedCRS("EPSG:32617"))
+    interpolator = TrajectoryInterpolator(trajectory, truth.crs)
     poses = interpolator.vehicle_poses(t)
     heading = np.abs((poses.heading_grid_deg - sample.heading_grid_deg + 180) % 360 - 180)
     return heading, np.abs(poses.pitch_deg - sample.pitch_deg), set(interpolator.velocity_smoothing_rules())
