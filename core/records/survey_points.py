@@ -111,8 +111,8 @@ def read_survey_points(path: str | Path, crs: str | None = None, height_datum: s
         raise GeorigInputError(f"no {kind}s in the file", path)
     values = np.array(values, dtype=np.float64)
     needs_geoid = any(not d.is_ellipsoidal for d in datums)
-    if projected and crs is None and not needs_geoid:
-        enh, out_crs = values, None
+    if projected and not needs_geoid:
+        enh, out_crs = values, crs   # as given: the CRS is checked where the points meet the trajectory
     else:
         if projected and crs is None:
             raise GeorigInputError("heights in a geoid datum need the points' CRS to be converted (give --crs)",
@@ -120,17 +120,23 @@ def read_survey_points(path: str | Path, crs: str | None = None, height_datum: s
         from core.geo.crs import ProjectedCRS  # pyproj: only when positions must be transformed
 
         if projected:
-            projection = ProjectedCRS(crs)
+            try:
+                projection = ProjectedCRS(crs)
+            except GeorigInputError as exc:
+                raise GeorigInputError(exc.message, path) from None
             lat, lon = (np.asarray(v, float) for v in projection.to_geographic(values[:, 0], values[:, 1]))
             e, n = values[:, 0], values[:, 1]
         else:
             lat, lon = values[:, 0], values[:, 1]
-            projection = ProjectedCRS.for_points(lat, lon, crs)
+            try:
+                projection = ProjectedCRS.for_points(lat, lon, crs)
+            except GeorigInputError as exc:
+                raise GeorigInputError(exc.message, path) from None
             e, n = (np.asarray(v, float) for v in projection.to_projected(lat, lon))
         h = _ellipsoidal(values[:, 2], lat, lon, datums)
         enh, out_crs = np.column_stack([e, n, h]), projection.name
     points = {i: SurveyPoint(i, enh[k].copy(), sigmas[k][0], sigmas[k][1], lines[i]) for k, i in enumerate(ids)}
-    return SurveyPoints(points=points, crs=out_crs if out_crs is not None else crs, source=path,
+    return SurveyPoints(points=points, crs=out_crs, source=path,
                         geographic_input=geographic, datums=frozenset(d.name for d in datums))
 
 
