@@ -304,7 +304,8 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
     used_points = np.vstack([detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)])
     grid3 = diag.coverage_grid(used_points, image_size, 3, 3)
     heat = diag.heat_map(used_points, image_size)
-    used_features = np.array([view_features(detections[v].corners, board_size, image_size) for v in sol.views])
+    row_of = {k: row for row, k in enumerate(candidates)}  # the solved views are candidates: reuse their features
+    used_features = features[[row_of[v] for v in sol.views]]
     coverage = _coverage(used_points, image_size, grid3, heat, used_features)
     uncertainty = _uncertainty(camera, sol, detections, obj_board, heat, cross_validate)
     health = diag.health_checks(
