@@ -7,7 +7,12 @@ Both are timed the way a user runs them, start-up and imports included, on the s
 - naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the
   same PyAV decoder, full-resolution `findChessboardCorners` + 11x11 `cornerSubPix` on each, one
   `calibrateCamera` on every detected view.
-Both decode every frame (H.264 frames depend on each other), so the decode floor is printed too.
+Both decode every frame (H.264 frames depend on each other) with the same reader (core.video.reader), so the
+decode floor is printed too, and each program's start-up. Georig's work grows with its candidates (5 per second
+of video) and the naive loop's with the frames: a 15 fps clip halves the naive loop's detections, not Georig's,
+and the ratio is lower there. CPU seconds are printed beside wall seconds: on a shared machine the wall clock of
+a multi-threaded process (Georig decodes while two threads detect) and of a single-threaded one (the naive loop)
+are disturbed differently; the CPU ratio is the steadier figure.
 Accuracy of both: the projection difference to the true camera (mrcal style, after the best small rotation) on a
 pixel grid over the image cells the views cover, and each solve's RMSE; Georig's stated 1-sigma against its true
 RMS error.
@@ -90,6 +95,11 @@ def main() -> int:
             naive_runs.append(timed(naive_cmd))
         georig_s, georig_cpu = min(georig_runs)
         naive_s, naive_cpu = min(naive_runs)
+        # Start-up alone: what each program imports before its first frame (part of the times above).
+        georig_imports = min(timed([sys.executable, "-c", "import cli.main, cli.commands.calibrate, "
+                                    "core.workflows.calibrate, core.calibration, cli.terminal"])[1] for _ in range(2))
+        naive_imports = min(timed([sys.executable, "-c", "import cv2, numpy, core.video.reader"])[1]
+                            for _ in range(2))
         t0 = time.perf_counter()
         for _ in iter_frames(video, gray=True):
             pass
@@ -120,7 +130,8 @@ def main() -> int:
     print(f"georig : fx/fy {camera.fx / camera.fy:.5f} (truth {TRUTH.fx / TRUTH.fy:.5f}); held: "
           f"{', '.join(document['fixed']) or 'none'}; stated 1-sigma {stated:.3f} px against a true RMS "
           f"error of {true_rms:.3f} px (ratio {true_rms / stated:.2f})")
-    print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (both methods pay it)")
+    print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (both methods pay it); "
+          f"start-up (imports, CPU): georig {georig_imports:.2f} s, naive {naive_imports:.2f} s")
     print(f"speed-up {naive_s / georig_s:.1f}x (naive {naive_s:.2f} s / georig {georig_s:.2f} s, whole processes; "
           f"CPU {naive_cpu / georig_cpu:.1f}x); accuracy ratio (p95 vs truth, naive / georig) "
           f"{np.nanpercentile(diff_naive, 95) / np.nanpercentile(diff_georig, 95):.2f}")
