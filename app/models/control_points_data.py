@@ -55,7 +55,8 @@ class ControlPointBook:
                 book.load_errors.append(exc.one_line())
         if cp.gcps is not None:
             try:
-                book.gcps = read_gcps(cp.gcps, cp.crs or None)
+                book.gcps = read_gcps(cp.gcps, cp.crs or None, cp.gcp_datum or None)
+                check_gcp_crs(book.gcps, project)
             except GeorigInputError as exc:
                 book.load_errors.append(exc.one_line())
         for path in cp.images:
@@ -150,6 +151,33 @@ class ControlPointBook:
                 if d < max_range_m and np.all(np.isfinite(p)) and -0.5 <= p[0] < w - 0.5 and -0.5 <= p[1] < h - 0.5}
 
 
+def check_gcp_crs(gcps: GcpSet, project: Project) -> None:
+    """Say at once when the CRS picked for the GCPs cannot be theirs: a geographic or unknown CRS for an
+    easting/northing file, or points far from the survey's trajectory in it (`core.pose.rig_solve`'s rule; a GCP
+    file read in the wrong CRS loaded silently, and only the rig solve said so, much later)."""
+    from core.geo.crs import ProjectedCRS
+    from core.pose.rig_solve import check_gcps_near_trajectory
+    from core.trajectory_input import read_trajectory
+
+    if gcps.crs is None:
+        return
+    try:
+        crs = ProjectedCRS(gcps.crs)
+    except GeorigInputError as exc:   # unknown, or not projected
+        raise GeorigInputError(f"{exc.message}: pick the CRS of its easting/northing columns", gcps.source) from None
+    if project.trajectory.path is None:
+        return
+    try:
+        trajectory = read_trajectory(project.trajectory.path, gnss_time=project.trajectory.gnss_time)
+    except GeorigInputError:
+        return   # the trajectory's own problem is shown where it is read
+    try:
+        check_gcps_near_trajectory(gcps, trajectory, crs)
+    except GeorigInputError as exc:
+        raise GeorigInputError(exc.message.replace("wrong --crs", "wrong CRS picked for the file"),
+                               gcps.source) from None
+
+
 def marks_from_csv(path: Path) -> list[Mark]:
     """Read a marks CSV (`image,id,u,v`) into project marks."""
     from core.records.marks import read_marks
@@ -158,7 +186,7 @@ def marks_from_csv(path: Path) -> list[Mark]:
 
 
 def choose_frames(export_dir: Path, mode: str, count: int, calibration: Path | None, gcps: Path | None,
-                  crs: str, progress=None) -> list[Path]:
+                  crs: str, gcp_datum: str = "", progress=None) -> list[Path]:
     """Frames of an export to click: every `count`-th (`mode` "every"), or those where at least `count` GCPs
     should be in view by the exported poses (`mode` "gcps", needs the calibration and the GCP file)."""
     from core.measure.frames import read_frame_table
@@ -170,8 +198,7 @@ def choose_frames(export_dir: Path, mode: str, count: int, calibration: Path | N
     else:
         if calibration is None or gcps is None:
             raise GeorigInputError("choosing frames by the GCPs in view needs the calibration and the GCP file")
-        names = frames_seeing_gcps(table, CameraModel.load(calibration), read_gcps(gcps, crs or table.crs or None),
-                                   min_points=count)
+        names = frames_seeing_gcps(table, CameraModel.load(calibration), read_gcps(gcps, crs or table.crs or None, gcp_datum or None), min_points=count)
     if not names:
         raise GeorigInputError("no frame of this export qualifies: lower the number", export_dir / "frames.csv")
     return [export_dir / name for name in names]
@@ -190,7 +217,7 @@ STRIP_CROP_PX = 96      # half size of the crop around the predicted position
 STRIP_MAX_FRAMES = 24
 
 
-def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_id: str,
+def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_datum: str, gcp_id: str,
               progress=None) -> list[StripFrame]:
     """The project's frames (of an export, with frames.csv beside them) where GCP `gcp_id` should appear by
     the exported poses, each with a crop of the frame around the predicted position (a cross drawn on it)."""
@@ -207,7 +234,7 @@ def gcp_strip(images: list[Path], calibration: Path, gcps: Path, crs: str, gcp_i
     strip: list[StripFrame] = []
     for folder in folders:
         table = read_frame_table(folder / "frames.csv")
-        points = read_gcps(gcps, crs or table.crs or None)
+        points = read_gcps(gcps, crs or table.crs or None, gcp_datum or None)
         if gcp_id not in points.points:
             return []
         ours: list[FramePose] = [f for f in table.frames if Path(f.image).name in wanted]
