@@ -32,11 +32,12 @@ OVERFIT_COVERAGE_PERCENT = 67.0
 MIN_COVERAGE_PERCENT = 50.0
 MIN_VIEWS = 10
 OBLIQUE_DEG = 20.0
-CROSS_VALIDATION_LIMIT_PX = 1.0
+# Leaving out a fifth of the views moves a calibration by about half its 1-sigma; two halves differed by 2 x it.
+CROSS_VALIDATION_LIMIT_PX = 0.25
 UNCERTAINTY_LIMIT_PX = 0.25
 PARTIAL_COVERAGE_PERCENT = 80.0
 GOOD_REACH = 0.75
-NOT_WHITE_RATIO = 2.0  # stated 1-sigma (from the splits) this many times the covariance's: correlated errors
+NOT_WHITE_RATIO = 2.0  # stated 1-sigma (from the fold check) this many times the covariance's: correlated errors
 
 
 def coverage_grid(points: np.ndarray, image_size: tuple[int, int], cols: int = 3, rows: int = 3) -> np.ndarray:
@@ -216,8 +217,8 @@ def health_checks(model: str, dist: np.ndarray, rmse_px: float, coverage: float,
                                  f"{name} is uncertain: 1-sigma {sigma:.1f} px; add views"))
     if cross_validation_px is not None and cross_validation_px > CROSS_VALIDATION_LIMIT_PX:
         health.append(_issue("cross_validation", "warning",
-                             f"two halves of the views disagree by {cross_validation_px:.2f} px (median, where the "
-                             "views put data): the calibration is not stable; add views"))
+                             f"leaving out a fifth of the views moves the projection by {cross_validation_px:.2f} px "
+                             "(RMS where the views put data): the calibration is not stable; add views"))
     if uncertainty_px is not None and uncertainty_px > UNCERTAINTY_LIMIT_PX:
         health.append(_issue("uncertain_projection", "warning",
                              f"projections are uncertain by {uncertainty_px:.2f} px (1-sigma, RMS where the views "
@@ -225,10 +226,10 @@ def health_checks(model: str, dist: np.ndarray, rmse_px: float, coverage: float,
     if (uncertainty_px is not None and covariance_px is not None
             and uncertainty_px > NOT_WHITE_RATIO * covariance_px):
         health.append(_issue("correlated_errors", "warning",
-                             f"the residuals promise {covariance_px:.3f} px but calibrations from halves of the views "
-                             f"disagree as if it were {uncertainty_px:.3f} px: corner errors are correlated (a bent "
-                             "board, blur, rolling shutter) or the model misses something; the stated 1-sigma "
-                             "follows the halves"))
+                             f"the residuals promise {covariance_px:.3f} px but calibrations leaving out parts of the "
+                             f"views disagree as if it were {uncertainty_px:.3f} px: corner errors are correlated (a "
+                             "bent board, blur, rolling shutter) or the model misses something; the stated 1-sigma "
+                             "follows the views' disagreement"))
     if fixed:
         health.append(_issue("fixed_parameters", "info",
                              "held (the F test does not support freeing them in these views): " + ", ".join(fixed)))

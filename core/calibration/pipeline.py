@@ -17,12 +17,14 @@ What a `CalibrationResult` keeps for the GUI:
 - `camera` (`CameraModel`; pinhole dist has 5, 8 (rational) or 12 (thin prism) OpenCV coefficients),
   `rmse_px`, `std` (1-sigma per parameter), `fixed` (held parameter groups), `parameters` (per parameter:
   name, value, std, free, reason: solve.parameter_report), `health`, `verdict`, `model_reason` (for `auto`);
-- `uncertainty` (uncertainty.py): `covariance_px` (RMS over the data of the covariance 1-sigma), `split_px`
-  (one estimate per repeated half split) and `split_spread_px`, `stated_px` (the honest figure: the larger;
-  also `uncertainty_px`, used by the verdict), `map` (stated 1-sigma per heat-map cell, NaN where no corners;
-  also `uncertainty_map`), `at_board_distance` (`distance_m`: the median board distance, `rms_px`: mrcal's
-  figure for points there, the camera placed by the board poses), `cross_validation_px` (RMS difference of two halves, mean over the splits; also
-  the field of that name);
+- `uncertainty` (uncertainty.py): `covariance_px` (RMS over the data of the covariance 1-sigma), `fold_ratio`
+  (the fold check: observed / predicted change when each fold of the views is left out; about 1 for white
+  corner noise), `split_px` (per fold, the covariance figure times that fold's ratio) and `split_spread_px`
+  (their standard deviation), `stated_px` (the honest figure: covariance_px x max(1, fold_ratio); also
+  `uncertainty_px`, used by the verdict), `map` (stated 1-sigma per heat-map cell, NaN where no corners; also
+  `uncertainty_map`), `at_board_distance` (`distance_m`: the median board distance, `rms_px`: mrcal's figure
+  for points there, the camera placed by the board poses), `cross_validation_px` (RMS over the folds of the
+  projection change when a fold is left out; also the field of that name);
 - `solution.dropped_corners`: (view, corner, residual px) removed by the robust pass (also in the JSON);
 - `to_document()`: the calibration JSON of CONVENTIONS.md (what `formats.write_calibration_json` writes), with
   the corners of every detection, so that `result_from_document` re-solves a saved calibration without images.
@@ -30,8 +32,8 @@ What a `CalibrationResult` keeps for the GUI:
   and re-solving one recomputes them): `parameters`, `projection_uncertainty` (the `uncertainty` dict) and
   `coverage` (the `coverage` dict). Meanings that changed: `coverage_percent` is the zone fill (was: the share of
   zones with any corner), `projection_uncertainty_px` the stated 1-sigma as an RMS over the data (was: the
-  covariance's median), `cross_validation_px` the RMS difference of two halves over repeated splits (was: the
-  median of one split); `dist` may hold 8 or 12 coefficients;
+  covariance's median), `cross_validation_px` the RMS change when a fifth of the views is left out (was: the
+  median difference of two halves); `dist` may hold 8 or 12 coefficients;
 - `with_excluded(result, label, exclude)`: exclude or restore one view and solve again.
 """
 from __future__ import annotations
@@ -48,8 +50,8 @@ from core.calibration.detect import Detection, DetectorSettings, detect_many
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
 from core.calibration.solve import Solution, parameter_report, solve
-from core.calibration.uncertainty import (projection_sigma, projection_sigma_at_distance, split_sigmas,
-                                         stated_sigma)
+from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
+                                         projection_sigma_at_distance, stated_sigma)
 from core.calibration.sources import count_candidates, expand_sources, iter_gray_frames
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
@@ -376,21 +378,24 @@ def _view_records(detections, excluded, chosen, sol: Solution, board_size, blurr
 
 def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat: np.ndarray,
                  cross_validate: bool) -> dict:
-    """The projection 1-sigma where the views put data (uncertainty.py): from the covariance, from repeated half
-    splits, the stated (honest) figure, and its map on the heat-map grid (the covariance map scaled to it)."""
+    """The projection 1-sigma where the views put data (uncertainty.py): from the covariance, checked by
+    leave-one-fold-out refits, the stated (honest) figure, and its map on the heat-map grid (the covariance map
+    scaled to it)."""
     out = {"covariance_px": None, "split_px": [], "split_spread_px": None, "cross_validation_px": None,
-           "stated_px": None, "map": None, "distance": "infinity (rotation between calibrations absorbed)"}
+           "fold_ratio": None, "stated_px": None, "map": None,
+           "distance": "infinity (rotation between calibrations absorbed)"}
     if sol.cov is None or not sol.cov_names:
         return out
     pixels = diag.data_pixels(heat, camera.image_size, per_cell=2)
-    sigma = projection_sigma(camera, sol.cov_names, sol.cov, pixels)
+    D = pixel_jacobian(camera, sol.cov_names, sol.cov, pixels)
+    sigma = projection_sigma(camera, sol.cov_names, sol.cov, pixels, D)
     covariance_px = float(np.sqrt(np.nanmean(sigma ** 2)))
-    splits = []
+    check = None
     if cross_validate and sol.fit is not None:
         obj = [obj_board[m] for m in sol.point_masks]
         img = [detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)]
-        splits = split_sigmas(sol.fit, obj, img, camera.image_size, pixels)
-    stated = stated_sigma(covariance_px, splits)
+        check = fold_check(sol.fit, obj, img, camera.image_size, pixels, D, sequence=sol.views)
+    stated = stated_sigma(covariance_px, check)
     if sol.fit is not None:
         distance = float(np.median([np.linalg.norm(t) for t in sol.fit.tvecs]))
         at_distance = projection_sigma_at_distance(sol.fit, camera, pixels, distance)
@@ -404,9 +409,11 @@ def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat
     np.add.at(count, (cell_r, cell_c), 1)
     with np.errstate(invalid="ignore", divide="ignore"):
         grid = np.where(count > 0, np.sqrt(total / count), np.nan) * (stated / covariance_px)
-    out.update(covariance_px=covariance_px, split_px=splits, stated_px=stated, map=grid,
-               split_spread_px=float(np.std(splits)) if splits else None,
-               cross_validation_px=float(2.0 * np.mean(splits)) if splits else None)
+    out.update(covariance_px=covariance_px, stated_px=stated, map=grid)
+    if check is not None:
+        folds = [covariance_px * r for r in check.fold_ratios()]
+        out.update(split_px=folds, split_spread_px=float(np.nanstd(folds)), fold_ratio=check.ratio,
+                   cross_validation_px=float(np.sqrt(np.mean(check.observed_px2))))
     return out
 
 

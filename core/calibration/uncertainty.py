@@ -1,24 +1,37 @@
-"""An uncertainty that holds: the projection 1-sigma from the covariance, checked by repeated half splits.
+"""An uncertainty that holds: the projection 1-sigma from the covariance, checked by leave-one-fold-out refits.
 
 - `projection_sigma(camera, names, cov, pixels)`: per pixel, the RMS length (px) of the projection change when
   the intrinsics vary with covariance `cov` (poses eliminated, corner noise estimated from the residuals), the
   small rotation between two calibrations absorbed as in `diagnostics.projection_difference` (so the figure is
-  that of points far away, "at infinity", compared mrcal style). Linear propagation: the change of each pixel
-  per unit of each parameter, rotation refitted, by finite differences; sigma^2 = trace(D C D^T).
+  that of points far away, "at infinity", compared mrcal style). Linear propagation: D, the change of each
+  pixel per unit of each parameter, rotation refitted, by central differences (`pixel_jacobian`);
+  sigma^2 = trace(D C D^T).
 - `projection_sigma_at_distance(fit, camera, pixels, distance_m)`: mrcal's figure for points at a chosen
   distance: the point fixed in the boards' frames, the camera placed by the mean of the views' poses, intrinsics
   and poses varying jointly (their full covariance from the fit's normal blocks). The calibration result gives
   it at the median board distance (`uncertainty["at_board_distance"]`).
-- `split_sigmas(fit, obj, img, pixels, splits)`: repeated random halves of the views, each refined from the full
-  solution; two independent halves differ by about 2 x the full set's 1-sigma (each half holds half the data:
-  sqrt(2) x the sigma, and their difference another sqrt(2)), so each split gives RMS(difference) / 2 as an
-  estimate of the full calibration's 1-sigma over `pixels`, independent of the residual model (correlated
-  corner errors, a bent board or a wrong model show up here and not in the covariance).
-- `stated_sigma(covariance_rms, split_estimates)`: the number the verdict and the user get: the larger of the
-  covariance figure and the split mean (the covariance alone is optimistic when the residuals are not white).
+- `fold_check(fit, obj, img, image_size, pixels, D)`: the views in FOLDS contiguous blocks; each block is left
+  out in turn and the rest refined from the full solution. For white corner noise the change of a nested refit
+  has covariance C_part - C_full (C_part: the refit's own covariance at the full fit's corner noise), so the
+  covariance predicts each fold's mean square projection change; the observed change over the predicted one
+  (`FoldCheck.ratio`, about 1 for white noise) says how far the views disagree beyond what the residuals
+  promise (corner errors shared within a view or between neighbouring frames: a bent board, blur, rolling
+  shutter, a model that misses something). The prediction is the fold's own information, not its share of the
+  views: a half of 10 views holds far less than half the information (its 1-sigma came out 1.3 x, up to 2.7 x,
+  sqrt(2) x the full one's), where a four-fifths fold holds close to four fifths.
+- `stated_sigma(covariance_rms, check)`: the number the verdict and the user get: the covariance figure times
+  max(1, ratio) (never scaled down: a ratio below 1 is the check's own sampling noise).
+Why not the mean of repeated half splits (the previous rule, max(covariance, halves)): the halves were honest on
+average but halves of few views are no longer "half the data" (above), and each split is a single draw.
+Note on judging a stated 1-sigma: one calibration's true error over the data area is a single draw dominated by
+a few modes, so its ratio to the stated 1-sigma scatters from 0.2 to 2.5 between draws; on rendered images the
+corner error is 90 % a fixed function of the pose (re-rendering the same poses with new noise changes 0.008 of
+its 0.024 px), so only new poses are new draws. Honesty is judged over draws (tests/calibration/).
 Units: px.
 """
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
@@ -28,28 +41,62 @@ from core.calibration.rays import unit_rays
 from core.calibration.refine import Fit, point_jacobians, refine
 from core.camera.model import CameraModel
 
-SPLITS = 6
-MIN_SPLIT_VIEWS = 10  # fewer views: halves of 4 views do not behave like half the data; no split estimate
+FOLDS = 5
+FOLD_ITERATIONS = 3  # from the full solution a fold's refit converges in 3 steps (to ~1 % of its change)
+MIN_FOLD_VIEWS = 6   # fewer views: leaving a fold out leaves too little to refit; no fold check
+# Finite-difference step of the pixel Jacobian, in 1-sigmas of each parameter: small enough to stay linear where
+# the parameters are strongly correlated (the rational model's k1..k6 have 1-sigmas of order 10 that cancel;
+# at 1e-2 the propagated figure came out 1,000 times too large), large against float64 rounding.
+JACOBIAN_STEP = 1e-5
 
 
-def projection_sigma(camera: CameraModel, names: list[str], cov: np.ndarray, pixels: np.ndarray) -> np.ndarray:
-    """1-sigma (px, RMS length of the 2-D change) of each pixel's projection, (N,); NaN where it cannot be
-    unprojected."""
+@dataclass
+class FoldCheck:
+    """Per fold (`fold_check`): the observed and the predicted mean square projection change (px^2) when the
+    fold is left out."""
+
+    observed_px2: list[float]
+    expected_px2: list[float]
+    held_fraction: list[float]  # the share of the corners each fold holds out
+
+    @property
+    def ratio(self) -> float:
+        """sqrt(sum observed / sum predicted): about 1 for white corner noise, above when errors are correlated."""
+        return float(np.sqrt(sum(self.observed_px2) / sum(self.expected_px2)))
+
+    def fold_ratios(self) -> list[float]:
+        return [float(np.sqrt(o / e)) if e > 0 else float("nan") for o, e in zip(self.observed_px2,
+                                                                                  self.expected_px2)]
+
+
+def pixel_jacobian(camera: CameraModel, names: list[str], cov: np.ndarray, pixels: np.ndarray) -> np.ndarray:
+    """D (n, N, 2): the change of each pixel's projection per unit of each intrinsic in `names`, the rotation
+    between the two cameras refitted (rays at infinity); central differences of JACOBIAN_STEP x each 1-sigma
+    (`cov`). NaN where a pixel cannot be unprojected."""
     pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
     rays, valid = unit_rays(camera, pixels)
     sigma = np.sqrt(np.clip(np.diag(cov), 0, None))
     D = np.zeros((len(names), len(pixels), 2))
     for j, name in enumerate(names):
-        step = sigma[j] * 1e-2 if sigma[j] > 0 else 1e-9
-        moved = perturbed_camera(camera, [name], np.array([step]))
-        rays_moved, valid_moved = unit_rays(moved, pixels)
-        ok = valid & valid_moved
-        R = best_rotation(rays[ok], rays_moved[ok])
-        D[j] = (moved.project(rays @ R.T) - pixels) / step
+        step = sigma[j] * JACOBIAN_STEP if sigma[j] > 0 else 1e-9
+        projected = []
+        for signed in (step, -step):
+            moved = perturbed_camera(camera, [name], np.array([signed]))
+            rays_moved, valid_moved = unit_rays(moved, pixels)
+            ok = valid & valid_moved
+            projected.append(moved.project(rays @ best_rotation(rays[ok], rays_moved[ok]).T))
+        D[j] = (projected[0] - projected[1]) / (2 * step)
+    D[:, ~valid] = np.nan
+    return D
+
+
+def projection_sigma(camera: CameraModel, names: list[str], cov: np.ndarray, pixels: np.ndarray,
+                     D: np.ndarray | None = None) -> np.ndarray:
+    """1-sigma (px, RMS length of the 2-D change) of each pixel's projection, (N,); NaN where it cannot be
+    unprojected. `D`: `pixel_jacobian`'s, when already computed."""
+    D = pixel_jacobian(camera, names, cov, pixels) if D is None else D
     variance = np.einsum("jna,jk,kna->n", D, cov, D)
-    out = np.sqrt(np.clip(variance, 0, None))
-    out[~valid] = np.nan
-    return out
+    return np.sqrt(np.clip(variance, 0, None))
 
 
 def projection_sigma_at_distance(fit: Fit, camera: CameraModel, pixels: np.ndarray, distance_m: float) -> np.ndarray:
@@ -79,28 +126,48 @@ def projection_sigma_at_distance(fit: Fit, camera: CameraModel, pixels: np.ndarr
     return out
 
 
-def split_sigmas(fit: Fit, obj: list[np.ndarray], img: list[np.ndarray], image_size: tuple[int, int],
-                 pixels: np.ndarray, splits: int = SPLITS, seed: int = 0) -> list[float]:
-    """Per random half split, RMS over `pixels` of the projection difference of the two halves / 2 (px)."""
+def fold_check(fit: Fit, obj: list[np.ndarray], img: list[np.ndarray], image_size: tuple[int, int],
+               pixels: np.ndarray, D: np.ndarray, sequence: list[int] | None = None,
+               folds: int | None = None) -> FoldCheck | None:
+    """Leave-one-fold-out refits against the full calibration: per fold, the observed mean over `pixels` of
+    |projection change|^2 (px^2, rotation absorbed) and what the covariance predicts for it (`D`: the pixels'
+    Jacobian from `pixel_jacobian`, on `fit.names`). The folds are contiguous blocks of the views in `sequence`
+    order (their position in the input; default as given), so that neighbouring frames of a video, which share
+    their errors, leave together. `folds`: FOLDS, or one per view (leave one out) under 2 x FOLDS views, where
+    the ratio of five folds scatters most. None with fewer than MIN_FOLD_VIEWS views."""
     n = len(obj)
-    if n < MIN_SPLIT_VIEWS:
-        return []
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(splits):
-        order = rng.permutation(n)
-        cameras = []
-        for half in (order[: n // 2], order[n // 2:]):
-            part = refine(fit.model, [obj[k] for k in half], [img[k] for k in half], fit.K, fit.dist,
-                          [fit.rvecs[k] for k in half], [fit.tvecs[k] for k in half], fit.names, iterations=3)
-            cameras.append(CameraModel(fit.model, image_size, part.K, part.dist))
-        diff = projection_difference(cameras[0], cameras[1], pixels, refine=False)
-        out.append(float(np.sqrt(np.nanmean(diff ** 2)) / 2.0))
-    return out
+    if n < MIN_FOLD_VIEWS:
+        return None
+    cov_full = fit.covariance()
+    if cov_full is None:
+        return None
+    full = CameraModel(fit.model, image_size, fit.K, fit.dist)
+    order = np.argsort(np.arange(n) if sequence is None else np.asarray(sequence), kind="stable")
+    observed, expected, held_fraction = [], [], []
+    total = sum(len(o) for o in obj)
+    folds = folds or (FOLDS if n >= 2 * FOLDS else n)
+    for held in np.array_split(order, folds):
+        keep = np.sort(np.setdiff1d(order, held))
+        part = refine(fit.model, [obj[k] for k in keep], [img[k] for k in keep], fit.K, fit.dist,
+                      [fit.rvecs[k] for k in keep], [fit.tvecs[k] for k in keep], fit.names,
+                      iterations=FOLD_ITERATIONS)
+        held_fraction.append(sum(len(obj[k]) for k in held) / total)
+        moved = CameraModel(fit.model, image_size, part.K, part.dist)
+        observed.append(float(np.nanmean(projection_difference(full, moved, pixels, refine=False) ** 2)))
+        cov_part = part.covariance()
+        if cov_part is not None:
+            # For white corner noise of the full fit's sigma, Cov(part - full) = C_part - C_full (nested fits).
+            delta = cov_part * (fit.sigma2 / part.sigma2) - cov_full
+            expected.append(float(np.nanmean(np.einsum("jna,jk,kna->n", D, delta, D))))
+        else:  # the kept views alone do not determine every parameter: the count-based figure, f / (1 - f)
+            f = held_fraction[-1]
+            expected.append(float(np.nanmean(np.einsum("jna,jk,kna->n", D, cov_full, D))) * f / (1 - f))
+    return FoldCheck(observed, expected, held_fraction) if expected and sum(expected) > 0 else None
 
 
-def stated_sigma(covariance_rms: float | None, split_estimates: list[float]) -> float | None:
-    """The honest 1-sigma: the larger of the covariance figure and the mean of the split estimates."""
-    candidates = [v for v in [covariance_rms, float(np.mean(split_estimates)) if split_estimates else None]
-                  if v is not None and np.isfinite(v)]
-    return max(candidates) if candidates else None
+def stated_sigma(covariance_rms: float | None, check: FoldCheck | None) -> float | None:
+    """The honest 1-sigma: the covariance figure, scaled up by the fold check's ratio when the views disagree
+    more than the residuals promise (never scaled down: below 1 the ratio is sampling noise of the check)."""
+    if covariance_rms is None or not np.isfinite(covariance_rms):
+        return None
+    return float(covariance_rms * max(1.0, check.ratio)) if check is not None else float(covariance_rms)

@@ -15,3 +15,9 @@ PINHOLE_TRUTH = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], 
 # shrink below 20 px, where OpenCV's classic 23x23 px window (winSize 11) reaches the neighbouring corners.
 FISHEYE_TRUTH = CameraModel("fisheye", (800, 600), np.array([[270.0, 0, 401.2], [0, 270.8, 301.1], [0, 0, 1]]),
                             [0.04, -0.015, 0.003, -0.0008])
+
+# The lens: fx / fy = 1105.0 / 1103.5 = 1.0014 (here on an 800x600 sensor, scaled), and one with k3.
+NON_SQUARE_TRUTH = CameraModel("pinhole", (800, 600), np.array([[640.87, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                               [-0.28, 0.08, 0.0006, -0.0004, 0.0])
+WITH_K3_TRUTH = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                            [-0.30, 0.12, 0.0, 0.0, -0.06])

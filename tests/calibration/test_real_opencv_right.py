@@ -4,7 +4,6 @@ The issue's case: the covariance alone promised 0.11 px where calibrations from 
 more (mrcal's own uncertainty on these corners: 0.19 px), and the verdict said GOOD on the optimistic number."""
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from core.calibration import calibrate
@@ -15,12 +14,12 @@ def right(real_data):
     return calibrate([real_data / "opencv_right"], (9, 6), 0.025)
 
 
-def test_stated_sigma_follows_the_repeated_splits(right):
+def test_stated_sigma_follows_the_fold_check(right):
     u = right.uncertainty
-    assert len(u["split_px"]) == 6 and u["split_spread_px"] > 0
-    assert u["stated_px"] == pytest.approx(max(u["covariance_px"], np.mean(u["split_px"])))
-    assert u["stated_px"] > 1.3 * u["covariance_px"]  # the residuals are not white: the halves say more
-    assert 0.15 < right.uncertainty_px < 0.4
+    assert len(u["split_px"]) == 5 and u["split_spread_px"] > 0
+    assert u["stated_px"] == pytest.approx(u["covariance_px"] * max(1.0, u["fold_ratio"]))
+    assert u["fold_ratio"] > 1.5  # the residuals are not white: leaving views out moves the calibration more
+    assert 0.25 < right.uncertainty_px < 0.5
 
 
 def test_the_verdict_is_not_good_on_these_views(right):

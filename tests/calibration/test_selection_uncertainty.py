@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from calibration_truth import BOARD, PINHOLE_TRUTH, SQUARE_M
+from calibration_truth import BOARD, NON_SQUARE_TRUTH, PINHOLE_TRUTH, SQUARE_M, WITH_K3_TRUTH
 from core.calibration.board import board_object_points
 from core.calibration.detect import Detection
 from core.calibration.diagnostics import data_pixels, projection_difference
@@ -16,11 +16,7 @@ from core.calibration.pipeline import solve_views
 from core.camera.model import CameraModel
 from core.synthetic.checkerboard import CheckerboardRenderer, diverse_poses
 
-# The lens: fx / fy = 1105.0 / 1103.5 = 1.0014 (here on an 800x600 sensor, scaled), and one with k3.
-NON_SQUARE = CameraModel("pinhole", (800, 600), np.array([[640.87, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
-                         [-0.28, 0.08, 0.0006, -0.0004, 0.0])
-WITH_K3 = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
-                      [-0.30, 0.12, 0.0, 0.0, -0.06])
+NON_SQUARE, WITH_K3 = NON_SQUARE_TRUTH, WITH_K3_TRUTH
 
 
 def _detections(truth: CameraModel, n_views: int, pose_seed: int, noise_px: float, noise_seed: int):
@@ -87,8 +83,7 @@ def test_stated_sigma_matches_the_true_error(n_views):
         error = _error_to_truth(result, PINHOLE_TRUTH)
         true_sq.append(np.nanmean(error ** 2))
         stated_sq.append(result.uncertainty_px ** 2)
-        if n_views >= 20:
-            assert len(result.uncertainty["split_px"]) == 6 and result.uncertainty["split_spread_px"] >= 0
+        assert len(result.uncertainty["split_px"]) == 5 and result.uncertainty["split_spread_px"] >= 0
     ratio = np.sqrt(np.mean(true_sq) / np.mean(stated_sq))
     assert 0.5 < ratio < 2.0
 

@@ -39,7 +39,7 @@ def test_pinhole_recovers_truth_where_views_put_data(pinhole_views):
     assert result.n_used == 24
     assert result.coverage_percent > 85.0 and result.coverage["radius_reach"] > 0.75
     assert result.verdict in ("good", "fair")
-    assert result.cross_validation_px is not None and result.cross_validation_px < 0.3
+    assert result.cross_validation_px is not None and result.cross_validation_px < 0.1
     assert "k3" in result.fixed  # the truth has k3 = 0: not significant
     assert set(result.std) >= {"fx", "fy", "cx", "cy", "k1"} and 0 < result.std["fx"] < 2.0
 
@@ -108,15 +108,17 @@ def test_saved_calibration_re_solves_from_its_stored_corners(pinhole_views, tmp_
     assert reopened.n_used == excluded.n_used
 
 
-def test_projection_uncertainty_predicts_the_error_and_the_halves(pinhole_views):
+def test_projection_uncertainty_predicts_the_error_and_the_folds(pinhole_views):
     folder, _ = pinhole_views
     result = calibrate([folder], BOARD, SQUARE_M)
     diff = projection_difference(result.camera, PINHOLE_TRUTH, data_pixels(result.heat, PINHOLE_TRUTH.image_size))
     # The truth lies within a few sigma of the estimate, and the sigma is not wildly pessimistic.
     assert np.nanmedian(diff) < 3.0 * result.uncertainty_px
     assert result.uncertainty_px < 0.1
-    # Two halves each carry about sqrt(2) x the uncertainty: their difference is about 2 sigma.
-    assert 0.5 * result.uncertainty_px < result.cross_validation_px < 6.0 * result.uncertainty_px
+    # Leaving out a fifth of the views moves the calibration as the covariance predicts (white-like corner
+    # errors): the fold check's ratio is near 1, and the change itself about half the 1-sigma.
+    assert 0.5 < result.uncertainty["fold_ratio"] < 2.0
+    assert 0.2 * result.uncertainty_px < result.cross_validation_px < result.uncertainty_px
     grid = result.uncertainty_map
     assert grid.shape == result.heat.shape
     assert np.all(np.isnan(grid[result.heat == 0])) and np.all(grid[result.heat > 0] > 0)
