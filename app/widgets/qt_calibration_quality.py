@@ -85,8 +85,8 @@ class QtCalibrationQuality(QWidget):
             self.summary.setText("no projection uncertainty")
         else:
             splits = uncertainty.get("split_px") or []
-            halves = (f"; halves {np.mean(splits):.3f} &plusmn; {uncertainty['split_spread_px']:.3f} px "
-                      f"({len(splits)} splits)") if splits else "; no split check (fewer than 10 views)"
+            halves = (f"; views left out {np.mean(splits):.3f} &plusmn; {uncertainty['split_spread_px']:.3f} px "
+                      f"({len(splits)} folds)") if splits else "; no fold check (fewer than 6 views)"
             near = uncertainty.get("at_board_distance")
             near = f"; at the boards' distance ({near['distance_m']:.2f} m) {near['rms_px']:.3f} px" if near else ""
             self.summary.setText(f"stated <b>{stated:.3f} px</b> (covariance {uncertainty['covariance_px']:.3f} px"

@@ -106,7 +106,7 @@ def report_lines(result) -> list[str]:
         lines.append(f"{p['name']:<10} {p['value']:12.6g} {sigma:<12} {p['reason']}")
     if result.uncertainty_px is not None:
         u = result.uncertainty
-        halves = (f", halves {sum(u['split_px']) / len(u['split_px']):.3f} +- {u['split_spread_px']:.3f} px"
+        halves = (f", views left out {sum(u['split_px']) / len(u['split_px']):.3f} +- {u['split_spread_px']:.3f} px"
                   if u.get("split_px") else "")
         near = u.get("at_board_distance")
         near = f"; at the boards' distance {near['distance_m']:.2f} m: {near['rms_px']:.3f} px" if near else ""

@@ -34,7 +34,7 @@ def test_quality_widget_shows_the_numbers(qtbot):
     widget.set_result(result)
     text = widget.summary.text()
     assert f"{result.uncertainty['stated_px']:.3f} px" in text
-    assert f"{result.uncertainty['covariance_px']:.3f} px" in text and "6 splits" in text
+    assert f"{result.uncertainty['covariance_px']:.3f} px" in text and "5 folds" in text
     assert f"{result.uncertainty['at_board_distance']['rms_px']:.3f} px" in text
     for key, bar in widget.bars.items():
         assert bar.value() == int(round(100 * result.coverage["bars"][key]))
