@@ -11,9 +11,14 @@ Baseline, in the same run: `findChessboardCorners` + `cornerSubPix` 11x11 on eve
 Figure: projection difference to the truth / reference (mrcal style, after the best small rotation) on a pixel
 grid over the image cells the views cover: median and max, px; and each solve's RMSE; Georig's stated
 projection 1-sigma against its RMS distance to the truth (one calibration is one draw of its error: the ratio
-scatters; tests/calibration/test_selection_uncertainty.py checks it over repeated draws).
+scatters from about 0.2 to 2.5 between draws).
 
-Run: `.venv/bin/python bench/calibration_accuracy.py`
+`--honesty N`: the stated 1-sigma over N independent pose sets of rendered images per lens (pinhole k1 = -0.28,
+fx / fy = 1.0014, k3 = -0.06, fisheye), at 10, 20 and 40 views (the first views of each 40-view set): RMS of the
+true error over the data area, of the covariance figure and of the stated figure, and RMS(true) / RMS(stated),
+which should lie within 0.5-2 (tests/calibration/test_uncertainty_rendered.py checks it on fewer draws).
+
+Run: `.venv/bin/python bench/calibration_accuracy.py [--honesty 12]`
 """
 from __future__ import annotations
 
@@ -37,6 +42,10 @@ PINHOLE = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 64
                       [-0.28, 0.08, 0.0006, -0.0004, 0.0])
 FISHEYE = CameraModel("fisheye", (800, 600), np.array([[270.0, 0, 401.2], [0, 270.8, 301.1], [0, 0, 1]]),
                       [0.04, -0.015, 0.003, -0.0008])
+NON_SQUARE = CameraModel("pinhole", (800, 600), np.array([[640.87, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                         [-0.28, 0.08, 0.0006, -0.0004, 0.0])
+WITH_K3 = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                      [-0.30, 0.12, 0.0, 0.0, -0.06])
 LEFT = Path(__file__).resolve().parents[1] / "tests" / "data" / "opencv_left"
 _CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.001)
 
@@ -99,7 +108,37 @@ def real_case() -> None:
     compare("real opencv_left (reference: careful OpenCV, without left02)", result, baseline, rms, reference)
 
 
+def honesty(draws: int) -> None:
+    from core.calibration.detect import detect_board
+    from core.calibration.pipeline import solve_views
+
+    lenses = {"pinhole k1 = -0.28": PINHOLE, "fx / fy = 1.0014": NON_SQUARE, "k3 = -0.06": WITH_K3,
+              "fisheye": FISHEYE}
+    print(f"stated 1-sigma over {draws} pose sets of rendered images (RMS over the sets, px)")
+    for name, truth in lenses.items():
+        sets = []
+        for draw in range(draws):
+            extra = dict(size_range=(0.2, 0.32), max_tilt_deg=35.0) if truth.model == "fisheye" else dict(
+                size_range=(0.3, 0.55))
+            views = render_views(truth, BOARD, 0.03, 40, seed=100 + draw, noise_sigma=1.5, blur_sigma=0.7, **extra)
+            sets.append([detect_board(image, BOARD, label=f"v{k:02d}") for k, image in enumerate(views.images)])
+        for n in (10, 20, 40):
+            true_sq, cov_sq, stated_sq = [], [], []
+            for detections in sets:
+                result = solve_views(detections[:n], BOARD, 0.03, truth.model)
+                error = projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
+                true_sq.append(np.nanmean(error ** 2))
+                cov_sq.append(result.uncertainty["covariance_px"] ** 2)
+                stated_sq.append(result.uncertainty_px ** 2)
+            t, c, st = (float(np.sqrt(np.mean(v))) for v in (true_sq, cov_sq, stated_sq))
+            print(f"  {name:<20} {n:2d} views: true {t:.4f}  covariance {c:.4f}  stated {st:.4f}  "
+                  f"true / stated {t / st:.2f}")
+
+
 def main() -> int:
+    if len(sys.argv) == 3 and sys.argv[1] == "--honesty":
+        honesty(int(sys.argv[2]))
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         synthetic_case("pinhole synthetic, k1 = -0.28 (reference: truth)", PINHOLE, Path(tmp), seed=11,
                        size_range=(0.3, 0.55))

@@ -13,16 +13,23 @@ found, written to a corners file in mrcal's vnl format) and solves LENSMODEL_OPE
 Reported: distance to the truth / reference (projection difference after the best small rotation, on a pixel grid
 over the image cells the views cover: median, p95, max), RMSE, the stated projection 1-sigma (Georig: the honest
 figure of core/calibration/uncertainty.py; mrcal: `projection_uncertainty` at infinity, worst direction, RMS over
-the same pixels) and the time of each solve (the mrcal time includes its interpreter start).
+the same pixels) and the time of each solve from the corners (Georig: `solve_views`, selection, robust pass and
+uncertainty included; mrcal: the `mrcal-calibrate-cameras` process, its interpreter start included; naive:
+detection and solve, which it does in one go), and Georig's detection-and-solve time.
 
 mrcal runs in another interpreter (it is not in the project's venv). Either
+- a venv with Python >= 3.12 for mrcal 2.5 from PyPI (its GUI dependency pyfltk does not build, so its numeric
+  dependencies first, then mrcal without dependencies); with pyenv's python3.12 here:
+  `~/.pyenv/versions/3.12.1/bin/python -m venv /tmp/mrcal312 && /tmp/mrcal312/bin/pip install numpy scipy
+  numpysane pyyaml shapely gnuplotlib opencv-python-headless && /tmp/mrcal312/bin/pip install --no-deps mrcal`
+  (2.5.2.post1; `mrcal-calibrate-cameras` lands in /tmp/mrcal312/bin), then
+  `MRCAL_PYTHON=/tmp/mrcal312/bin/python`; or
 - Debian's packages (bookworm: mrcal 2.2 for the system python3.11): `apt-get install mrcal python3-mrcal`, then
-  `MRCAL_PYTHON=/usr/bin/python3` (the default when that python imports mrcal); or
-- a venv with Python >= 3.12 (mrcal 2.5 on PyPI needs it; its GUI dependency pyfltk does not build, so):
-  `python3.12 -m venv .venv-mrcal && .venv-mrcal/bin/pip install numpy scipy && .venv-mrcal/bin/pip install
-  --no-deps mrcal`, then `MRCAL_PYTHON=.venv-mrcal/bin/python`.
+  `MRCAL_PYTHON=/usr/bin/python3` (the default when that python imports mrcal).
 The same file is the worker: `MRCAL_PYTHON bench/mrcal_compare.py --worker corners.json result.json` (standard
 library and mrcal only in that mode). Without mrcal the table says so and the other columns still print.
+2.5 and 2.2 take the same command line and corners file here; 2.5 has no `mrcal.__version__` (the version is
+read from the package metadata).
 
 Run: `.venv/bin/python bench/mrcal_compare.py`
 """
@@ -83,8 +90,18 @@ def mrcal_worker(corners_path: str, out_path: str) -> int:
     Path(out_path).write_text(json.dumps({
         "K": [[p[0], 0, p[2]], [0, p[1], p[3]], [0, 0, 1]], "dist": [float(v) for v in p[4:12]],
         "rmse_px": float(np.sqrt(np.mean(np.sum(residuals ** 2, axis=1)))), "seconds": seconds,
-        "sigma_px": float(np.sqrt(np.nanmean(sigma ** 2))), "version": getattr(mrcal, "__version__", "")}))
+        "sigma_px": float(np.sqrt(np.nanmean(sigma ** 2))), "version": _mrcal_version(mrcal)}))
     return 0
+
+
+def _mrcal_version(mrcal) -> str:
+    """mrcal's version: `__version__` (Debian's 2.2) or the package metadata (PyPI's 2.5 has no attribute)."""
+    from importlib import metadata
+
+    try:
+        return getattr(mrcal, "__version__", None) or metadata.version("mrcal")
+    except metadata.PackageNotFoundError:
+        return ""
 
 
 def mrcal_python() -> str | None:
@@ -124,6 +141,9 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
 
     t0 = time.perf_counter()
     result = calibrate([folder], BOARD, square_m)
+    detect_and_solve_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    result = result.resolve()  # the solve alone, from the corners mrcal gets too
     georig_s = time.perf_counter() - t0
     pixels = data_pixels(result.heat, reference.image_size)
     t0 = time.perf_counter()
@@ -144,9 +164,10 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
         print(f"  mrcal    {mrcal['error']}")
     else:
         camera = CameraModel("pinhole", reference.image_size, np.array(mrcal["K"]), np.array(mrcal["dist"]))
-        row(f"mrcal{mrcal.get('version', '')[:4]}", camera, mrcal["rmse_px"], mrcal["sigma_px"], mrcal["seconds"])
+        row(f"mrcal{mrcal.get('version', '')[:3]}", camera, mrcal["rmse_px"], mrcal["sigma_px"], mrcal["seconds"])
     row("naive", naive, naive_rms, None, naive_s)
-    print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}")
+    print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}; detection and solve "
+          f"{detect_and_solve_s:.2f} s")
 
 
 def main() -> int:
