@@ -155,7 +155,7 @@ def fold_check(fit: Fit, obj: list[np.ndarray], img: list[np.ndarray], image_siz
         moved = CameraModel(fit.model, image_size, part.K, part.dist)
         observed.append(float(np.nanmean(projection_difference(full, moved, pixels, refine=False) ** 2)))
         cov_part = part.covariance()
-        if cov_part is not None:
+        if cov_part is not None and part.sigma2 > 0:
             # For white corner noise of the full fit's sigma, Cov(part - full) = C_part - C_full (nested fits).
             delta = cov_part * (fit.sigma2 / part.sigma2) - cov_full
             expected.append(float(np.nanmean(np.einsum("jna,jk,kna->n", D, delta, D))))
