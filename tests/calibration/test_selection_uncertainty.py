@@ -157,3 +157,40 @@ def test_a_calibration_file_without_the_new_blocks_still_loads_and_re_solves(non
     # and the new file reads back through the schema, with its 12-coefficient-capable distortion list
     new_path = write_calibration_json(tmp_path / "new.json", again.to_document())
     assert read_json(new_path, "georig-calibration", 1)["parameters"][1]["name"] == "fy"
+
+
+def _bent_board_detections(n_views: int, seed: int, sag_m: float = 0.0003, noise_px: float = 0.05):
+    """Corners of a board that flexes differently in every view (a centre sag ~ N(0, sag_m), paraboloid), seen
+    by PINHOLE_TRUTH, plus white noise; the solver assumes a flat board, so each view's errors are shared by its
+    corners: correlated errors the residuals' covariance does not know about."""
+    renderer = CheckerboardRenderer.__new__(CheckerboardRenderer)
+    renderer.camera, renderer.board_size, renderer.square_m = PINHOLE_TRUTH, BOARD, SQUARE_M
+    renderer.object_points = board_object_points(BOARD, SQUARE_M)
+    poses = diverse_poses(renderer, n_views, np.random.default_rng(seed), size_range=(0.3, 0.55))
+    rng = np.random.default_rng(seed + 1)
+    flat = renderer.object_points
+    r2 = np.sum((flat[:, :2] - flat[:, :2].mean(axis=0)) ** 2, axis=1)
+    detections = []
+    for k, (R, t) in enumerate(poses):
+        bent = flat.copy()
+        bent[:, 2] = rng.normal(0.0, sag_m) * (1.0 - r2 / r2.max())
+        corners = PINHOLE_TRUTH.project(bent @ R.T + t) + rng.normal(0.0, noise_px, (len(flat), 2))
+        detections.append(Detection(label=f"v{k:02d}", source="synthetic", frame_index=None, t_video_s=None,
+                                    image_size=PINHOLE_TRUTH.image_size, reason="", edge_width_px=2.0,
+                                    corners=corners))
+    return detections
+
+
+def test_correlated_errors_are_caught_by_the_fold_check():
+    """A bent board: the covariance alone is optimistic (3.9x here); the fold check sees the views disagree and
+    the stated 1-sigma holds over draws (true / stated 1.34 here)."""
+    true_sq, stated_sq, covariance_sq, ratios = [], [], [], []
+    for draw in range(8):
+        result = solve_views(_bent_board_detections(20, 200 + draw), BOARD, SQUARE_M, "pinhole")
+        true_sq.append(np.nanmean(_error_to_truth(result, PINHOLE_TRUTH) ** 2))
+        stated_sq.append(result.uncertainty_px ** 2)
+        covariance_sq.append(result.uncertainty["covariance_px"] ** 2)
+        ratios.append(result.uncertainty["fold_ratio"])
+    assert np.mean(ratios) > 1.8  # single draws scatter (0.95 to 5.2 here)
+    assert np.sqrt(np.mean(true_sq) / np.mean(covariance_sq)) > 1.5
+    assert 0.5 < np.sqrt(np.mean(true_sq) / np.mean(stated_sq)) < 2.0
