@@ -13,16 +13,40 @@ found, written to a corners file in mrcal's vnl format) and solves LENSMODEL_OPE
 Reported: distance to the truth / reference (projection difference after the best small rotation, on a pixel grid
 over the image cells the views cover: median, p95, max), RMSE, the stated projection 1-sigma (Georig: the honest
 figure of core/calibration/uncertainty.py; mrcal: `projection_uncertainty` at infinity, worst direction, RMS over
-the same pixels) and the time of each solve (the mrcal time includes its interpreter start).
+the same pixels) and the time of each solve from the corners (Georig: `solve_views`, selection, robust pass and
+uncertainty included; mrcal: the `mrcal-calibrate-cameras` process, its interpreter start included; naive:
+detection and solve, which it does in one go), and Georig's detection-and-solve time.
 
 mrcal runs in another interpreter (it is not in the project's venv). Either
+- a venv with Python >= 3.12 for mrcal 2.5 from PyPI (its GUI dependency pyfltk does not build, so its numeric
+  dependencies first, then mrcal without dependencies); with pyenv's python3.12 here:
+  `~/.pyenv/versions/3.12.1/bin/python -m venv /tmp/mrcal312 && /tmp/mrcal312/bin/pip install numpy scipy
+  numpysane pyyaml shapely gnuplotlib opencv-python-headless && /tmp/mrcal312/bin/pip install --no-deps mrcal`
+  (2.5.2.post1; `mrcal-calibrate-cameras` lands in /tmp/mrcal312/bin), then
+  `MRCAL_PYTHON=/tmp/mrcal312/bin/python`; or
 - Debian's packages (bookworm: mrcal 2.2 for the system python3.11): `apt-get install mrcal python3-mrcal`, then
-  `MRCAL_PYTHON=/usr/bin/python3` (the default when that python imports mrcal); or
-- a venv with Python >= 3.12 (mrcal 2.5 on PyPI needs it; its GUI dependency pyfltk does not build, so):
-  `python3.12 -m venv .venv-mrcal && .venv-mrcal/bin/pip install numpy scipy && .venv-mrcal/bin/pip install
-  --no-deps mrcal`, then `MRCAL_PYTHON=.venv-mrcal/bin/python`.
+  `MRCAL_PYTHON=/usr/bin/python3` (the default when that python imports mrcal).
 The same file is the worker: `MRCAL_PYTHON bench/mrcal_compare.py --worker corners.json result.json` (standard
 library and mrcal only in that mode). Without mrcal the table says so and the other columns still print.
+2.5 and 2.2 take the same command line and corners file here; 2.5 has no `mrcal.__version__` (the version is
+read from the package metadata).
+
+Measured 2026-12-14 (2-core machine, shared), `MRCAL_PYTHON=/tmp/mrcal312/bin/python` (mrcal 2.5.2.post1,
+Python 3.12.1); Debian's mrcal 2.2 (`MRCAL_PYTHON=/usr/bin/python3`) gives the same distances, RMSE and 1-sigma
+to the printed digits. Distances in px (median / p95 / max), time of the solve from the corners:
+
+| set | georig | mrcal 2.5 | naive OpenCV loop |
+| --- | --- | --- | --- |
+| fx/fy = 1.0014, truth | 0.005 / 0.016 / 0.037, RMSE 0.033, 1-sigma 0.057, 0.7-1.0 s | 0.025 / 0.060 / 0.125, RMSE 0.033, 1-sigma 0.068, 2.9 s | 0.004 / 0.015 / 0.052, RMSE 0.030, 0.2 s |
+| k3 = -0.06, truth | 0.026 / 0.037 / 0.181, RMSE 0.033, 1-sigma 0.048, 0.9 s | 0.042 / 0.067 / 0.319, RMSE 0.033, 1-sigma 0.054, 2.0 s | 0.412 / 0.710 / 0.956, RMSE 0.307, 0.3 s |
+| opencv_left, careful reference | 0.190 / 0.267 / 0.434, RMSE 0.187, 1-sigma 0.122, 0.5 s | 0.246 / 0.373 / 0.528, RMSE 0.175, 1-sigma 0.172, 2.5 s | 0.665 / 0.995 / 1.308, RMSE 0.409, 0.4 s |
+| opencv_right, 11x11 recipe (no reference) | 1.365 / 1.975 / 2.263, RMSE 0.189, 1-sigma 0.373, 0.8 s | 1.507 / 2.203 / 2.594, RMSE 0.170, 1-sigma 0.164, 1.6 s | (is the recipe) RMSE 0.459, 0.4 s |
+
+Georig is closer than mrcal to the truth / reference on every set; against the naive loop it is closer on the
+k3 set and opencv_left, and on the fx/fy set ties it (0.001 px further at the median and p95, 0.015 px closer at
+the max; the truth's k3 = 0, which Georig holds and the naive loop fits). On opencv_right Georig's stated 1-sigma
+(0.373 px) is what two disjoint halves of the views say (0.367 px, tests/calibration/test_real_held_out.py);
+mrcal's 0.164 px, like Georig's covariance figure 0.136 px, assumes white corner noise.
 
 Run: `.venv/bin/python bench/mrcal_compare.py`
 """
@@ -83,8 +107,18 @@ def mrcal_worker(corners_path: str, out_path: str) -> int:
     Path(out_path).write_text(json.dumps({
         "K": [[p[0], 0, p[2]], [0, p[1], p[3]], [0, 0, 1]], "dist": [float(v) for v in p[4:12]],
         "rmse_px": float(np.sqrt(np.mean(np.sum(residuals ** 2, axis=1)))), "seconds": seconds,
-        "sigma_px": float(np.sqrt(np.nanmean(sigma ** 2))), "version": getattr(mrcal, "__version__", "")}))
+        "sigma_px": float(np.sqrt(np.nanmean(sigma ** 2))), "version": _mrcal_version(mrcal)}))
     return 0
+
+
+def _mrcal_version(mrcal) -> str:
+    """mrcal's version: `__version__` (Debian's 2.2) or the package metadata (PyPI's 2.5 has no attribute)."""
+    from importlib import metadata
+
+    try:
+        return getattr(mrcal, "__version__", None) or metadata.version("mrcal")
+    except metadata.PackageNotFoundError:
+        return ""
 
 
 def mrcal_python() -> str | None:
@@ -124,6 +158,9 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
 
     t0 = time.perf_counter()
     result = calibrate([folder], BOARD, square_m)
+    detect_and_solve_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    result = result.resolve()  # the solve alone, from the corners mrcal gets too
     georig_s = time.perf_counter() - t0
     pixels = data_pixels(result.heat, reference.image_size)
     t0 = time.perf_counter()
@@ -144,9 +181,10 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
         print(f"  mrcal    {mrcal['error']}")
     else:
         camera = CameraModel("pinhole", reference.image_size, np.array(mrcal["K"]), np.array(mrcal["dist"]))
-        row(f"mrcal{mrcal.get('version', '')[:4]}", camera, mrcal["rmse_px"], mrcal["sigma_px"], mrcal["seconds"])
+        row(f"mrcal{mrcal.get('version', '')[:3]}", camera, mrcal["rmse_px"], mrcal["sigma_px"], mrcal["seconds"])
     row("naive", naive, naive_rms, None, naive_s)
-    print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}")
+    print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}; detection and solve "
+          f"{detect_and_solve_s:.2f} s")
 
 
 def main() -> int:
