@@ -215,8 +215,9 @@ class QtRigSolveReview(QDialog):
             camera_solution = solution.cameras.get(cam.name) if solution is not None else None
             std = camera_solution.std if camera_solution is not None else {}
             for header, getter, _ in NUMBER_COLUMNS:
-                key = {"yaw (deg)": "yaw_deg", "pitch (deg)": "pitch_deg", "roll (deg)": "roll_deg",
-                       "clock offset (ms)": "time_offset_s"}.get(header)
+                key = {"lever x fwd (m)": "lever_x_m", "lever y left (m)": "lever_y_m",
+                       "lever z up (m)": "lever_z_m", "yaw (deg)": "yaw_deg", "pitch (deg)": "pitch_deg",
+                       "roll (deg)": "roll_deg", "clock offset (ms)": "time_offset_s"}.get(header)
                 sigma = std.get(key) if key else None
                 if sigma is not None and key == "time_offset_s":
                     sigma = 1000.0 * sigma
