@@ -652,11 +652,12 @@ class QtControlPointsPanel(QtPanel):
         omega, phi, kappa = pose.opk_deg
         e, n, h = pose.position
         s = pose.std
-        outliers = ", ".join(p.id for p in pose.outliers) or "none"
+        outliers = (f"<span style='color:#c00'>{html.escape(', '.join(p.id for p in pose.outliers))}</span>"
+                    if pose.outliers else "none")   # red only for a real outlier, not for "none"
         return (f"<b>{self.current_image}</b>: pose from {pose.n_used} points, RMSE <b>{pose.rmse_px:.2f} px</b>; "
                 f"centre E {e:.3f} N {n:.3f} h {h:.3f} m (1-sigma {100 * s['E_m']:.1f} / {100 * s['N_m']:.1f} / "
                 f"{100 * s['H_m']:.1f} cm); omega/phi/kappa {omega:.3f} / {phi:.3f} / {kappa:.3f} deg; "
-                f"outliers: <span style='color:#c00'>{outliers}</span>")
+                f"outliers: {outliers}")
 
     def _draw_overlay(self) -> None:
         scene = self.view.scene()

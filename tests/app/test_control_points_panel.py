@@ -39,9 +39,11 @@ def test_poses_solve_and_a_misclicked_mark_is_flagged(window):
     assert len(states) >= 4 and all(s.pose is not None for s in states)
     first = panel.book.images[panel.current_image]
     assert first.pose.outliers == [] and first.pose.rmse_px < 1.0  # 0.3 px click noise
+    assert "outliers: none" in panel._pose_text()   # not in the red of a real outlier
     gcp_id = _misclick(window, panel)
     pose = panel.book.images[panel.current_image].pose
     assert [p.id for p in pose.outliers] == [gcp_id], "the mis-click, and no good point"
+    assert f"outliers: <span style='color:#c00'>{gcp_id}</span>" in panel._pose_text()
     assert pose.rmse_px < 1.0
     row = _row(panel, gcp_id)
     assert row["status"] == "OUTLIER" and row["residual"] > 10.0
@@ -175,6 +177,9 @@ def test_rig_solve_from_the_panel_finds_the_rig_and_makes_it_the_projects(window
     assert np.linalg.norm(solved.lever_arm_m - np.array([1.85, -0.15, -0.40])) < 0.10
     pitch_row = [r for r in range(review.table.rowCount()) if review.table.item(r, 1).text() == "pitch (deg)"][0]
     assert abs(float(review.table.item(pitch_row, 3).text()) - solved.boresight_deg["pitch"]) < 1e-3
+    sigma = {review.table.item(r, 1).text(): review.table.item(r, 4).text() for r in range(review.table.rowCount())}
+    assert all(sigma.values()), f"every solved value has its 1-sigma (the lever arm's were blank): {sigma}"
+    assert all(0.0 < float(sigma[f"lever {axis}"]) < 0.10 for axis in ("x fwd (m)", "y left (m)", "z up (m)"))
     window.undo_action.trigger()
     assert window.context.project.rig == small_demo.rig_json
 
