@@ -15,8 +15,9 @@ from core.project import Project, SetRig
 from core.workflows.rig import RigSolveOptions, RigSolveResult, run_rig_solve
 
 
-def request_from(project: Project) -> RigSolveOptions:
-    """The rig solve's options from the project (the solved rig goes beside the nominal one)."""
+def request_from(project: Project, fix_lever: bool = False) -> RigSolveOptions:
+    """The rig solve's options from the project (the solved rig goes beside the nominal one); `fix_lever` keeps
+    the rig's lever arm."""
     cp = project.control_points
     if project.rig is None or project.trajectory.path is None or cp.gcps is None:
         raise GeorigInputError("the rig solve needs the rig file, the trajectory and the GCP file in the project")
@@ -28,7 +29,8 @@ def request_from(project: Project) -> RigSolveOptions:
     control_marks = tuple(m for m in cp.marks if m.point_id not in cp.check_ids)
     return RigSolveOptions(rig=project.rig, trajectory=project.trajectory.path, frames=frames_csv_for(cp.images),
                            gcps=cp.gcps, marks=control_marks, output=target,
-                           gnss_time=project.trajectory.gnss_time, camera=project.export.camera or None)
+                           gnss_time=project.trajectory.gnss_time, camera=project.export.camera or None,
+                           fix_lever=fix_lever)
 
 
 def _solved_rig_path(rig: Path, inputs: list[Path]) -> Path:
@@ -49,12 +51,13 @@ def _solved_rig_path(rig: Path, inputs: list[Path]) -> Path:
 
 
 def result_text(result: RigSolveResult) -> str:
-    return "\n\n".join(result.camera_lines)
+    """The solve's lines, in the app's words (the core's verdict names the CLI's option)."""
+    return "\n\n".join(result.camera_lines).replace("with --fix-lever", "with 'fix lever arm' beside Solve rig...")
 
 
-def start_rig_solve(context) -> None:
+def start_rig_solve(context, fix_lever: bool = False) -> None:
     try:
-        request = request_from(context.project)
+        request = request_from(context.project, fix_lever)
     except GeorigInputError as exc:
         context.show_error("Cannot solve the rig", exc)
         return

@@ -14,7 +14,7 @@ import numpy as np
 from PySide6.QtCore import QPointF, QRectF, QSize, Qt
 from PySide6.QtGui import QBrush, QColor, QFont, QFontMetricsF, QIcon, QKeySequence, QPainter, QPen, QPixmap, QShortcut
 from PySide6.QtWidgets import (
-    QAbstractItemView, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsRectItem, QGraphicsSimpleTextItem, QHBoxLayout,
+    QAbstractItemView, QCheckBox, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsRectItem, QGraphicsSimpleTextItem, QHBoxLayout,
     QHeaderView, QLabel, QListWidget, QListWidgetItem, QPushButton, QSplitter, QTableView, QTabWidget, QVBoxLayout, QWidget)
 
 from app.models.control_points_data import ControlPointBook, choose_frames, gcp_strip, marks_from_csv
@@ -172,8 +172,13 @@ class QtControlPointsPanel(QtPanel):
         self.rig_button = QPushButton("Solve rig...")
         self.rig_button.setToolTip("Boresight, lever arm and clock offset from marks in exported frames")
         self.rig_button.clicked.connect(self.solve_rig)
+        self.fix_lever = QCheckBox("fix lever arm")
+        self.fix_lever.setObjectName("cp_fix_lever")
+        self.fix_lever.setToolTip("Keep the rig's measured lever arm; solve the boresight and the clock offset only "
+                                  "(georig rig solve --fix-lever)")
         buttons = QVBoxLayout()
-        for group in ((import_gcps, self.role_button, frames_button), (import_marks, export_marks, self.rig_button)):
+        for group in ((import_gcps, self.role_button, frames_button),
+                      (import_marks, export_marks, self.rig_button, self.fix_lever)):
             row = QHBoxLayout()
             for button in group:
                 row.addWidget(button)
@@ -592,7 +597,7 @@ class QtControlPointsPanel(QtPanel):
     def solve_rig(self) -> None:
         from app.jobs.rig_solve_job import start_rig_solve
 
-        start_rig_solve(self.context)
+        start_rig_solve(self.context, fix_lever=self.fix_lever.isChecked())
 
     # --- drawing ------------------------------------------------------------------------------------------
     def _gcp_rows(self) -> list[dict]:

@@ -232,6 +232,7 @@ class QtRigSolveReview(QDialog):
                                       "" if sigma is None else f"{sigma:.4f}")):
                 self.table.setItem(i, j, QTableWidgetItem(text))
         summary = QLabel(summary_text)
+        summary.setObjectName("rig_review_summary")
         summary.setWordWrap(True)
         self.buttons = QDialogButtonBox()
         self.accept_button = self.buttons.addButton("Accept the solved rig", QDialogButtonBox.ButtonRole.AcceptRole)

@@ -3,7 +3,7 @@ residual table updates, a drag moves a mark, Delete removes it, undo brings it b
 import numpy as np
 from PySide6.QtCore import QEvent, QPointF, Qt
 from PySide6.QtGui import QMouseEvent
-from PySide6.QtWidgets import QApplication
+from PySide6.QtWidgets import QApplication, QLabel
 
 from app.panels.qt_control_points_panel import QtMarkItem
 from app.widgets.qt_image_view import scene_from_pixel
@@ -182,6 +182,37 @@ def test_rig_solve_from_the_panel_finds_the_rig_and_makes_it_the_projects(window
     assert all(0.0 < float(sigma[f"lever {axis}"]) < 0.10 for axis in ("x fwd (m)", "y left (m)", "z up (m)"))
     window.undo_action.trigger()
     assert window.context.project.rig == small_demo.rig_json
+
+
+def test_the_rig_solve_can_keep_the_measured_lever_arm(window, qtbot, small_demo):
+    """The review told the surveyor to "fix a measured lever arm with --fix-lever", an option of the CLI that
+    the app did not have. 'fix lever arm' keeps the rig's lever arm and solves the boresight and clock."""
+    from app_waits import wait_for_jobs
+    from core.rig import Rig
+
+    panel = window.panel("control_points")
+    nominal = Rig.load(small_demo.rig_json).cameras[0]
+    panel.fix_lever.setChecked(True)
+    qtbot.mouseClick(panel.rig_button, Qt.MouseButton.LeftButton)
+    wait_for_jobs(qtbot, window, timeout_ms=120000)
+    review = window.context.last_info_dialog
+    assert review.objectName() == "georig_rig_review" and window.context.last_error_dialog is None
+    qtbot.mouseClick(review.accept_button, Qt.MouseButton.LeftButton)
+    solved = Rig.load(window.context.project.rig).cameras[0]
+    assert np.allclose(solved.lever_arm_m, nominal.lever_arm_m)
+    assert abs(solved.boresight_deg["pitch"] - (-3.0)) < 0.3     # the true camera is pitched 3 deg down
+    text = review.findChild(QLabel, "rig_review_summary").text()
+    assert "(fixed)" in text and "--fix-lever" not in text
+
+
+def test_the_rig_solve_verdict_names_the_apps_checkbox_not_the_clis_option():
+    from app.jobs.rig_solve_job import result_text
+    from core.workflows.rig import RigSolveResult
+
+    verdict = ("front: ...; the data cannot separate lever_x_m and time_offset_s: mark frames in a turn or at "
+               "another speed, or fix a measured lever arm with --fix-lever")   # core.pose.rig_solve's words
+    text = result_text(RigSolveResult(lines=[], summary="", camera_lines=[verdict]))
+    assert "--fix-lever" not in text and "with 'fix lever arm' beside Solve rig..." in text
 
 
 def test_the_frame_list_colours_solved_frames(window):
