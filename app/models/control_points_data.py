@@ -152,19 +152,16 @@ class ControlPointBook:
 
 
 def check_gcp_crs(gcps: GcpSet, project: Project) -> None:
-    """Say at once when the CRS picked for the GCPs cannot be theirs: a geographic or unknown CRS for an
-    easting/northing file, or points far from the survey's trajectory in it (`core.pose.rig_solve`'s rule; a GCP
-    file read in the wrong CRS loaded silently, and only the rig solve said so, much later)."""
+    """Say at once when the CRS picked for the GCPs cannot be theirs: points far from the survey's trajectory in
+    it (`core.pose.rig_solve`'s rule; a GCP file read in the wrong CRS loaded silently, and only the rig solve said
+    so, much later). A geographic or unknown CRS for an easting/northing file is refused by `read_gcps`."""
     from core.geo.crs import ProjectedCRS
     from core.pose.rig_solve import check_gcps_near_trajectory
     from core.trajectory_input import read_trajectory
 
     if gcps.crs is None:
         return
-    try:
-        crs = ProjectedCRS(gcps.crs)
-    except GeorigInputError as exc:   # unknown, or not projected
-        raise GeorigInputError(f"{exc.message}: pick the CRS of its easting/northing columns", gcps.source) from None
+    crs = ProjectedCRS(gcps.crs)   # read_gcps has refused an unknown or geographic one
     if project.trajectory.path is None:
         return
     try:

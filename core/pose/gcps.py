@@ -80,10 +80,16 @@ def read_gcps(path: str | Path, crs: str | None = None) -> GcpSet:
     if not ids:
         raise GeorigInputError("no control points in the file", path)
     values = np.array(values, dtype=np.float64)
+    from core.geo.crs import ProjectedCRS  # pyproj: only where a CRS is given or needed
+
     if projected:
+        if crs:   # eastings/northings in a geographic or unknown CRS: refused, not labelled with it
+            try:
+                ProjectedCRS(crs)
+            except GeorigInputError as exc:
+                raise GeorigInputError(f"{exc.message}: the CRS of the easting/northing columns", path) from None
         points = {i: v for i, v in zip(ids, values)}
         return GcpSet(points=points, crs=crs, source=path)
-    from core.geo.crs import ProjectedCRS  # pyproj: only for geographic input
 
     projection = ProjectedCRS.for_points(values[:, 0], values[:, 1], crs)
     e, n = projection.to_projected(values[:, 0], values[:, 1])

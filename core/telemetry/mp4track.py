@@ -73,7 +73,9 @@ def _read_data_track(path: Path, version) -> DataTrack | None:
     try:
         container = av.open(str(path), mode="r")
     except (av.error.FFmpegError, OSError) as exc:
-        raise GeorigInputError(f"not a readable video ({_short(exc)})", path) from None
+        from core.video.reader import unreadable_video
+
+        raise unreadable_video(exc, path) from None
     try:
         video_start_s = 0.0
         if container.streams.video:

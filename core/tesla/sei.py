@@ -146,7 +146,9 @@ def _open_clip(path: Path):
     except (av.error.FFmpegError, OSError) as exc:
         if looks_encrypted:
             raise GeorigInputError(ENCRYPTED_HINT, path) from None
-        raise GeorigInputError(f"not a readable video ({str(exc).splitlines()[0][:200]})", path) from None
+        from core.video.reader import unreadable_video
+
+        raise unreadable_video(exc, path) from None
 
 
 @dataclass

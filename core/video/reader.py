@@ -61,11 +61,51 @@ def _open(path: Path):
     except FileNotFoundError:
         raise GeorigInputError("file not found", path) from None
     except (av.error.FFmpegError, OSError, UnicodeDecodeError) as exc:
-        raise GeorigInputError(f"not a readable video ({_short(exc)})", path) from None
+        raise unreadable_video(exc, path) from None
 
 
 def _short(exc: Exception) -> str:
+    """FFmpeg's own words for an error, without PyAV's "[Errno 1094995529] ...: 'path'" around them."""
+    if isinstance(getattr(exc, "strerror", None), str) and exc.strerror:
+        return exc.strerror[:200]
     return str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+
+
+def unreadable_video(exc: Exception, path: str | Path) -> GeorigInputError:
+    """The one line for a file FFmpeg cannot open: an empty file, an MP4 cut off before its index was written
+    (a camera that lost power: no `moov` box), or FFmpeg's reason."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as handle:
+            boxes = _top_level_mp4_boxes(handle, size)
+    except OSError:
+        return GeorigInputError(f"not a readable video ({_short(exc)})", path)
+    if size == 0:
+        return GeorigInputError("empty file (0 bytes), not a video", path)
+    if boxes and boxes[0] == b"ftyp" and b"moov" not in boxes:
+        return GeorigInputError("a truncated MP4: it has no index ('moov' box), so the recording was cut off before "
+                                "the camera finished the file; no frame can be placed in time", path)
+    return GeorigInputError(f"not a readable video ({_short(exc)})", path)
+
+
+def _top_level_mp4_boxes(handle, size: int, limit: int = 64) -> list[bytes]:
+    """The types of an ISO BMFF file's top-level boxes (8-byte headers, 64-bit sizes), read by hand because
+    FFmpeg refuses the very files this is for; stops at the first header that does not fit the file."""
+    boxes, offset = [], 0
+    while offset + 8 <= size and len(boxes) < limit:
+        handle.seek(offset)
+        header = handle.read(16)
+        length, kind = int.from_bytes(header[:4], "big"), header[4:8]
+        if length == 1 and len(header) == 16:
+            length = int.from_bytes(header[8:16], "big")
+        elif length == 0:
+            length = size - offset
+        if length < 8 or not kind.isalnum():
+            break
+        boxes.append(kind)
+        offset += length
+    return boxes
 
 
 def _video_stream(container, path: Path):
