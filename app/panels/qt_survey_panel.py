@@ -261,7 +261,10 @@ class QtSurveyPanel(QtPanel):
         self.source.setCurrentIndex(max(self.source.findData(ex.time_source), 0))
         self.zone.setText(ex.time_zone)
         self.manual.setText(ex.start if ex.time_source == "manual" else "")
-        folders = sorted({p.parent for p in project.control_points.images if not (p.parent / "frames.csv").exists()})
+        # folders of frames that are not an export's; a folder gone since (moved, deleted) is the control-point
+        # panel's to report: here it made the whole overview fail, the survey's clips too
+        folders = sorted({p.parent for p in project.control_points.images
+                          if p.parent.is_dir() and not (p.parent / "frames.csv").exists()})
         self._show_rig()
         if not (ex.videos or folders):
             self.clips, self.overview = [], None

@@ -34,3 +34,19 @@ def test_gcps_in_a_geographic_crs_are_refused_by_the_cli_too(small_demo, tmp_pat
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and not out.exists()
     assert len(err) == 1 and str(small_demo.gcps_csv) in err[0] and "is not a projected CRS" in err[0]
+
+
+def test_frames_whose_folder_was_deleted_do_not_empty_the_survey(window, qtbot, tmp_path):
+    """A project whose exported frames' folder was moved or deleted: the survey step's whole overview failed
+    ("<folder>: no such file or folder") and showed no clip at all; now the clips are listed."""
+    from app_waits import wait_for_jobs
+    from core.project import SetSetting
+
+    survey = window.panel("survey")
+    videos = list(window.context.project.export.videos)
+    assert videos and [r.clip.path for r in survey.overview.rows if r.clip.kind == "video"] == videos
+    gone = tmp_path / "deleted export" / "front_000012.jpg"
+    window.context.push(SetSetting("control_points", "images", [gone]))
+    wait_for_jobs(qtbot, window)
+    assert window.context.last_error_dialog is None
+    assert [r.clip.path for r in survey.overview.rows if r.clip.kind == "video"] == videos
