@@ -18,6 +18,11 @@ class QtPlotWidget(pg.PlotWidget):
     """`pg.PlotWidget` with a title that wraps to the viewport's width (same arguments), and axis units that keep
     their name: pyqtgraph's automatic SI prefix turned an RMSE of 0.08 px into "80 mpx"."""
 
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        for side in ("left", "right"):   # tick labels set later widen an axis: the title's room shrinks
+            self.plotItem.getAxis(side).geometryChanged.connect(self._fit_title)
+
     def setLabel(self, axis: str, text=None, units=None, unitPrefix=None, **args) -> None:
         self.plotItem.setLabel(axis, text, units, unitPrefix, **args)
         self.plotItem.getAxis(axis).enableAutoSIPrefix(units in SI_UNITS)
@@ -46,3 +51,5 @@ class QtPlotWidget(pg.PlotWidget):
         label.setMaximumHeight(height)
         self.plotItem.layout.setRowFixedHeight(0, height)
         label.resizeEvent(None)
+        if self.centralWidget is not None:   # only a resize re-applies the view's size: shrink to it now
+            self.centralWidget.setGeometry(self.range)

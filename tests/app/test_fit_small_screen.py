@@ -6,6 +6,7 @@ from PySide6.QtWidgets import QApplication
 from app.shell.qt_main_window import PANELS
 
 SCREEN = (1366, 768)
+FITTED = (1326, 728)   # the window on a 1366x768 screen (QtMainWindow.fit_to_screen: a 40 px margin)
 
 
 def _settle() -> None:
@@ -13,15 +14,15 @@ def _settle() -> None:
         QApplication.processEvents()
 
 
-def test_every_plot_fits_its_pane_at_1366x768(window):
+def test_every_plot_fits_its_pane_on_a_1366x768_screen(window):
     """A long plot title made the plot wider than its pane (survey sync, per-view RMSE chart): the right of the
     plot, its last time ticks and bars, was cut off. The title wraps instead; the words stay."""
     from app.widgets.qt_plot import QtPlotWidget
     import pyqtgraph as pg
 
-    window.resize(*SCREEN)
     seen = []
-    for name, _, _, _ in PANELS:
+    for size, (name, _, _, _) in ((size, panel) for size in (FITTED, SCREEN) for panel in PANELS):
+        window.resize(*size)
         window.show_panel(name)
         _settle()
         for plot in window.panel(name).findChildren(pg.PlotWidget):
@@ -32,11 +33,36 @@ def test_every_plot_fits_its_pane_at_1366x768(window):
             seen.append(title.text)
             width = plot.centralWidget.size().width()
             assert width <= plot.viewport().width() + 1, (
-                f"{name}: plot {title.text!r} is {width:.0f} px wide in a {plot.viewport().width()} px pane")
+                f"{name} at {size}: plot {title.text!r} is {width:.0f} px wide in a {plot.viewport().width()} px pane")
             if title.isVisible():
                 assert title.item.boundingRect().height() <= plot.plotItem.layout.itemAt(0, 1).geometry().height() + 1
     assert "Sync: GNSS span (grey), clips (blue; red: not covered)" in seen
     assert any(t.startswith("Per-view RMSE") for t in seen)
+
+
+def test_the_sync_plot_still_fits_when_its_clips_arrive_after_it_is_shown(qtbot, demo_project_file, monkeypatch):
+    """The survey's overview arrives after the panel is on screen: its clip names widen the left axis, and the
+    plot (laid out for the narrow axis of an empty plot) ran 55 px past the pane at the window's 1326x728."""
+    from app.main import _application
+    from app.shell.qt_main_window import QtMainWindow
+    from app_waits import wait_for_jobs
+
+    _application()
+    window = QtMainWindow()
+    monkeypatch.setattr(window, "confirm_unsaved", lambda action: True)
+    qtbot.addWidget(window)
+    window.resize(*FITTED)
+    window.show()
+    assert window.open_project(demo_project_file)
+    survey = window.panel("survey")
+    _settle()
+    wait_for_jobs(qtbot, window)
+    _settle()
+    axis = survey.timeline.getAxis("left")
+    assert axis.width() > 80   # "front: front.mp4" beside its bar
+    assert survey.timeline.centralWidget.size().width() <= survey.timeline.viewport().width() + 1
+    window.context.jobs.cancel()
+    assert window.context.jobs.wait(30000)
 
 
 def test_the_per_view_chart_says_px_and_shows_its_overall_line_label(window):
