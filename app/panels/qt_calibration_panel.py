@@ -475,9 +475,7 @@ class QtCalibrationPanel(QtPanel):
 
         camera = self.project.calibration.camera or "camera"
         folder = self.project.path.parent if self.project.path else path.parent
-        target = folder / f"{camera}.calib.json"
-        if target.resolve() == path.resolve():
-            target = folder / f"{camera}.imported.calib.json"
+        target = free_calibration_path(folder, camera)
         try:
             linked = import_calibration(path, target)
         except (GeorigInputError, OSError) as exc:
@@ -526,6 +524,15 @@ class QtCalibrationPanel(QtPanel):
                  if d.label in used}
         if areas:
             self.select_view(max(areas, key=areas.get), force=True)
+
+
+def free_calibration_path(folder: Path, camera: str) -> Path:
+    """Where an imported calibration goes: `<camera>.calib.json`, or `<camera>.imported.calib.json`,
+    `<camera>.imported_2.calib.json`, ... when that exists: an import replaced the camera's board calibration
+    saved under the same name (its views and diagnostics lost)."""
+    names = [f"{camera}.calib.json", f"{camera}.imported.calib.json"]
+    names += [f"{camera}.imported_{n}.calib.json" for n in range(2, 1000)]
+    return next(folder / name for name in names if not (folder / name).exists())
 
 
 def middle_frame(video: Path, progress=None):

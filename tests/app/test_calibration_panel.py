@@ -100,3 +100,26 @@ def test_no_board_found_is_a_dialog_and_the_calibration_stays(window, qtbot, sma
     wait_for_jobs(qtbot, window)
     assert "no 9x6 board found" in window.context.last_error_dialog.text()
     assert panel.result is before and f"{before.rmse_px:.3f}" in panel.results.toPlainText()
+
+
+def test_importing_an_opencv_yaml_never_replaces_the_cameras_saved_calibration(window, tmp_path):
+    """The board calibration saved as <camera>.calib.json beside the project (77 views, diagnostics) was
+    silently replaced by "Use a calibration file..." on an OpenCV YAML, which was converted to that same name."""
+    import hashlib
+
+    from core.calibration.formats import write_opencv_yaml
+    from core.camera import CameraModel
+
+    panel = window.panel("calibration")
+    camera = window.context.project.calibration.camera or "camera"
+    saved = window.context.project.path.parent / f"{camera}.calib.json"
+    panel.save_to(saved)
+    before = hashlib.sha256(saved.read_bytes()).hexdigest()
+    lens = panel.result.camera
+    yaml = write_opencv_yaml(tmp_path / "from another tool.yml", lens)
+    for expected in (f"{camera}.imported.calib.json", f"{camera}.imported_2.calib.json"):
+        panel.use_existing(yaml)
+        assert window.context.last_error_dialog is None
+        linked = window.context.project.control_points.calibration
+        assert linked.name == expected and np.allclose(CameraModel.load(linked).K, lens.K)
+        assert hashlib.sha256(saved.read_bytes()).hexdigest() == before, "the saved calibration was replaced"
