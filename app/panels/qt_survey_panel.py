@@ -244,7 +244,7 @@ class QtSurveyPanel(QtPanel):
     def on_project_replaced(self) -> None:
         self.overview, self.clips = None, []
         self.clip_model.refresh()
-        self.timeline.clear()
+        self._clear_timeline()
         self.sync.setText("")
         self.reload()
 
@@ -269,7 +269,7 @@ class QtSurveyPanel(QtPanel):
         if not (ex.videos or folders):
             self.clips, self.overview = [], None
             self.clip_model.refresh()
-            self.timeline.clear()
+            self._clear_timeline()
             self.proposal.setText("")
             self._show_files()
             return
@@ -311,8 +311,17 @@ class QtSurveyPanel(QtPanel):
         lines += [f"<span style='color:#b36b00'>{html.escape(w)}</span>" for w in overview.warnings[:4]]
         self.sync.setText("<br>".join(lines))
 
+    def _clear_timeline(self) -> None:
+        """An empty sync plot without numbers: its axes read 0..1 and "00.250" (a quarter second after 1970)."""
+        self.timeline.clear()
+        for side in ("bottom", "left"):
+            self.timeline.getAxis(side).setStyle(showValues=False)
+        self.timeline.getAxis("left").setTicks(None)
+
     def _draw_timeline(self, overview: SurveyOverview) -> None:
         self.timeline.clear()
+        for side in ("bottom", "left"):
+            self.timeline.getAxis(side).setStyle(showValues=True)
         timed = [r for r in overview.rows if r.start_utc is not None]
         ticks = [(0, "GNSS")]
         if overview.gnss_span is not None:

@@ -45,8 +45,20 @@ def test_frames_whose_folder_was_deleted_do_not_empty_the_survey(window, qtbot, 
     survey = window.panel("survey")
     videos = list(window.context.project.export.videos)
     assert videos and [r.clip.path for r in survey.overview.rows if r.clip.kind == "video"] == videos
+    assert all(survey.timeline.getAxis(side).style["showValues"] for side in ("bottom", "left"))   # clip times
     gone = tmp_path / "deleted export" / "front_000012.jpg"
     window.context.push(SetSetting("control_points", "images", [gone]))
     wait_for_jobs(qtbot, window)
     assert window.context.last_error_dialog is None
     assert [r.clip.path for r in survey.overview.rows if r.clip.kind == "video"] == videos
+
+
+def test_an_empty_sync_plot_shows_no_made_up_times(qtbot):
+    """A new project's sync plot read "00.250 00.500 00.750" along its time axis (a quarter second after 1970)
+    and 0..1 up the side; empty, it shows no numbers, and the survey's clips bring them back."""
+    from app.shell.qt_main_window import QtMainWindow
+
+    window = QtMainWindow()
+    qtbot.addWidget(window)
+    timeline = window.panel("survey").timeline
+    assert not any(timeline.getAxis(side).style["showValues"] for side in ("bottom", "left"))
