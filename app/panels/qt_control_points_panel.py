@@ -14,7 +14,7 @@ import numpy as np
 from PySide6.QtCore import QPointF, QRectF, QSize, Qt
 from PySide6.QtGui import QBrush, QColor, QFont, QFontMetricsF, QIcon, QKeySequence, QPainter, QPen, QPixmap, QShortcut
 from PySide6.QtWidgets import (
-    QAbstractItemView, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsRectItem, QGraphicsSimpleTextItem, QHBoxLayout,
+    QAbstractItemView, QCheckBox, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsRectItem, QGraphicsSimpleTextItem, QHBoxLayout,
     QHeaderView, QLabel, QListWidget, QListWidgetItem, QPushButton, QSplitter, QTableView, QTabWidget, QVBoxLayout, QWidget)
 
 from app.models.control_points_data import ControlPointBook, choose_frames, gcp_strip, marks_from_csv
@@ -172,8 +172,13 @@ class QtControlPointsPanel(QtPanel):
         self.rig_button = QPushButton("Solve rig...")
         self.rig_button.setToolTip("Boresight, lever arm and clock offset from marks in exported frames")
         self.rig_button.clicked.connect(self.solve_rig)
+        self.fix_lever = QCheckBox("fix lever arm")
+        self.fix_lever.setObjectName("cp_fix_lever")
+        self.fix_lever.setToolTip("Keep the rig's measured lever arm; solve the boresight and the clock offset only "
+                                  "(georig rig solve --fix-lever)")
         buttons = QVBoxLayout()
-        for group in ((import_gcps, self.role_button, frames_button), (import_marks, export_marks, self.rig_button)):
+        for group in ((import_gcps, self.role_button, frames_button),
+                      (import_marks, export_marks, self.rig_button, self.fix_lever)):
             row = QHBoxLayout()
             for button in group:
                 row.addWidget(button)
@@ -595,7 +600,7 @@ class QtControlPointsPanel(QtPanel):
     def solve_rig(self) -> None:
         from app.jobs.rig_solve_job import start_rig_solve
 
-        start_rig_solve(self.context)
+        start_rig_solve(self.context, fix_lever=self.fix_lever.isChecked())
 
     # --- drawing ------------------------------------------------------------------------------------------
     def _gcp_rows(self) -> list[dict]:
@@ -655,11 +660,12 @@ class QtControlPointsPanel(QtPanel):
         omega, phi, kappa = pose.opk_deg
         e, n, h = pose.position
         s = pose.std
-        outliers = ", ".join(p.id for p in pose.outliers) or "none"
+        outliers = (f"<span style='color:#c00'>{html.escape(', '.join(p.id for p in pose.outliers))}</span>"
+                    if pose.outliers else "none")   # red only for a real outlier, not for "none"
         return (f"<b>{self.current_image}</b>: pose from {pose.n_used} points, RMSE <b>{pose.rmse_px:.2f} px</b>; "
                 f"centre E {e:.3f} N {n:.3f} h {h:.3f} m (1-sigma {100 * s['E_m']:.1f} / {100 * s['N_m']:.1f} / "
                 f"{100 * s['H_m']:.1f} cm); omega/phi/kappa {omega:.3f} / {phi:.3f} / {kappa:.3f} deg; "
-                f"outliers: <span style='color:#c00'>{outliers}</span>")
+                f"outliers: {outliers}")
 
     def _draw_overlay(self) -> None:
         scene = self.view.scene()

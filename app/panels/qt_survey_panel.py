@@ -244,7 +244,7 @@ class QtSurveyPanel(QtPanel):
     def on_project_replaced(self) -> None:
         self.overview, self.clips = None, []
         self.clip_model.refresh()
-        self.timeline.clear()
+        self._clear_timeline()
         self.sync.setText("")
         self.reload()
 
@@ -261,12 +261,15 @@ class QtSurveyPanel(QtPanel):
         self.source.setCurrentIndex(max(self.source.findData(ex.time_source), 0))
         self.zone.setText(ex.time_zone)
         self.manual.setText(ex.start if ex.time_source == "manual" else "")
-        folders = sorted({p.parent for p in project.control_points.images if not (p.parent / "frames.csv").exists()})
+        # folders of frames that are not an export's; a folder gone since (moved, deleted) is the control-point
+        # panel's to report: here it made the whole overview fail, the survey's clips too
+        folders = sorted({p.parent for p in project.control_points.images
+                          if p.parent.is_dir() and not (p.parent / "frames.csv").exists()})
         self._show_rig()
         if not (ex.videos or folders):
             self.clips, self.overview = [], None
             self.clip_model.refresh()
-            self.timeline.clear()
+            self._clear_timeline()
             self.proposal.setText("")
             self._show_files()
             return
@@ -308,8 +311,17 @@ class QtSurveyPanel(QtPanel):
         lines += [f"<span style='color:#b36b00'>{html.escape(w)}</span>" for w in overview.warnings[:4]]
         self.sync.setText("<br>".join(lines))
 
+    def _clear_timeline(self) -> None:
+        """An empty sync plot without numbers: its axes read 0..1 and "00.250" (a quarter second after 1970)."""
+        self.timeline.clear()
+        for side in ("bottom", "left"):
+            self.timeline.getAxis(side).setStyle(showValues=False)
+        self.timeline.getAxis("left").setTicks(None)
+
     def _draw_timeline(self, overview: SurveyOverview) -> None:
         self.timeline.clear()
+        for side in ("bottom", "left"):
+            self.timeline.getAxis(side).setStyle(showValues=True)
         timed = [r for r in overview.rows if r.start_utc is not None]
         ticks = [(0, "GNSS")]
         if overview.gnss_span is not None:

@@ -111,8 +111,15 @@ def read_survey_points(path: str | Path, crs: str | None = None, height_datum: s
         raise GeorigInputError(f"no {kind}s in the file", path)
     values = np.array(values, dtype=np.float64)
     needs_geoid = any(not d.is_ellipsoidal for d in datums)
-    if projected and not needs_geoid:
-        enh, out_crs = values, crs   # as given: the CRS is checked where the points meet the trajectory
+    if projected and not needs_geoid:   # no transform: pyproj only to refuse a CRS that is not projected
+        if crs:
+            from core.geo.crs import ProjectedCRS
+
+            try:
+                ProjectedCRS(crs)
+            except GeorigInputError as exc:
+                raise GeorigInputError(f"{exc.message}: the CRS of the easting/northing columns", path) from None
+        enh, out_crs = values, crs
     else:
         if projected and crs is None:
             raise GeorigInputError("heights in a geoid datum need the points' CRS to be converted (give --crs)",
