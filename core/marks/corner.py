@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -34,19 +35,28 @@ class CornerFit:
     reason: str = ""
 
 
+@lru_cache(maxsize=8)
 def _design(radius: int):
+    """(A, sqrt of the Gaussian weights, weighted A, (A_w' A_w)^-1) of the quadric fit in a (2 radius + 1)^2
+    window: the same for every fit of that radius, so computed once."""
     r = np.arange(-radius, radius + 1, dtype=np.float64)
     x, y = np.meshgrid(r, r)
     x, y = x.ravel(), y.ravel()
     A = np.column_stack([x * x, x * y, y * y, x, y, np.ones_like(x)])
-    w = np.exp(-(x * x + y * y) / (2.0 * (0.6 * radius) ** 2))
-    return A, w
+    sw = np.sqrt(np.exp(-(x * x + y * y) / (2.0 * (0.6 * radius) ** 2)))
+    Aw = A * sw[:, None]
+    for array in (A, sw, Aw):
+        array.flags.writeable = False
+    normal_inv = np.linalg.inv(Aw.T @ Aw)
+    normal_inv.flags.writeable = False
+    return A, sw, Aw, normal_inv
 
 
 def _saddle(p: np.ndarray) -> np.ndarray:
+    """The stationary point -H^-1 [d, e] of the quadric, H = [[2a, b], [b, 2c]] (2x2 inverse written out)."""
     a, b, c, d, e = p[:5]
-    H = np.array([[2 * a, b], [b, 2 * c]])
-    return -np.linalg.solve(H, [d, e])
+    det = 4.0 * a * c - b * b
+    return np.array([-(2.0 * c * d - b * e) / det, -(2.0 * a * e - b * d) / det])
 
 
 def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float | None = None) -> CornerFit:
@@ -57,10 +67,7 @@ def refine_corner(image: np.ndarray, uv0, radius: int = 4, blur_sigma_px: float 
     uv = np.asarray(uv0, dtype=np.float64).reshape(2).copy()
     start = uv.copy()
     h, w = image.shape[:2]
-    A, weights = _design(radius)
-    sw = np.sqrt(weights)
-    Aw = A * sw[:, None]
-    normal_inv = np.linalg.inv(Aw.T @ Aw)
+    A, sw, Aw, normal_inv = _design(radius)
     size = 2 * radius + 1
     # blur once, around the start, wide enough for every window the iterations may visit
     reach = int(math.ceil(MAX_TRAVEL_PX + radius + 3 * blur)) + 2

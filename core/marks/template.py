@@ -90,8 +90,9 @@ def _parabola(left: float, centre: float, right: float) -> float:
     return 0.0 if denom >= 0 else float(np.clip(0.5 * (left - right) / denom, -0.5, 0.5))
 
 
-def search(image: np.ndarray, template: np.ndarray, centre, radius: int, exclusion_px: float) -> Match | None:
-    """Best NCC match of `template` whose centre lies within `radius` px of `centre`; None if off the image."""
+def _scores(image: np.ndarray, template: np.ndarray, centre, radius: int):
+    """(NCC of `template` at every centre within `radius` px of `centre`, the window's top-left corner (u0, v0)),
+    the window clipped at the image edge; None if too little of it is on the image or the template is flat."""
     half = template.shape[0] // 2
     h, w = image.shape[:2]
     cu, cv_ = int(round(centre[0])), int(round(centre[1]))
@@ -103,7 +104,23 @@ def search(image: np.ndarray, template: np.ndarray, centre, radius: int, exclusi
     if float(template.std()) < 1e-3:
         return None
     scores = cv2.matchTemplate(window, template.astype(np.float32), cv2.TM_CCOEFF_NORMED)
-    scores = np.nan_to_num(scores, nan=-1.0)
+    return np.nan_to_num(scores, nan=-1.0), u0, v0
+
+
+def best_ncc(image: np.ndarray, template: np.ndarray, centre, radius: int) -> float | None:
+    """The best NCC of `template` within `radius` px of `centre` (what `search(...).score` gives), without the
+    peak's position and the search for a second one; None if off the image."""
+    found = _scores(image, template, centre, radius)
+    return None if found is None else float(found[0].max())
+
+
+def search(image: np.ndarray, template: np.ndarray, centre, radius: int, exclusion_px: float) -> Match | None:
+    """Best NCC match of `template` whose centre lies within `radius` px of `centre`; None if off the image."""
+    found = _scores(image, template, centre, radius)
+    if found is None:
+        return None
+    scores, u0, v0 = found
+    half = template.shape[0] // 2
     iy, ix = np.unravel_index(int(np.argmax(scores)), scores.shape)
     best = float(scores[iy, ix])
     dx = _parabola(scores[iy, ix - 1], best, scores[iy, ix + 1]) if 0 < ix < scores.shape[1] - 1 else 0.0

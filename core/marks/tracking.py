@@ -33,7 +33,7 @@ import numpy as np
 from core.errors import GeorigInputError
 from core.prefetch import prefetched
 from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
-from core.marks.template import View, search, warp_template
+from core.marks.template import View, best_ncc, search, warp_template
 from core.marks.with_coordinates import (PointReport, PropagationOptions, Reference, candidate_normals, refine,
                                         seed_reference, too_small)
 from core.measure.rays import RayObservation, closest_point_to_rays
@@ -71,6 +71,7 @@ class _Track:
     disagreements: int = 0
     done: bool = False
     normal: np.ndarray | None = None    # the point's plane, once the rays have chosen it
+    intersection: tuple = (0, None)     # (number of rays, `_intersection` of those rays): rays are only added
 
 
 def _lk(prev: np.ndarray, nxt: np.ndarray, pts: np.ndarray, guess: np.ndarray, options: PropagationOptions):
@@ -320,14 +321,21 @@ def _rival(image, template, uv, options: PropagationOptions) -> float:
 
 
 def _intersection(track: _Track) -> np.ndarray | None:
-    """The point where the accepted rays meet, once they span at least `MIN_SPREAD_DEG` (else None)."""
-    if len(track.rays) < 2:
+    """The point where the accepted rays meet, once they span at least `MIN_SPREAD_DEG` (else None); computed
+    again only when a ray has been added."""
+    if track.intersection[0] != len(track.rays):
+        track.intersection = (len(track.rays), _rays_meet(track.rays))
+    return track.intersection[1]
+
+
+def _rays_meet(rays: list) -> np.ndarray | None:
+    if len(rays) < 2:
         return None
-    dirs = np.array([o.direction_world for o in track.rays])
+    dirs = np.array([o.direction_world for o in rays])
     if math.degrees(math.acos(float(np.clip((dirs @ dirs.T).min(), -1.0, 1.0)))) < MIN_SPREAD_DEG:
         return None
-    X = closest_point_to_rays(track.rays)
-    return X if all(o.in_front(X) for o in track.rays) else None
+    X = closest_point_to_rays(rays)
+    return X if all(o.in_front(X) for o in rays) else None
 
 
 def _scale_from_rays(track: _Track, frame, X) -> float:
@@ -349,9 +357,9 @@ def _plane_template(track: _Track, camera, view: View, uv, X):
         template, _ = warp_template(reference.view, reference.uv, view, uv, X, normal, _PATCH_HALF)
         if template is None:
             continue
-        match = search(view.image, template, uv, 2, exclusion_px=3.0)
-        if match is not None and match.score > best_score:
-            best, best_score, best_normal = template, match.score, normal
+        score = best_ncc(view.image, template, uv, 2)
+        if score is not None and score > best_score:
+            best, best_score, best_normal = template, score, normal
     if len(track.rays) >= NORMAL_FIXED_AFTER_RAYS:
         track.normal = best_normal   # the plane is chosen: later frames warp through it only
     return best, best_score
