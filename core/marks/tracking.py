@@ -1,8 +1,12 @@
 """Propagation of points without coordinates: tracking through the video, checked against the rays so far.
 
-All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to frame at the full frame rate:
+All seeds of one video are tracked in one decoding pass (gray, PyAV), from every `FRAME_STEP`-th frame to the next
+(and through every exported frame and the frames next to a seed, where a track starts without a velocity):
 - pyramidal Lucas-Kanade (OpenCV) on a crop around each track, started from the track's last velocity, of a
-  small constellation (the point and two neighbours) so that the local affine motion is known;
+  small constellation (the point and two neighbours) so that the local affine motion is known. Every frame is
+  decoded (the stream needs it), but stepping over every second one halves the Lucas-Kanade work at the same
+  marks on bench/mark_propagation.py's drive (95.4 % found, 99.1 % within 0.6 px, none false, as at every
+  frame; every third frame gave the same, not taken for the margin it leaves on faster footage);
 - a forward-backward check: the point tracked back must land within `fb_max_px` of where it came from, else the
   track ends ("lost");
 - at every exported frame: the X-corner refinement when the seed is one (which also removes the drift), then
@@ -14,11 +18,12 @@ All seeds of one video are tracked in one decoding pass (gray, PyAV), frame to f
   seed's ray while the rays are nearly parallel, then from the reprojection of their intersection. The limit is
   four times the residual spread measured on the accepted marks (at least 2 px). Two disagreements in a row end
   the track ("drifted").
-Tracks run forward from the seed as the video is decoded and backward through a buffer of the last decoded
-frames (`BUFFER_MB` of them: about 6 s of 1280x960). Without the video the exported frames themselves are the sequence; the steps are then
-large enough to jump to a look-alike, so a mark with a rival of nearly the same NCC within the search radius
-(a repeated pattern) is only proposed for review, and so is one that only the epipolar line checks (a look-alike
-along the road passes it): without the video, marks are accepted once accepted rays intersect.
+Tracks run forward from the seed as the video is decoded and backward through a buffer of the last frames
+tracked (`BUFFER_MB` of them: about 12 s of 1280x960 at 36 fps). Without the video the exported frames themselves
+are the sequence; the steps are then large enough to jump to a look-alike, so a mark with a rival of nearly the
+same NCC within the search radius (a repeated pattern) is only proposed for review, and so is one that only the
+epipolar line checks (a look-alike along the road passes it): without the video, marks are accepted once accepted
+rays intersect.
 """
 from __future__ import annotations
 
@@ -43,6 +48,7 @@ _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
 BUFFER_MB = 256.0      # decoded frames kept for the backward tracks
+FRAME_STEP = 2         # Lucas-Kanade steps from every FRAME_STEP-th video frame (and every exported one) to the next
 _LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
 NORMAL_FIXED_AFTER_RAYS = 4   # with this many accepted rays the better plane normal is kept
 MIN_SPREAD_DEG = 0.5   # rays spanning less do not locate the point (the epipolar test applies)
@@ -112,11 +118,11 @@ def _affine(src: np.ndarray, dst: np.ndarray) -> np.ndarray:
     return M.T
 
 
-def _warped_anchor(anchor_image, anchor_pts, pts, ok, uv) -> np.ndarray:
-    """The anchor frame's patch around the mark as it should look at `uv` now (the constellation's affine)."""
-    M = _affine(anchor_pts[ok], pts[ok])
+def _warped_anchor(anchor_image, anchor_centre, M: np.ndarray, uv) -> np.ndarray:
+    """The anchor frame's patch around the mark as it should look at `uv` now: `M` the constellation's affine
+    (anchor frame to this one), moved so that `anchor_centre` lands on the mark."""
     M = M.copy()
-    M[:, 2] += np.asarray(uv) - (M[:, :2] @ anchor_pts[0] + M[:, 2])  # the centre onto the mark
+    M[:, 2] += np.asarray(uv) - (M[:, :2] @ anchor_centre + M[:, 2])  # the centre onto the mark
     size = 2 * _PATCH_HALF + 1
     shift = np.array([[1.0, 0.0, _PATCH_HALF - uv[0]], [0.0, 1.0, _PATCH_HALF - uv[1]]])
     to_patch = shift @ np.vstack([M, [0.0, 0.0, 1.0]])
@@ -152,7 +158,19 @@ def _ray_residual_px(track: _Track, observation: RayObservation, camera) -> tupl
 def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, options: PropagationOptions,
                  reports: dict[str, PointReport], progress=None, buffer_mb: float = BUFFER_MB) -> list[ProposedMark]:
     """Track the seeds of one video (module docstring). `images(k)` is the View of exported frame k, `frames`
-    the exported frames (FramePose, time order) of the video."""
+    the exported frames (FramePose, time order) of the video.
+
+    OpenCV runs single-threaded meanwhile: every call works on a crop of a few dozen pixels, where its worker
+    threads only cost CPU (they spin between the calls); the decoder's threads run beside it."""
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        return _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb)
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb) -> list[ProposedMark]:
     camera = images.camera
     indices = _sequence_indices(frames, video)
     export_at = {index: k for k, index in enumerate(indices)}
@@ -169,17 +187,16 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
     def exported(k: int, uv, track: _Track, image, pts, ok) -> None:
         frame = frames[k]
         view = View(image, camera, frame.C_world, frame.R_world_camera)
-        scale = _scale(track.anchor_pts, pts, ok)
+        M = _affine(track.anchor_pts[ok], pts[ok])
         X = _intersection(track)
         seed_scale = _scale_from_rays(track, frame, X)
         if not math.isfinite(seed_scale):
-            seed_scale = track.anchor_scale * scale
-        scale = seed_scale / track.anchor_scale
+            seed_scale = track.anchor_scale * _scale(M, ok)
         if too_small(_Ref(track.seed_radius), seed_scale):
             track.done = True
             reports[track.point_id].ended.append(f"{frame.image}: too small to mark")
             return
-        warped = _warped_anchor(track.anchor_image, track.anchor_pts, pts, ok, uv)
+        warped = _warped_anchor(track.anchor_image, track.anchor_pts[0], M, uv)
         if X is not None:
             planar, planar_score = _plane_template(track, camera, view, uv, X)
             if planar is not None and planar_score >= _ncc_at(image, warped, uv):
@@ -231,8 +248,8 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
             track.done = True
             reports[track.point_id].ended.append(f"{frame.image}: drifted (disagrees with the rays)")
 
-    def step(track: _Track, prev, image, index) -> None:
-        guess = track.pts + track.velocity
+    def step(track: _Track, prev, image, index, frames_apart: int) -> None:
+        guess = track.pts + track.velocity * frames_apart
         # once the plane is chosen the template is warped through it: the neighbours (for the affine) are not needed
         tracked = 1 if track.normal is not None else len(track.pts)
         pts, ok, fb = _lk(prev, image, track.pts[:tracked], guess[:tracked], options)
@@ -252,9 +269,9 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
             track.done = True
             reports[track.point_id].ended.append(f"frame {index}: left the image")
             return
-        track.velocity = pts[0] - track.pts[0]
         # neighbours that failed follow the centre's motion (they only serve the affine)
-        pts[~good] = track.pts[~good] + track.velocity
+        pts[~good] = track.pts[~good] + (pts[0] - track.pts[0])
+        track.velocity = (pts[0] - track.pts[0]) / frames_apart
         track.pts = pts
         if index in export_at:
             exported(export_at[index], pts[0], track, image, pts, good)
@@ -280,27 +297,31 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
         for (i_next, img_next), (i_prev, img_prev) in zip(frames_back, frames_back[1:]):
             if progress is not None:
                 progress.check()
-            step(track, img_next, img_prev, i_prev)
+            step(track, img_next, img_prev, i_prev, i_next - i_prev)
             if track.done:
                 return
         if frames_back and frames_back[-1][0] > 0 and len(frames_back) == buffer.maxlen:
             reports[track.point_id].ended.append("backward: beyond the decoded-frame buffer")
 
     previous = None
-    for index, image in _sequence(video, indices, images, last_index, progress):
+    # the video frames tracked: every FRAME_STEP-th, the exported ones, and those next to a seed (a track's first
+    # step has no velocity to start from)
+    keep = sorted(set(range(0, last_index + 1, FRAME_STEP)) | set(indices)
+                  | {i + d for i in seeds_at for d in (-1, 1) if 0 <= i + d <= last_index})
+    for index, image in _sequence(video, indices, images, keep, progress):
         if progress is not None:
-            progress.advance()
+            progress.advance(index - (previous[0] if previous is not None else -1))
         if previous is not None:
             for track in tracks:
                 if track.direction == 1 and not track.done:
-                    step(track, previous, image, index)
+                    step(track, previous[1], image, index, index - previous[0])
         buffer.append((index, image))
         for seed in seeds_at.get(index, []):
             forward_track, backward_track = start(seed, image)
             tracks.append(forward_track)
             backward(backward_track)
         tracks = [t for t in tracks if not t.done]
-        previous = image
+        previous = (index, image)
         if not tracks and index >= max(seeds_at):
             break  # every track has ended and no seed lies ahead: the rest of the clip is not needed
     missing = [s.point_id for s in seeds if not any(m.point_id == s.point_id for m in marks)]
@@ -365,8 +386,8 @@ def _plane_template(track: _Track, camera, view: View, uv, X):
     return best, best_score
 
 
-def _scale(anchor_pts, pts, ok) -> float:
-    M = _affine(anchor_pts[ok], pts[ok])
+def _scale(M: np.ndarray, ok) -> float:
+    """The constellation's change of size under its affine `M` (1 when fewer than three points tracked)."""
     return float(math.sqrt(abs(np.linalg.det(M[:, :2])))) if ok.sum() >= 3 else 1.0
 
 
@@ -388,14 +409,14 @@ def _sequence_indices(frames, video: Path | None) -> list[int]:
     return indices
 
 
-def _sequence(video: Path | None, indices: list[int], images, last_index: int, progress):
-    """(sequence index, gray image) in order: the video's frames, or without it the exported frames."""
+def _sequence(video: Path | None, indices: list[int], images, keep: list[int], progress):
+    """(sequence index, gray image) in order: the video's frames `keep`, or without it the exported frames."""
     if video is None:
         for k, index in enumerate(indices):
             yield index, images(k).image
         return
     from core.video.reader import iter_frames
 
-    frames = iter_frames(video, keep=range(0, last_index + 1), gray=True, progress=progress, luma=True)
+    frames = iter_frames(video, keep=keep, gray=True, progress=progress, luma=True)
     for decoded in prefetched(frames, depth=8):  # decoding overlaps the tracking
         yield decoded.index, decoded.image
