@@ -7,11 +7,13 @@ past 25 checker targets on the ground and on posts (one twin, parked vans hiding
 - clicked: every visible (frame, target) pair marked from the truth with 0.7 px click noise (the baseline: a
   person marking every frame);
 - propagated with coordinates: `georig marks propagate --gcps` (prediction, template, X-corner fit);
-- propagated by tracking: `georig marks propagate --video` (Lucas-Kanade at 36 fps, no coordinates).
+- propagated by tracking: `georig marks propagate --video` (Lucas-Kanade through the 36 fps video, no
+  coordinates).
 For each: found fraction of the visible pairs, pixel error percentiles, false marks, and the points measured
-from the marks (median 3D error, mean NEES; 3 for an honest covariance). Speed: wall time of the propagate
-processes over the wall time of the `georig export` process of the same clip (whole processes, run alternately
-`--repeat` times, each one's best kept).
+from the marks (median 3D error, mean NEES; 3 for an honest covariance). Speed: wall and CPU time of the
+propagate processes over those of the `georig export` process of the same clip (whole processes, run alternately
+`--repeat` times, each one's best kept), and of a process that only decodes the clip (the luma of every frame, as
+tracking does): the share of both that no tracking can avoid.
 
     .venv/bin/python bench/mark_propagation.py [--seconds 20] [--targets 25] [--size 1280x960] [--keep DIR]
 """
@@ -41,9 +43,21 @@ def _children_cpu_s() -> float:
 
 def _georig(*args) -> tuple[float, float]:
     """(wall, CPU) seconds of one `georig` process."""
+    return _process([sys.executable, "-m", "cli", *map(str, args)])
+
+
+def _process(command: list) -> tuple[float, float]:
+    """(wall, CPU) seconds of one whole process."""
     start, cpu = time.perf_counter(), _children_cpu_s()
-    subprocess.run([sys.executable, "-m", "cli", *map(str, args)], check=True, cwd=REPO, stdout=subprocess.PIPE)
+    subprocess.run(command, check=True, cwd=REPO, stdout=subprocess.PIPE)
     return time.perf_counter() - start, _children_cpu_s() - cpu
+
+
+def _decode_only(video: str) -> int:
+    """The `--decode-only` process: decode every frame's luma as the tracking does (PyAV, same threads)."""
+    from core.video.reader import iter_frames
+
+    return sum(1 for _ in iter_frames(video, gray=True, luma=True))
 
 
 def _measured(marks, table, camera, truth):
@@ -67,7 +81,11 @@ def main() -> int:
     parser.add_argument("--size", default="1280x960")
     parser.add_argument("--keep", type=Path, help="render into this folder (and reuse it if it holds a render)")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each process, alternating (best kept)")
+    parser.add_argument("--decode-only", metavar="VIDEO", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.decode_only:
+        _decode_only(args.decode_only)
+        return 0
     width, height = (int(v) for v in args.size.lower().split("x"))
 
     from core.camera import CameraModel
@@ -107,14 +125,18 @@ def main() -> int:
     seeds_csv.write_text("\n".join(seeds) + "\n", encoding="utf-8")
     common = ["marks", "propagate", "--frames", export_dir / "frames.csv", "--calib", drive.calibration, "--marks",
               seeds_csv]
-    runs = {"export": export_args, "gcps": (*common, "--gcps", drive.gcps_csv, "-o", folder / "marks_gcps.csv"),
-            "tracked": (*common, "--video", drive.video, "-o", folder / "marks_tracked.csv")}
-    best = {"export": export_s, "gcps": (math.inf, math.inf), "tracked": (math.inf, math.inf)}
+    runs = {"export": [sys.executable, "-m", "cli", *export_args],
+            "gcps": [sys.executable, "-m", "cli", *common, "--gcps", drive.gcps_csv, "-o", folder / "marks_gcps.csv"],
+            "tracked": [sys.executable, "-m", "cli", *common, "--video", drive.video, "-o",
+                        folder / "marks_tracked.csv"],
+            "decode": [sys.executable, __file__, "--decode-only", drive.video]}
+    best = {name: (math.inf, math.inf) for name in runs}
+    best["export"] = export_s
     for _ in range(args.repeat):  # alternate the processes; keep each one's best wall and CPU time
-        for name, run_args in runs.items():
-            wall, cpu = _georig(*run_args)
+        for name, command in runs.items():
+            wall, cpu = _process([str(part) for part in command])
             best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
-    export_s, with_gcps_s, tracked_s = best["export"], best["gcps"], best["tracked"]
+    export_s, with_gcps_s, tracked_s, decode_s = best["export"], best["gcps"], best["tracked"], best["decode"]
     print(f"{len(seeds) - 1} seeds, {len(clicked)} visible (frame, target) pairs in {len(table.frames)} frames")
     print(f"{'marks':<28}{'found %':>8}{'<=0.6px %':>10}{'p50 px':>8}{'p90 px':>8}{'false %':>8}"
           f"{'pts':>5}{'med cm':>8}{'NEES':>7}")
@@ -131,6 +153,8 @@ def main() -> int:
                               (f"propagate by tracking through all {math.ceil(args.seconds * 36)} video frames",
                                tracked_s)):
         print(f"  {name}: {wall:.1f} / {cpu:.1f} s = {wall / export_s[0]:.2f}x / {cpu / export_s[1]:.2f}x the export")
+    print(f"  decoding the clip alone (in both): {decode_s[0]:.1f} / {decode_s[1]:.1f} s; beyond it, tracking "
+          f"{tracked_s[1] - decode_s[1]:.1f} s CPU, the export {export_s[1] - decode_s[1]:.1f} s")
     return 0
 
 
