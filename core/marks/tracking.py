@@ -278,7 +278,7 @@ def _track_points(seeds, images, frames, video, options, reports, progress, buff
 
     def start(seed: TrackSeed, image) -> list[_Track]:
         k = seed.export_index
-        view = images(k)
+        view = images(k, header_only=True)   # the pose; the image is the decoded one
         view = View(image, camera, view.C_world, view.R_world_camera)
         reference, sigma, note = seed_reference(view, seed.uv, options)
         frame = frames[k]
