@@ -38,6 +38,17 @@ def timed(command: list[str]) -> float:
     return time.perf_counter() - start
 
 
+def best_of(commands: dict[str, list[str]], repeat: int, tmp: Path) -> dict[str, float]:
+    """Best wall seconds of each whole process over `repeat` alternated runs (`tmp / name`, its output folder,
+    removed before each run)."""
+    best = {name: float("inf") for name in commands}
+    for _ in range(repeat):
+        for name, command in commands.items():
+            shutil.rmtree(tmp / name, ignore_errors=True)
+            best[name] = min(best[name], timed(command))
+    return best
+
+
 def main() -> int:
     parser = bench_arguments(__doc__.splitlines()[0])
     parser.add_argument("--floor", nargs=2, metavar=("VIDEO", "OUTDIR"), help=argparse.SUPPRESS)
@@ -53,11 +64,7 @@ def main() -> int:
             "floor": [sys.executable, __file__, "--fps", str(args.fps), "--floor", str(video), str(tmp / "floor")],
             "georig": [str(georig), "export", str(video), "--trajectory", str(pos), "--rig", str(rig), "--fps",
                        str(args.fps), "-o", str(tmp / "georig")]}
-        best = {name: float("inf") for name in commands}
-        for _ in range(args.repeat):
-            for name, command in commands.items():
-                shutil.rmtree(tmp / name, ignore_errors=True)
-                best[name] = min(best[name], timed(command))
+        best = best_of(commands, args.repeat, tmp)
     print(f"floor process (decode all + JPEG-encode kept): {best['floor']:.2f} s")
     print(f"georig export process:                         {best['georig']:.2f} s")
     print(f"ratio georig / floor (whole processes): {best['georig'] / best['floor']:.2f} "

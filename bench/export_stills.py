@@ -17,13 +17,13 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import shutil
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from bench.export_process import best_of  # noqa: E402  (alternated best-of-N whole processes)
 
 STILL_SIZE = (4000, 3000)
 
@@ -73,12 +73,6 @@ def reencode_main(source: Path, target: Path) -> None:
         (target / path.name).write_bytes(cv2.imencode(".jpg", image, [cv2.IMWRITE_JPEG_QUALITY, 95])[1].tobytes())
 
 
-def timed(command: list[str]) -> float:
-    start = time.perf_counter()
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-    return time.perf_counter() - start
-
-
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--count", type=int, default=60)
@@ -99,18 +93,15 @@ def main() -> int:
             "reencode": [sys.executable, __file__, "--reencode", str(stills), str(tmp / "reencode")],
             "georig": [str(georig), "export", str(stills), "--trajectory", str(pos), "--rig", str(rig), "-o",
                        str(tmp / "georig")]}
-        best = {name: float("inf") for name in commands}
-        for _ in range(args.repeat):
-            for name, command in commands.items():
-                shutil.rmtree(tmp / name, ignore_errors=True)
-                best[name] = min(best[name], timed(command))
+        best = best_of(commands, args.repeat, tmp)
         written = len(list((tmp / "georig").glob("*.jpg")))
     print(f"{args.count} stills of {STILL_SIZE[0]}x{STILL_SIZE[1]}, {megabytes:.0f} MB; georig wrote {written}")
-    print(f"copy process (shutil.copyfile):           {best['copy']:.2f} s")
-    print(f"re-encode process (decode + JPEG q95):    {best['reencode']:.2f} s")
-    print(f"georig export process:                    {best['georig']:.2f} s")
-    print(f"ratio georig / copy: {best['georig'] / best['copy']:.2f}; georig / re-encode: "
-          f"{best['georig'] / best['reencode']:.2f} (best of {args.repeat}, alternated)")
+    labels = {"copy": "copy process (shutil.copyfile)", "reencode": "re-encode process (decode + JPEG q95)",
+              "georig": "georig export process"}
+    for name, label in labels.items():
+        print(f"{label + ':':42s}{best[name]:.2f} s")
+    ratios = "; ".join(f"georig / {name}: {best['georig'] / best[name]:.2f}" for name in ("copy", "reencode"))
+    print(f"ratio {ratios} (whole processes, best of {args.repeat}, alternated)")
     return 0
 
 

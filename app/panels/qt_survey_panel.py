@@ -178,7 +178,7 @@ class QtSurveyPanel(QtPanel):
     def _remove_clip(self) -> None:
         row = self.clip_table.currentIndex().row()
         record = self.clip_model.row_object(row)
-        if record is not None and record.clip.kind == "video":
+        if record is not None and record.clip.path in self.project.export.videos:  # a video or a folder of stills
             self.context.push(SetSetting("export", "videos",
                                          [v for v in self.project.export.videos if v != record.clip.path]))
 

@@ -392,3 +392,20 @@ def test_start_and_end_keep_the_stills_between(stills_data, tmp_path):
                                    "--end", iso_utc_ms(times[4] + 0.1)))
     assert status == 0, err
     assert len(_frames_csv(tmp_path / "out")) == 4 and "2 of 6 images outside --start/--end" in err
+
+
+def test_a_rotated_image_is_exported_as_stored_and_said(stills_data, tmp_path):
+    """EXIF Orientation 6 (shown turned 90 degrees): the pixels are exported as stored, which the calibration
+    describes, without the tag; a warning says so."""
+    import piexif
+
+    folder = _copy_stills(stills_data, tmp_path / "front", count=2)
+    path = sorted(folder.iterdir())[0]
+    exif = piexif.load(str(path))
+    exif["0th"][piexif.ImageIFD.Orientation] = 6
+    piexif.insert(piexif.dump(exif), str(path))
+    status, _, err = _export(_args(stills_data, folder, tmp_path / "out"))
+    assert status == 0 and "Orientation other than 1" in err
+    exported = tmp_path / "out" / f"front_{path.stem}.jpg"
+    assert _scan(exported.read_bytes()) == _scan(path.read_bytes())
+    assert piexif.ImageIFD.Orientation not in piexif.load(str(exported))["0th"]
