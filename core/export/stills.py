@@ -115,9 +115,9 @@ def capture_time_utc(exif: dict[str, str], tz, path: Path) -> tuple[float, int]:
     try:
         local = dt.datetime.strptime(stamp, "%Y:%m:%d %H:%M:%S")
     except ValueError:
-        raise GeorigInputError("no EXIF DateTimeOriginal (the capture time)" if not stamp else
-                               f"EXIF DateTimeOriginal {stamp!r} is not a date and time; time the images by hand: "
-                               "--time-source manual --start ISO8601 --interval S", path) from None
+        problem = "has no EXIF DateTimeOriginal" if not stamp else f"EXIF DateTimeOriginal {stamp!r} is not a time"
+        raise GeorigInputError(f"{problem}: time the images by hand with --time-source manual --start ISO8601 "
+                               "--interval S", path) from None
     subsec = "".join(c for c in exif.get("Exif.Photo.SubSecTimeOriginal", "") if c.isdigit())
     offset = exif.get("Exif.Photo.OffsetTimeOriginal", "").strip().strip("\x00")
     text = local.isoformat() + (f".{subsec}" if subsec else "")
