@@ -64,6 +64,8 @@ class ProjectedCRS:
 
     def meridian_convergence_deg(self, lat_deg, lon_deg):
         """gamma (degrees) at a point: grid azimuth = true azimuth - gamma (CONVENTIONS.md)."""
+        if np.ndim(lat_deg) and np.size(lat_deg) == 0:   # PROJ refuses empty arrays ("must be same size")
+            return np.zeros(0)
         return self._proj.get_factors(lon_deg, lat_deg).meridian_convergence
 
     def grid_from_true_azimuth(self, azimuth_true_deg, lat_deg, lon_deg):
