@@ -13,7 +13,7 @@ import numpy as np
 from core.errors import GeorigInputError
 from core.progress import Progress
 from core.project import ExportSetup, Project
-from core.timing.frame_times import ClipClock
+from core.timing.frame_times import ClipClock, parse_datetime_utc
 from core.trajectory.summary import gap_threshold_s
 from core.workflows.export import ExportOptions, run_export as run_export_workflow
 
@@ -54,6 +54,15 @@ def preflight(project: Project) -> GeorigInputError | None:
         return GeorigInputError("the rig is not ready: " + "; ".join(problems), project.rig)
     if project.trajectory.path is None:
         return GeorigInputError("open a GNSS trajectory in the Trajectory step first")
+    try:   # the range (and a manual start) as the export reads them: said here, not after Start
+        clock = ClipClock(ex.time_source, ex.time_zone, ex.start, ex.end)
+        clock.window_utc()
+        if clock.manual and (ex.start or ex.end):
+            parse_datetime_utc(ex.start or ex.end, ex.time_zone or None, "the manual start" if ex.start
+                               else "the manual end")
+    except GeorigInputError as exc:
+        return GeorigInputError(exc.message.replace("--start", "the start").replace("--end", "the end")
+                                .replace(" or --tz", " or set the time zone"))
     if ex.crs:
         from core.geo.crs import ProjectedCRS
 

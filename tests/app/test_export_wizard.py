@@ -110,11 +110,12 @@ def test_export_into_a_full_folder_is_refused_before_running(window, qtbot, tmp_
     assert sorted(p.name for p in full.iterdir()) == ["keep.txt"]
 
 
-@pytest.mark.parametrize("case", ["input folder", "unknown crs", "geographic crs", "relative folder"])
+@pytest.mark.parametrize("case", ["input folder", "unknown crs", "geographic crs", "relative folder", "bad start",
+                                  "naive end"])
 def test_the_wizard_refuses_before_ready_what_the_export_would_refuse(window, qtbot, case):
     """The review said "Ready." for an output folder holding the survey's video (with "write into a folder that
-    already holds files" ticked) and for CRS EPSG:999999; the export then failed after Start. Now the output page
-    names the problem and nothing is written."""
+    already holds files" ticked), for CRS EPSG:999999 and for a start time "yesterday"; the export then failed
+    after Start (naming the CLI's --start). Now the output page names the problem and nothing is written."""
     window.show_panel("export")
     wizard = window.panel("export").wizard
     project = window.context.project
@@ -123,6 +124,10 @@ def test_the_wizard_refuses_before_ready_what_the_export_would_refuse(window, qt
     project.export.overwrite = True
     if case == "input folder":
         project.export.output_dir, expected = video_folder, "holds an input"
+    elif case == "bad start":
+        project.export.start, expected = "yesterday", "the start 'yesterday' is not an ISO 8601 date and time"
+    elif case == "naive end":
+        project.export.end, expected = "2024-06-12T15:30:05", "has no time zone: add one (Z, +02:00) or set the"
     elif case == "relative folder":
         project.export.output_dir, expected = type(video_folder)("survey/export"), "full path"
     else:
