@@ -67,6 +67,9 @@ def run_gui(project: str | Path | None = None, demo: bool = False, screenshots: 
         print(f"wrote {len(written)} screenshots to {screenshots}", flush=True)
         window.close()
         return 0
+    from app.shell.qt_errors import install_error_hook
+
+    install_error_hook(window.context)
     window.show()
     if project is not None:
         window.open_project(Path(project))

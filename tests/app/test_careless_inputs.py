@@ -93,3 +93,22 @@ def test_an_export_window_that_holds_no_frame_is_one_line_not_a_proj_error(windo
                    "--rig", str(project.rig), "--end", "2000-01-01T00:00:00Z", "-o", str(out)])
     err = capsys.readouterr().err.strip().splitlines()
     assert status == 2 and len(err) == 1 and "no frame in the requested window" in err[0] and not out.exists()
+
+
+def test_a_bug_in_a_slot_is_a_message_in_the_window_not_only_a_terminal_traceback(qtbot, monkeypatch, capsys):
+    import sys
+
+    from app.shell.qt_errors import install_error_hook
+    from app.shell.qt_main_window import QtMainWindow
+
+    window = QtMainWindow()
+    qtbot.addWidget(window)
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)   # restored after the test
+    install_error_hook(window.context)
+    try:
+        {}["lever_x_m"]
+    except KeyError as exc:
+        sys.excepthook(type(exc), exc, exc.__traceback__)
+    dialog = window.context.last_error_dialog
+    assert dialog is not None and dialog.text() == "Unexpected error (KeyError): 'lever_x_m'"
+    assert "Traceback" in dialog.detailedText() and "KeyError" in capsys.readouterr().err
