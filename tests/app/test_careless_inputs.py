@@ -64,37 +64,6 @@ def test_an_empty_sync_plot_shows_no_made_up_times(qtbot):
     assert not any(timeline.getAxis(side).style["showValues"] for side in ("bottom", "left"))
 
 
-def test_an_export_window_that_holds_no_frame_is_one_line_not_a_proj_error(window, qtbot, tmp_path, capsys):
-    """An end time before the drive: the export failed with "Unexpected error (ProjError): longitude and latitude
-    must be same size" in the app and a traceback (exit 1) from `georig export --end`; PROJ refused the empty
-    array of frames. Now both say that no frame is in the window, with the clip's and trajectory's spans."""
-    from PySide6.QtCore import Qt
-    from PySide6.QtWidgets import QWizard
-
-    from app_waits import wait_for_jobs
-    from cli.main import main
-
-    project = window.context.project
-    project.export.end = "2000-01-01T00:00:00Z"
-    window.show_panel("export")
-    wizard = window.panel("export").wizard
-    wizard.restart()
-    for _ in range(10):
-        if wizard.currentPage() is wizard.run_page:
-            break
-        qtbot.mouseClick(wizard.button(QWizard.WizardButton.NextButton), Qt.MouseButton.LeftButton)
-    wait_for_jobs(qtbot, window)
-    text = window.context.last_error_dialog.text()
-    assert wizard.run_page.state == "failed" and "no frame in the requested window" in text
-    assert "Unexpected" not in text and "ProjError" not in text
-
-    out = tmp_path / "cli export"
-    status = main(["export", *map(str, project.export.videos), "--trajectory", str(project.trajectory.path),
-                   "--rig", str(project.rig), "--end", "2000-01-01T00:00:00Z", "-o", str(out)])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert status == 2 and len(err) == 1 and "no frame in the requested window" in err[0] and not out.exists()
-
-
 def test_a_bug_in_a_slot_is_a_message_in_the_window_not_only_a_terminal_traceback(qtbot, monkeypatch, capsys):
     import sys
 

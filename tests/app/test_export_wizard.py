@@ -195,6 +195,31 @@ def test_no_back_while_the_export_runs(window, qtbot, monkeypatch):
     assert wizard.button(QWizard.WizardButton.NextButton).text() == "Start the export"
 
 
+def test_an_export_window_that_holds_no_frame_is_one_line_not_a_proj_error(window, qtbot, tmp_path, capsys):
+    """An end time before the drive: the export failed with "Unexpected error (ProjError): longitude and latitude
+    must be same size" in the app and a traceback (exit 1) from `georig export --end`; PROJ refused the empty
+    array of frames. Now both say that no frame is in the window, with the clip's and trajectory's spans."""
+    from cli.main import main
+
+    project = window.context.project
+    project.export.end = "2000-01-01T00:00:00Z"
+    window.show_panel("export")
+    wizard = window.panel("export").wizard
+    wizard.restart()
+    _click_next_until(qtbot, wizard, wizard.run_page)
+    wait_for_jobs(qtbot, window)
+    text = window.context.last_error_dialog.text()
+    assert wizard.run_page.state == "failed" and "no frame in the requested window" in text
+    assert "Unexpected" not in text and "ProjError" not in text
+
+    out = tmp_path / "cli export"
+    status = main(["export", *map(str, project.export.videos), "--trajectory", str(project.trajectory.path),
+                   "--rig", str(project.rig), "--end", "2000-01-01T00:00:00Z", "-o", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "no frame in the requested window" in err[0] and not out.exists()
+
+
+
 @pytest.mark.slow
 def test_the_wizard_runs_the_same_export_on_a_dask_scheduler(window, qtbot):
     """The output page's scheduler field ('local': Dask worker processes on this computer) runs the same export
