@@ -62,3 +62,22 @@ def test_an_empty_sync_plot_shows_no_made_up_times(qtbot):
     qtbot.addWidget(window)
     timeline = window.panel("survey").timeline
     assert not any(timeline.getAxis(side).style["showValues"] for side in ("bottom", "left"))
+
+
+def test_a_bug_in_a_slot_is_a_message_in_the_window_not_only_a_terminal_traceback(qtbot, monkeypatch, capsys):
+    import sys
+
+    from app.shell.qt_errors import install_error_hook
+    from app.shell.qt_main_window import QtMainWindow
+
+    window = QtMainWindow()
+    qtbot.addWidget(window)
+    monkeypatch.setattr(sys, "excepthook", sys.excepthook)   # restored after the test
+    install_error_hook(window.context)
+    try:
+        {}["lever_x_m"]
+    except KeyError as exc:
+        sys.excepthook(type(exc), exc, exc.__traceback__)
+    dialog = window.context.last_error_dialog
+    assert dialog is not None and dialog.text() == "Unexpected error (KeyError): 'lever_x_m'"
+    assert "Traceback" in dialog.detailedText() and "KeyError" in capsys.readouterr().err

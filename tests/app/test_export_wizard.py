@@ -110,11 +110,12 @@ def test_export_into_a_full_folder_is_refused_before_running(window, qtbot, tmp_
     assert sorted(p.name for p in full.iterdir()) == ["keep.txt"]
 
 
-@pytest.mark.parametrize("case", ["input folder", "unknown crs", "geographic crs", "relative folder"])
+@pytest.mark.parametrize("case", ["input folder", "unknown crs", "geographic crs", "relative folder", "bad start",
+                                  "naive end"])
 def test_the_wizard_refuses_before_ready_what_the_export_would_refuse(window, qtbot, case):
     """The review said "Ready." for an output folder holding the survey's video (with "write into a folder that
-    already holds files" ticked) and for CRS EPSG:999999; the export then failed after Start. Now the output page
-    names the problem and nothing is written."""
+    already holds files" ticked), for CRS EPSG:999999 and for a start time "yesterday"; the export then failed
+    after Start (naming the CLI's --start). Now the output page names the problem and nothing is written."""
     window.show_panel("export")
     wizard = window.panel("export").wizard
     project = window.context.project
@@ -123,6 +124,10 @@ def test_the_wizard_refuses_before_ready_what_the_export_would_refuse(window, qt
     project.export.overwrite = True
     if case == "input folder":
         project.export.output_dir, expected = video_folder, "holds an input"
+    elif case == "bad start":
+        project.export.start, expected = "yesterday", "the start 'yesterday' is not an ISO 8601 date and time"
+    elif case == "naive end":
+        project.export.end, expected = "2024-06-12T15:30:05", "has no time zone: add one (Z, +02:00) or set the"
     elif case == "relative folder":
         project.export.output_dir, expected = type(video_folder)("survey/export"), "full path"
     else:
@@ -188,6 +193,31 @@ def test_no_back_while_the_export_runs(window, qtbot, monkeypatch):
     qtbot.mouseClick(back, Qt.MouseButton.LeftButton)
     assert wizard.currentPage() is wizard.review_page
     assert wizard.button(QWizard.WizardButton.NextButton).text() == "Start the export"
+
+
+def test_an_export_window_that_holds_no_frame_is_one_line_not_a_proj_error(window, qtbot, tmp_path, capsys):
+    """An end time before the drive: the export failed with "Unexpected error (ProjError): longitude and latitude
+    must be same size" in the app and a traceback (exit 1) from `georig export --end`; PROJ refused the empty
+    array of frames. Now both say that no frame is in the window, with the clip's and trajectory's spans."""
+    from cli.main import main
+
+    project = window.context.project
+    project.export.end = "2000-01-01T00:00:00Z"
+    window.show_panel("export")
+    wizard = window.panel("export").wizard
+    wizard.restart()
+    _click_next_until(qtbot, wizard, wizard.run_page)
+    wait_for_jobs(qtbot, window)
+    text = window.context.last_error_dialog.text()
+    assert wizard.run_page.state == "failed" and "no frame in the requested window" in text
+    assert "Unexpected" not in text and "ProjError" not in text
+
+    out = tmp_path / "cli export"
+    status = main(["export", *map(str, project.export.videos), "--trajectory", str(project.trajectory.path),
+                   "--rig", str(project.rig), "--end", "2000-01-01T00:00:00Z", "-o", str(out)])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and len(err) == 1 and "no frame in the requested window" in err[0] and not out.exists()
+
 
 
 @pytest.mark.slow
