@@ -6,7 +6,7 @@ error, blunders missed, good points flagged. Baseline: plain `cv2.solvePnP(SQPNP
 centred coordinates (no blunder handling).
 
 Rig solve: the 20 s drive (straight, 90-degree turn, straight; 12 m/s; 5 Hz GNSS) past 40 surveyed points, front
-and rear cameras misaligned by 1-3 deg, lever arms and a 0.1 s clock offset unknown, marks with 0.5 px noise.
+and back cameras misaligned by 1-3 deg, lever arms and a 0.1 s clock offset unknown, marks with 0.5 px noise.
 After the solve, every frame is re-posed as an export would (same trajectory interpolator): worst centre and
 attitude error against the export a perfect calibration would give, and against the analytic truth; clock
 offset error. Baseline: the nominal rig (no solve).
@@ -24,12 +24,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from core.geo.rotations import R_world_vehicle_from_attitude, angle_between_rotations_deg  # noqa: E402
-from core.georef.camera_pose import camera_poses  # noqa: E402
+from core.geo.rotations import angle_between_rotations_deg  # noqa: E402
 from core.pose.pnp import solve_image_pose  # noqa: E402
 from core.pose.rig_solve import collect_observations, solve_rig_camera, solved_rig_camera  # noqa: E402
-from core.synthetic.scenes import (frame_records, interpolator_for, make_rig_scene, make_scene,  # noqa: E402
-                                 marks_by_image)
+from core.synthetic.drive import camera_truth  # noqa: E402
+from core.synthetic.scenes import (exported_poses, frame_records, interpolator_for, make_rig_scene,  # noqa: E402
+                                   make_scene, marks_by_image)
 
 
 def plain_pnp(scene):
@@ -63,22 +63,15 @@ def bench_pnp(n_scenes: int) -> None:
           f"{worst['plain'][1]:.3f} deg; ratio {worst['plain'][0] / worst['ours'][0]:.1f}x (centre)")
 
 
-def _export(scene, interpolator, rig_camera, offset_s):
-    frames = [f for f in scene.frames if f["camera"] == rig_camera.name]
-    vehicle = interpolator.vehicle_poses(np.array([f["utc_s"] for f in frames]) + offset_s)
-    return frames, camera_poses(vehicle, rig_camera)
-
-
 def _errors(scene, name, frames, poses, ideal):
     centre_ideal = np.linalg.norm(poses.C_world - ideal.C_world, axis=1).max()
     attitude_ideal = max(angle_between_rotations_deg(a, b) for a, b in zip(poses.R_world_camera, ideal.R_world_camera))
     centre_truth, attitude_truth = 0.0, 0.0
     truth = scene.truth[name]
     for frame, C, R in zip(frames, poses.C_world, poses.R_world_camera):
-        antenna, heading, pitch = scene.drive.pose(frame["true_t"])
-        R_world_vehicle = R_world_vehicle_from_attitude(heading[0], pitch[0], 0.0)
-        centre_truth = max(centre_truth, float(np.linalg.norm(C - antenna[0] - R_world_vehicle @ truth.lever_arm_m)))
-        attitude_truth = max(attitude_truth, angle_between_rotations_deg(R, R_world_vehicle @ truth.R_vehicle_camera))
+        pose = camera_truth(scene.drive.truth_at(frame["true_t"]), truth)
+        centre_truth = max(centre_truth, float(np.linalg.norm(C - pose.C_world[0])))
+        attitude_truth = max(attitude_truth, angle_between_rotations_deg(R, pose.R_world_camera[0]))
     return centre_ideal, attitude_ideal, centre_truth, attitude_truth
 
 
@@ -91,11 +84,11 @@ def bench_rig() -> None:
     for name, obs in observations.items():
         solution = solve_rig_camera(scene.camera, scene.nominal[name], obs, interpolator.vehicle_poses)
         solved = solved_rig_camera(scene.nominal[name], solution)
-        frames, ideal = _export(scene, interpolator, scene.truth[name], scene.offset_s)
+        frames, ideal = exported_poses(scene, interpolator, scene.truth[name], scene.offset_s)
         nominal = scene.nominal[name]
         for label, rig_camera, offset in (("solved", solved, solved.time_offset_s),
                                           ("nominal (baseline)", nominal, nominal.time_offset_s)):
-            _, poses = _export(scene, interpolator, rig_camera, offset)
+            _, poses = exported_poses(scene, interpolator, rig_camera, offset)
             ci, ai, ct, at = _errors(scene, name, frames, poses, ideal)
             print(f"  {name} {label}: worst centre {ci * 100:.1f} cm / attitude {ai:.3f} deg vs the ideal export; "
                   f"{ct * 100:.1f} cm / {at:.3f} deg vs the analytic truth; offset error "

@@ -15,6 +15,7 @@ from PySide6.QtWidgets import (
     QComboBox, QDoubleSpinBox, QFileDialog, QHBoxLayout, QLabel, QListView, QPushButton, QSpinBox, QSplitter,
     QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
 
+from app.widgets.qt_plot import QtPlotWidget
 from app.models.calibration_data import (
     draw_straight_grid, frame_with_corners, make_thumbnails, resolve, run_calibration, save_calibration,
     undistortion_preview)
@@ -141,7 +142,7 @@ class QtCalibrationPanel(QtPanel):
         self.results.setObjectName("calibration_results")
         self.coverage = QtCoverageGrid()
         self.heat = QtHeatMap()
-        self.chart = pg.PlotWidget(title="Per-view RMSE (click a bar to exclude or restore that view)")
+        self.chart = QtPlotWidget(title="Per-view RMSE (click a bar to exclude or restore that view)")
         self.chart.setLabel("left", "RMSE", units="px")
         self.chart.setLabel("bottom", "view")
         self.chart.setMouseEnabled(x=False, y=False)
@@ -418,7 +419,8 @@ class QtCalibrationPanel(QtPanel):
         self.chart.addItem(pg.InfiniteLine(result.rmse_px, angle=0, pen=pg.mkPen((0, 0, 0), width=1.5,
                                                                                  style=Qt.PenStyle.DashLine),
                                            label=f"overall {result.rmse_px:.3f} px",
-                                           labelOpts={"position": 0.95, "color": (0, 0, 0)}))
+                                           labelOpts={"position": 0.98, "anchors": [(1, 1), (1, 1)],
+                                                      "color": (0, 0, 0), "fill": (255, 255, 255, 200)}))
         self.chart.setXRange(-0.7, max(len(rows), 1) - 0.3, padding=0)
 
     def _show_result(self) -> None:
@@ -473,9 +475,7 @@ class QtCalibrationPanel(QtPanel):
 
         camera = self.project.calibration.camera or "camera"
         folder = self.project.path.parent if self.project.path else path.parent
-        target = folder / f"{camera}.calib.json"
-        if target.resolve() == path.resolve():
-            target = folder / f"{camera}.imported.calib.json"
+        target = free_calibration_path(folder, camera)
         try:
             linked = import_calibration(path, target)
         except (GeorigInputError, OSError) as exc:
@@ -524,6 +524,15 @@ class QtCalibrationPanel(QtPanel):
                  if d.label in used}
         if areas:
             self.select_view(max(areas, key=areas.get), force=True)
+
+
+def free_calibration_path(folder: Path, camera: str) -> Path:
+    """Where an imported calibration goes: `<camera>.calib.json`, or `<camera>.imported.calib.json`,
+    `<camera>.imported_2.calib.json`, ... when that exists: an import replaced the camera's board calibration
+    saved under the same name (its views and diagnostics lost)."""
+    names = [f"{camera}.calib.json", f"{camera}.imported.calib.json"]
+    names += [f"{camera}.imported_{n}.calib.json" for n in range(2, 1000)]
+    return next(folder / name for name in names if not (folder / name).exists())
 
 
 def middle_frame(video: Path, progress=None):

@@ -14,7 +14,7 @@ import numpy as np
 from PySide6.QtCore import QPointF, QRectF, QSize, Qt
 from PySide6.QtGui import QBrush, QColor, QFont, QFontMetricsF, QIcon, QKeySequence, QPainter, QPen, QPixmap, QShortcut
 from PySide6.QtWidgets import (
-    QAbstractItemView, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsRectItem, QGraphicsSimpleTextItem, QHBoxLayout,
+    QAbstractItemView, QCheckBox, QFileDialog, QGraphicsItem, QGraphicsLineItem, QGraphicsRectItem, QGraphicsSimpleTextItem, QHBoxLayout,
     QHeaderView, QLabel, QListWidget, QListWidgetItem, QPushButton, QSplitter, QTableView, QTabWidget, QVBoxLayout, QWidget)
 
 from app.models.control_points_data import ControlPointBook, choose_frames, gcp_strip, marks_from_csv
@@ -172,8 +172,13 @@ class QtControlPointsPanel(QtPanel):
         self.rig_button = QPushButton("Solve rig...")
         self.rig_button.setToolTip("Boresight, lever arm and clock offset from marks in exported frames")
         self.rig_button.clicked.connect(self.solve_rig)
+        self.fix_lever = QCheckBox("fix lever arm")
+        self.fix_lever.setObjectName("cp_fix_lever")
+        self.fix_lever.setToolTip("Keep the rig's measured lever arm; solve the boresight and the clock offset only "
+                                  "(georig rig solve --fix-lever)")
         buttons = QVBoxLayout()
-        for group in ((import_gcps, self.role_button, frames_button), (import_marks, export_marks, self.rig_button)):
+        for group in ((import_gcps, self.role_button, frames_button),
+                      (import_marks, export_marks, self.rig_button, self.fix_lever)):
             row = QHBoxLayout()
             for button in group:
                 row.addWidget(button)
@@ -351,7 +356,8 @@ class QtControlPointsPanel(QtPanel):
         self.measured_from = None
         self._show_staleness()
         self._refresh()
-        snapshot = Project(control_points=copy.deepcopy(self.project.control_points))
+        snapshot = Project(control_points=copy.deepcopy(self.project.control_points),
+                           trajectory=copy.deepcopy(self.project.trajectory))   # to check the GCPs' CRS
         self.context.jobs.start("Loading the control points", load_book, snapshot, key=BOOK_KEY,
                                 on_done=self._book_loaded)
 
@@ -380,7 +386,7 @@ class QtControlPointsPanel(QtPanel):
             self.book.check_ids = set(self.project.control_points.check_ids)
             self.book.solve_all(self.project)
             self._refresh()
-        elif topic.startswith("control_points."):
+        elif topic.startswith("control_points.") or topic in ("trajectory.path", "trajectory.gnss_time"):
             self.on_project_replaced()
         elif topic in ("rig", "export.done"):
             self._show_staleness()
@@ -470,7 +476,7 @@ class QtControlPointsPanel(QtPanel):
             return
         self.strip_label.setText(f"Frames that should see <b>{gcp_id}</b>: looking...")
         self.context.jobs.start("Frames that should see the GCP", gcp_strip, list(cp.images), cp.calibration,
-                                cp.gcps, cp.crs, gcp_id, key=STRIP_KEY,
+                                cp.gcps, cp.crs, cp.gcp_datum, gcp_id, key=STRIP_KEY,
                                 on_done=lambda frames: self._fill_strip(gcp_id, frames))
 
     def _fill_strip(self, gcp_id: str, frames) -> None:
@@ -501,14 +507,17 @@ class QtControlPointsPanel(QtPanel):
 
         picker = QtCrsPicker("CRS of the control points",
                              f"{path.name}: the CRS of its easting/northing columns (or, for latitude/longitude, the "
-                             "projected CRS to work in). Heights: ellipsoidal unless the CRS says otherwise.",
-                             current=self.project.control_points.crs, suggested=self._suggested_crs(), parent=self)
+                             "projected CRS to work in), and the datum of its heights.",
+                             current=self.project.control_points.crs, suggested=self._suggested_crs(), parent=self,
+                             heights=self.project.control_points.gcp_datum)
         self.crs_picker = picker
 
         def chosen() -> None:
             code = picker.chosen_code()
             if code and code != self.project.control_points.crs:
                 self.context.push(SetSetting("control_points", "crs", code))
+            if picker.chosen_datum() != self.project.control_points.gcp_datum:
+                self.context.push(SetSetting("control_points", "gcp_datum", picker.chosen_datum()))
             if self.project.control_points.gcps != path:
                 self.context.push(SetSetting("control_points", "gcps", path))
 
@@ -551,7 +560,7 @@ class QtControlPointsPanel(QtPanel):
         at least `count` GCPs should be in view (mode "gcps")."""
         cp = self.project.control_points
         self.context.jobs.start("Choosing frames to click", choose_frames, folder, mode, count, cp.calibration,
-                                cp.gcps, cp.crs, key="choose frames",
+                                cp.gcps, cp.crs, cp.gcp_datum, key="choose frames",
                                 on_done=lambda paths: self.context.push(SetSetting("control_points", "images",
                                                                                    paths)))
 
@@ -591,7 +600,7 @@ class QtControlPointsPanel(QtPanel):
     def solve_rig(self) -> None:
         from app.jobs.rig_solve_job import start_rig_solve
 
-        start_rig_solve(self.context)
+        start_rig_solve(self.context, fix_lever=self.fix_lever.isChecked())
 
     # --- drawing ------------------------------------------------------------------------------------------
     def _gcp_rows(self) -> list[dict]:
@@ -651,11 +660,12 @@ class QtControlPointsPanel(QtPanel):
         omega, phi, kappa = pose.opk_deg
         e, n, h = pose.position
         s = pose.std
-        outliers = ", ".join(p.id for p in pose.outliers) or "none"
+        outliers = (f"<span style='color:#c00'>{html.escape(', '.join(p.id for p in pose.outliers))}</span>"
+                    if pose.outliers else "none")   # red only for a real outlier, not for "none"
         return (f"<b>{self.current_image}</b>: pose from {pose.n_used} points, RMSE <b>{pose.rmse_px:.2f} px</b>; "
                 f"centre E {e:.3f} N {n:.3f} h {h:.3f} m (1-sigma {100 * s['E_m']:.1f} / {100 * s['N_m']:.1f} / "
                 f"{100 * s['H_m']:.1f} cm); omega/phi/kappa {omega:.3f} / {phi:.3f} / {kappa:.3f} deg; "
-                f"outliers: <span style='color:#c00'>{outliers}</span>")
+                f"outliers: {outliers}")
 
     def _draw_overlay(self) -> None:
         scene = self.view.scene()

@@ -13,6 +13,7 @@ from PySide6.QtWidgets import (
     QAbstractItemView, QComboBox, QFileDialog, QFormLayout, QHBoxLayout, QHeaderView, QLabel, QLineEdit,
     QPushButton, QSplitter, QTableView, QVBoxLayout, QWidget)
 
+from app.widgets.qt_plot import QtPlotWidget
 from app.models.qt_table_model import Column, QtRecordTableModel
 from app.models.survey_data import TIME_SOURCE_TEXT, SurveyOverview, survey_overview
 from app.panels.qt_panel import QtPanel
@@ -107,7 +108,7 @@ class QtSurveyPanel(QtPanel):
         self.rig_label.setObjectName("survey_rig_label")
         self.rig_label.setWordWrap(True)
 
-        self.timeline = pg.PlotWidget(title="Sync: GNSS span (grey), clips (blue; red: not covered)",
+        self.timeline = QtPlotWidget(title="Sync: GNSS span (grey), clips (blue; red: not covered)",
                                       axisItems={"bottom": pg.DateAxisItem(orientation="bottom", utcOffset=0)})
         self.timeline.setMouseEnabled(y=False)
         self.timeline.showGrid(x=True, alpha=0.3)
@@ -161,7 +162,7 @@ class QtSurveyPanel(QtPanel):
 
     def _add_scan(self, scan) -> None:
         videos = list(self.project.export.videos)
-        videos += [v for v in scan.videos if v not in videos]
+        videos += [v for v in scan.export_sources if v not in videos]  # videos and folders of JPEG stills
         if videos != self.project.export.videos:
             self.context.push(SetSetting("export", "videos", videos))
         frames = [c for c in scan.clips if c.kind == "frames"]
@@ -177,7 +178,7 @@ class QtSurveyPanel(QtPanel):
     def _remove_clip(self) -> None:
         row = self.clip_table.currentIndex().row()
         record = self.clip_model.row_object(row)
-        if record is not None and record.clip.kind == "video":
+        if record is not None and record.clip.path in self.project.export.videos:  # a video or a folder of stills
             self.context.push(SetSetting("export", "videos",
                                          [v for v in self.project.export.videos if v != record.clip.path]))
 
@@ -243,7 +244,7 @@ class QtSurveyPanel(QtPanel):
     def on_project_replaced(self) -> None:
         self.overview, self.clips = None, []
         self.clip_model.refresh()
-        self.timeline.clear()
+        self._clear_timeline()
         self.sync.setText("")
         self.reload()
 
@@ -260,12 +261,15 @@ class QtSurveyPanel(QtPanel):
         self.source.setCurrentIndex(max(self.source.findData(ex.time_source), 0))
         self.zone.setText(ex.time_zone)
         self.manual.setText(ex.start if ex.time_source == "manual" else "")
-        folders = sorted({p.parent for p in project.control_points.images if not (p.parent / "frames.csv").exists()})
+        # folders of frames that are not an export's; a folder gone since (moved, deleted) is the control-point
+        # panel's to report: here it made the whole overview fail, the survey's clips too
+        folders = sorted({p.parent for p in project.control_points.images
+                          if p.parent.is_dir() and not (p.parent / "frames.csv").exists()})
         self._show_rig()
         if not (ex.videos or folders):
             self.clips, self.overview = [], None
             self.clip_model.refresh()
-            self.timeline.clear()
+            self._clear_timeline()
             self.proposal.setText("")
             self._show_files()
             return
@@ -307,8 +311,17 @@ class QtSurveyPanel(QtPanel):
         lines += [f"<span style='color:#b36b00'>{html.escape(w)}</span>" for w in overview.warnings[:4]]
         self.sync.setText("<br>".join(lines))
 
+    def _clear_timeline(self) -> None:
+        """An empty sync plot without numbers: its axes read 0..1 and "00.250" (a quarter second after 1970)."""
+        self.timeline.clear()
+        for side in ("bottom", "left"):
+            self.timeline.getAxis(side).setStyle(showValues=False)
+        self.timeline.getAxis("left").setTicks(None)
+
     def _draw_timeline(self, overview: SurveyOverview) -> None:
         self.timeline.clear()
+        for side in ("bottom", "left"):
+            self.timeline.getAxis(side).setStyle(showValues=True)
         timed = [r for r in overview.rows if r.start_utc is not None]
         ticks = [(0, "GNSS")]
         if overview.gnss_span is not None:

@@ -13,15 +13,13 @@ Targets and panels are drawn analytically on top of the road: for every pixel of
 sub-pixel rays (undistorted normalized coordinates, bilinear between pixel centres) meet the target's plane;
 the nearest surface wins (a z-buffer per sub-sample) and the sub-samples are averaged (area anti-aliasing).
 Then a small optical blur and sensor noise. The truth of a mark is the target centre through the true pose with
-`cv2.projectPoints`, and its visibility is decided from the scene's geometry here (in front, in the image,
-facing the camera, large enough, no panel on the line of sight), independently of any propagation code.
+the lens formulas of `core.synthetic.independent`, and its visibility is decided from the scene's geometry here
+(in front, in the image, facing the camera, large enough, no panel on the line of sight), independently of any
+propagation code.
 """
 from __future__ import annotations
 
-import csv
-import io
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -29,11 +27,10 @@ import cv2
 import numpy as np
 
 from core.camera import CameraModel
-from core.fileio import atomic_write_json, atomic_write_text
-from core.prefetch import prefetched
-from core.rig import Rig, RigCamera
-from core.synthetic.drive import (DriveTruth, GroundRenderer, _scaled_model, camera_truth, default_camera_model,
-                                  make_drive, video_frame_times)
+from core.synthetic.drive import (DriveTruth, GroundRenderer, camera_truth, make_drive, video_frame_times,
+                                  write_drive_dataset, write_points_csv)
+from core.synthetic.independent import project_world
+from core.synthetic.site import default_camera_model
 
 _SUB = 3                     # sub-samples per pixel axis
 BLACK, WHITE, POLE, PANEL = 25.0, 225.0, 40.0, 150.0
@@ -98,11 +95,9 @@ def make_scene(truth: DriveTruth, n_targets: int, first_m: float = 12.0, spacing
     """Targets along the drive's straight path: ground and post targets alternating, one occluding panel before
     every third post target, and one twin of the first ground target 0.3 m beyond its edge (a repeated pattern)."""
     rng = np.random.default_rng(seed)
-    E0, N0 = truth._enh[int(round(3.0 / 0.001)), :2]  # the antenna at the clip start (margin 3 s, 1 ms grid)
-    psi = math.radians(float(truth._heading_grid[0]))
-    forward = np.array([math.sin(psi), math.cos(psi), 0.0])
-    left = np.array([-math.cos(psi), math.sin(psi), 0.0])
-    up = np.array([0.0, 0.0, 1.0])
+    start = truth.truth_at(truth.video_start_utc)
+    E0, N0 = start.antenna[0, :2]
+    forward, left, up = start.R_world_vehicle[0].T  # level: the straight drive has no grade
 
     def ground_at(along, lateral):
         e, n = np.array([E0, N0]) + along * forward[:2] + lateral * left[:2]
@@ -234,12 +229,8 @@ class TargetRenderer:
 
 # --- truth ------------------------------------------------------------------------------------------------------
 def true_pixel(camera: CameraModel, X_world: np.ndarray, C_world: np.ndarray, R_world_camera: np.ndarray) -> np.ndarray:
-    """The distorted pixel of a world point through a pose, with `cv2.projectPoints` (NaN behind the camera)."""
-    Xc = np.asarray(R_world_camera).T @ (np.asarray(X_world, float) - np.asarray(C_world, float))
-    if Xc[2] <= 0:
-        return np.full(2, np.nan)
-    uv, _ = cv2.projectPoints(Xc.reshape(1, 1, 3), np.zeros(3), np.zeros(3), camera.K, camera.dist)
-    return uv.reshape(2)
+    """The distorted pixel of a world point through a pose, by `core.synthetic.independent` (NaN behind)."""
+    return project_world(camera, X_world, R_world_camera, np.asarray(C_world, float))[0]
 
 
 def _segment_hits_rectangle(P0: np.ndarray, P1: np.ndarray, item: PlanarItem) -> bool:
@@ -315,48 +306,22 @@ class TargetDrive:
 def write_target_drive(folder: str | Path, duration_s: float = 5.0, fps: float = 36.0, video_size=(640, 480),
                        n_targets: int = 8, speed_mps: float = 10.0, crf: int = 18, seed: int = 0,
                        reuse_video: bool = False) -> TargetDrive:
-    """Render the drive's clip (H.264, file mtime = end of recording) and write trajectory.pos, rig.json,
-    the calibration, gcps.csv (the targets' true centres) and truth.csv (every frame's true camera pose).
+    """The dataset of `write_drive_dataset` (front clip with steady frame times, trajectory.pos, rig.json, the
+    calibration, truth.csv) for the target scene, its gcps.csv the targets' true centres.
     `reuse_video`: keep a clip already rendered there with the same arguments (benchmarks)."""
-    from core.trajectory.writers import write_rtklib_pos
-    from core.video.reader import probe
-    from core.video.writer import write_video
-
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    truth = make_drive("straight", duration_s=duration_s, speed_mps=speed_mps, seed=seed)
-    truth.gcps = []  # this module draws its own targets
-    camera = _scaled_model(default_camera_model(video_size), video_size)
+    truth = make_drive("straight", duration_s=duration_s, speed_mps=speed_mps, seed=seed,
+                       gcp_spacing_m=None)  # this module draws its own targets
+    camera = default_camera_model(video_size)
     scene = make_scene(truth, n_targets, seed=seed + 3)
-    pts = video_frame_times(duration_s, fps, jitter_s=0.0)
-    frame_utc = truth.video_start_utc + pts
-    rig_camera = truth.rig.cameras[0]
-    poses = camera_truth(truth.truth_at(frame_utc), rig_camera)
-    video = folder / f"{rig_camera.name}.mp4"
-    if not (reuse_video and video.is_file()):
-        renderer = TargetRenderer(truth, camera, scene, seed=seed + 5)
-        frames = (renderer.render(poses.C_world[i], poses.R_world_camera[i]) for i in range(len(pts)))
-        write_video(video, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
-    end = truth.video_start_utc + probe(video).duration_s
-    os.utime(video, (end, end))
-    calibration = folder / f"{rig_camera.name}.calib.json"
-    atomic_write_json(calibration, {"format": "georig-calibration", "version": 1, **camera.to_dict(),
-                                    "rmse_px": 0.0, "coverage_percent": 100.0, "health": [], "frames": [],
-                                    "std": {}, "source": "synthetic (exact)"})
-    pos = write_rtklib_pos(folder / "trajectory.pos", truth.trajectory(), time_scale="GPST")
-    rig_json = Rig([RigCamera(rig_camera.name, calibration, np.asarray(rig_camera.lever_arm_m, float),
-                              dict(rig_camera.boresight_deg))]).save(folder / "rig.json")
-    lines = ["id,easting,northing,height"] + [
-        f"{t.id},{t.position[0]:.4f},{t.position[1]:.4f},{t.position[2]:.4f}" for t in scene.targets]
-    gcps = atomic_write_text(folder / "gcps.csv", "\n".join(lines) + "\n")
-    rows = io.StringIO()
-    writer = csv.writer(rows, lineterminator="\n")
-    writer.writerow(["frame_index", "utc_s", "easting", "northing", "height_m"])
-    for i, t in enumerate(frame_utc):
-        writer.writerow([i, f"{t:.6f}", *(f"{v:.4f}" for v in poses.C_world[i])])
-    atomic_write_text(folder / "truth.csv", rows.getvalue())
-    return TargetDrive(folder, video, pos, rig_json, calibration, gcps, camera, scene, poses.C_world,
-                       poses.R_world_camera, frame_utc, fps)
+    paths = write_drive_dataset(folder, truth, camera, fps=fps, jitter_s=0.0, crf=crf, reuse_video=reuse_video,
+                                renderer=TargetRenderer(truth, camera, scene, seed=seed + 5))
+    gcps = write_points_csv(paths.gcps_csv, {t.id: t.position for t in scene.targets})
+    name = truth.rig.cameras[0].name
+    frame_utc = truth.video_start_utc + video_frame_times(duration_s, fps)
+    poses = camera_truth(truth.truth_at(frame_utc), truth.rig.cameras[0])
+    return TargetDrive(paths.folder, paths.videos[name], paths.trajectory_pos, paths.rig_json,
+                       paths.calibrations[name], gcps, camera, scene, poses.C_world, poses.R_world_camera, frame_utc,
+                       fps)
 
 
 # --- scoring proposals against the truth (tests and bench) -------------------------------------------------------

@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Iterable, Iterator
 
 import av
+import cv2
 import numpy as np
 
 from core.errors import GeorigInputError
@@ -61,11 +62,51 @@ def _open(path: Path):
     except FileNotFoundError:
         raise GeorigInputError("file not found", path) from None
     except (av.error.FFmpegError, OSError, UnicodeDecodeError) as exc:
-        raise GeorigInputError(f"not a readable video ({_short(exc)})", path) from None
+        raise unreadable_video(exc, path) from None
 
 
 def _short(exc: Exception) -> str:
+    """FFmpeg's own words for an error, without PyAV's "[Errno 1094995529] ...: 'path'" around them."""
+    if isinstance(getattr(exc, "strerror", None), str) and exc.strerror:
+        return exc.strerror[:200]
     return str(exc).splitlines()[0][:200] if str(exc) else type(exc).__name__
+
+
+def unreadable_video(exc: Exception, path: str | Path) -> GeorigInputError:
+    """The one line for a file FFmpeg cannot open: an empty file, an MP4 cut off before its index was written
+    (a camera that lost power: no `moov` box), or FFmpeg's reason."""
+    path = Path(path)
+    try:
+        size = path.stat().st_size
+        with open(path, "rb") as handle:
+            boxes = _top_level_mp4_boxes(handle, size)
+    except OSError:
+        return GeorigInputError(f"not a readable video ({_short(exc)})", path)
+    if size == 0:
+        return GeorigInputError("empty file (0 bytes), not a video", path)
+    if boxes and boxes[0] == b"ftyp" and b"moov" not in boxes:
+        return GeorigInputError("a truncated MP4: it has no index ('moov' box), so the recording was cut off before "
+                                "the camera finished the file; no frame can be placed in time", path)
+    return GeorigInputError(f"not a readable video ({_short(exc)})", path)
+
+
+def _top_level_mp4_boxes(handle, size: int, limit: int = 64) -> list[bytes]:
+    """The types of an ISO BMFF file's top-level boxes (8-byte headers, 64-bit sizes), read by hand because
+    FFmpeg refuses the very files this is for; stops at the first header that does not fit the file."""
+    boxes, offset = [], 0
+    while offset + 8 <= size and len(boxes) < limit:
+        handle.seek(offset)
+        header = handle.read(16)
+        length, kind = int.from_bytes(header[:4], "big"), header[4:8]
+        if length == 1 and len(header) == 16:
+            length = int.from_bytes(header[8:16], "big")
+        elif length == 0:
+            length = size - offset
+        if length < 8 or not kind.isalnum():
+            break
+        boxes.append(kind)
+        offset += length
+    return boxes
 
 
 def _video_stream(container, path: Path):
@@ -176,7 +217,9 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
     """Decode a video once and yield the frames whose presentation index is in `keep` (all when None).
 
     `luma`: yield the decoded Y plane as it is (video range, no conversion: the fastest gray, for tracking) when
-    the stream is YUV; other streams give `gray`.
+    the stream is YUV; other streams give `gray`. `gray` of an 8-bit limited-range YUV frame is its Y plane
+    stretched to full range by a lookup table, the same values as swscale's gray (`to_ndarray(format="gray")`,
+    which builds a new scaler context per frame: 1-4 ms a frame, against 0.5 ms for the table).
 
     Frames are yielded in presentation order with their PTS time. A damaged stream ends the iteration after the
     last good frame with a warning on `progress` (the frames before the damage are kept).
@@ -199,7 +242,7 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
                 if frame.pts is None:
                     continue
                 if wanted is None or index in wanted:
-                    image = _luma(frame) if luma else None
+                    image = _luma(frame) if luma else _gray_from_luma(frame) if gray else None
                     yield DecodedFrame(index=index, t_video_s=(frame.pts - start) * tb,
                                        image=image if image is not None else frame.to_ndarray(format=fmt))
                 index += 1
@@ -219,6 +262,20 @@ def _luma(frame) -> np.ndarray | None:
     plane = frame.planes[0]
     rows = np.frombuffer(plane, dtype=np.uint8).reshape(-1, plane.line_size)
     return np.ascontiguousarray(rows[:frame.height, :frame.width])
+
+
+# swscale's limited-range luma to full-range gray: (Y - 16) * 255 / 219, rounded and clipped.
+_LIMITED_TO_FULL = np.clip(np.round((np.arange(256) - 16) * 255.0 / 219.0), 0, 255).astype(np.uint8)
+_LIMITED_RANGE_8BIT = ("yuv420p", "yuv422p", "yuv444p", "nv12", "nv21")
+_MPEG_RANGE = (0, 1)  # AVColorRange: unspecified (swscale reads it as limited) or MPEG (limited)
+
+
+def _gray_from_luma(frame) -> np.ndarray | None:
+    """Full-range gray from an 8-bit limited-range YUV frame's Y plane, None for other frames."""
+    if frame.format.name not in _LIMITED_RANGE_8BIT or int(frame.color_range) not in _MPEG_RANGE:
+        return None
+    y = _luma(frame)
+    return cv2.LUT(y, _LIMITED_TO_FULL)
 
 
 def frame_indices_at_rate(frame_times_s: np.ndarray, fps: float, start_s: float | None = None,

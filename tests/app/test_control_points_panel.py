@@ -3,7 +3,7 @@ residual table updates, a drag moves a mark, Delete removes it, undo brings it b
 import numpy as np
 from PySide6.QtCore import QEvent, QPointF, Qt
 from PySide6.QtGui import QMouseEvent
-from PySide6.QtWidgets import QApplication
+from PySide6.QtWidgets import QApplication, QLabel
 
 from app.panels.qt_control_points_panel import QtMarkItem
 from app.widgets.qt_image_view import scene_from_pixel
@@ -39,9 +39,11 @@ def test_poses_solve_and_a_misclicked_mark_is_flagged(window):
     assert len(states) >= 4 and all(s.pose is not None for s in states)
     first = panel.book.images[panel.current_image]
     assert first.pose.outliers == [] and first.pose.rmse_px < 1.0  # 0.3 px click noise
+    assert "outliers: none" in panel._pose_text()   # not in the red of a real outlier
     gcp_id = _misclick(window, panel)
     pose = panel.book.images[panel.current_image].pose
     assert [p.id for p in pose.outliers] == [gcp_id], "the mis-click, and no good point"
+    assert f"outliers: <span style='color:#c00'>{gcp_id}</span>" in panel._pose_text()
     assert pose.rmse_px < 1.0
     row = _row(panel, gcp_id)
     assert row["status"] == "OUTLIER" and row["residual"] > 10.0
@@ -175,8 +177,42 @@ def test_rig_solve_from_the_panel_finds_the_rig_and_makes_it_the_projects(window
     assert np.linalg.norm(solved.lever_arm_m - np.array([1.85, -0.15, -0.40])) < 0.10
     pitch_row = [r for r in range(review.table.rowCount()) if review.table.item(r, 1).text() == "pitch (deg)"][0]
     assert abs(float(review.table.item(pitch_row, 3).text()) - solved.boresight_deg["pitch"]) < 1e-3
+    sigma = {review.table.item(r, 1).text(): review.table.item(r, 4).text() for r in range(review.table.rowCount())}
+    assert all(sigma.values()), f"every solved value has its 1-sigma (the lever arm's were blank): {sigma}"
+    assert all(0.0 < float(sigma[f"lever {axis}"]) < 0.10 for axis in ("x fwd (m)", "y left (m)", "z up (m)"))
     window.undo_action.trigger()
     assert window.context.project.rig == small_demo.rig_json
+
+
+def test_the_rig_solve_can_keep_the_measured_lever_arm(window, qtbot, small_demo):
+    """The review told the surveyor to "fix a measured lever arm with --fix-lever", an option of the CLI that
+    the app did not have. 'fix lever arm' keeps the rig's lever arm and solves the boresight and clock."""
+    from app_waits import wait_for_jobs
+    from core.rig import Rig
+
+    panel = window.panel("control_points")
+    nominal = Rig.load(small_demo.rig_json).cameras[0]
+    panel.fix_lever.setChecked(True)
+    qtbot.mouseClick(panel.rig_button, Qt.MouseButton.LeftButton)
+    wait_for_jobs(qtbot, window, timeout_ms=120000)
+    review = window.context.last_info_dialog
+    assert review.objectName() == "georig_rig_review" and window.context.last_error_dialog is None
+    qtbot.mouseClick(review.accept_button, Qt.MouseButton.LeftButton)
+    solved = Rig.load(window.context.project.rig).cameras[0]
+    assert np.allclose(solved.lever_arm_m, nominal.lever_arm_m)
+    assert abs(solved.boresight_deg["pitch"] - (-3.0)) < 0.3     # the true camera is pitched 3 deg down
+    text = review.findChild(QLabel, "rig_review_summary").text()
+    assert "(fixed)" in text and "--fix-lever" not in text
+
+
+def test_the_rig_solve_verdict_names_the_apps_checkbox_not_the_clis_option():
+    from app.jobs.rig_solve_job import result_text
+    from core.workflows.rig import RigSolveResult
+
+    verdict = ("front: ...; the data cannot separate lever_x_m and time_offset_s: mark frames in a turn or at "
+               "another speed, or fix a measured lever arm with --fix-lever")   # core.pose.rig_solve's words
+    text = result_text(RigSolveResult(lines=[], summary="", camera_lines=[verdict]))
+    assert "--fix-lever" not in text and "with 'fix lever arm' beside Solve rig..." in text
 
 
 def test_the_frame_list_colours_solved_frames(window):
@@ -206,3 +242,27 @@ def test_a_mark_edit_re_solves_only_the_frame_it_touched(window):
     assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)
     window.undo_action.trigger()   # the undo touches the same frame only
     assert all(panel.book.images[name].pose is pose for name, pose in solved.items() if name != image)
+
+
+def test_a_gcp_file_read_in_the_wrong_crs_is_said_at_once(window, qtbot):
+    """The demo's GCPs are UTM 17N eastings/northings. Picked as UTM 16N (the neighbouring zone) they lie 512 km
+    from the trajectory, and as WGS 84 (geographic) they cannot be eastings at all: both loaded silently, and
+    only the rig solve, much later, said so. Now the panel says it when the file is loaded."""
+    from app_waits import wait_for_jobs
+    from core.project import SetSetting
+
+    panel = window.panel("control_points")
+    assert window.context.project.control_points.crs == "EPSG:32617" and panel.messages.text() == ""
+    gcps = window.context.project.control_points.gcps
+    for crs, expected in (("EPSG:32616", "km from the trajectory in EPSG:32616"),
+                          ("EPSG:4326", "is not a projected CRS")):
+        window.context.push(SetSetting("control_points", "crs", crs))
+        wait_for_jobs(qtbot, window)
+        assert expected in panel.messages.text() and str(gcps) in panel.messages.text()
+        distance_km = panel.messages.text().split(" km ")[0].split()[-1] if "km" in expected else None
+        if distance_km is not None:
+            assert 500 < float(distance_km) < 525   # one UTM zone: 6 degrees of longitude at 40 N, less the offset
+    window.context.undo_stack.undo()
+    window.context.undo_stack.undo()
+    wait_for_jobs(qtbot, window)
+    assert panel.messages.text() == "" and panel.book.gcps is not None

@@ -21,3 +21,6 @@ NON_SQUARE_TRUTH = CameraModel("pinhole", (800, 600), np.array([[640.87, 0, 402.
                                [-0.28, 0.08, 0.0006, -0.0004, 0.0])
 WITH_K3_TRUTH = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
                             [-0.30, 0.12, 0.0, 0.0, -0.06])
+
+# The rendered-image lenses of the uncertainty tests, by name.
+RENDERED_LENSES = {"pinhole": PINHOLE_TRUTH, "non-square": NON_SQUARE_TRUTH, "k3": WITH_K3_TRUTH}

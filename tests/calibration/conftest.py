@@ -6,7 +6,7 @@ from pathlib import Path
 import cv2
 import pytest
 
-from calibration_truth import BOARD, FISHEYE_TRUTH, NON_SQUARE_TRUTH, PINHOLE_TRUTH, SQUARE_M, WITH_K3_TRUTH
+from calibration_truth import BOARD, FISHEYE_TRUTH, PINHOLE_TRUTH, RENDERED_LENSES, SQUARE_M
 from core.calibration.detect import detect_board
 from core.synthetic.checkerboard import render_views
 
@@ -30,9 +30,6 @@ def fisheye_views(tmp_path_factory):
     views = render_views(FISHEYE_TRUTH, BOARD, SQUARE_M, 24, seed=5, noise_sigma=1.5, blur_sigma=0.7,
                          size_range=(0.2, 0.32), max_tilt_deg=35.0)
     return _write(tmp_path_factory.mktemp("fisheye"), views.images), views
-
-
-RENDERED_LENSES = {"pinhole": PINHOLE_TRUTH, "non-square": NON_SQUARE_TRUTH, "k3": WITH_K3_TRUTH}
 
 
 def _rendered_sets(truth, n_views: int, draws: int) -> list[list]:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from calibration_truth import BOARD, SQUARE_M
-from conftest import RENDERED_LENSES
+from calibration_truth import RENDERED_LENSES
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration.pipeline import solve_views
 
