@@ -83,7 +83,7 @@ def survey_overview(paths: list[Path], trajectory: Path | None, gnss_time: str |
         rows.append(row)
         stills = clip.kind != "video" and clip.path in export_sources   # a folder of JPEGs: exported as stills
         if clip.kind != "video" and not stills:
-            from core.project.survey import IMAGE_SUFFIXES
+            from core.fileio.kinds import IMAGE_SUFFIXES
 
             row.frames = sum(1 for p in clip.path.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
             row.problem = "frames to calibrate or click (an export needs a video or JPEG stills)"

@@ -19,7 +19,8 @@ from app.models.survey_data import TIME_SOURCE_TEXT, SurveyOverview, survey_over
 from app.panels.qt_panel import QtPanel
 from core.errors import GeorigInputError
 from core.project import SetRig, SetSetting
-from core.project.survey import IMAGE_SUFFIXES, SurveyClip, scan_survey
+from core.fileio.kinds import IMAGE_SUFFIXES
+from core.project.survey import SurveyClip, scan_survey
 from core.timing import TIME_SOURCES
 from core.timing.utc import iso_utc_ms
 

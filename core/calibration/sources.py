@@ -23,10 +23,10 @@ from core.calibration.detect import DetectorSettings
 from core.calibration.pipeline import (DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS, CalibrationResult,
                                        calibrate_frames, check_board)
 from core.errors import GeorigInputError
+from core.fileio.kinds import IMAGE_SUFFIXES
 from core.progress import Progress, ensure_progress
 from core.video.reader import VIDEO_SUFFIXES, frame_indices_at_rate, iter_frames, probe
 
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".pgm", ".ppm", ".webp")
 
 
 def is_video(path: Path) -> bool:

@@ -36,7 +36,7 @@ from core.export.tags import (_EXIV2_LOCK, XMP_HEADER, _app1, _segments, _templa
                               xmp_packet)
 from core.fileio import atomic_write_bytes
 from core.progress import Progress, ensure_progress
-from core.project.survey import JPEG_SUFFIXES
+from core.fileio.kinds import JPEG_SUFFIXES
 from core.timing.frame_times import ClipClock, ClipTiming, parse_datetime_utc
 from core.video.reader import VideoInfo
 

@@ -13,12 +13,11 @@ from pathlib import Path
 from typing import Iterable
 
 from core.errors import GeorigInputError
+from core.fileio.kinds import IMAGE_SUFFIXES, JPEG_SUFFIXES
 from core.progress import Progress, ensure_progress
 from core.timing.filenames import parse_teslacam_name
 from core.video.reader import VIDEO_SUFFIXES
 
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp")
-JPEG_SUFFIXES = (".jpg", ".jpeg")   # the frames an export takes from a folder (core.export.stills)
 
 
 @dataclass(frozen=True)
