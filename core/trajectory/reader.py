@@ -106,7 +106,8 @@ def _quality_limit(min_quality) -> int | None:
 
 def finalize(trajectory: Trajectory, path: Path, min_quality=None) -> Trajectory:
     """Sort by time, drop duplicate epochs (keeping the first in file order) and epochs worse than
-    `min_quality`, each with a warning; an empty result is an error naming the file."""
+    `min_quality`, each with a warning; fewer than two epochs left is an error naming the file (and the lines
+    skipped, if that is why)."""
     order = np.argsort(trajectory.t_utc, kind="stable")
     trajectory = trajectory.select(order)
     if np.any(order[1:] < order[:-1]):
@@ -126,8 +127,10 @@ def finalize(trajectory: Trajectory, path: Path, min_quality=None) -> Trajectory
             trajectory = trajectory.select(good)
             trajectory.warnings.append(f"{path}: dropped {int(np.sum(~good))} epochs worse than "
                                        f"{Quality(limit).name.lower()}")
-    if len(trajectory) == 0:
-        raise GeorigInputError("no usable epochs", path)
+    if len(trajectory) < 2:   # nothing can be interpolated, timed or headed from one epoch
+        skipped = [w.split(": ", 1)[1] for w in trajectory.warnings if "skipped" in w]
+        found = "no usable epochs" if len(trajectory) == 0 else "only one usable epoch (a trajectory needs two)"
+        raise GeorigInputError(found + (f"; {skipped[0]}" if skipped else ""), path)
     return trajectory
 
 

@@ -85,7 +85,7 @@ def test_csv_semicolons_gpst_column_names_and_bad_rows(tmp_path):
 
 def test_csv_with_altitude_only_warns_about_msl(tmp_path):
     path = tmp_path / "track.csv"
-    path.write_text("time,lat,lon,altitude\n1717243200.5,40.0,-83.0,250.0\n")
+    path.write_text("time,lat,lon,altitude\n1717243200.5,40.0,-83.0,250.0\n1717243201.5,40.00001,-83.0,250.1\n")
     trajectory = read_trajectory(path)
     assert trajectory.t_utc[0] == 1717243200.5 and np.isnan(trajectory.sigma_h[0])
     assert any("often MSL" in w for w in trajectory.warnings)
@@ -115,3 +115,15 @@ def test_csv_with_separate_date_and_time_columns(tmp_path):
         read_trajectory(path)  # a naive time in a column that names no scale is never guessed
     trajectory = read_trajectory(path, gnss_time="utc")  # the user's explicit choice
     assert np.allclose(trajectory.t_utc, calendar.timegm((2024, 6, 1, 12, 0, 0)) + np.array([0.5, 1.5]))
+
+
+def test_a_csv_left_with_one_readable_row_is_refused_with_the_lines_skipped(tmp_path):
+    """Text in a number column of one of two rows: one epoch would be left, from which nothing can be
+    interpolated; said at once with the skipped line, not later as 'the trajectory does not cover the video'."""
+    path = tmp_path / "track.csv"
+    path.write_text("utc,lat,lon,height_m\n2024-06-01T12:00:00Z,40.0,-83.0,190.0\n"
+                    "2024-06-01T12:00:01Z,forty,-83.0,190.1\n")
+    with pytest.raises(GeorigInputError) as info:
+        read_trajectory(path)
+    message = str(info.value)
+    assert "track.csv" in message and "only one usable epoch" in message and "line 3" in message

@@ -205,6 +205,8 @@ def test_dms_latitude_longitude_variant(tmp_path):
     path.write_text("%  UTC                   latitude(d'\")  longitude(d'\")  height(m)   Q  ns   sdn(m)   sde(m)   "
                     "sdu(m)  sdne(m)  sdeu(m)  sdun(m) age(s)  ratio\n"
                     "2005/04/02 00:00:00.000  -35 09 39.15007  139 36 49.81878   70.2724   1   7   0.0058   0.0044   "
+                    "0.0136   0.0022  -0.0047  -0.0055   0.00   24.9\n"
+                    "2005/04/02 00:00:01.000  -35 09 39.15107  139 36 49.81878   70.2724   1   7   0.0058   0.0044   "
                     "0.0136   0.0022  -0.0047  -0.0055   0.00   24.9\n")
     back = read_trajectory(path)
     assert back.lat[0] == pytest.approx(-(35 + 9 / 60 + 39.15007 / 3600), abs=1e-10)
