@@ -472,12 +472,13 @@ class QtCalibrationPanel(QtPanel):
         """Use an existing calibration for the selected camera (an OpenCV YAML is converted to Georig JSON
         beside the project; the original is left as it is)."""
         from core.calibration.formats import import_calibration
+        from core.project.survey import camera_frame_size
 
         camera = self.project.calibration.camera or "camera"
         folder = self.project.path.parent if self.project.path else path.parent
         target = free_calibration_path(folder, camera)
-        try:
-            linked = import_calibration(path, target)
+        try:   # a YAML that states no image size describes this camera's frames: its videos say their size
+            linked = import_calibration(path, target, camera_frame_size(self.project.export.videos, camera))
         except (GeorigInputError, OSError) as exc:
             self.context.show_error("Cannot use this calibration", exc)
             return

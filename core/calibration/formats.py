@@ -64,7 +64,8 @@ def read_opencv_yaml(path: str | Path, image_size: tuple[int, int] | None = None
         width, height = fs.getNode("image_width").real(), fs.getNode("image_height").real()
         size = (int(width), int(height)) if width > 0 and height > 0 else image_size
         if size is None:
-            raise GeorigInputError("no image_width / image_height; give the image size", path)
+            raise GeorigInputError("no image_width / image_height in the file, and no video of this camera to take the "
+                                   "frame size from (add its videos to the survey, or the two keys to the file)", path)
         model = fs.getNode("camera_model").string() or "pinhole"
         return CameraModel(model, size, K, dist.ravel())
     finally:
@@ -157,28 +158,29 @@ def metashape_project(camera: CameraModel, X_camera: np.ndarray) -> np.ndarray:
     return np.column_stack([u - 0.5, v - 0.5])
 
 
-def read_calibration_file(path: str | Path) -> CameraModel:
+def read_calibration_file(path: str | Path, image_size: tuple[int, int] | None = None) -> CameraModel:
     """A camera from an existing calibration: Georig JSON (`"format": "georig-calibration"`) or OpenCV
-    FileStorage YAML/XML (`camera_matrix`, `distortion_coefficients`, image_width/height). Raises
-    `GeorigInputError` naming the file for anything else."""
+    FileStorage YAML/XML (`camera_matrix`, `distortion_coefficients`, image_width/height; `image_size` (w, h)
+    where the YAML has none). Raises `GeorigInputError` naming the file for anything else."""
     from core.errors import GeorigInputError
 
     path = Path(path)
     if path.suffix.lower() == ".json":
         return CameraModel.load(path)
     if path.suffix.lower() in (".yml", ".yaml", ".xml"):
-        return read_opencv_yaml(path)
+        return read_opencv_yaml(path, image_size)
     raise GeorigInputError("not a calibration file Georig reads (Georig .json, OpenCV .yml/.yaml/.xml)", path)
 
 
-def import_calibration(path: str | Path, target: str | Path) -> Path:
+def import_calibration(path: str | Path, target: str | Path, image_size: tuple[int, int] | None = None) -> Path:
     """Make an existing calibration usable by the rig: a Georig JSON is used where it is (returned as it is);
     an OpenCV YAML is converted into a Georig calibration JSON at `target` (the YAML is left untouched), which
-    records where it came from. Returns the Georig JSON's path."""
+    records where it came from; `image_size` (w, h) is the camera's frame size where the YAML states none.
+    Returns the Georig JSON's path."""
     from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION
 
     path = Path(path).resolve()
-    camera = read_calibration_file(path)
+    camera = read_calibration_file(path, image_size)
     if path.suffix.lower() == ".json":
         return path
     document = {"format": CALIBRATION_FORMAT, "version": CALIBRATION_VERSION, **camera.to_dict(),

@@ -59,6 +59,21 @@ def camera_of(path: Path) -> str:
     return named[1] if named is not None else path.stem
 
 
+def camera_frame_size(sources: Iterable[Path], camera: str) -> tuple[int, int] | None:
+    """(width, height) of the frames of `camera`'s first readable video among `sources` (None: it has none):
+    the image size a calibration file without one is taken to describe."""
+    from core.video.reader import frame_size
+
+    for path in sources:
+        path = Path(path)
+        if path.suffix.lower() in VIDEO_SUFFIXES and camera_of(path) == camera:
+            try:
+                return frame_size(path)
+            except GeorigInputError:
+                continue
+    return None
+
+
 def _images_in(folder: Path) -> list[Path]:
     return sorted(p for p in folder.iterdir() if p.is_file() and p.suffix.lower() in IMAGE_SUFFIXES
                   and not p.name.startswith("."))

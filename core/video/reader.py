@@ -115,6 +115,14 @@ def _video_stream(container, path: Path):
     return container.streams.video[0]
 
 
+def frame_size(path: str | Path) -> tuple[int, int]:
+    """(width, height) in px of a video's frames, from its header only (no packet is read)."""
+    path = Path(path)
+    with _open(path) as container:
+        context = _video_stream(container, path).codec_context
+        return int(context.width), int(context.height)
+
+
 def _stream_start(stream) -> int:
     return stream.start_time if stream.start_time is not None else 0
 

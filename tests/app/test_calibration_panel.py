@@ -123,3 +123,30 @@ def test_importing_an_opencv_yaml_never_replaces_the_cameras_saved_calibration(w
         linked = window.context.project.control_points.calibration
         assert linked.name == expected and np.allclose(CameraModel.load(linked).K, lens.K)
         assert hashlib.sha256(saved.read_bytes()).hexdigest() == before, "the saved calibration was replaced"
+
+
+def test_an_opencv_yaml_without_an_image_size_takes_the_cameras_video_frame_size(window, tmp_path):
+    """OpenCV's own calibration sample writes image_width/height, but many tools write only camera_matrix and
+    distortion_coefficients. The app has no field for the size: the camera's survey videos state it."""
+    from core.camera import CameraModel
+    from core.project import SetSetting
+    from core.video.reader import probe
+
+    panel = window.panel("calibration")
+    camera = window.context.project.calibration.camera
+    videos = window.context.project.export.videos
+    assert camera and videos
+    lens = panel.result.camera
+    yaml = tmp_path / "bare.yml"
+    yaml.write_text("%YAML:1.0\n---\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: ["
+                    + ", ".join(repr(float(v)) for v in lens.K.ravel()) + "]\ndistortion_coefficients: !!opencv-matrix\n"
+                    "   rows: 1\n   cols: 5\n   dt: d\n   data: [" + ", ".join(repr(float(v)) for v in lens.dist[:5])
+                    + "]\n")
+    panel.use_existing(yaml)
+    assert window.context.last_error_dialog is None
+    info = probe(videos[0])
+    linked = CameraModel.load(window.context.project.control_points.calibration)
+    assert linked.image_size == (info.width, info.height) and np.allclose(linked.K, lens.K)
+    window.context.push(SetSetting("export", "videos", []))     # no video of the camera: said, nothing linked
+    panel.use_existing(yaml)
+    assert "no video of this camera" in window.context.last_error_dialog.text()
