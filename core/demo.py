@@ -31,6 +31,7 @@ import numpy as np
 
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, read_json
+from core.numbers import signed
 from core.progress import Progress, ensure_progress
 from core.synthetic.site import SITE
 
@@ -304,7 +305,7 @@ class DemoReport:
             f"{self.nominal_position_error_m * cm:.1f} cm, attitude by up to {self.nominal_attitude_error_deg:.2f} deg;"
             f" frame UTC from the file time within {self.nominal_utc_error_s * mm:.2f} ms",
             f"rig solve: boresight within {self.rig_boresight_error_deg:.3f} deg, lever arm within "
-            f"{self.rig_lever_error_m * cm:.1f} cm, clock offset {self.rig_time_offset_s * mm:+.1f} ms (truth 0)",
+            f"{self.rig_lever_error_m * cm:.1f} cm, clock offset {signed(self.rig_time_offset_s * mm, 1)} ms (truth 0)",
             f"export with the solved rig: {self.frames_exported} frames, centres within "
             f"{self.export_h_error_m * cm:.1f} cm horizontally and {self.export_v_error_m * cm:.1f} cm vertically, "
             f"attitude within {self.export_attitude_error_deg:.3f} deg, UTC within "

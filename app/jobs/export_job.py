@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from core.errors import GeorigInputError
+from core.numbers import signed
 from core.progress import Progress
 from core.project import ExportSetup, Project
 from core.timing.frame_times import ClipClock, parse_datetime_utc
@@ -241,7 +242,7 @@ def review_html(project: Project) -> str:
             ("trajectory", html.escape(str(project.trajectory.path or "none"))),
             ("time source", html.escape(ex.time_source + (f", zone {ex.time_zone}" if ex.time_zone else ""))),
             ("clock offset", "estimated per clip from its telemetry" if ex.time_offset_auto
-             else f"{ex.time_offset_s:+.3f} s"),
+             else f"{signed(ex.time_offset_s, 3)} s"),
             ("rate and range", html.escape(f"{ex.fps:g} frames/s, from {ex.start or 'the start'} to "
                                            f"{ex.end or 'the end'}")),
             ("CRS", html.escape(ex.crs or "the UTM zone of the trajectory")),
@@ -254,9 +255,9 @@ def review_html(project: Project) -> str:
         try:
             rig = Rig.load(project.rig)
             rig_rows = "".join(
-                f"<tr><td>{html.escape(c.name)}</td><td>{', '.join(f'{v:+.3f}' for v in c.lever_arm_m)}</td>"
-                f"<td>{c.boresight_deg['yaw']:+.3f} / {c.boresight_deg['pitch']:+.3f} / "
-                f"{c.boresight_deg['roll']:+.3f}</td><td>{1000 * c.time_offset_s:+.1f}</td>"
+                f"<tr><td>{html.escape(c.name)}</td><td>{', '.join(f'{signed(v, 3)}' for v in c.lever_arm_m)}</td>"
+                f"<td>{signed(c.boresight_deg['yaw'], 3)} / {signed(c.boresight_deg['pitch'], 3)} / "
+                f"{signed(c.boresight_deg['roll'], 3)}</td><td>{signed(1000 * c.time_offset_s, 1)}</td>"
                 f"<td>{html.escape(c.calibration.name if c.calibration else 'none')}</td></tr>" for c in rig.cameras)
         except GeorigInputError as exc:
             rig_rows = f"<tr><td colspan='5' style='color:#b00'>{html.escape(exc.one_line())}</td></tr>"
@@ -280,7 +281,7 @@ def summary_html(result) -> str:
     clips = "".join(
         f"<tr><td>{html.escape(Path(c.video).name)}</td><td>{html.escape(c.camera)}</td>"
         f"<td>{c.frames_written}</td><td>{c.frames_skipped}</td><td>{_utc(c.start_utc)}</td>"
-        f"<td>{c.time_offset_s:+.3f} s &plusmn; {1000 * c.offset_sigma_s:.1f} ms ({html.escape(c.offset_method)}"
+        f"<td>{signed(c.time_offset_s, 3)} s &plusmn; {1000 * c.offset_sigma_s:.1f} ms ({html.escape(c.offset_method)}"
         f"{'' if c.offset_verdict == 'given' else ', ' + html.escape(c.offset_verdict)})</td>"
         f"<td>{100 * c.expected_sigma_h_m:.1f} cm</td></tr>" for c in result.clips)
     sigma_h = np.array([r.sigma_h_m for r in result.written], dtype=float)

@@ -14,6 +14,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QComboBox, QHBoxLayout, QLabel, QVBoxLayout, QWidget
 
 from app.widgets.qt_plot import QtPlotWidget
+from core.numbers import signed
 
 QWIDGETSIZE_MAX = (1 << 24) - 1
 
@@ -30,7 +31,7 @@ def sync_text(item) -> str:
     if sync is None:
         return f"<span style='color:#b00'>{html.escape(item.message)}</span>"
     colour = VERDICT_COLOURS.get(sync.verdict, "#000")
-    text = (f"<b>{name}</b>: offset <b>{sync.time_offset_s:+.3f} s</b> ± {sync.sigma_s * 1000:.1f} ms (1-sigma), "
+    text = (f"<b>{name}</b>: offset <b>{signed(sync.time_offset_s, 3)} s</b> ± {sync.sigma_s * 1000:.1f} ms (1-sigma), "
             f"method {html.escape(sync.method)}, verdict <b style='color:{colour}'>{html.escape(sync.verdict)}</b>")
     details = [f"add to the {html.escape(item.time_source)} frame times", f"{sync.frames} frames with SEI"]
     if np.isfinite(sync.speed_scale):
@@ -138,7 +139,7 @@ class QtSyncView(QWidget):
         self.gnss_curve.setData(item.gnss_t_utc, item.gnss_speed_mps)
         self.raw_curve.setData(t - sync.time_offset_s, speed)
         self.sei_curve.setData(t, speed)
-        self.legend.getLabel(self.sei_curve).setText(f"car (SEI), shifted {sync.time_offset_s:+.3f} s")
+        self.legend.getLabel(self.sei_curve).setText(f"car (SEI), shifted {signed(sync.time_offset_s, 3)} s")
         self.legend.getLabel(self.raw_curve).setText(f"car (SEI), {item.time_source} clock")
         values = np.concatenate([item.gnss_speed_mps, speed])
         values = values[np.isfinite(values)]

@@ -30,6 +30,7 @@ from scipy.stats import chi2, kstest, norm
 
 from core.accuracy.checkpoints import CheckPoint
 from core.errors import GeorigInputError
+from core.numbers import signed
 
 NSSDA_EQUAL_FACTOR = 1.7308        # 95 % circular, RMSE_E = RMSE_N, applied to RMSE_r
 NSSDA_UNEQUAL_FACTOR = 2.4477      # applied to 0.5 (RMSE_E + RMSE_N)
@@ -198,7 +199,7 @@ def assess_arrays(ids: list[str], measured: np.ndarray, truth: np.ndarray, covs:
     for name, col in (("E", 0), ("N", 1), ("U", 2)):
         s = stats[name]
         if n >= 3 and s.std > 0 and abs(s.mean) > BIAS_T * s.std / math.sqrt(n):
-            biases.append(f"mean d{name} {s.mean:+.3f} m (> {BIAS_T:g} standard errors)")
+            biases.append(f"mean d{name} {signed(s.mean, 3)} m (> {BIAS_T:g} standard errors)")
     return Assessment(residuals, stats, rmse_r, ratio, headline, method, equal, unequal, general,
                       VERTICAL_FACTOR * stats["U"].rmse, (stats["3D"].min, stats["3D"].max), _nees(residuals),
                       biases)

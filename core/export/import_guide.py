@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from core.export import sfm_handoff, sidecars
+from core.numbers import signed
 from core.records.frames_csv import FrameRecord
 from core.fileio import atomic_write_text
 from core.geo.geoid import VerticalDatum
@@ -73,7 +74,7 @@ def guide_text(facts: GuideFacts) -> str:
         "is WGS84 latitude/longitude.",
         f"- **Vertical datum**: {datum.label}. EXIF `GPSAltitude` and the z of every sidecar are the camera "
         f"centre's height in this datum" + ("" if datum.is_ellipsoidal else
-                                             f" (geoid undulation here {np.nanmedian(undulation):+.2f} m: "
+                                             f" (geoid undulation here {signed(np.nanmedian(undulation), 2)} m: "
                                              "ellipsoidal height = this height + undulation)") +
         f". frames.csv has both: `height_m` (WGS84 ellipsoidal) and `height_exported_m` ({datum.name}). "
         f"As a compound CRS: `{facts.crs_compound}`.",

@@ -22,6 +22,7 @@ from core.export.plan import ClipPlan, plan_clip
 from core.export.stills import read_stills
 from core.geo.geoid import EGM96, VerticalDatum
 from core.georef.interpolate import TrajectoryInterpolator
+from core.numbers import signed
 from core.progress import Progress
 from core.timing.frame_times import ClipClock, frame_times_utc
 from core.trajectory.model import Trajectory
@@ -47,7 +48,7 @@ def _camera_with_telemetry_boresight(clip: Clip, start_utc: float, trajectory: T
 
     boresight, report = boresight_from_telemetry(clip.path, start_utc, trajectory)
     progress.warn(f"{clip.path.name}: boresight from the camera's own orientation: " + ", ".join(
-        f"{k} {v:+.2f} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
+        f"{k} {signed(v, 2)} deg (+-{report.boresight_scatter_deg[k]:.2f})" for k, v in boresight.items())
         + f" (the rig's {clip.camera.name!r} boresight is not used)")
     return dataclasses.replace(clip.camera, boresight_deg=boresight)
 
@@ -116,7 +117,7 @@ def plan_one_clip(request: ClipRequest, options: PlanOptions, interpolator: Traj
         verdict = estimate.verdict
         if estimate.verdict != "constrained":
             progress.warn(f"{clip.path.name}: --time-offset auto is {estimate.verdict} here "
-                          f"({offset:+.3f} s +/- {offset_sigma:.3f} s, {method}); check the frame times")
+                          f"({signed(offset, 3)} s +/- {offset_sigma:.3f} s, {method}); check the frame times")
     model = request.camera_model
     if model is not None and tuple(model.image_size) != (info.width, info.height):
         model = model.for_image_size(info.width, info.height, clip.path)

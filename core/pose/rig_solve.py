@@ -35,6 +35,7 @@ from scipy.optimize import least_squares
 from core.camera import CameraModel
 from core.errors import GeorigInputError
 from core.geo.rotations import boresight_from_R_vehicle_camera
+from core.numbers import signed
 from core.pose.pnp import POSE_OK, STATUS_OUTLIER, solve_image_pose
 from core.progress import Progress, ensure_progress
 from core.rig import Rig, RigCamera
@@ -457,7 +458,7 @@ def _verdict(names: list[str], correlation: np.ndarray, std: dict[str, float], f
                 pairs.append((abs(rho), names[i], names[j], rho))
     pairs.sort(reverse=True)
     if pairs:
-        texts = [f"{a} and {b} (correlation {rho:+.3f}, 1-sigma {_format_std(a, std[a])} and "
+        texts = [f"{a} and {b} (correlation {signed(rho, 3)}, 1-sigma {_format_std(a, std[a])} and "
                  f"{_format_std(b, std[b])})" for _, a, b, rho in pairs[:3]]
         advice = "mark frames in a turn or at another speed"
         if not fixed_lever and any("lever" in a or "lever" in b for _, a, b, _ in pairs):
@@ -470,7 +471,7 @@ def _verdict(names: list[str], correlation: np.ndarray, std: dict[str, float], f
     off = np.abs(correlation - np.eye(len(names)))
     i, j = np.unravel_index(np.argmax(off), off.shape)
     return True, (f"all unknowns determined by the data (largest correlation {names[i]} / {names[j]} "
-                  f"{correlation[i, j]:+.3f})")
+                  f"{signed(correlation[i, j], 3)})")
 
 
 # --- public ------------------------------------------------------------------------------------------------------
@@ -748,9 +749,9 @@ def solve_rig(rig, trajectory, frames, gcps, marks_by_image: dict, crs=None, cam
         offsets = [f.time_offset_s for f in frames.values() if f.camera == name and math.isfinite(f.time_offset_s)]
         export_offset = float(np.median(offsets)) if offsets else None
         if export_offset is not None and abs(export_offset - nominal.time_offset_s) > 1e-6:
-            text = (f"camera {name}: the export applied a clock offset of {export_offset:+.3f} s, the rig "
-                    f"{nominal.time_offset_s:+.3f} s; re-export with the same --time-offset "
-                    f"({export_offset - nominal.time_offset_s:+.3f} s) and the solved rig")
+            text = (f"camera {name}: the export applied a clock offset of {signed(export_offset, 3)} s, the rig "
+                    f"{signed(nominal.time_offset_s, 3)} s; re-export with the same --time-offset "
+                    f"({signed(export_offset - nominal.time_offset_s, 3)} s) and the solved rig")
             warnings.append(text)
             progress.warn(text)
         solution = solve_rig_camera(nominal.camera_model(), nominal, obs, interpolator.vehicle_poses,

@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import least_squares
 
+from core.numbers import signed
 from core.timing.utc import iso_utc_ms
 from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
@@ -87,7 +88,7 @@ class SyncResult:
 
     @property
     def message(self) -> str:
-        text = (f"{self.video.name}: offset {self.time_offset_s:+.3f} s ± {self.sigma_s * 1000:.1f} ms "
+        text = (f"{self.video.name}: offset {signed(self.time_offset_s, 3)} s ± {self.sigma_s * 1000:.1f} ms "
                 f"({self.method}, {self.verdict})")
         if self.verdict == "unconstrained":
             text += ": the drive has no speed change or turn to time it by"
@@ -378,8 +379,8 @@ def _consistent_with_speed(fits: list[ChannelFit], warnings: list[str], video: P
         if abs(fit.offset_s - speed.offset_s) <= AGREE_SIGMAS * float(np.hypot(fit.sigma_s, speed.sigma_s)):
             kept.append(fit)
         else:
-            warnings.append(f"{video}: the {fit.name} fit ({fit.offset_s:+.3f} s ± {fit.sigma_s * 1000:.0f} ms) "
-                            f"disagrees with the speed fit ({speed.offset_s:+.3f} s ± {speed.sigma_s * 1000:.0f} "
+            warnings.append(f"{video}: the {fit.name} fit ({signed(fit.offset_s, 3)} s ± {fit.sigma_s * 1000:.0f} ms) "
+                            f"disagrees with the speed fit ({signed(speed.offset_s, 3)} s ± {speed.sigma_s * 1000:.0f} "
                             f"ms) and is left out (a lagging or held {fit.name} in the telemetry?)")
     return kept
 
@@ -448,7 +449,7 @@ def clip_offset(track: SeiTrack, frame_times_utc, trajectory: Trajectory, video_
             allowed = 3.0 * float(np.hypot(position.sigma_s, sigma)) + POSITION_LAG_ALLOWANCE_S
             if abs(position.offset_s - offset) > allowed:
                 warnings.append(f"{video_path}: the car's GPS positions put the offset at "
-                                f"{position.offset_s:+.2f} s, the speed/heading fit at {offset:+.3f} s: "
+                                f"{signed(position.offset_s, 2)} s, the speed/heading fit at {signed(offset, 3)} s: "
                                 f"is the trajectory from this drive (or does the car's GPS lag that much)?")
     speed_fit = next((f for f in fits if f.name == "speed"), None)
     scale = speed_fit.parameters["scale"] if speed_fit is not None else float("nan")

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.geo.rotations import R_world_vehicle_from_attitude, boresight_from_R_vehicle_camera
+from core.numbers import signed
 from core.telemetry.reader import CameraTelemetry
 from core.trajectory.model import Trajectory
 
@@ -52,8 +53,8 @@ class AttitudeReport:
                  f"({'rigid on the vehicle' if self.rigid else 'NOT rigid on the vehicle: a loose or hand-held camera'})"]
         if self.boresight_deg is not None:
             b, s = self.boresight_deg, self.boresight_scatter_deg
-            lines.append(f"boresight   yaw {b['yaw']:+.2f} ({s['yaw']:.2f}), pitch {b['pitch']:+.2f} ({s['pitch']:.2f}), "
-                         f"roll {b['roll']:+.2f} ({s['roll']:.2f}) deg (1-sigma scatter), usable as the rig's")
+            lines.append(f"boresight   yaw {signed(b['yaw'], 2)} ({s['yaw']:.2f}), pitch {signed(b['pitch'], 2)} ({s['pitch']:.2f}), "
+                         f"roll {signed(b['roll'], 2)} ({s['roll']:.2f}) deg (1-sigma scatter), usable as the rig's")
         return "\n".join(lines)
 
     def to_dict(self) -> dict:

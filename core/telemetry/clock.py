@@ -4,6 +4,7 @@ cause when either disagrees by more than `DISAGREE_S`."""
 from __future__ import annotations
 
 from core.errors import GeorigInputError
+from core.numbers import signed
 from core.telemetry.mp4track import read_data_track
 from core.telemetry.reader import telemetry_clock, telemetry_from_track
 from core.timing.frame_times import ClipTiming
@@ -50,7 +51,7 @@ def telemetry_clip_timing(info: VideoInfo, required: bool) -> ClipTiming | None:
         difference = start - clock.start_utc
         if abs(difference) > DISAGREE_S:
             label = "container creation_time" if what == "container" else "file time (mtime - duration, Eq. 5)"
-            warnings.append(f"{info.path}: the {label} is {difference:+.1f} s off the {telemetry.name} GPS clock "
+            warnings.append(f"{info.path}: the {label} is {signed(difference, 1)} s off the {telemetry.name} GPS clock "
                             f"(likely {likely_cause(difference, what)}); frames are timed by the GPS clock")
     return ClipTiming(start_utc=clock.start_utc, source="telemetry", warnings=warnings, sigma_s=clock.sigma_s,
                       others=others)

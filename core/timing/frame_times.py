@@ -23,6 +23,7 @@ from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
 import numpy as np
 
 from core.errors import GeorigInputError
+from core.numbers import signed
 from core.timing import TIME_SOURCES
 from core.timing.filenames import parse_teslacam_name
 from core.video.reader import VideoInfo
@@ -203,7 +204,7 @@ def _check_mtime_against_name(info: VideoInfo, start_from_mtime: float, name_sta
     if abs(difference) <= max(info.duration_s, 1.0):
         return None
     return (f"{info.path}: the file time (end of recording, Eq. 5) and the TeslaCam name disagree by "
-            f"{difference:+.0f} s, more than the clip length ({info.duration_s:.0f} s): the clip was probably "
+            f"{signed(difference, 0)} s, more than the clip length ({info.duration_s:.0f} s): the clip was probably "
             f"copied without its modification time; use --time-source filename --tz ZONE")
 
 

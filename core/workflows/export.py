@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
+from core.numbers import signed
 from core.progress import CancelToken, Progress
 from core.workflows.base import WorkflowResult, progress_for
 
@@ -82,7 +83,7 @@ def clip_line(clip, run=None) -> str | None:
         return None
     line = f"{clip.video} ({clip.camera}): {clip.frames_written} frames"
     if budget:
-        line += (f", start {clip.time_source} offset {clip.time_offset_s:+.3f} s ({clip.offset_method}); sync "
+        line += (f", start {clip.time_source} offset {signed(clip.time_offset_s, 3)} s ({clip.offset_method}); sync "
                  f"budget: {budget['time_sigma_s'] * 1000:.0f} ms at {budget['speed_mps']:.1f} m/s -> "
                  f"{budget['position_sigma_m'] * 100:.1f} cm; expected horizontal 1-sigma "
                  f"{clip.expected_sigma_h_m * 100:.1f} cm")

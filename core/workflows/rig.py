@@ -8,6 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from core.numbers import signed
 from core.progress import CancelToken, Progress
 from core.workflows.base import WorkflowResult, progress_for
 
@@ -50,10 +51,10 @@ def choose_crs(crs: str | None, frames: dict, trajectory):
 def camera_line(name: str, solution, fixed_lever: bool) -> str:
     """One solved camera: boresight, lever arm, clock offset with their 1-sigma, marks used, verdict."""
     b, s = solution.boresight_deg, solution.std
-    return (f"{name}: boresight yaw {b['yaw']:+.3f} pitch {b['pitch']:+.3f} roll {b['roll']:+.3f} deg "
+    return (f"{name}: boresight yaw {signed(b['yaw'], 3)} pitch {signed(b['pitch'], 3)} roll {signed(b['roll'], 3)} deg "
             f"(1-sigma {s['yaw_deg']:.3f}/{s['pitch_deg']:.3f}/{s['roll_deg']:.3f}), lever "
-            f"[{', '.join(f'{v:+.3f}' for v in solution.lever_arm_m)}] m{' (fixed)' if fixed_lever else ''}, "
-            f"clock offset {solution.time_offset_s:+.4f} s (change {solution.time_offset_change_s * 1000:+.1f} ms, "
+            f"[{', '.join(f'{signed(v, 3)}' for v in solution.lever_arm_m)}] m{' (fixed)' if fixed_lever else ''}, "
+            f"clock offset {signed(solution.time_offset_s, 4)} s (change {signed(solution.time_offset_change_s * 1000, 1)} ms, "
             f"1-sigma {s['time_offset_s'] * 1000:.1f} ms); {solution.residuals['used']}/"
             f"{solution.residuals['marks']} marks, RMS {solution.residuals['rms_px']:.2f} px; {solution.verdict}")
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from core.numbers import signed
 from core.progress import CancelToken, Progress
 from core.workflows.base import WorkflowResult, progress_for
 
@@ -100,6 +101,6 @@ def run_sync(options: SyncOptions, progress: Progress | None = None,
     if not synced:
         raise GeorigInputError(f"no clip could be synced ({failures[0].one_line()})")
     offsets = [e["time_offset_s"] for e in synced]
-    line = (f"sync: {len(synced)} of {len(entries)} clips synced, offsets {min(offsets):+.3f} .. "
-            f"{max(offsets):+.3f} s, {sum(e['verdict'] == 'constrained' for e in synced)} constrained")
+    line = (f"sync: {len(synced)} of {len(entries)} clips synced, offsets {signed(min(offsets), 3)} .. "
+            f"{signed(max(offsets), 3)} s, {sum(e['verdict'] == 'constrained' for e in synced)} constrained")
     return SyncWorkflowResult(lines=lines, summary=line, warnings=list(progress.warnings), clips=entries)

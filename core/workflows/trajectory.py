@@ -4,6 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from core.numbers import signed
 from core.progress import CancelToken, Progress
 from core.workflows.base import WorkflowResult, progress_for
 
@@ -59,7 +60,7 @@ def camera_report(path, trajectory, require_orientation: bool = True) -> str:
 
     timing = clip_start_utc(probe(path), "telemetry")
     lines = [f"clock       {timing.source} {iso_utc_ms(timing.start_utc)} (+-{timing.clock_sigma_s * 1000:.0f} ms); "
-             + ", ".join(f"{name} {start - timing.start_utc:+.1f} s" for name, start in timing.others.items())]
+             + ", ".join(f"{name} {signed(start - timing.start_utc, 1)} s" for name, start in timing.others.items())]
     prior = attitude_prior(read_camera_telemetry(path))
     if prior is None and not require_orientation:
         return "\n".join(lines + [NO_ORIENTATION_TEXT])
