@@ -1,7 +1,7 @@
 """How good and how complete a calibration is: the projection 1-sigma map and the "next views" hint.
 
 Shows a `core.calibration.CalibrationResult`'s `uncertainty` (the stated 1-sigma per heat-map cell, px, and where
-it comes from: covariance, repeated half splits and their spread) and its `coverage` (ROS camera_calibration's
+it comes from: the covariance and the fold check, views left out in turn) and its `coverage` (ROS camera_calibration's
 X / Y / Size / Skew bars, the radius the corners reach, and where to hold the board next). Display only: every
 number is computed in core/calibration.
 """
@@ -33,15 +33,24 @@ class QtUncertaintyMap(QWidget):
         if self.grid is None:
             return
         rows, cols = self.grid.shape
-        w, h = self.width() / cols, self.height() / rows
+        side = min(self.width() / cols, self.height() / rows)   # square cells: the image's own proportions
+        left, top = (self.width() - side * cols) / 2, (self.height() - side * rows) / 2
+        painter.fillRect(QRectF(left, top, side * cols, side * rows), QColor("#c8c8c8"))
         for r in range(rows):
             for c in range(cols):
                 value = self.grid[r, c]
                 if not np.isfinite(value):
                     continue
                 t = min(1.0, value / self.worst_px)
-                painter.fillRect(QRectF(c * w, r * h, w, h), QColor(int(255 * t), int(200 * (1 - t)) + 40, 60))
+                painter.fillRect(QRectF(left + c * side, top + r * side, side, side),
+                                 QColor(int(255 * t), int(200 * (1 - t)) + 40, 60))
         painter.end()
+
+    def range_text(self) -> str:
+        """The smallest and largest cell values, px ("" without data)."""
+        if self.grid is None or not np.any(np.isfinite(self.grid)):
+            return ""
+        return f"{np.nanmin(self.grid):.3f}-{np.nanmax(self.grid):.3f} px across the image"
 
 
 class QtCalibrationQuality(QWidget):
@@ -89,8 +98,9 @@ class QtCalibrationQuality(QWidget):
                       f"({len(splits)} folds)") if splits else "; no fold check (fewer than 6 views)"
             near = uncertainty.get("at_board_distance")
             near = f"; at the boards' distance ({near['distance_m']:.2f} m) {near['rms_px']:.3f} px" if near else ""
-            self.summary.setText(f"stated <b>{stated:.3f} px</b> (covariance {uncertainty['covariance_px']:.3f} px"
-                                 f"{halves}{near}); corners reach {100 * coverage.get('radius_reach', 0):.0f} % of the "
+            spread = self.map.range_text()
+            self.summary.setText(f"stated <b>{stated:.3f} px</b>{', ' + spread if spread else ''} (covariance "
+                                 f"{uncertainty['covariance_px']:.3f} px{halves}{near}); corners reach {100 * coverage.get('radius_reach', 0):.0f} % of the "
                                  "way to the image corners")
         for key, bar in self.bars.items():
             bar.setValue(int(round(100 * coverage.get("bars", {}).get(key, 0.0))))

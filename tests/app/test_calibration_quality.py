@@ -57,3 +57,21 @@ def test_no_board_views_is_not_a_complete_set(qtbot):
     qtbot.addWidget(widget)
     widget.set_result(None)
     assert "complete" not in widget.hints.text() and "no board views yet" in widget.hints.text()
+
+
+def test_the_map_keeps_the_images_proportions_and_states_its_range(qtbot):
+    """The map filled its pane, so an 800x600 image's cells were drawn 4x wider than tall in a wide pane
+    (looked at in a real X session), and all green at 0.07 px it said nothing of where the calibration is weaker."""
+    result = _synthetic_result()
+    widget = QtCalibrationQuality()
+    qtbot.addWidget(widget)
+    widget.set_result(result)
+    widget.map.resize(640, 120)
+    image = widget.map.grab().toImage()
+    background = image.pixelColor(0, 0)
+    drawn = [x for x in range(image.width()) if image.pixelColor(x, image.height() // 2) != background]
+    rows, cols = result.heat.shape
+    width = drawn[-1] - drawn[0] + 1
+    assert abs(width - 120 * cols / rows) <= 2                 # square cells, as tall as the pane allows
+    grid = result.uncertainty_map
+    assert f"{np.nanmin(grid):.3f}-{np.nanmax(grid):.3f} px across the image" in widget.summary.text()
