@@ -280,7 +280,7 @@ def summary_html(result) -> str:
     skipped = "".join(f"<li>{n} {html.escape(r)}</li>" for r, n in sorted(reasons.items())) or "<li>none</li>"
     clips = "".join(
         f"<tr><td>{html.escape(Path(c.video).name)}</td><td>{html.escape(c.camera)}</td>"
-        f"<td>{c.frames_written}</td><td>{c.frames_skipped}</td><td>{_utc(c.start_utc)}</td>"
+        f"<td>{c.frames_written}</td><td>{c.frames_skipped}</td><td nowrap>{_utc(c.start_utc).replace('T', '<br>')}</td>"
         f"<td>{signed(c.time_offset_s, 3)} s &plusmn; {1000 * c.offset_sigma_s:.1f} ms ({html.escape(c.offset_method)}"
         f"{'' if c.offset_verdict == 'given' else ', ' + html.escape(c.offset_verdict)})</td>"
         f"<td>{100 * c.expected_sigma_h_m:.1f} cm</td></tr>" for c in result.clips)

@@ -54,6 +54,7 @@ class VideosPage(_Page):
         remove = QPushButton("Remove")
         remove.clicked.connect(self._remove)
         self.rig_label = QLabel("")
+        self.rig_label.setWordWrap(True)   # an unwrapped label widens the page, and Next moves
         rig = QPushButton("Rig file...")
         rig.clicked.connect(self._choose_rig)
         edit_rig = QPushButton("Edit rig...")
@@ -155,6 +156,9 @@ class TimePage(_Page):
         for name in TIME_SOURCES:
             self.source.addItem(f"{name}: {TIME_SOURCE_TEXT.get(name, name)}", name)
         self.source.activated.connect(self._on_source)
+        # the items are sentences: the box takes the pane's width, not the longest item's (the popup shows them)
+        self.source.setSizeAdjustPolicy(QComboBox.SizeAdjustPolicy.AdjustToMinimumContentsLengthWithIcon)
+        self.source.setMinimumContentsLength(24)
         self.manual = QLineEdit()
         self.manual.setPlaceholderText("2024-06-12T15:30:00.000Z (start of the clip)")
         self.manual.editingFinished.connect(self._on_source)
@@ -163,7 +167,8 @@ class TimePage(_Page):
         self.zone.editingFinished.connect(self._on_zone)
         self.offset = QDoubleSpinBox(minimum=-3600.0, maximum=3600.0, decimals=3, singleStep=0.01, suffix=" s")
         self.offset.editingFinished.connect(self._on_offset)
-        self.auto = QCheckBox("estimate each clip's offset from its own telemetry (Tesla SEI speed and heading)")
+        self.auto = QCheckBox("estimate each clip's offset from its telemetry")
+        self.auto.setToolTip("from the clip's own telemetry: Tesla SEI speed and heading, GoPro GPMF or CAMM GNSS")
         self.auto.toggled.connect(self._on_auto)
         self.check = QLabel("")
         self.check.setWordWrap(True)
@@ -252,6 +257,7 @@ class RatePage(_Page):
         self.end.setPlaceholderText("to the end of each video (or ISO 8601 UTC)")
         self.end.editingFinished.connect(lambda: self._changed("end", self.end.text().strip()))
         self.count = QLabel("")
+        self.count.setWordWrap(True)   # an unwrapped label widens the page, and Next moves
         form = QFormLayout(self)
         form.addRow("rate", self.fps)
         form.addRow("start", self.start)
@@ -362,6 +368,7 @@ class RunPage(_Page):
         self.bar = QProgressBar()
         self.bar.setObjectName("export_progress")
         self.label = QLabel("")
+        self.label.setWordWrap(True)   # an unwrapped label widens the page, and Next moves
         self.cancel = QPushButton("Cancel")
         self.cancel.setObjectName("export_cancel")
         self.cancel.clicked.connect(self._cancel)

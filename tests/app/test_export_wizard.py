@@ -6,7 +6,7 @@ import cv2
 import piexif
 import pytest
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import QWizard
+from PySide6.QtWidgets import QLabel, QWizard
 
 from app.jobs import export_job
 from app_waits import wait_for_jobs
@@ -260,3 +260,22 @@ def test_the_time_sources_include_the_telemetry_clock_and_a_new_project_takes_th
     assert "else the file time" in offered["auto"]
     export = build_parser().parse_args(["export", "clip.mp4", "--trajectory", "t.pos", "--rig", "r.json", "-o", "o"])
     assert ExportSetup().time_source == export.time_source == "auto"
+
+
+def test_the_wizard_keeps_its_width_from_page_to_page(window, qtbot):
+    """Long unwrapped lines (the rate page's frame count, the rig line, the run page's status) made a page wider
+    than the pane: the wizard changed width between pages and Next moved under the pointer."""
+    window.resize(1366, 768)
+    panel = window.panel("export")
+    window.show_panel("export")
+    wizard = panel.wizard
+    wizard.restart()
+    pane = wizard.width()
+    for _ in range(4):
+        wait_for_jobs(qtbot, window)
+        page = wizard.currentPage()
+        for label in page.findChildren(QLabel):
+            if label.text() and not label.wordWrap():
+                assert label.sizeHint().width() <= pane, f"{label.text()[:60]!r} is wider than the pane"
+        assert page.minimumSizeHint().width() <= pane
+        wizard.next()
