@@ -2,7 +2,8 @@
 
 Pipeline for one gray image (`detect_board`):
 1. `findChessboardCorners` on a copy downscaled so that its longer side is at most `find_max_side` px, with
-   `CALIB_CB_FAST_CHECK` (empty frames are rejected in milliseconds) and adaptive thresholding. Downscaling bounds
+   `CALIB_CB_FAST_CHECK` (empty frames are rejected in milliseconds), a global threshold and, where that finds
+   no board, adaptive thresholding. Downscaling bounds
    the detector's time per frame (its quad search is what runs for minutes on large dark frames; measured worst
    case here: 0.8 s for a 1920x1080 frame of random blocks), and `frame_timeout_s` skips a frame that still
    hangs. Still images
@@ -38,7 +39,12 @@ import cv2
 import numpy as np
 
 WINDOW_FRACTION = 0.4
-_FIND_FLAGS = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
+# The board is searched with one global threshold first, then (only where that finds none) with adaptive
+# thresholding, which uneven light needs: measured on the 100 candidates of the bench's board video, both find the
+# same 93 boards and the global threshold costs 0.26 s against 0.37 s; the corners are refined at full resolution
+# afterwards either way.
+_FIND_FLAGS_GLOBAL = cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
+_FIND_FLAGS_ADAPTIVE = cv2.CALIB_CB_ADAPTIVE_THRESH | cv2.CALIB_CB_NORMALIZE_IMAGE | cv2.CALIB_CB_FAST_CHECK
 _SUBPIX_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 40, 0.001)
 
 
@@ -168,7 +174,10 @@ def _detect_into(det: Detection, gray: np.ndarray, board_size: tuple[int, int], 
 def _find(small: np.ndarray, board_size: tuple[int, int], s: DetectorSettings):
     if s.use_sb:
         return cv2.findChessboardCornersSB(small, board_size, flags=cv2.CALIB_CB_NORMALIZE_IMAGE)
-    return cv2.findChessboardCorners(small, board_size, flags=_FIND_FLAGS)
+    ok, found = cv2.findChessboardCorners(small, board_size, flags=_FIND_FLAGS_GLOBAL)
+    if ok:
+        return ok, found
+    return cv2.findChessboardCorners(small, board_size, flags=_FIND_FLAGS_ADAPTIVE)
 
 
 FrameItem = tuple[dict, "np.ndarray | None"]  # (frame description for Detection, gray image or None if unreadable)

@@ -107,7 +107,7 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None,
         if is_video(path):
             info = probe(path)
             keep = video_candidates(info.frame_times_s, sample_fps)
-            for frame in iter_frames(path, keep=keep, gray=True, progress=progress):
+            for frame in iter_frames(path, keep=keep, gray=True, progress=progress, threads=False):
                 yield ({"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
                         "t_video_s": float(frame.t_video_s)}, frame.image)
         else:
