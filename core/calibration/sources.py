@@ -107,6 +107,8 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None,
         if is_video(path):
             info = probe(path)
             keep = video_candidates(info.frame_times_s, sample_fps)
+            # One decoding thread: the board detection's threads use the other core meanwhile, and FFmpeg's frame
+            # threads cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time (measured here).
             for frame in iter_frames(path, keep=keep, gray=True, progress=progress, threads=False):
                 yield ({"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
                         "t_video_s": float(frame.t_video_s)}, frame.image)
