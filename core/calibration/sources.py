@@ -4,9 +4,11 @@ and `calibrate(paths, ...)`, the thin wrapper that reads them and calls the comp
 
 `expand_sources(paths)` turns what the user named into a sorted list of image and video files;
 `iter_gray_frames(files, sample_fps, progress)` yields `(description, gray uint8 image | None)` for every
-candidate frame: every image, and for videos the frames nearest to a regular grid of `sample_fps` per second
-(PTS-based, so variable-frame-rate clips are right), never more than MAX_CANDIDATES_PER_VIDEO per video (a long
-clip is sampled more sparsely); `sample_fps=None` keeps every frame. An image that cannot
+candidate frame: every image, and for videos the decoded frames nearest to a regular grid of `sample_fps` per
+second (PTS-based, so variable-frame-rate clips are right; non-reference B-frames are not decoded, so in a clip
+with B-frames a sample may fall on a neighbour of the grid's frame, reported with its own index and time), never
+more than MAX_CANDIDATES_PER_VIDEO per video (a long clip is sampled more sparsely); `sample_fps=None` keeps every
+frame. An image that cannot
 be decoded is yielded as None with a reason and a warning on `progress`, so one corrupt file among good ones is
 skipped, not fatal. Every source is opened read-only. `CandidateFrames(files, sample_fps, progress)` is the same
 stream as a re-iterable with a length (each pass decodes again; `len` probes videos without decoding).
@@ -24,7 +26,7 @@ from core.calibration.pipeline import (DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_F
                                        calibrate_frames, check_board)
 from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
-from core.video.reader import VIDEO_SUFFIXES, frame_indices_at_rate, iter_frames, probe
+from core.video.reader import VIDEO_SUFFIXES, frame_indices_at_rate, iter_frames, iter_frames_near, probe
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".pgm", ".ppm", ".webp")
 
@@ -87,7 +89,8 @@ def video_candidates(frame_times_s: np.ndarray, sample_fps: float | None,
 
 
 def count_candidates(files: Sequence[Path], sample_fps: float | None) -> int:
-    """How many frames `iter_gray_frames` will yield (videos probed from their packets, not decoded)."""
+    """How many frames `iter_gray_frames` will yield, at most (videos probed from their packets, not decoded;
+    two samples whose nearest decoded frame is the same yield it once)."""
     total = 0
     for path in files:
         if is_video(path):
@@ -109,7 +112,10 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None,
             keep = video_candidates(info.frame_times_s, sample_fps)
             # One decoding thread: the board detection's threads use the other core meanwhile, and FFmpeg's frame
             # threads cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time (measured here).
-            for frame in iter_frames(path, keep=keep, gray=True, progress=progress, threads=False):
+            # A sampled clip yields the decoded frame nearest each sample (non-reference B-frames not decoded).
+            frames = (iter_frames(path, gray=True, progress=progress, threads=False) if keep is None else
+                      iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress))
+            for frame in frames:
                 yield ({"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
                         "t_video_s": float(frame.t_video_s)}, frame.image)
         else:

@@ -224,35 +224,91 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
     Frames are yielded in presentation order with their PTS time. A damaged stream ends the iteration after the
     last good frame with a warning on `progress` (the frames before the damage are kept).
     """
-    path = Path(path)
-    progress = ensure_progress(progress)
     wanted = None if keep is None else set(int(i) for i in keep)
     last_wanted = max(wanted) if wanted else None
+    frames = _timed_frames(Path(path), ensure_progress(progress), threads=threads)
+    try:
+        for index, (frame, t_video_s) in enumerate(frames):
+            if wanted is None or index in wanted:
+                yield DecodedFrame(index=index, t_video_s=t_video_s, image=_image(frame, gray, luma))
+            if last_wanted is not None and index >= last_wanted:
+                break
+    finally:
+        frames.close()
+
+
+def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Iterable[int], gray: bool = False,
+                     progress: Progress | None = None) -> Iterator[DecodedFrame]:
+    """For each frame index in `targets`, the nearest frame in time that the decoder produces when it skips the
+    non-reference frames (FFmpeg's `skip_frame = NONREF`: B-frames nothing else is predicted from are not
+    decoded), each yielded once, in presentation order, with its own index and PTS time (not the target's).
+
+    For samplers that need some frame near each target and not that exact one (calibration candidates): a clip
+    with B-frames decodes fewer frames; a clip without them (every frame a reference) yields exactly `targets`.
+    `frame_times_s` is `probe(path).frame_times_s` (every frame's PTS in presentation order): a decoded frame's
+    index is the position of its PTS there. Damage ends the iteration as in `iter_frames`.
+    """
+    times = np.asarray(frame_times_s, dtype=np.float64)
+    target_times = times[np.unique(np.asarray(list(targets), dtype=np.int64))]
+    if target_times.size == 0:
+        return
+    frames = _timed_frames(Path(path), ensure_progress(progress), threads=False, skip_nonref=True)
+    previous, next_target, last_index = None, 0, -1
+    try:
+        for frame, t_video_s in frames:
+            current = (_nearest_index(times, t_video_s), t_video_s, frame)
+            while next_target < target_times.size and target_times[next_target] <= t_video_s:
+                target = target_times[next_target]
+                # The nearer of the decoded frames either side of the target; a tie takes the earlier one.
+                pick = previous if previous is not None and target - previous[1] <= t_video_s - target else current
+                if pick[0] != last_index:
+                    yield DecodedFrame(index=pick[0], t_video_s=pick[1], image=_image(pick[2], gray, False))
+                    last_index = pick[0]
+                next_target += 1
+            if next_target == target_times.size:
+                return
+            previous = current
+        if previous is not None and previous[0] != last_index:  # targets after the last decoded frame
+            yield DecodedFrame(index=previous[0], t_video_s=previous[1], image=_image(previous[2], gray, False))
+    finally:
+        frames.close()
+
+
+def _nearest_index(times: np.ndarray, t: float) -> int:
+    """Index of the time in the sorted `times` nearest to `t`."""
+    i = int(np.clip(np.searchsorted(times, t), 1, max(len(times) - 1, 1)))
+    return i - 1 if len(times) == 1 or abs(times[i - 1] - t) <= abs(times[i] - t) else i
+
+
+def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bool = False):
+    """(frame, t_video_s) of every decoded frame in presentation order; damage ends it with a warning."""
     container = _open(path)
     try:
         stream = _video_stream(container, path)
         if threads:
             stream.thread_type = "AUTO"
+        if skip_nonref:
+            stream.codec_context.skip_frame = "NONREF"
         tb = float(stream.time_base)
         start = _stream_start(stream)
-        fmt = "gray" if gray else "bgr24"
-        index = 0
+        count = 0
         try:
             for frame in container.decode(stream):
                 if frame.pts is None:
                     continue
-                if wanted is None or index in wanted:
-                    image = _luma(frame) if luma else _gray_from_luma(frame) if gray else None
-                    yield DecodedFrame(index=index, t_video_s=(frame.pts - start) * tb,
-                                       image=image if image is not None else frame.to_ndarray(format=fmt))
-                index += 1
+                yield frame, (frame.pts - start) * tb
+                count += 1
                 progress.check()
-                if last_wanted is not None and index > last_wanted:
-                    break
         except av.error.FFmpegError as exc:
-            progress.warn(f"{path}: video damaged after frame {index} ({_short(exc)}); later frames skipped")
+            progress.warn(f"{path}: video damaged after frame {count} ({_short(exc)}); later frames skipped")
     finally:
         container.close()
+
+
+def _image(frame, gray: bool, luma: bool) -> np.ndarray:
+    """A decoded frame as `iter_frames` yields it: the Y plane (`luma`), full-range gray or BGR uint8."""
+    image = _luma(frame) if luma else _gray_from_luma(frame) if gray else None
+    return image if image is not None else frame.to_ndarray(format="gray" if gray else "bgr24")
 
 
 def _luma(frame) -> np.ndarray | None:

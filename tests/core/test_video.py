@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from core.errors import GeorigInputError
-from core.video.reader import frame_indices_at_rate, iter_frames, probe
+from core.video.reader import frame_indices_at_rate, iter_frames, iter_frames_near, probe
 from core.video.writer import write_video
 
 
@@ -64,3 +64,55 @@ def test_gray_is_swscales_gray_of_every_level(tmp_path):
     assert len(ours) == len(swscale) == 3
     assert all(np.array_equal(a, b) for a, b in zip(ours, swscale))
     assert np.unique(ours[0]).size >= 200  # the ramp's Y covers the table's limited range (16..235)
+
+
+@pytest.fixture(scope="module")
+def b_frame_clip(tmp_path_factory):
+    """A 30 fps clip coded I B B P B B P ... (x264: 2 B-frames, none of them a reference), a pattern moving 2 px a
+    frame, so that a frame decoded in place of another one shows; returns the path and each frame's picture type
+    as PyAV reports it when decoding every frame."""
+    import av
+
+    rows, cols = np.mgrid[0:48, 0:64]
+    path = tmp_path_factory.mktemp("video") / "bframes.mp4"
+    with av.open(str(path), mode="w") as container:
+        stream = container.add_stream("libx264", rate=30)
+        stream.width, stream.height, stream.pix_fmt = 64, 48, "yuv420p"
+        stream.options = {"crf": "10", "bf": "2", "x264-params": "b-adapt=0:b-pyramid=0:keyint=60:scenecut=0"}
+        for i in range(45):
+            gray = ((np.sin((cols + 2 * i) / 5.0) * np.cos(rows / 7.0) + 1) * 100).astype(np.uint8)
+            for packet in stream.encode(av.VideoFrame.from_ndarray(np.dstack([gray] * 3), format="bgr24")):
+                container.mux(packet)
+        for packet in stream.encode():
+            container.mux(packet)
+    with av.open(str(path)) as container:
+        types = ["B" if int(frame.pict_type) == 3 else "I/P" for frame in container.decode(video=0)]  # AVPictureType
+    return path, types
+
+
+def test_frames_near_skip_b_frames_and_report_the_frame_decoded(b_frame_clip):
+    path, types = b_frame_clip
+    b_frames = {i for i, kind in enumerate(types) if kind == "B"}
+    assert len(b_frames) >= 20  # the clip is what the test needs
+    info = probe(path)
+    every = {f.index: f for f in iter_frames(path, gray=True)}
+    targets = np.arange(0, 45, 2)  # most fall on a B-frame
+    near = list(iter_frames_near(path, info.frame_times_s, targets, gray=True))
+    indices = [f.index for f in near]
+    assert indices == sorted(set(indices))
+    assert not set(indices) & b_frames  # no B-frame decoded
+    for frame in near:  # the image, index and time are those of the frame decoded, not of the target
+        assert np.array_equal(frame.image, every[frame.index].image)
+        assert frame.t_video_s == pytest.approx(info.frame_times_s[frame.index], abs=1e-9)
+    # each target got the nearest reference frame (within one frame interval: two B-frames between references)
+    assert max(np.min(np.abs(np.array(indices) - t)) for t in targets) <= 1
+    assert set(indices) == {i for i in range(45) if i not in b_frames and np.min(np.abs(targets - i)) <= 1}
+
+
+def test_frames_near_are_the_targets_without_b_frames(vfr_clip):
+    path, times = vfr_clip
+    info = probe(path)
+    targets = frame_indices_at_rate(info.frame_times_s, 5.0)
+    near = list(iter_frames_near(path, info.frame_times_s, targets))
+    assert [f.index for f in near] == list(targets)
+    assert [f.t_video_s for f in near] == pytest.approx(times[targets], abs=1e-5)
