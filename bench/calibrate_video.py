@@ -7,17 +7,22 @@ Both are timed the way a user runs them, start-up and imports included, on the s
 - naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the
   same PyAV decoder, full-resolution `findChessboardCorners` + 11x11 `cornerSubPix` on each, one
   `calibrateCamera` on every detected view.
-Both decode every frame (H.264 frames depend on each other) with the same reader (core.video.reader), so the
-decode floor is printed too, and each program's start-up. Georig's work grows with its candidates (5 per second
-of video) and the naive loop's with the frames: a 15 fps clip halves the naive loop's detections, not Georig's,
-and the ratio is lower there. CPU seconds are printed beside wall seconds: on a shared machine the wall clock of
-a multi-threaded process (Georig decodes while two threads detect) and of a single-threaded one (the naive loop)
-are disturbed differently; the CPU ratio is the steadier figure.
+Both decode with the same reader (core.video.reader): Georig every reference frame (H.264 frames depend on
+them), the naive loop every frame; the decode floor is printed too, and each program's start-up. Georig's work
+grows with its candidates (5 per second of video) and the naive loop's with the frames: a 15 fps clip halves the
+naive loop's detections, not Georig's, and the ratio is lower there. CPU seconds are printed beside wall seconds:
+on a shared machine the wall clock of a process that decodes on one thread while two threads detect (Georig) and
+of one whose decoding is frame-threaded (the naive loop) are disturbed differently; the CPU ratio is the steadier
+figure.
 Accuracy of both: the projection difference to the true camera (mrcal style, after the best small rotation) on a
 pixel grid over the image cells the views cover, and each solve's RMSE; Georig's stated 1-sigma against its true
 RMS error.
 
-Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR]`
+Georig decodes only the reference frames (non-reference B-frames are skipped, the candidate is the decoded frame
+nearest each sample); the rendered clip has none to skip, `--b-frames 2` re-encodes it as I B B P ... first (the
+coding of many cameras) and both methods read that.
+
+Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2]`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run; `--cache`
 keeps the rendered clip for the next run).
 """
@@ -25,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from fractions import Fraction
 import resource
 import subprocess
 import sys
@@ -32,6 +38,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import av
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -59,7 +66,7 @@ def timed(command: list[str]) -> tuple[float, float]:
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def rendered_clip(folder: Path, fps: float, seconds: float) -> Path:
+def rendered_clip(folder: Path, fps: float, seconds: float, b_frames: int = 0) -> Path:
     video = folder / f"board_{fps:g}fps_{seconds:g}s_seed7.mp4"
     if not video.exists():
         t0 = time.perf_counter()
@@ -67,7 +74,30 @@ def rendered_clip(folder: Path, fps: float, seconds: float) -> Path:
         render_calibration_video(partial, TRUTH, BOARD, SQUARE_M, duration_s=seconds, fps=fps, seed=7)
         partial.rename(video)
         print(f"rendered {video.name} in {time.perf_counter() - t0:.1f} s")
-    return video
+    if not b_frames:
+        return video
+    coded = folder / f"{video.stem}_b{b_frames}.mp4"
+    if not coded.exists():
+        partial = coded.with_suffix(".part.mp4")
+        with_b_frames(video, partial, b_frames, fps)
+        partial.rename(coded)
+    return coded
+
+
+def with_b_frames(source: Path, target: Path, b_frames: int, fps: float) -> None:
+    """Re-encode `source` as H.264 with `b_frames` non-reference B-frames between references (I B B P B B P ...,
+    as many cameras code), so both methods read the kind of clip whose B-frames Georig need not decode."""
+    with av.open(str(source)) as inp, av.open(str(target), mode="w") as out:
+        stream = out.add_stream("libx264", rate=Fraction(fps).limit_denominator(1000))
+        stream.width, stream.height, stream.pix_fmt = TRUTH.image_size[0], TRUTH.image_size[1], "yuv420p"
+        stream.options = {"crf": "18", "preset": "veryfast", "bf": str(b_frames),
+                          "x264-params": "b-adapt=0:b-pyramid=0"}
+        for frame in inp.decode(video=0):
+            for packet in stream.encode(av.VideoFrame.from_ndarray(frame.to_ndarray(format="bgr24"),
+                                                                   format="bgr24")):
+                out.mux(packet)
+        for packet in stream.encode():
+            out.mux(packet)
 
 
 def main() -> int:
@@ -78,12 +108,15 @@ def main() -> int:
                         help="time each method this many times, alternating, and keep the fastest (the machine is "
                              "shared: the minimum is the least disturbed run)")
     parser.add_argument("--cache", type=Path, help="keep the rendered clip in this folder and reuse it")
+    parser.add_argument("--b-frames", type=int, default=0,
+                        help="re-encode the clip with this many B-frames between references (a camera's coding; "
+                             "the default 0 is the rendered clip: every frame a reference)")
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         folder = args.cache or tmp
         folder.mkdir(parents=True, exist_ok=True)
-        video = rendered_clip(folder, args.fps, args.seconds)
+        video = rendered_clip(folder, args.fps, args.seconds, args.b_frames)
         calib, naive_out = tmp / "calibration.json", tmp / "naive.npz"
         georig_cmd = [sys.executable, "-m", "cli", "calibrate", str(video), "--board", f"{BOARD[0]}x{BOARD[1]}",
                       "--square", str(SQUARE_M), "-o", str(calib), "--quiet"]
@@ -107,7 +140,8 @@ def main() -> int:
         document = json.loads(calib.read_text())
         naive = np.load(naive_out)
 
-    print(f"clip: {args.seconds:g} s at {args.fps:g} fps, {TRUTH.image_size[0]}x{TRUTH.image_size[1]}")
+    print(f"clip: {args.seconds:g} s at {args.fps:g} fps, {TRUTH.image_size[0]}x{TRUTH.image_size[1]}, "
+          f"{args.b_frames} B-frames between references")
     print("runs (wall s): georig " + ", ".join(f"{w:.2f}" for w, _ in georig_runs) + "; naive "
           + ", ".join(f"{w:.2f}" for w, _ in naive_runs))
     camera = CameraModel.from_dict(document)
@@ -130,7 +164,8 @@ def main() -> int:
     print(f"georig : fx/fy {camera.fx / camera.fy:.5f} (truth {TRUTH.fx / TRUTH.fy:.5f}); held: "
           f"{', '.join(document['fixed']) or 'none'}; stated 1-sigma {stated:.3f} px against a true RMS "
           f"error of {true_rms:.3f} px (ratio {true_rms / stated:.2f})")
-    print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (both methods pay it); "
+    print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (the naive loop pays it, "
+          f"Georig where every frame is a reference); "
           f"start-up (imports, CPU): georig {georig_imports:.2f} s, naive {naive_imports:.2f} s")
     print(f"speed-up {naive_s / georig_s:.1f}x (naive {naive_s:.2f} s / georig {georig_s:.2f} s, whole processes; "
           f"CPU {naive_cpu / georig_cpu:.1f}x); accuracy ratio (p95 vs truth, naive / georig) "
