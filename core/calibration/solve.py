@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
-from scipy.special import fdtrc  # the F distribution's survival function, without scipy.stats' 0.5 s import
 
+from core.calibration.fdist import f_survival
 from core.calibration.refine import ALL_PARAMS, Fit, full_dist, refine
 from core.errors import GeorigInputError
 
@@ -161,7 +161,7 @@ def f_test_p(ssr_small: float, ssr_big: float, extra: int, dof_big: int) -> floa
     if ssr_big <= 0 or dof_big <= 0 or extra <= 0:
         return 1.0
     F = max(ssr_small - ssr_big, 0.0) / extra / (ssr_big / dof_big)
-    return float(fdtrc(extra, dof_big, F))
+    return f_survival(F, extra, dof_big)
 
 
 def _rmse(fit: Fit) -> float:
