@@ -14,8 +14,8 @@ import numpy as np
 from PySide6.QtCore import Qt
 from PySide6.QtGui import QColor
 from PySide6.QtWidgets import (
-    QDialog, QDialogButtonBox, QFileDialog, QHBoxLayout, QHeaderView, QLabel, QPushButton, QTableWidget,
-    QTableWidgetItem, QVBoxLayout)
+    QDialog, QDialogButtonBox, QFileDialog, QHBoxLayout, QHeaderView, QLabel, QMessageBox, QPushButton,
+    QTableWidget, QTableWidgetItem, QVBoxLayout)
 
 from app.widgets.qt_rig_sketch import QtRigSketch
 from core.errors import GeorigInputError
@@ -50,6 +50,8 @@ class QtRigEditor(QDialog):
         self.rig = copy.deepcopy(rig)
         self.default_path = default_path
         self.saved_path: Path | None = None
+        self.edited = False          # anything typed, added, removed or chosen since the editor opened
+        self.discard_dialog: QMessageBox | None = None
         self._bad_cells: set[tuple[int, int]] = set()
         self.table = QTableWidget(0, FIRST_NUMBER_COLUMN + len(NUMBER_COLUMNS))
         self.table.setObjectName("rig_table")
@@ -109,6 +111,7 @@ class QtRigEditor(QDialog):
         self._check()
 
     def _on_item_changed(self, item: QTableWidgetItem) -> None:
+        self.edited = True
         row, column = item.row(), item.column()
         cam = self.rig.cameras[row]
         if column == NAME_COLUMN:
@@ -159,12 +162,14 @@ class QtRigEditor(QDialog):
         taken = set(self.rig.names)
         name = name or next(f"camera{i}" for i in range(1, 100) if f"camera{i}" not in taken)
         self.rig.cameras.append(RigCamera(name=name))
+        self.edited = True
         self._fill()
 
     def _remove_camera(self) -> None:
         row = self.table.currentRow()
         if 0 <= row < len(self.rig.cameras):
             del self.rig.cameras[row]
+            self.edited = True
             self._fill()
 
     def _choose_calibration(self) -> None:
@@ -178,6 +183,7 @@ class QtRigEditor(QDialog):
 
     def set_calibration(self, row: int, path: Path) -> None:
         self.rig.cameras[row].calibration = Path(path).resolve()
+        self.edited = True
         self._fill()
 
     def save(self) -> None:
@@ -196,6 +202,23 @@ class QtRigEditor(QDialog):
             return
         self.rig.path = self.saved_path
         self.accept()
+
+    def reject(self) -> None:
+        """Cancel, Esc and the close button: values typed into the table are not dropped without asking."""
+        if self.edited and not self.ask_discard():
+            return
+        super().reject()
+
+    def ask_discard(self) -> bool:
+        """Discard / Keep editing; True to discard. The question is `self.discard_dialog`."""
+        box = QMessageBox(QMessageBox.Icon.Warning, "Unsaved rig changes",
+                          "The rig has changes that are not saved. Discard them?",
+                          QMessageBox.StandardButton.Discard | QMessageBox.StandardButton.Cancel, self)
+        box.button(QMessageBox.StandardButton.Cancel).setText("Keep editing")
+        box.setDefaultButton(QMessageBox.StandardButton.Cancel)
+        box.setEscapeButton(QMessageBox.StandardButton.Cancel)
+        self.discard_dialog = box
+        return box.exec() == QMessageBox.StandardButton.Discard
 
 
 class QtRigSolveReview(QDialog):
