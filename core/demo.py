@@ -166,14 +166,15 @@ def build_demo_dataset(folder: str | Path, progress: Progress | None = None, sca
     calib_dir.mkdir(exist_ok=True)
     board_video = calib_dir / "board.mp4"
     render_calibration_video(board_video, camera, BOARD_SIZE, BOARD_SQUARE_M, duration_s=scale.calibration_seconds,
-                             fps=CALIBRATION_FPS, seed=7)
+                             fps=CALIBRATION_FPS, seed=7, progress=progress)
     result = calibrate([board_video], BOARD_SIZE, BOARD_SQUARE_M, model="pinhole", progress=progress)
     calibration_json = write_calibration_json(calib_dir / "front.calib.json", result.to_document())
 
     progress.start(None, "rendering the drive")
     truth = demo_drive(scale)
     true_rig = truth.rig
-    drive = write_drive_dataset(folder / "drive", truth, camera_model=camera, video_size=scale.video_size, fps=36.0)
+    drive = write_drive_dataset(folder / "drive", truth, camera_model=camera, video_size=scale.video_size, fps=36.0,
+                                progress=progress)
     _add_tesla_sei(drive.videos["front"], truth)
 
     true_front = true_rig.camera("front")

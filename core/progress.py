@@ -86,3 +86,9 @@ class Progress:
 def ensure_progress(progress: Progress | None) -> Progress:
     """The progress object to use inside a core function: the caller's, or a silent one."""
     return progress if progress is not None else Progress()
+
+
+def check_cancel(progress: Progress | None) -> None:
+    """Raise `Cancelled` when `progress` (or None: never) was asked to stop; for loops that may run without one."""
+    if progress is not None:
+        progress.check()

@@ -25,6 +25,7 @@ from core.calibration.board import board_object_points
 from core.calibration.rays import unit_rays
 from core.camera.model import CameraModel
 from core.prefetch import prefetched
+from core.progress import check_cancel
 
 BLACK = 0.12
 WHITE = 0.88
@@ -328,7 +329,7 @@ class CalibrationVideoTruth:
 def render_calibration_video(path: str | Path, camera: CameraModel, board_size: tuple[int, int], square_m: float,
                              duration_s: float = 20.0, fps: float = 15.0, seed: int = 0,
                              noise_sigma: float = 1.0, blur_sigma: float = 0.7,
-                             crf: int = 23) -> CalibrationVideoTruth:
+                             crf: int = 23, progress=None) -> CalibrationVideoTruth:
     """Write an H.264 clip of a board moving through the 9 zones, with rotated and oblique views; return truth.
 
     The board pauses near each keyframe pose (ease in/out) and moves between them, like a hand-held board.
@@ -358,6 +359,7 @@ def render_calibration_video(path: str | Path, camera: CameraModel, board_size: 
 
     def frames():
         for R, t, gain in zip(R_all, t_all, gains):
+            check_cancel(progress)   # a cancel stops the clip between frames
             yield renderer.render(R, t, rng, noise_sigma=noise_sigma, blur_sigma=blur_sigma, gain=gain)
 
     write_video(path, prefetched(frames()), times_s=times, fps=fps, crf=crf)

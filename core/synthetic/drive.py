@@ -38,6 +38,7 @@ import numpy as np
 from core.camera import CameraModel
 from core.fileio import atomic_write_json, atomic_write_text
 from core.geo.crs import ProjectedCRS
+from core.progress import check_cancel
 from core.rig import Rig, RigCamera
 from core.synthetic.independent import boresight_axes, vehicle_axes
 from core.synthetic.site import SITE, START_UTC, Site, default_camera_model
@@ -500,7 +501,7 @@ def teslacam_clip_name(start_utc: float, camera: str, tz_offset_h: float = -4.0)
 def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: CameraModel | None = None,
                         video_size=(1280, 960), fps: float = 36.0, jitter_s: float = 0.002,
                         teslacam_names: bool = False, crf: int = 23, texture_m_per_px: float | None = None,
-                        renderer=None, reuse_video: bool = False) -> DrivePaths:
+                        renderer=None, reuse_video: bool = False, progress=None) -> DrivePaths:
     """Write the dataset of a drive (module docstring) into `folder`; one clip per camera of the drive's rig.
 
     Every camera has `camera_model` (its image size is the clip's), default: the site's pinhole at `video_size`.
@@ -534,7 +535,7 @@ def write_drive_dataset(folder: str | Path, truth: DriveTruth, camera_model: Cam
         video_path = folder / name
         if not (reuse_video and video_path.is_file()):
             renderer = renderer or GroundRenderer(truth, model, texture_m_per_px)
-            frames = (renderer.render(C, R) for C, R in zip(poses.C_world, poses.R_world_camera))
+            frames = (check_cancel(progress) or renderer.render(C, R) for C, R in zip(poses.C_world, poses.R_world_camera))
             write_video(video_path, prefetched(frames), pts, fps=fps, crf=crf)  # rendering overlaps encoding
         info = stamp_end_of_recording(video_path, truth.video_start_utc)
         videos[cam.name] = video_path
