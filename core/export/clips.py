@@ -18,6 +18,7 @@ from pathlib import Path
 
 from core.errors import GeorigInputError
 from core.export.stills import jpeg_files
+from core.fileio.kinds import IMAGE_SUFFIXES
 from core.rig import Rig, RigCamera
 from core.timing.filenames import parse_teslacam_name
 from core.video.reader import VIDEO_SUFFIXES
@@ -59,6 +60,9 @@ def _video_files(sources, warnings: list[str]) -> dict[Path, bool]:
             for clip in tesla_clips:
                 files.setdefault(clip.path.resolve(), False)
         elif source.is_file():
+            if source.suffix.lower() in IMAGE_SUFFIXES:   # PyAV would open it as a one-frame video on the mtime
+                raise GeorigInputError("a still image: stills are exported as a folder (give the folder that holds "
+                                       "them; their times come from EXIF)", source)
             files[source.resolve()] = True
         else:
             raise GeorigInputError("file not found", source)

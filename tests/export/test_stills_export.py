@@ -409,3 +409,13 @@ def test_a_rotated_image_is_exported_as_stored_and_said(stills_data, tmp_path):
     exported = tmp_path / "out" / f"front_{path.stem}.jpg"
     assert _scan(exported.read_bytes()) == _scan(path.read_bytes())
     assert piexif.ImageIFD.Orientation not in piexif.load(str(exported))["0th"]
+
+
+def test_a_single_still_named_as_a_clip_is_refused(stills_data, tmp_path):
+    """PyAV opens a JPEG as a one-frame video: named alone it was exported on the file's mtime clock."""
+    folder = _copy_stills(stills_data, tmp_path / "front")
+    one = sorted(folder.iterdir())[0]
+    status, _, err = _export(_args(stills_data, one, tmp_path / "out"))
+    assert status == 2 and "stills are exported as a folder" in err
+    _one_line_naming(err, one)
+    assert not (tmp_path / "out").exists()
