@@ -98,7 +98,13 @@ def export_options(request: ExportRequest) -> ExportOptions:
         crs=ex.crs or None, time_source=ex.time_source, tz=ex.time_zone or None, start=ex.start or None,
         end=ex.end or None, time_offset_s="auto" if ex.time_offset_auto else ex.time_offset_s,
         quality=ex.jpeg_quality, undistort=ex.undistort, overwrite=ex.overwrite, scheduler=ex.scheduler or None,
+        still_interval_s=manual_still_interval(ex),
         max_gap_s=gap_threshold_s(trajectory_times(request.trajectory, request.gnss_time)))
+
+
+def manual_still_interval(ex: ExportSetup) -> float | None:
+    """The stills interval (s) when the clock is manual (kept in the project otherwise, but not used)."""
+    return ex.still_interval_s or None if ex.time_source == "manual" else None
 
 
 def run_export(request: ExportRequest, progress: Progress | None = None):
@@ -203,7 +209,7 @@ def timing_report(ex: ExportSetup, trajectory: Path | None, gnss_time: str | Non
     for video in ex.videos:
         try:
             info, timing, _ = clip_frames(video, ClipClock(ex.time_source, ex.time_zone, ex.start, ex.end),
-                                          probe=probe_cached)
+                                          manual_still_interval(ex), probe=probe_cached)
             times = frame_times_utc(info, timing, ex.time_offset_s)
         except GeorigInputError as exc:
             lines.append(f"<span style='color:#b00'>{html.escape(exc.one_line())}</span>")

@@ -165,6 +165,11 @@ class TimePage(_Page):
         self.zone = QLineEdit()
         self.zone.setPlaceholderText("time zone of file-name times, e.g. America/New_York or -04:00")
         self.zone.editingFinished.connect(self._on_zone)
+        self.interval = QDoubleSpinBox(minimum=0.0, maximum=3600.0, decimals=3, singleStep=0.5, suffix=" s")
+        self.interval.setSpecialValueText("not given (stills timed by EXIF)")
+        self.interval.setToolTip("folders of stills without times, with a manual start: seconds between images, "
+                                 "in file-name order")
+        self.interval.editingFinished.connect(lambda: self._on_interval())
         self.offset = QDoubleSpinBox(minimum=-3600.0, maximum=3600.0, decimals=3, singleStep=0.01, suffix=" s")
         self.offset.editingFinished.connect(self._on_offset)
         self.auto = QCheckBox("estimate each clip's offset from its telemetry")
@@ -180,6 +185,7 @@ class TimePage(_Page):
         form.addRow("time source", self.source)
         form.addRow("manual start", self.manual)
         form.addRow("time zone", self.zone)
+        form.addRow("stills interval", self.interval)
         form.addRow("clock offset", self.offset)
         form.addRow("", self.auto)
         form.addRow(self.check)
@@ -189,10 +195,15 @@ class TimePage(_Page):
         self.source.setCurrentIndex(max(self.source.findData(self.setup.time_source), 0))
         self.offset.setValue(self.setup.time_offset_s)
         self.zone.setText(self.setup.time_zone)
+        self.interval.setValue(self.setup.still_interval_s)
         self.auto.setChecked(self.setup.time_offset_auto)
         self.offset.setEnabled(not self.setup.time_offset_auto)
         self._update_check()
         self._update_sync()
+
+    def _on_interval(self) -> None:
+        self.set("still_interval_s", self.interval.value())
+        self._update_check()
 
     def _on_zone(self) -> None:
         self.set("time_zone", self.zone.text().strip())

@@ -116,8 +116,9 @@ def capture_time_utc(exif: dict[str, str], tz, path: Path) -> tuple[float, int]:
         local = dt.datetime.strptime(stamp, "%Y:%m:%d %H:%M:%S")
     except ValueError:
         problem = "has no EXIF DateTimeOriginal" if not stamp else f"EXIF DateTimeOriginal {stamp!r} is not a time"
-        raise GeorigInputError(f"{problem}: time the images by hand with --time-source manual --start ISO8601 "
-                               "--interval S", path) from None
+        raise GeorigInputError(f"{problem}: time the images by hand (a manual start and the interval between "
+                               "images: --time-source manual --start ISO8601 --interval S, or the export wizard's "
+                               "manual start and stills interval)", path) from None
     subsec = "".join(c for c in exif.get("Exif.Photo.SubSecTimeOriginal", "") if c.isdigit())
     offset = exif.get("Exif.Photo.OffsetTimeOriginal", "").strip().strip("\x00")
     text = local.isoformat() + (f".{subsec}" if subsec else "")
@@ -191,8 +192,8 @@ def read_stills(folder: Path, clock: ClipClock, interval_s: float | None, warn=N
              "exported as stored (the sensor's pixels, which the calibration describes), without the tag")
     if clock.manual:
         if interval_s is None or not interval_s > 0:
-            raise GeorigInputError("--time-source manual on a folder of stills needs --interval S (seconds "
-                                   "between images, in file name order)", folder)
+            raise GeorigInputError("a manual clock on a folder of stills needs the interval between images, in "
+                                   "file-name order (--interval S; the export wizard's stills interval)", folder)
         order = list(range(len(paths)))
         relative = np.arange(len(paths), dtype=np.float64) * float(interval_s)
     else:

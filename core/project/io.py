@@ -175,6 +175,7 @@ def load_project(path: str | Path) -> Project:
         videos=ex.paths(K.VIDEOS), camera=ex.string(K.CAMERA), time_source=ex.choice(K.TIME_SOURCE, TIME_SOURCES, DEFAULT_TIME_SOURCE),
         time_offset_s=ex.number(K.TIME_OFFSET_S, 0.0), time_offset_auto=ex.boolean(K.TIME_OFFSET_AUTO, False),
         time_zone=ex.string(K.TIME_ZONE), fps=ex.number(K.FPS, 5.0, minimum=1e-3),
+        still_interval_s=ex.number(K.STILL_INTERVAL_S, 0.0, minimum=0.0),
         start=ex.string(K.START), end=ex.string(K.END), crs=ex.string(K.CRS),
         undistort=ex.boolean(K.UNDISTORT, False), sidecars=ex.boolean(K.SIDECARS, True),
         jpeg_quality=ex.integer(K.JPEG_QUALITY, 95, minimum=1), output_dir=ex.path_or_none(K.OUTPUT_DIR),
@@ -220,6 +221,7 @@ def project_to_dict(project: Project, base: Path) -> dict:
         K.EXPORT: {
             K.VIDEOS: [_relative(p, base) for p in ex.videos], K.CAMERA: ex.camera, K.TIME_SOURCE: ex.time_source,
             K.TIME_OFFSET_S: ex.time_offset_s, K.TIME_OFFSET_AUTO: ex.time_offset_auto, K.TIME_ZONE: ex.time_zone,
+            K.STILL_INTERVAL_S: ex.still_interval_s,
             K.FPS: ex.fps, K.START: ex.start, K.END: ex.end, K.CRS: ex.crs,
             K.UNDISTORT: ex.undistort, K.SIDECARS: ex.sidecars, K.JPEG_QUALITY: ex.jpeg_quality,
             K.OUTPUT_DIR: _relative(ex.output_dir, base), K.OVERWRITE: ex.overwrite, K.SCHEDULER: ex.scheduler},

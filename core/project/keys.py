@@ -49,6 +49,7 @@ class K:
     TIME_OFFSET_S = "time_offset_s"
     TIME_OFFSET_AUTO = "time_offset_auto"
     TIME_ZONE = "time_zone"
+    STILL_INTERVAL_S = "still_interval_s"
     FPS = "fps"
     START = "start"
     END = "end"

@@ -74,6 +74,7 @@ class ExportSetup:
     time_offset_s: float = 0.0
     time_offset_auto: bool = False  # estimate each clip's offset from its own telemetry (core.sync)
     time_zone: str = ""             # of file-name times (TeslaCam names are local time), e.g. America/New_York
+    still_interval_s: float = 0.0   # folders of stills timed by hand (manual): s between images; 0: not given
     fps: float = 5.0
     start: str = ""   # ISO 8601 UTC, empty for the start of the video
     end: str = ""     # ISO 8601 UTC, empty for the end of the video

@@ -75,3 +75,46 @@ def test_a_folder_of_stills_from_the_survey_step_is_exported(window, qtbot, smal
         assert _strip_app_segments((out / still["image"]).read_bytes())[2:] == _strip_app_segments(source)[2:]
         centre = [float(still[c]) - float(video_row[c]) for c in ("easting", "northing", "height_m")]
         assert np.abs(centre).max() < 0.01   # the same pose as the video's frame (times to the millisecond)
+
+
+def test_stills_without_times_are_timed_by_a_manual_start_and_interval_in_the_wizard(window, qtbot, small_demo,
+                                                                                       tmp_path):
+    """The CLI's --start with --interval had no field in the app: stills without EXIF times could not be
+    exported from the wizard ("needs --interval")."""
+    from core.export.tags import _strip_app_segments
+    from core.timing.utc import iso_utc_ms, parse_iso_utc
+
+    folder = tmp_path / "front"
+    rows = _stills_from_the_demo_drive(small_demo, folder)
+    for still in folder.iterdir():                       # the EXIF removed: only names and a manual clock
+        still.write_bytes(_strip_app_segments(still.read_bytes()))
+    times = [parse_iso_utc(r["utc"]) for r in rows]
+    interval = round(float(np.mean(np.diff(times))), 3)   # the box keeps milliseconds
+    project = window.context.project
+    project.export.videos = [folder]
+    project.export.time_source = "manual"
+    project.export.start = iso_utc_ms(times[0])
+    window.show_panel("export")
+    wizard = window.panel("export").wizard
+    wizard.restart()
+    wizard.next()
+    wait_for_jobs(qtbot, window)
+    page = wizard.time_page
+    assert "--interval" in page.check.text() or "interval" in page.check.text()
+    page.interval.setValue(interval)
+    page.interval.editingFinished.emit()
+    wait_for_jobs(qtbot, window)
+    assert project.export.still_interval_s == interval and "interval" not in page.check.text().lower()
+    while wizard.currentPage() is not wizard.run_page:
+        wizard.next()
+        wait_for_jobs(qtbot, window)
+    wait_for_jobs(qtbot, window)
+    assert wizard.run_page.state == "done"
+    exported = _rows(project.export.output_dir / "frames.csv")
+    assert len(exported) == len(rows)
+    for k, (still, video_row) in enumerate(zip(exported, rows)):
+        manual = times[0] + k * interval
+        assert abs(parse_iso_utc(still["utc"]) - manual) < 1.5e-3
+        moved = 12.0 * abs(manual - times[k]) + 0.01     # metres: the demo drives at 11.2 m/s
+        centre = [float(still[c]) - float(video_row[c]) for c in ("easting", "northing", "height_m")]
+        assert np.abs(centre).max() < moved
