@@ -22,7 +22,7 @@ Georig decodes only the reference frames (non-reference B-frames are skipped, th
 nearest each sample); the rendered clip has none to skip, `--b-frames 2` re-encodes it as I B B P ... first (the
 coding of many cameras) and both methods read that.
 
-Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2]`
+Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run; `--cache`
 keeps the rendered clip for the next run).
 """
@@ -66,12 +66,12 @@ def timed(command: list[str]) -> tuple[float, float]:
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def rendered_clip(folder: Path, fps: float, seconds: float, b_frames: int = 0) -> Path:
-    video = folder / f"board_{fps:g}fps_{seconds:g}s_seed7.mp4"
+def rendered_clip(folder: Path, fps: float, seconds: float, b_frames: int = 0, seed: int = 7) -> Path:
+    video = folder / f"board_{fps:g}fps_{seconds:g}s_seed{seed}.mp4"
     if not video.exists():
         t0 = time.perf_counter()
         partial = video.with_suffix(".part.mp4")
-        render_calibration_video(partial, TRUTH, BOARD, SQUARE_M, duration_s=seconds, fps=fps, seed=7)
+        render_calibration_video(partial, TRUTH, BOARD, SQUARE_M, duration_s=seconds, fps=fps, seed=seed)
         partial.rename(video)
         print(f"rendered {video.name} in {time.perf_counter() - t0:.1f} s")
     if not b_frames:
@@ -104,6 +104,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--fps", type=float, default=30.0, help="frame rate of the rendered clip (30, a camera's)")
     parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--seed", type=int, default=7, help="the board's path through the views (other seeds: other clips of the same lens)")
     parser.add_argument("--repeat", type=int, default=3,
                         help="time each method this many times, alternating, and keep the fastest (the machine is "
                              "shared: the minimum is the least disturbed run)")
@@ -116,7 +117,7 @@ def main() -> int:
         tmp = Path(tmp)
         folder = args.cache or tmp
         folder.mkdir(parents=True, exist_ok=True)
-        video = rendered_clip(folder, args.fps, args.seconds, args.b_frames)
+        video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, args.seed)
         calib, naive_out = tmp / "calibration.json", tmp / "naive.npz"
         georig_cmd = [sys.executable, "-m", "cli", "calibrate", str(video), "--board", f"{BOARD[0]}x{BOARD[1]}",
                       "--square", str(SQUARE_M), "-o", str(calib), "--quiet"]
