@@ -32,8 +32,8 @@ import pyexiv2
 
 from core.errors import GeorigInputError
 from core.export.plan import ClipPlan
-from core.export.tags import (_EXIV2_LOCK, XMP_HEADER, _app1, _segments, _template_jpeg, exif_bytes, tag_jpeg,
-                              xmp_packet)
+from core.export.tags import (EXIV2_LOCK, XMP_HEADER, app1_segment, exif_bytes, jpeg_segments, tag_jpeg,
+                              template_jpeg, xmp_packet)
 from core.fileio import atomic_write_bytes
 from core.progress import Progress, ensure_progress
 from core.fileio.kinds import JPEG_SUFFIXES
@@ -83,13 +83,13 @@ def _read_header(path: Path) -> _Header:
             size = _frame_size(data)
     if size is None:
         raise GeorigInputError("a damaged JPEG: no frame header (SOF) before the image data", path)
-    exif_payload = next((p for m, p in _segments(data) if m == 0xE1 and p.startswith(b"Exif\x00\x00")), None)
+    exif_payload = next((p for m, p in jpeg_segments(data) if m == 0xE1 and p.startswith(b"Exif\x00\x00")), None)
     exif: dict[str, str] = {}
     if exif_payload is not None:
-        with _EXIV2_LOCK:  # exiv2 reads the block inside a tiny JPEG: the image data is never parsed
+        with EXIV2_LOCK:  # exiv2 reads the block inside a tiny JPEG: the image data is never parsed
             # exiv2 prints its warnings about cameras' layouts (piexif's too) on stdout: errors only, here
             pyexiv2.set_log_level(3)
-            image = pyexiv2.ImageData(b"\xff\xd8" + _app1(exif_payload) + _template_jpeg()[2:])
+            image = pyexiv2.ImageData(b"\xff\xd8" + app1_segment(exif_payload) + template_jpeg()[2:])
             try:
                 exif = image.read_exif(encoding="latin-1")
             except (RuntimeError, ValueError) as exc:
@@ -102,7 +102,7 @@ def _read_header(path: Path) -> _Header:
 
 def _frame_size(data: bytes) -> tuple[int, int] | None:
     """(width, height) from the first SOF segment of a JPEG's leading segments, None if not among them."""
-    for marker, payload in _segments(data):
+    for marker, payload in jpeg_segments(data):
         if marker in _SOF_MARKERS and len(payload) >= 5:
             return int.from_bytes(payload[3:5], "big"), int.from_bytes(payload[1:3], "big")
     return None
@@ -255,12 +255,12 @@ def _tagged_copy(jpeg: bytes, tags) -> bytes:
     exif, xmp = exif_bytes(tags), xmp_packet(tags)
     tagged = tag_jpeg(jpeg, exif, xmp)
     kept = b""
-    for marker, payload in _segments(jpeg):
+    for marker, payload in jpeg_segments(jpeg):
         if not 0xE0 <= marker <= 0xEF:
             break  # tag_jpeg keeps every segment from here on
         if (marker, payload[:12]) == (0xE2, b"ICC_PROFILE\x00") or (marker, payload[:5]) == (0xEE, b"Adobe"):
             kept += _app_segment(marker, payload)
-    head = 2 + len(_app1(exif)) + len(_app1(XMP_HEADER + xmp))
+    head = 2 + len(app1_segment(exif)) + len(app1_segment(XMP_HEADER + xmp))
     return tagged[:head] + kept + tagged[head:]
 
 

@@ -43,7 +43,7 @@ FOCAL_LENGTH_DENOMINATOR = 10000     # FocalLength in 1/10000 mm
 FOCAL_PLANE_DENOMINATOR = 1000       # FocalPlaneX/YResolution in 1/1000 pixel per centimetre
 FOCAL_PLANE_UNIT_CM = 3              # EXIF FocalPlaneResolutionUnit: 2 inch, 3 centimetre
 _MAX_SEGMENT = 65533
-_EXIV2_LOCK = threading.Lock()       # one exiv2 call at a time (the encode pool runs 2 threads)
+EXIV2_LOCK = threading.Lock()       # one exiv2 call at a time (the encode pool runs 2 threads)
 
 
 @dataclass(frozen=True)
@@ -165,25 +165,25 @@ def exif_values(tags: FrameTags) -> dict[str, str]:
 
 
 @lru_cache(maxsize=1)
-def _template_jpeg() -> bytes:
+def template_jpeg() -> bytes:
     """An 8x8 grey baseline JPEG without APP segments: what exiv2 writes the EXIF block into."""
     import cv2
     import numpy as np
 
     ok, encoded = cv2.imencode(".jpg", np.full((8, 8), 128, np.uint8))
-    return _strip_app_segments(encoded.tobytes())
+    return strip_app_segments(encoded.tobytes())
 
 
 def exif_bytes(tags: FrameTags) -> bytes:
     """The EXIF block (`Exif\\0\\0` + TIFF) of one frame, laid out by exiv2."""
-    with _EXIV2_LOCK:
-        image = pyexiv2.ImageData(_template_jpeg())
+    with EXIV2_LOCK:
+        image = pyexiv2.ImageData(template_jpeg())
         try:
             image.modify_exif(exif_values(tags))
             written = image.get_bytes()
         finally:
             image.close()
-    for marker, payload in _segments(written):
+    for marker, payload in jpeg_segments(written):
         if marker == 0xE1 and payload.startswith(EXIF_HEADER):
             return payload
     raise RuntimeError("exiv2 wrote no EXIF segment")
@@ -214,7 +214,7 @@ def xmp_packet(tags: FrameTags) -> bytes:
     return text.encode("utf-8")
 
 
-def _segments(jpeg: bytes):
+def jpeg_segments(jpeg: bytes):
     """(marker, payload) of the segments between SOI and SOS."""
     pos = 2
     while pos + 4 <= len(jpeg) and jpeg[pos] == 0xFF and jpeg[pos + 1] != 0xDA:
@@ -223,7 +223,7 @@ def _segments(jpeg: bytes):
         pos += 2 + length
 
 
-def _strip_app_segments(jpeg: bytes) -> bytes:
+def strip_app_segments(jpeg: bytes) -> bytes:
     """The JPEG without its leading APPn segments (OpenCV writes a JFIF APP0; EXIF files put APP1 first)."""
     if jpeg[:2] != b"\xff\xd8":
         raise ValueError("not a JPEG stream")
@@ -233,7 +233,8 @@ def _strip_app_segments(jpeg: bytes) -> bytes:
     return b"\xff\xd8" + jpeg[pos:]
 
 
-def _app1(payload: bytes) -> bytes:
+def app1_segment(payload: bytes) -> bytes:
+    """An APP1 segment (marker and length) around `payload` (EXIF or XMP)."""
     if len(payload) > _MAX_SEGMENT:
         raise GeorigInputError(f"metadata segment too large ({len(payload)} bytes)")
     return b"\xff\xe1" + struct.pack(">H", len(payload) + 2) + payload
@@ -241,5 +242,5 @@ def _app1(payload: bytes) -> bytes:
 
 def tag_jpeg(jpeg: bytes, exif: bytes, xmp: bytes) -> bytes:
     """A JPEG with the EXIF then the XMP APP1 segments right after SOI (leading APPn segments are dropped)."""
-    rest = _strip_app_segments(jpeg)[2:]
-    return b"\xff\xd8" + _app1(exif) + _app1(XMP_HEADER + xmp) + rest
+    rest = strip_app_segments(jpeg)[2:]
+    return b"\xff\xd8" + app1_segment(exif) + app1_segment(XMP_HEADER + xmp) + rest

@@ -41,7 +41,7 @@ def _stills_from_the_demo_drive(small_demo, folder, count=4):
 
 
 def test_a_folder_of_stills_from_the_survey_step_is_exported(window, qtbot, small_demo, tmp_path):
-    from core.export.tags import _strip_app_segments
+    from core.export.tags import strip_app_segments
 
     folder = tmp_path / "front"
     rows = _stills_from_the_demo_drive(small_demo, folder)
@@ -72,7 +72,7 @@ def test_a_folder_of_stills_from_the_survey_step_is_exported(window, qtbot, smal
     assert {r["video"] for r in exported} == {"front"}
     for still, video_row in zip(exported, rows):
         source = (folder / f"G{int(video_row['frame_index']):07d}.JPG").read_bytes()
-        assert _strip_app_segments((out / still["image"]).read_bytes())[2:] == _strip_app_segments(source)[2:]
+        assert strip_app_segments((out / still["image"]).read_bytes())[2:] == strip_app_segments(source)[2:]
         centre = [float(still[c]) - float(video_row[c]) for c in ("easting", "northing", "height_m")]
         assert np.abs(centre).max() < 0.01   # the same pose as the video's frame (times to the millisecond)
 
@@ -81,13 +81,13 @@ def test_stills_without_times_are_timed_by_a_manual_start_and_interval_in_the_wi
                                                                                        tmp_path):
     """The CLI's --start with --interval had no field in the app: stills without EXIF times could not be
     exported from the wizard ("needs --interval")."""
-    from core.export.tags import _strip_app_segments
+    from core.export.tags import strip_app_segments
     from core.timing.utc import iso_utc_ms, parse_iso_utc
 
     folder = tmp_path / "front"
     rows = _stills_from_the_demo_drive(small_demo, folder)
     for still in folder.iterdir():                       # the EXIF removed: only names and a manual clock
-        still.write_bytes(_strip_app_segments(still.read_bytes()))
+        still.write_bytes(strip_app_segments(still.read_bytes()))
     times = [parse_iso_utc(r["utc"]) for r in rows]
     interval = round(float(np.mean(np.diff(times))), 3)   # the box keeps milliseconds
     project = window.context.project

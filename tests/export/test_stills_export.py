@@ -164,9 +164,9 @@ def test_times_within_1ms_and_centres_within_1cm_of_the_truth(stills_data, expor
 
 def _scan(jpeg: bytes) -> bytes:
     """The compressed image data: from the first DQT/SOF/DHT segment after the APP segments to the end."""
-    from core.export.tags import _strip_app_segments
+    from core.export.tags import strip_app_segments
 
-    return _strip_app_segments(jpeg)[2:]
+    return strip_app_segments(jpeg)[2:]
 
 
 def test_image_data_is_copied_not_reencoded(stills_data, exported_stills):
@@ -254,14 +254,14 @@ def test_local_time_without_offset_needs_the_zone(stills_data, turn_drive, tmp_p
 
 
 def test_manual_start_and_interval_for_stills_without_times(stills_data, turn_drive, tmp_path):
-    from core.export.tags import _strip_app_segments
+    from core.export.tags import strip_app_segments
 
     truth, _ = turn_drive
     folder = tmp_path / "front"
     folder.mkdir()
     chosen = sorted(stills_data.stills, key=lambda s: s.utc_s)[:4]
     for k, still in enumerate(chosen):  # the EXIF removed: names in order, one a second
-        (folder / f"P{k:03d}.jpg").write_bytes(_strip_app_segments((stills_data.folder / still.name).read_bytes()))
+        (folder / f"P{k:03d}.jpg").write_bytes(strip_app_segments((stills_data.folder / still.name).read_bytes()))
     start = truth.video_start_utc + 5.0
     iso = dt.datetime.fromtimestamp(start, tz=dt.timezone.utc).isoformat()
     status, _, err = _export([str(folder), "--trajectory", str(stills_data.trajectory), "--rig",
@@ -353,7 +353,7 @@ def test_output_rules_as_for_a_video(stills_data, tmp_path):
 def test_colour_profile_and_adobe_segment_are_kept(stills_data, tmp_path):
     """An ICC profile (APP2) and Adobe's colour transform (APP14) decide how the pixels look and decode: the
     exported image carries them byte for byte, after the export's EXIF and XMP."""
-    from core.export.tags import _segments
+    from core.export.tags import jpeg_segments
 
     folder = _copy_stills(stills_data, tmp_path / "front", count=1)
     path = next(folder.iterdir())
@@ -363,7 +363,7 @@ def test_colour_profile_and_adobe_segment_are_kept(stills_data, tmp_path):
     path.write_bytes(data[:2] + icc + adobe + data[2:])
     assert _export(_args(stills_data, folder, tmp_path / "out"))[0] == 0
     exported = next((tmp_path / "out").glob("*.jpg")).read_bytes()
-    markers = [m for m, _ in _segments(exported)]
+    markers = [m for m, _ in jpeg_segments(exported)]
     assert markers[:4] == [0xE1, 0xE1, 0xE2, 0xEE]
     assert exported.count(icc) == 1 and exported.count(adobe) == 1
     assert _scan(exported) == _scan(path.read_bytes())

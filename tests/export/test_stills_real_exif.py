@@ -55,7 +55,7 @@ def test_real_cameras_local_times_need_a_zone(camera_folder):
 @pytest.mark.parametrize("reader", ["pyexiv2", "exifread"])
 def test_real_files_tagged_keep_their_image_data(camera_folder, tmp_path, reader):
     from core.export.stills import _tagged_copy
-    from core.export.tags import FrameTags, _strip_app_segments
+    from core.export.tags import FrameTags, strip_app_segments
 
     tags = FrameTags(utc_s=1718206200.137, lat=40.0011, lon=-83.0154, altitude_m=189.6, img_direction_true_deg=20.0,
                      sigma_h_m=0.02, sigma_v_m=0.04, yaw_deg=20.0, pitch_deg=90.0, roll_deg=0.0, image_size=(80, 80),
@@ -64,7 +64,7 @@ def test_real_files_tagged_keep_their_image_data(camera_folder, tmp_path, reader
     for name in CAPTURED:
         source = (camera_folder / name).read_bytes()
         tagged = _tagged_copy(source, tags)
-        assert _strip_app_segments(tagged)[2:] == _strip_app_segments(source)[2:]
+        assert strip_app_segments(tagged)[2:] == strip_app_segments(source)[2:]
         assert np.array_equal(cv2.imdecode(np.frombuffer(tagged, np.uint8), cv2.IMREAD_COLOR),
                               cv2.imdecode(np.frombuffer(source, np.uint8), cv2.IMREAD_COLOR))
         (tmp_path / name).write_bytes(tagged)
