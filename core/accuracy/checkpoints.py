@@ -9,24 +9,15 @@ covariance (seed 002, eq. 5).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
+from core.records.survey_points import SurveyPoint, read_survey_points
 
-from core.records.survey_points import read_survey_points
-
-
-@dataclass
-class CheckPoint:
-    point_id: str
-    X: np.ndarray          # (3,) E, N, h in the CRS
-    cov: np.ndarray        # (3, 3) m^2, the survey's own uncertainty (zeros if not given)
-    line: int
+# A check point is a surveyed point: its id, (E, N, h), the survey's own 1-sigma and `cov`, its line.
+CheckPoint = SurveyPoint
 
 
 def read_checkpoints_csv(path: str | Path, crs: str, height_datum: str | None = None) -> dict[str, CheckPoint]:
     """Check points by id, heights ellipsoidal; lat/lon files are projected into `crs`. `height_datum`: the
     datum of the file's heights where it has no `vertical_datum` column (default ellipsoidal)."""
-    survey = read_survey_points(path, crs, height_datum, kind="check point")
-    return {i: CheckPoint(i, p.X, p.cov, p.line) for i, p in survey.points.items()}
+    return read_survey_points(path, crs, height_datum, kind="check point").points

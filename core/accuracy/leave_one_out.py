@@ -105,7 +105,7 @@ def pnp_leave_one_out(camera: CameraModel, gcps: Mapping[str, np.ndarray], marks
         if transform is not None:
             point.lat, point.lon = (float(v) for v in transform.to_geographic(result.X[0], result.X[1]))
         measured.append(point)
-    truth = {g: CheckPoint(g, np.asarray(gcps[g], float), np.zeros((3, 3)), 0) for g in ids}
+    truth = {g: CheckPoint(g, np.asarray(gcps[g], float), 0.0, 0.0, 0) for g in ids}
     return measured, truth
 
 
@@ -192,5 +192,5 @@ def rig_leave_one_out(rig, trajectory, frames_csv, gcps, marks_by_image: Mapping
                               assumptions=f"sigma_mark_px={model.sigma_mark_px:.3g}")
         point.lat, point.lon = (float(v) for v in projection.to_geographic(result.X[0], result.X[1]))
         measured.append(point)
-    truth = {g: CheckPoint(g, np.asarray(gcps.points[g], float), np.zeros((3, 3)), 0) for g in ids}
+    truth = {g: CheckPoint(g, np.asarray(gcps.points[g], float), 0.0, 0.0, 0) for g in ids}
     return measured, truth
