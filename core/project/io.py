@@ -16,6 +16,7 @@ from pathlib import Path
 from core import schema
 from core.errors import GeorigInputError
 from core.fileio import atomic_write_json, read_json
+from core.geo.geoid import VERTICAL_DATUMS
 from core.project.keys import K
 from core.project.model import (
     CAMERA_MODELS, GNSS_TIME_SCALES, CalibrationSetup, ControlPointSetup, ExportSetup, Mark,
@@ -25,8 +26,7 @@ from core.timing import DEFAULT_TIME_SOURCE, TIME_SOURCES
 PROJECT_FORMAT = "georig-project"
 PROJECT_VERSION = 1
 PROJECT_SUFFIX = ".georig.json"
-# "" is the ellipsoid (core.geo.geoid.VERTICAL_DATUMS by name; a test checks they agree).
-GCP_DATUMS = ("", "ellipsoid", "egm96", "egm2008")
+GCP_DATUMS = ("",) + tuple(VERTICAL_DATUMS)   # "": not stated, the ellipsoid
 
 
 # --- reading ------------------------------------------------------------------------------------------------

@@ -87,8 +87,6 @@ def test_pnp_on_orthometric_gcps_lands_on_the_ellipsoidal_camera_centre(tmp_path
     assert centres[None][2] - scene.C_world[2] == pytest.approx(-N_COLUMBUS_M, abs=0.2)  # unconverted: 34 m too high
 
 
-def test_the_cli_and_the_project_offer_the_core_datums():
-    from core.project.io import GCP_DATUMS
-
+def test_the_cli_offers_the_core_datums():
+    """The CLI spells them out (its --help must not import NumPy): they must stay the core's."""
     assert set(VERTICAL_DATUM_CHOICES) == set(VERTICAL_DATUMS)
-    assert set(GCP_DATUMS) - {""} == set(VERTICAL_DATUMS)
