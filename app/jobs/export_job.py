@@ -104,7 +104,7 @@ def export_options(request: ExportRequest) -> ExportOptions:
 
 def manual_still_interval(ex: ExportSetup) -> float | None:
     """The stills interval (s) when the clock is manual (kept in the project otherwise, but not used)."""
-    return ex.still_interval_s or None if ex.time_source == "manual" else None
+    return (ex.still_interval_s or None) if ex.time_source == "manual" else None
 
 
 def run_export(request: ExportRequest, progress: Progress | None = None):
