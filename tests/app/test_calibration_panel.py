@@ -129,7 +129,6 @@ def test_an_opencv_yaml_without_an_image_size_takes_the_cameras_video_frame_size
     """OpenCV's own calibration sample writes image_width/height, but many tools write only camera_matrix and
     distortion_coefficients. The app has no field for the size: the camera's survey videos state it."""
     from core.camera import CameraModel
-    from core.project import SetSetting
     from core.video.reader import probe
 
     panel = window.panel("calibration")
@@ -147,6 +146,6 @@ def test_an_opencv_yaml_without_an_image_size_takes_the_cameras_video_frame_size
     info = probe(videos[0])
     linked = CameraModel.load(window.context.project.control_points.calibration)
     assert linked.image_size == (info.width, info.height) and np.allclose(linked.K, lens.K)
-    window.context.push(SetSetting("export", "videos", []))     # no video of the camera: said, nothing linked
+    window.context.project.export.videos = []    # no video of the camera: said (no panel reloads: no event)
     panel.use_existing(yaml)
     assert "no video of this camera" in window.context.last_error_dialog.text()
