@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import argparse
 
+from core.calibration.defaults import DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS
+
 
 def _board(text: str) -> tuple[int, int]:
     parts = text.lower().replace("*", "x").split("x")
@@ -28,10 +30,11 @@ def register(subparsers) -> None:
     parser.add_argument("--export-opencv", metavar="FILE.yml", help="also write OpenCV FileStorage YAML")
     parser.add_argument("--export-colmap", metavar="FILE", help="also write a COLMAP cameras.txt")
     parser.add_argument("--export-metashape", metavar="FILE", help="also write a Metashape calibration XML")
-    parser.add_argument("--max-views", type=int, default=100,
-                        help="views kept by diversity selection for the final solve (100)")
-    parser.add_argument("--sample-fps", type=float, default=5.0,
-                        help="candidate frames per second of video (5); 0 = every frame")
+    parser.add_argument("--max-views", type=int, default=DEFAULT_MAX_VIEWS,
+                        help=f"views kept by diversity selection for the final solve ({DEFAULT_MAX_VIEWS})")
+    parser.add_argument("--sample-fps", type=float, default=DEFAULT_VIDEO_SAMPLE_FPS,
+                        help=f"candidate frames per second of video ({DEFAULT_VIDEO_SAMPLE_FPS:g}; the board is "
+                             "searched for twice a second and tracked in between); 0 = every frame")
     parser.add_argument("--spec-sheet", nargs=5, type=float, metavar=("FOCAL_MM", "SENSOR_W_MM", "SENSOR_H_MM",
                                                                        "WIDTH_PX", "HEIGHT_PX"),
                         help="no images: K from the data sheet (seed 003 eq. 16), no distortion, flagged as such")

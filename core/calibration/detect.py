@@ -23,17 +23,13 @@ Pipeline for one gray image (`detect_board`):
 frame at full resolution and 0.12 px RMS corner error from its own refinement, against about 15 ms and 0.03-0.08
 px for the pipeline above; it stays an option, not the default.
 
-`detect_many` runs `detect_board` on a thread pool (OpenCV releases the GIL, so both cores work).
+`track.detect_many` runs `detect_board` (and the tracker between searched video frames) on a thread pool.
 Pixel coordinates: origin at the centre of the top-left pixel (OpenCV).
 """
 from __future__ import annotations
 
-import os
 import time
-from concurrent.futures import ThreadPoolExecutor
-from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
-from typing import Callable, Iterable, Iterator
 
 import cv2
 import numpy as np
@@ -59,7 +55,9 @@ class DetectorSettings:
     border_px: float = 3.0             # corners closer than this to the edge reject the view
     max_edge_width_px: float = 12.0    # hopelessly blurred (estimateChessboardSharpness mean edge width); the
     #                                    relative test against the other views is `pipeline.blur_limit_px`
-    min_contrast: float = 20.0         # gray levels between the board's dark and light squares
+    min_contrast: float = 20.0         # gray levels between the board's dark and light squares (of the image
+    #                                    searched: full-range gray for images, a video's luma as decoded, in most
+    #                                    clips 16-235, for video frames)
     use_sb: bool = False               # findChessboardCornersSB instead of the classic detector
     frame_timeout_s: float = 10.0      # a frame still being searched after this is reported and skipped
 
@@ -79,6 +77,9 @@ class Detection:
     half_windows: np.ndarray | None = None  # (M,) cornerSubPix half-window used per corner
     seconds: float = 0.0            # detection time
     extra: dict = field(default_factory=dict)
+    located: np.ndarray | None = None  # the refined corners even when the view is rejected (blur, border,
+    #                                    contrast): where the board is, for tracking into the next frame
+    tracked: bool = False           # found by tracking from the previous frame (track.py), not by a search
 
     @property
     def found(self) -> bool:
@@ -99,12 +100,13 @@ def corner_spacing(corners: np.ndarray, board_size: tuple[int, int]) -> np.ndarr
     return spacing.ravel()
 
 
-def refine_corners(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarray) -> np.ndarray:
+def refine_corners(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarray,
+                   criteria: tuple = _SUBPIX_CRITERIA) -> np.ndarray:
     """`cornerSubPix` with a per-corner half-window (corners grouped by window size). Returns (M, 2) float64."""
     out = np.asarray(corners, dtype=np.float32).reshape(-1, 1, 2).copy()
     for half in np.unique(half_windows):
         sel = np.flatnonzero(half_windows == half)
-        out[sel] = cv2.cornerSubPix(gray, out[sel].copy(), (int(half), int(half)), (-1, -1), _SUBPIX_CRITERIA)
+        out[sel] = cv2.cornerSubPix(gray, out[sel].copy(), (int(half), int(half)), (-1, -1), criteria)
     return out.reshape(-1, 2).astype(np.float64)
 
 
@@ -145,10 +147,7 @@ def _detect_into(det: Detection, gray: np.ndarray, board_size: tuple[int, int], 
         found = refine_corners(small, found, half_small)
         found = (found + 0.5) / scale - 0.5
     spacing = corner_spacing(found, board_size)
-    if s.fixed_half_window is not None:
-        half = np.full(len(found), int(s.fixed_half_window))
-    else:
-        half = np.clip(np.floor(WINDOW_FRACTION * spacing), 2, s.max_half_window).astype(int)
+    half = half_windows(found, board_size, s)
     det.half_windows = half
     refined = refine_corners(gray, found, half)
     moved = np.linalg.norm(refined - found, axis=1)
@@ -156,6 +155,24 @@ def _detect_into(det: Detection, gray: np.ndarray, board_size: tuple[int, int], 
     if s.fixed_half_window is None and np.any(moved > 0.25 * spacing + 1.0 / scale):
         worst = int(np.argmax(moved - 0.25 * spacing))
         return f"corner {worst} jumped {moved[worst]:.1f} px in refinement (mis-snap)"
+    det.located = refined
+    return check_view(det, gray, refined, board_size, s)
+
+
+def half_windows(corners: np.ndarray, board_size: tuple[int, int], s: DetectorSettings) -> np.ndarray:
+    """The cornerSubPix half-window per corner (px): WINDOW_FRACTION of the local spacing, clipped to
+    [2, max_half_window], or the fixed one the settings force."""
+    if s.fixed_half_window is not None:
+        return np.full(len(corners), int(s.fixed_half_window))
+    spacing = corner_spacing(corners, board_size)
+    return np.clip(np.floor(WINDOW_FRACTION * spacing), 2, s.max_half_window).astype(int)
+
+
+def check_view(det: Detection, gray: np.ndarray, refined: np.ndarray, board_size: tuple[int, int],
+               s: DetectorSettings) -> str:
+    """The rejections every found or tracked board goes through (border, contrast, blur); "" keeps it and sets
+    `det.corners`, and `det.edge_width_px` is measured on the way."""
+    h, w = gray.shape[:2]
     margin = s.border_px
     if (np.any(refined < margin) or np.any(refined[:, 0] > w - 1 - margin)
             or np.any(refined[:, 1] > h - 1 - margin)):
@@ -181,51 +198,3 @@ def _find(small: np.ndarray, board_size: tuple[int, int], s: DetectorSettings):
 
 
 FrameItem = tuple[dict, "np.ndarray | None"]  # (frame description for Detection, gray image or None if unreadable)
-
-
-def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
-                settings: DetectorSettings = DetectorSettings(), workers: int | None = None,
-                on_done: Callable[[Detection], None] | None = None) -> Iterator[Detection]:
-    """Detect in a stream of frames on `workers` threads (default: all cores); yields in input order.
-
-    At most 2 x workers frames are in flight, so a long video never sits in memory. A frame given as None
-    (unreadable) yields a Detection with its reason taken from the description's "reason" key. A frame whose
-    detection has not finished `settings.frame_timeout_s` after the caller started waiting for it is reported as
-    timed out and the stream moves on (OpenCV cannot be interrupted: its thread finishes in the background).
-    """
-    workers = workers or max(1, os.cpu_count() or 1)
-    pending: list = []
-
-    def unfinished(info, reason):
-        return Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
-                         t_video_s=info.get("t_video_s"), image_size=(0, 0), reason=reason)
-
-    def submit(pool, info, image):
-        if image is None:
-            return info, unfinished(info, info.get("reason", "unreadable"))
-        return info, pool.submit(detect_board, image, board_size, settings, info["label"], info["source"],
-                                 info.get("frame_index"), info.get("t_video_s"))
-
-    def result(item):
-        info, job = item
-        if isinstance(job, Detection):
-            det = job
-        else:
-            try:
-                det = job.result(timeout=settings.frame_timeout_s)
-            except FutureTimeout:
-                det = unfinished(info, f"detection took longer than {settings.frame_timeout_s:g} s; skipped")
-        if on_done is not None:
-            on_done(det)
-        return det
-
-    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="board-detect")
-    try:
-        for info, image in frames:
-            pending.append(submit(pool, info, image))
-            while len(pending) >= 2 * workers:
-                yield result(pending.pop(0))
-        while pending:
-            yield result(pending.pop(0))
-    finally:
-        pool.shutdown(wait=False, cancel_futures=True)

@@ -49,10 +49,12 @@ import numpy as np
 
 from core.calibration import diagnostics as diag
 from core.calibration.board import board_object_points
-from core.calibration.detect import Detection, DetectorSettings, FrameItem, detect_many
+from core.calibration.defaults import DEFAULT_MAX_VIEWS
+from core.calibration.detect import Detection, DetectorSettings, FrameItem
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
 from core.calibration.solve import Solution, parameter_report, solve
+from core.calibration.track import NOT_SEARCHED, detect_many
 from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
                                          projection_sigma_at_distance, stated_sigma)
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
@@ -60,11 +62,9 @@ from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
 
 MODELS = ("pinhole", "fisheye", "auto")
-DEFAULT_MAX_VIEWS = 100
 # The parameter set (which distortion terms are significant) is chosen on this many of the most diverse views;
 # the final robust solve then uses up to max_views diverse views with that set.
 SEARCH_VIEWS = 40
-DEFAULT_VIDEO_SAMPLE_FPS = 5.0
 # A view is set aside as blurred when its edges are wider than both of these (px, and times the median view):
 # a soft lens or a low resolution blurs every view alike and is no reason to reject them all.
 BLUR_ABSOLUTE_PX = 6.0
@@ -261,7 +261,8 @@ def _detect_all(frames, board_size, settings, workers, progress, total) -> list[
     progress.start(total, "detecting the board")
     detections = []
     for det in detect_many(frames, board_size, settings, workers=workers):
-        detections.append(det)
+        if det.reason != NOT_SEARCHED:  # a tracked frame after a searched frame without the board: no candidate
+            detections.append(det)
         progress.advance()
     return detections
 
@@ -309,7 +310,7 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
     row_of = {k: row for row, k in enumerate(candidates)}  # the solved views are candidates: reuse their features
     used_features = features[[row_of[v] for v in sol.views]]
     coverage = _coverage(used_points, image_size, grid3, heat, used_features)
-    uncertainty = _uncertainty(camera, sol, detections, obj_board, heat, cross_validate)
+    uncertainty = _uncertainty(camera, sol, heat, cross_validate)
     health = diag.health_checks(
         sol.model, sol.dist, sol.rmse_px, coverage["percent"], len(sol.views),
         [v.roll_deg for v in views if v.status == "used"], [v.tilt_deg for v in views if v.status == "used"],
@@ -391,8 +392,7 @@ def _view_records(detections, excluded, chosen, sol: Solution, board_size, blurr
     return records
 
 
-def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat: np.ndarray,
-                 cross_validate: bool) -> dict:
+def _uncertainty(camera: CameraModel, sol: Solution, heat: np.ndarray, cross_validate: bool) -> dict:
     """The projection 1-sigma where the views put data (uncertainty.py): from the covariance, checked by
     leave-one-fold-out refits, the stated (honest) figure, and its map on the heat-map grid (the covariance map
     scaled to it)."""
@@ -407,9 +407,7 @@ def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat
     covariance_px = float(np.sqrt(np.nanmean(sigma ** 2)))
     check = None
     if cross_validate and sol.fit is not None:
-        obj = [obj_board[m] for m in sol.point_masks]
-        img = [detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)]
-        check = fold_check(sol.fit, obj, img, camera.image_size, pixels, D, sequence=sol.views)
+        check = fold_check(sol.fit, pixels, D, sequence=sol.views)
     stated = stated_sigma(covariance_px, check)
     if sol.fit is not None:
         distance = float(np.median([np.linalg.norm(t) for t in sol.fit.tvecs]))

@@ -31,7 +31,10 @@ class Fit:
 
     `names` are the free intrinsics (with "f" for a held aspect ratio); `S` is the Schur complement of the
     normal matrix on them (poses eliminated), `V_inv[i]` (6, 6) and `W[i]` (n, 6) the pose blocks of view i, so
-    that the joint covariance of intrinsics and poses follows (uncertainty.projection_sigma_at_distance)."""
+    that the joint covariance of intrinsics and poses follows (uncertainty.projection_sigma_at_distance).
+    Per view i, at the solution: `S_views[i]` (n, n), its share of S (U_i - W_i V_i^-1 W_i^T), `rhs_views[i]`
+    (n,), its share of the pose-eliminated gradient, `ssr_views[i]` and `obs_views[i]`, so that the solution
+    without some views follows in one Gauss-Newton step (`without_views`)."""
 
     model: str
     K: np.ndarray
@@ -44,6 +47,10 @@ class Fit:
     S: np.ndarray
     V_inv: np.ndarray  # (N, 6, 6)
     W: np.ndarray      # (N, n, 6)
+    S_views: np.ndarray | None = None    # (N, n, n)
+    rhs_views: np.ndarray | None = None  # (N, n)
+    ssr_views: np.ndarray | None = None  # (N,)
+    obs_views: np.ndarray | None = None  # (N,)
 
     @property
     def dof(self) -> int:
@@ -65,6 +72,28 @@ class Fit:
         if np.linalg.cond(normalised) > 1e12:
             return None
         return np.linalg.inv(normalised) / np.outer(scale, scale) * self.sigma2
+
+    def without_views(self, held: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, int] | None:
+        """The free intrinsics' change (order of `names`) when the views `held` (indices) are left out, by one
+        Gauss-Newton step from this solution with the other views' poses re-optimised (the per-view blocks), the
+        Schur complement of the remaining views, their SSR and observation count; None when the remaining views
+        do not determine the intrinsics. The step is exact for a linear problem; from a converged fit the
+        views left out move the solution by a fraction of its 1-sigma, where the problem is linear to well
+        under a percent of the change (measured against iterated refits: `tests/calibration/test_refine.py`)."""
+        keep = np.ones(len(self.rvecs), bool)
+        keep[np.asarray(held, dtype=int)] = False
+        S_keep = self.S_views[keep].sum(axis=0)
+        rhs_keep = self.rhs_views[keep].sum(axis=0)
+        rhs_all = self.rhs_views.sum(axis=0)
+        try:
+            # The full fit's own residual step (about 0 at convergence) is taken off, so only the views' share
+            # of the change remains.
+            delta = -np.linalg.solve(S_keep, rhs_keep) + np.linalg.solve(self.S, rhs_all)
+        except np.linalg.LinAlgError:
+            return None
+        if not np.all(np.isfinite(delta)):
+            return None
+        return delta, S_keep, float(self.ssr_views[keep].sum()), int(self.obs_views[keep].sum())
 
 
 def full_dist(model: str, dist: np.ndarray) -> np.ndarray:
@@ -115,6 +144,7 @@ class _Views:
         self.n_views, self.size = len(obj), int(counts.max())
         self.point_index = np.concatenate([k * self.size + np.arange(c) for k, c in enumerate(counts)])
         self.row_index = (2 * self.point_index[:, None] + np.arange(2)).ravel()
+        self.row_counts = 2 * counts  # residual rows per view
         self.points = self.padded(np.vstack(obj), self.point_index, self.size)  # (views, size, 3)
 
     def padded(self, X: np.ndarray, index: np.ndarray, length: int) -> np.ndarray:
@@ -188,7 +218,8 @@ def _apply(model, K, dist, names, delta, aspect):
 
 
 def _normal_blocks(model, views: _Views, img_flat, K, dist, rvecs, tvecs, columns):
-    """U, g (intrinsics), W (N, n, 6), V (N, 6, 6), gb (N, 6) (per view), SSR, observation count.
+    """U_views (N, n, n), g_views (N, n) (intrinsics), W (N, n, 6), V (N, 6, 6), gb (N, 6), per view; SSR and
+    observation count per view (N,); U and g are the sums over the views.
 
     Every product is per view (small matrices), the sum of squares an einsum: OpenBLAS threads its dot product
     and matrix-vector product from about 10,000 elements, and on a busy machine waiting for its second thread
@@ -198,12 +229,13 @@ def _normal_blocks(model, views: _Views, img_flat, K, dist, rvecs, tvecs, column
     A_all = _intrinsic_jacobian(J_intr, columns)
     A_views, B_views, e_views = views.padded_rows(A_all), views.padded_rows(B_all), views.padded_rows(e_all)
     A_views_T, B_views_T = A_views.transpose(0, 2, 1), B_views.transpose(0, 2, 1)
-    U = np.matmul(A_views_T, A_views).sum(axis=0)
-    g = np.matmul(A_views_T, e_views[:, :, None]).sum(axis=0)[:, 0]
+    U_views = np.matmul(A_views_T, A_views)
+    g_views = np.matmul(A_views_T, e_views[:, :, None])[:, :, 0]
     W = np.matmul(A_views_T, B_views)
     V = np.matmul(B_views_T, B_views)
     gb = np.matmul(B_views_T, e_views[:, :, None])[:, :, 0]
-    return U, g, W, V, gb, float(np.einsum("r,r->", e_all, e_all)), e_all.size
+    ssr_views = np.einsum("vr,vr->v", e_views, e_views)
+    return U_views, g_views, W, V, gb, ssr_views, views.row_counts
 
 
 def _schur(U, W, V_inv):
@@ -232,7 +264,8 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
     blocks = _normal_blocks(model, views, img_flat, K, dist, rvecs, tvecs, columns)
     eye6 = np.eye(6)
     for _ in range(iterations):
-        U, g, W, V, gb, ssr, _ = blocks
+        U_views, g_views, W, V, gb, ssr_views, _ = blocks
+        U, g, ssr = U_views.sum(axis=0), g_views.sum(axis=0), float(ssr_views.sum())
         V_inv = np.linalg.inv(V + lam * V * eye6)  # damped on the diagonal
         S = _schur(U + lam * U * np.eye(n), W, V_inv)
         rhs = g - np.matmul(np.matmul(W, V_inv), gb[:, :, None]).sum(axis=0)[:, 0]
@@ -245,7 +278,7 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
         new_r = [r + d[:3, None] for r, d in zip(rvecs, delta_b)]
         new_t = [t + d[3:, None] for t, d in zip(tvecs, delta_b)]
         trial = _normal_blocks(model, views, img_flat, new_K, new_dist, new_r, new_t, columns)
-        new_ssr = trial[5]
+        new_ssr = float(trial[5].sum())
         if np.isfinite(new_ssr) and new_ssr <= ssr:
             K, dist, rvecs, tvecs, blocks = new_K, new_dist, new_r, new_t, trial
             lam = max(lam / 10, 1e-9)
@@ -255,6 +288,10 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
             lam *= 10
             if lam > 1e6:
                 break
-    U, g, W, V, gb, ssr, n_obs = blocks
+    U_views, g_views, W, V, gb, ssr_views, obs_views = blocks
     V_inv = np.linalg.inv(V)
-    return Fit(model, K, dist, rvecs, tvecs, list(names), ssr, n_obs, _schur(U, W, V_inv), V_inv, W)
+    WV_inv = np.matmul(W, V_inv)
+    S_views = U_views - np.matmul(WV_inv, W.transpose(0, 2, 1))
+    rhs_views = g_views - np.matmul(WV_inv, gb[:, :, None])[:, :, 0]
+    return Fit(model, K, dist, rvecs, tvecs, list(names), float(ssr_views.sum()), int(obs_views.sum()),
+               S_views.sum(axis=0), V_inv, W, S_views, rhs_views, ssr_views, obs_views)

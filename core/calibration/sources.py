@@ -8,7 +8,9 @@ candidate frame: every image, and for videos the decoded frames nearest to a reg
 second (PTS-based, so variable-frame-rate clips are right; non-reference B-frames are not decoded, so in a clip
 with B-frames a sample may fall on a neighbour of the grid's frame, reported with its own index and time), never
 more than MAX_CANDIDATES_PER_VIDEO per video (a long clip is sampled more sparsely); `sample_fps=None` keeps every
-frame. An image that cannot
+frame. A video's candidates are searched for the board every `search_interval_s` and tracked from the previous
+candidate in between (their description says `"track": True`; `track.run_chain`): the board moves little from
+one candidate to the next, and tracking costs a quarter of a search. An image that cannot
 be decoded is yielded as None with a reason and a warning on `progress`, so one corrupt file among good ones is
 skipped, not fatal. Every source is opened read-only. `CandidateFrames(files, sample_fps, progress)` is the same
 stream as a re-iterable with a length (each pass decodes again; `len` probes videos without decoding).
@@ -22,8 +24,8 @@ import cv2
 import numpy as np
 
 from core.calibration.detect import DetectorSettings
-from core.calibration.pipeline import (DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS, CalibrationResult,
-                                       calibrate_frames, check_board)
+from core.calibration.defaults import DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS, VIDEO_SEARCH_INTERVAL_S
+from core.calibration.pipeline import CalibrationResult, calibrate_frames, check_board
 from core.errors import GeorigInputError
 from core.fileio.kinds import IMAGE_SUFFIXES
 from core.progress import Progress, ensure_progress
@@ -71,8 +73,8 @@ def read_gray(path: Path) -> np.ndarray | None:
 
 
 # A long video is sampled more sparsely so that it never yields more candidates than this (the final solve keeps
-# at most 100 views; a 10-minute clip at 5 per second would otherwise cost 3,000 detections).
-MAX_CANDIDATES_PER_VIDEO = 300
+# at most DEFAULT_MAX_VIEWS views; a 10-minute clip at 15 per second would otherwise cost 9,000 of them).
+MAX_CANDIDATES_PER_VIDEO = 1500
 
 
 def video_candidates(frame_times_s: np.ndarray, sample_fps: float | None,
@@ -102,9 +104,13 @@ def count_candidates(files: Sequence[Path], sample_fps: float | None) -> int:
     return total
 
 
-def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None,
-                     progress: Progress | None = None) -> Iterator[tuple[dict, np.ndarray | None]]:
-    """Candidate frames with their description (`label`, `source`, `frame_index`, `t_video_s`, `reason`)."""
+def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None,
+                     search_interval_s: float | None = VIDEO_SEARCH_INTERVAL_S
+                     ) -> Iterator[tuple[dict, np.ndarray | None]]:
+    """Candidate frames with their description (`label`, `source`, `frame_index`, `t_video_s`, `reason`, and
+    for video frames `track`: to be tracked from the frame before rather than searched, and `candidate`: False
+    for the decoded frames between candidates, which the tracker steps through and nothing else uses);
+    `search_interval_s=None` searches every candidate and yields no frames between them."""
     progress = ensure_progress(progress)
     for path in files:
         if is_video(path):
@@ -113,11 +119,21 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None,
             # One decoding thread: the board detection's threads use the other core meanwhile, and FFmpeg's frame
             # threads cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time (measured here).
             # A sampled clip yields the decoded frame nearest each sample (non-reference B-frames not decoded).
-            frames = (iter_frames(path, gray=True, progress=progress, threads=False) if keep is None else
-                      iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress))
+            # Video frames are the decoded luma as it is (no conversion to full-range gray: the detector and
+            # cornerSubPix do not depend on the gray scale, and the conversion cost 1.2 ms a frame in this loop,
+            # more than tracking the board).
+            tracking = search_interval_s is not None
+            frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None else
+                      iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, every=tracking,
+                                       luma=True))
+            next_search = -np.inf
             for frame in frames:
+                t = float(frame.t_video_s)
+                search = frame.sampled and (not tracking or t >= next_search)
+                if search and tracking:
+                    next_search = t + search_interval_s - 1e-6
                 yield ({"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
-                        "t_video_s": float(frame.t_video_s)}, frame.image)
+                        "t_video_s": t, "track": not search, "candidate": frame.sampled}, frame.image)
         else:
             image = read_gray(path)
             description = {"label": path.name, "source": str(path), "frame_index": None, "t_video_s": None}
@@ -130,14 +146,16 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None,
 class CandidateFrames:
     """The candidate frames of `files` (`iter_gray_frames`), iterable more than once, with their count."""
 
-    def __init__(self, files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None):
+    def __init__(self, files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None,
+                 search_interval_s: float | None = VIDEO_SEARCH_INTERVAL_S):
         self.files, self.sample_fps, self.progress = list(files), sample_fps, progress
+        self.search_interval_s = search_interval_s
 
     def __len__(self) -> int:
         return count_candidates(self.files, self.sample_fps)
 
     def __iter__(self) -> Iterator[tuple[dict, np.ndarray | None]]:
-        return iter_gray_frames(self.files, self.sample_fps, self.progress)
+        return iter_gray_frames(self.files, self.sample_fps, self.progress, self.search_interval_s)
 
 
 def calibrate(sources: Sequence[str | Path], board_size: tuple[int, int], square_m: float, model: str = "pinhole",

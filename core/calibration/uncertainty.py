@@ -10,8 +10,8 @@
   distance: the point fixed in the boards' frames, the camera placed by the mean of the views' poses, intrinsics
   and poses varying jointly (their full covariance from the fit's normal blocks). The calibration result gives
   it at the median board distance (`uncertainty["at_board_distance"]`).
-- `fold_check(fit, obj, img, image_size, pixels, D)`: the views in FOLDS contiguous blocks; each block is left
-  out in turn and the rest refined from the full solution. For white corner noise the change of a nested refit
+- `fold_check(fit, pixels, D)`: the views in FOLDS contiguous blocks; each block is left
+  out in turn and the rest refined from the full solution (one Gauss-Newton step). For white corner noise the change of a nested refit
   has covariance C_part - C_full (C_part: the refit's own covariance at the full fit's corner noise), so the
   covariance predicts each fold's mean square projection change; the observed change over the predicted one
   (`FoldCheck.ratio`, about 1 for white noise) says how far the views disagree beyond what the residuals
@@ -33,16 +33,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
-from core.calibration.diagnostics import best_rotation, perturbed_camera, projection_difference
+from core.calibration.diagnostics import best_rotation, perturbed_camera
 from core.calibration.rays import unit_rays
-from core.calibration.refine import Fit, point_jacobians, refine
+from core.calibration.refine import Fit, point_jacobians, rodrigues
 from core.camera.model import CameraModel
 
 FOLDS = 5
-FOLD_ITERATIONS = 3  # from the full solution a fold's refit converges in 3 steps (to ~1 % of its change)
 MIN_FOLD_VIEWS = 6   # fewer views: leaving a fold out leaves too little to refit; no fold check
 # Finite-difference step of the pixel Jacobian, in 1-sigmas of each parameter: small enough to stay linear where
 # the parameters are strongly correlated (the rational model's k1..k6 have 1-sigmas of order 10 that cancel;
@@ -109,59 +107,56 @@ def projection_sigma_at_distance(fit: Fit, camera: CameraModel, pixels: np.ndarr
     pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
     rays, valid = unit_rays(camera, pixels)
     X = rays * float(distance_m)
-    n_px, n_views = len(X), len(fit.rvecs)
-    a, G = point_jacobians(fit, X)  # d pixel / d intrinsics, d pixel / d camera-frame point
-    Q = np.zeros((n_px, 2, 2))
-    for r, t, V_inv, W in zip(fit.rvecs, fit.tvecs, fit.V_inv, fit.W):
-        R, dR = cv2.Rodrigues(r)
-        board = (X - t.reshape(1, 3)) @ R  # R^T (X - t): the point in this board's frame
-        dX = np.concatenate([np.einsum("kab,pb->pak", dR.reshape(3, 3, 3), board),
-                             np.broadcast_to(np.eye(3), (n_px, 3, 3))], axis=2) / n_views
-        J_view = np.einsum("pua,pak->puk", G, dX)
-        a = a - np.einsum("puk,kn->pun", J_view, V_inv @ W.T)
-        Q += np.einsum("puk,kl,pvl->puv", J_view, V_inv, J_view)
-    variance = np.einsum("pun,nm,pum->p", a, cov, a) + fit.sigma2 * np.einsum("puu->p", Q)
+    n_views = len(fit.rvecs)
+    a, G = point_jacobians(fit, X)  # d pixel / d intrinsics (P, 2, n), d pixel / d camera-frame point (P, 2, 3)
+    R, dR = rodrigues(np.hstack(fit.rvecs).T)  # (N, 3, 3), (N, 3 k, 3, 3): dR / d r_k
+    t = np.hstack(fit.tvecs).T  # (N, 3)
+    board = np.matmul(X[None, :, :] - t[:, None, :], R)  # R_i^T (X - t_i): the point in each board's frame
+    # d camera-frame point / d pose of view i (the camera placed by the mean of the views' mappings): rotation
+    # columns dR_k board, translation columns the identity, each over the number of views.
+    J_rotation = np.einsum("pua,nkab,npb->npuk", G, dR, board) / n_views  # (N, P, 2, 3)
+    J_view = np.concatenate([J_rotation, np.broadcast_to(G[None] / n_views, J_rotation.shape)], axis=3)
+    a = a - np.einsum("npuk,nkm->pum", J_view, np.matmul(fit.V_inv, fit.W.transpose(0, 2, 1)))
+    trace_Q = np.einsum("npuk,nkl,npul->p", J_view, fit.V_inv, J_view)
+    variance = np.einsum("pun,nm,pum->p", a, cov, a) + fit.sigma2 * trace_Q
     out = np.sqrt(np.clip(variance, 0, None))
     out[~valid] = np.nan
     return out
 
 
-def fold_check(fit: Fit, obj: list[np.ndarray], img: list[np.ndarray], image_size: tuple[int, int],
-               pixels: np.ndarray, D: np.ndarray, sequence: list[int] | None = None,
+def fold_check(fit: Fit, pixels: np.ndarray, D: np.ndarray, sequence: list[int] | None = None,
                folds: int | None = None) -> FoldCheck | None:
     """Leave-one-fold-out refits against the full calibration: per fold, the observed mean over `pixels` of
-    |projection change|^2 (px^2, rotation absorbed) and what the covariance predicts for it (`D`: the pixels'
-    Jacobian from `pixel_jacobian`, on `fit.names`). The folds are contiguous blocks of the views in `sequence`
-    order (their position in the input; default as given), so that neighbouring frames of a video, which share
-    their errors, leave together. `folds`: FOLDS, or one per view (leave one out) under 2 x FOLDS views, where
-    the ratio of five folds scatters most. None with fewer than MIN_FOLD_VIEWS views."""
-    n = len(obj)
-    if n < MIN_FOLD_VIEWS:
+    |projection change|^2 (px^2, rotation absorbed: `D`, the pixels' Jacobian from `pixel_jacobian` on
+    `fit.names`, times the intrinsics' change) and what the covariance predicts for it. Each refit is one
+    Gauss-Newton step from the full solution with the fold's views left out (`Fit.without_views`: no new
+    projections; the fold's change is a fraction of a 1-sigma, where the problem is linear). The folds are
+    contiguous blocks of the views in `sequence` order (their position in the input; default as given), so that
+    neighbouring frames of a video, which share their errors, leave together. `folds`: FOLDS, or one per view
+    (leave one out) under 2 x FOLDS views, where the ratio of five folds scatters most. None with fewer than
+    MIN_FOLD_VIEWS views, or when no fold's remaining views determine the intrinsics."""
+    n = len(fit.rvecs)
+    if n < MIN_FOLD_VIEWS or fit.S_views is None:
         return None
     cov_full = fit.covariance()
     if cov_full is None:
         return None
-    full = CameraModel(fit.model, image_size, fit.K, fit.dist)
     order = np.argsort(np.arange(n) if sequence is None else np.asarray(sequence), kind="stable")
     observed, expected, held_fraction = [], [], []
-    total = sum(len(o) for o in obj)
     folds = folds or (FOLDS if n >= 2 * FOLDS else n)
+    valid = np.all(np.isfinite(D), axis=(0, 2))
+    D = D[:, valid]
     for held in np.array_split(order, folds):
-        keep = np.sort(np.setdiff1d(order, held))
-        part = refine(fit.model, [obj[k] for k in keep], [img[k] for k in keep], fit.K, fit.dist,
-                      [fit.rvecs[k] for k in keep], [fit.tvecs[k] for k in keep], fit.names,
-                      iterations=FOLD_ITERATIONS)
-        held_fraction.append(sum(len(obj[k]) for k in held) / total)
-        moved = CameraModel(fit.model, image_size, part.K, part.dist)
-        observed.append(float(np.nanmean(projection_difference(full, moved, pixels, refine=False) ** 2)))
-        cov_part = part.covariance()
-        if cov_part is not None and part.sigma2 > 0:
-            # For white corner noise of the full fit's sigma, Cov(part - full) = C_part - C_full (nested fits).
-            delta = cov_part * (fit.sigma2 / part.sigma2) - cov_full
-            expected.append(float(np.nanmean(np.einsum("jna,jk,kna->n", D, delta, D))))
-        else:  # the kept views alone do not determine every parameter: the count-based figure, f / (1 - f)
-            f = held_fraction[-1]
-            expected.append(float(np.nanmean(np.einsum("jna,jk,kna->n", D, cov_full, D))) * f / (1 - f))
+        step = fit.without_views(held)
+        if step is None:
+            continue
+        delta, S_keep, _, obs_keep = step
+        change = np.einsum("jna,j->na", D, delta)
+        observed.append(float(np.mean(np.sum(change * change, axis=1))))
+        held_fraction.append(1.0 - obs_keep / fit.n_obs)
+        # For white corner noise of the full fit's sigma, Cov(part - full) = C_part - C_full (nested fits).
+        delta_cov = np.linalg.inv(S_keep) * fit.sigma2 - cov_full
+        expected.append(float(np.mean(np.einsum("jna,jk,kna->n", D, delta_cov, D))))
     return FoldCheck(observed, expected, held_fraction) if expected and sum(expected) > 0 else None
 
 

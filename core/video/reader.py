@@ -54,6 +54,7 @@ class DecodedFrame:
     index: int          # index in presentation order
     t_video_s: float    # PTS in seconds from stream start
     image: np.ndarray   # HxWx3 BGR uint8, or HxW uint8 when decoded as gray
+    sampled: bool = True  # `iter_frames_near(every=True)`: chosen for a target (False: a frame between them)
 
 
 def _open(path: Path):
@@ -246,7 +247,8 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
 
 
 def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Iterable[int], gray: bool = False,
-                     progress: Progress | None = None) -> Iterator[DecodedFrame]:
+                     progress: Progress | None = None, every: bool = False,
+                     luma: bool = False) -> Iterator[DecodedFrame]:
     """For each frame index in `targets`, the nearest frame in time that the decoder produces when it skips the
     non-reference frames (FFmpeg's `skip_frame = NONREF`: B-frames nothing else is predicted from are not
     decoded), each yielded once, in presentation order, with its own index and PTS time (not the target's).
@@ -254,30 +256,47 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
     For samplers that need some frame near each target and not that exact one (calibration candidates): a clip
     with B-frames decodes fewer frames; a clip without them (every frame a reference) yields exactly `targets`.
     `frame_times_s` is `probe(path).frame_times_s` (every frame's PTS in presentation order): a decoded frame's
-    index is the position of its PTS there. Damage ends the iteration as in `iter_frames`.
+    index is the position of its PTS there. `every`: yield every decoded frame up to the last target's, those
+    chosen for a target with `sampled=True` and the others `sampled=False` (for trackers that follow something
+    through the frames between samples). `luma` as in `iter_frames`. Damage ends the iteration as in
+    `iter_frames`.
     """
     times = np.asarray(frame_times_s, dtype=np.float64)
     target_times = times[np.unique(np.asarray(list(targets), dtype=np.int64))]
     if target_times.size == 0:
         return
     frames = _timed_frames(Path(path), ensure_progress(progress), threads=False, skip_nonref=True)
+
+    def decoded(entry) -> DecodedFrame:
+        index, t_video_s, frame, sampled = entry
+        return DecodedFrame(index=index, t_video_s=t_video_s, image=_image(frame, gray, luma), sampled=sampled)
+
     previous, next_target, last_index = None, 0, -1
     try:
         for frame, t_video_s in frames:
-            current = (_nearest_index(times, t_video_s), t_video_s, frame)
+            current = [_nearest_index(times, t_video_s), t_video_s, frame, False]
             while next_target < target_times.size and target_times[next_target] <= t_video_s:
                 target = target_times[next_target]
                 # The nearer of the decoded frames either side of the target; a tie takes the earlier one.
                 pick = previous if previous is not None and target - previous[1] <= t_video_s - target else current
                 if pick[0] != last_index:
-                    yield DecodedFrame(index=pick[0], t_video_s=pick[1], image=_image(pick[2], gray, False))
+                    pick[3] = True
                     last_index = pick[0]
+                    if not every:
+                        yield decoded(pick)
                 next_target += 1
+            if every and previous is not None:
+                yield decoded(previous)
             if next_target == target_times.size:
+                if every and current[3]:
+                    yield decoded(current)
                 return
             previous = current
         if previous is not None and previous[0] != last_index:  # targets after the last decoded frame
-            yield DecodedFrame(index=previous[0], t_video_s=previous[1], image=_image(previous[2], gray, False))
+            previous[3] = True
+            yield decoded(previous)
+        elif every and previous is not None:
+            yield decoded(previous)
     finally:
         frames.close()
 

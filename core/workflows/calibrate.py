@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from core.calibration.defaults import DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS
 from core.progress import CancelToken, Progress
 from core.workflows.base import WorkflowResult, progress_for
 
@@ -25,8 +26,8 @@ class CalibrateOptions:
     export_opencv: Path | None = None
     export_colmap: Path | None = None
     export_metashape: Path | None = None
-    max_views: int = 100
-    sample_fps: float = 5.0                 # candidate frames per second of video; 0: every frame
+    max_views: int = DEFAULT_MAX_VIEWS      # views kept by diversity selection for the final solve
+    sample_fps: float = DEFAULT_VIDEO_SAMPLE_FPS  # candidate frames per second of video; 0: every frame
     spec_sheet: tuple | None = None         # (focal_mm, sensor_w_mm, sensor_h_mm, width_px, height_px)
 
 

@@ -164,7 +164,7 @@ def test_small_squares_lost_at_detection_size_are_found_at_full_resolution(pinho
 def test_a_frame_that_hangs_the_detector_is_skipped_after_the_timeout(monkeypatch):
     import threading
 
-    from core.calibration import detect
+    from core.calibration import detect, track
 
     release = threading.Event()
     real = detect.detect_board
@@ -174,12 +174,12 @@ def test_a_frame_that_hangs_the_detector_is_skipped_after_the_timeout(monkeypatc
             release.wait(30.0)  # stands in for OpenCV's quad search running for minutes
         return real(image, board_size, settings, label, *rest)
 
-    monkeypatch.setattr(detect, "detect_board", slow_on_frame_1)
+    monkeypatch.setattr(track, "detect_board", slow_on_frame_1)
     image = np.full((60, 80), 128, np.uint8)
     frames = [({"label": f"f{k}", "source": "clip.mp4", "frame_index": k}, image) for k in range(4)]
     settings = detect.DetectorSettings(frame_timeout_s=2.0)
     try:
-        results = list(detect.detect_many(frames, BOARD, settings, workers=2))
+        results = list(track.detect_many(frames, BOARD, settings, workers=2))
     finally:
         release.set()
     assert [d.label for d in results] == ["f0", "f1", "f2", "f3"]
