@@ -131,7 +131,7 @@ def main() -> int:
         naive_s, naive_cpu = min(naive_runs)
         # Start-up alone: what each program imports before its first frame (part of the times above).
         georig_imports = min(timed([sys.executable, "-c", "import cli.main, cli.commands.calibrate, "
-                                    "core.workflows.calibrate, core.calibration, cli.terminal"])[1] for _ in range(2))
+                                    "core.workflows.calibrate, core.calibration.sources, cli.terminal"])[1] for _ in range(2))
         naive_imports = min(timed([sys.executable, "-c", "import cv2, numpy, core.video.reader"])[1]
                             for _ in range(2))
         t0 = time.perf_counter()

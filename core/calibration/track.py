@@ -43,8 +43,14 @@ from core.calibration.detect import (Detection, DetectorSettings, FrameItem, che
 # hundredths of a spacing).
 TRACK_CONSISTENCY = 0.08
 NOT_SEARCHED = "not searched: no board in the searched frame before it"
-# A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel.
+# A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel,
+# and frames closer than STEP_S to the last one tracked are skipped (a 60 fps clip is stepped through at 30).
 _STEPPING_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.05)
+STEP_S = 1.0 / 31.0
+# Its cornerSubPix half-window, as a fraction of the corner spacing (the constant-velocity prediction is within
+# 0.13 spacing of the board on the bench's clip, whose board moves up to a whole spacing per frame; candidates
+# use the detector's 0.4, `detect.WINDOW_FRACTION`).
+STEPPING_WINDOW_FRACTION = 0.25
 # A run never holds more frames than this (memory: the frames of 2 x workers runs are held at once); a longer run
 # of tracked frames is cut, and its next frame searched.
 MAX_RUN = 32
@@ -76,10 +82,13 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
     if not inside.all():
         return "lost in tracking: the board left the image"
     spacing = corner_spacing(predicted, board_size)
-    half = half_windows(predicted, board_size, s)
+    if check:
+        half = half_windows(predicted, board_size, s)
+        refined = refine_corners(gray, predicted, half)
+    else:  # a stepping frame: a window of STEPPING_WINDOW_FRACTION of the spacing, the prediction being close
+        half = np.clip(np.floor(STEPPING_WINDOW_FRACTION * spacing), 2, s.max_half_window).astype(int)
+        refined = refine_corners(gray, predicted, half, _STEPPING_CRITERIA)
     det.half_windows = half
-    refined = (refine_corners(gray, predicted, half) if check else
-               refine_corners(gray, predicted, half, _STEPPING_CRITERIA))
     moved = np.linalg.norm(refined - predicted, axis=1)
     det.extra["max_refine_shift_px"] = float(moved.max())
     if np.any(moved > 0.25 * spacing):
@@ -128,6 +137,8 @@ def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
     for info, image in items:
         t = info.get("t_video_s")
         candidate = info.get("candidate", True)
+        if not candidate and located is not None and t is not None and last_t is not None and t - last_t < STEP_S:
+            continue
         if image is None:
             if candidate:
                 out.append(Detection(label=info["label"], source=info["source"],

@@ -114,10 +114,12 @@ def projection_sigma_at_distance(fit: Fit, camera: CameraModel, pixels: np.ndarr
     board = np.matmul(X[None, :, :] - t[:, None, :], R)  # R_i^T (X - t_i): the point in each board's frame
     # d camera-frame point / d pose of view i (the camera placed by the mean of the views' mappings): rotation
     # columns dR_k board, translation columns the identity, each over the number of views.
-    J_rotation = np.einsum("pua,nkab,npb->npuk", G, dR, board) / n_views  # (N, P, 2, 3)
+    dX_rotation = np.matmul(dR.reshape(n_views, 1, 9, 3), board[:, :, :, None]).reshape(n_views, -1, 3, 3)
+    J_rotation = np.matmul(G[None], dX_rotation.transpose(0, 1, 3, 2)) / n_views  # (N, P, 2, 3)
     J_view = np.concatenate([J_rotation, np.broadcast_to(G[None] / n_views, J_rotation.shape)], axis=3)
-    a = a - np.einsum("npuk,nkm->pum", J_view, np.matmul(fit.V_inv, fit.W.transpose(0, 2, 1)))
-    trace_Q = np.einsum("npuk,nkl,npul->p", J_view, fit.V_inv, J_view)
+    V_inv_W_T = np.matmul(fit.V_inv, fit.W.transpose(0, 2, 1))  # (N, 6, n)
+    a = a - np.matmul(J_view, V_inv_W_T[:, None]).sum(axis=0)
+    trace_Q = np.einsum("npuk,npuk->p", np.matmul(J_view, fit.V_inv[:, None]), J_view)
     variance = np.einsum("pun,nm,pum->p", a, cov, a) + fit.sigma2 * trace_Q
     out = np.sqrt(np.clip(variance, 0, None))
     out[~valid] = np.nan
