@@ -54,7 +54,7 @@ from core.calibration.detect import Detection, DetectorSettings, FrameItem
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
 from core.calibration.solve import Solution, parameter_report, solve
-from core.calibration.track import NOT_SEARCHED, detect_many
+from core.calibration.track import detect_many
 from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
                                          projection_sigma_at_distance, stated_sigma)
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
@@ -261,8 +261,7 @@ def _detect_all(frames, board_size, settings, workers, progress, total) -> list[
     progress.start(total, "detecting the board")
     detections = []
     for det in detect_many(frames, board_size, settings, workers=workers):
-        if det.reason != NOT_SEARCHED:  # a tracked frame after a searched frame without the board: no candidate
-            detections.append(det)
+        detections.append(det)
         progress.advance()
     return detections
 

@@ -1,26 +1,31 @@
 """Board tracking through a video: a full search now and then, `cornerSubPix` from the predicted corners between.
 
 Why: a calibration's error falls as 1 / sqrt(views), and a board video holds many more views than a search per
-frame can afford (the naive loop's full-resolution `findChessboardCorners` costs 5-10 ms a frame). Between two
-searched frames the board moves a few pixels per frame, so each corner is refined straight from where the
-previous frames put it: measured on the bench's 1280x960 board video, a tracked frame costs 1.4 ms (refinement
-0.8 ms, the sharpness and contrast check 0.6 ms) against 5.8 ms for a searched one (`detect.detect_board`), and
-lands on the same saddle points (the same `cornerSubPix` windows and criteria as a search).
+frame can afford (the naive loop's full-resolution `findChessboardCorners` costs 5-10 ms a frame). From one
+frame to the next the board moves a few pixels (up to a whole square in the bench's clip), so each corner is
+refined straight from where the previous frames put it. Measured on the bench's 1280x960 board video, one
+thread: a tracked candidate costs 1.5 ms (refinement 1.0 ms, the sharpness and contrast check 0.5 ms), a frame
+stepped through between candidates 0.55 ms, a search (`detect.detect_board`) 5.5 ms; tracked corners land within
+0.02 px (median) of a search's on the same frame (the same `cornerSubPix` windows and criteria).
 
 `detect_many(frames, ...)` runs a stream of frames on a thread pool: the frames are cut into runs (a run starts
 at every frame not flagged `track`), each run is one job (`run_chain`), results come back in input order. Still
 images and videos sampled without tracking are runs of one frame: a plain search (`detect.detect_board`).
 
-`run_chain(items, ...)` takes a run of consecutive candidate frames of one video, the first to be searched and
-the others flagged `track` in their description (`sources.iter_gray_frames`), and returns one `Detection` per
-frame. Each frame is predicted from the last located board at constant velocity (pixels per second, from the
-last two located frames and their PTS times), refined with the detector's per-corner windows, then checked:
+`run_chain(items, ...)` takes a run of consecutive decoded frames of one video, the first to be searched and the
+others flagged `track` in their description (`sources.iter_gray_frames`), and returns one `Detection` per
+candidate (frames flagged `candidate: False` lie between candidates and only carry the track). Each frame is
+predicted from the last located board at constant velocity (pixels per second, from the last two located frames
+and their PTS times; the first frame after a search by Lucas-Kanade flow, `predict_from_flow`), refined with
+the detector's per-corner windows (a quarter spacing between candidates), then checked:
 - no corner moved more than a quarter of its spacing from the prediction (the detector's mis-snap rule);
+- every corner is still the board's saddle, with the colouring the track started with (`saddle_contrast`: a
+  flat frame, a hand over the board or a slip by one square fail it);
 - the refined grid is the previous one moved by a homography to within TRACK_CONSISTENCY of the spacing (a
   corner that snapped onto a neighbour, or converged on an edge, breaks the grid);
 - then the detector's own rejections (`detect.check_view`: border, contrast, blur).
-A board lost that way is searched for again in the next frame (one search); a run whose searched frame shows no
-board skips its tracked frames (`NOT_SEARCHED`: they are not candidates, and `pipeline` leaves them out).
+A board lost that way is searched for again in that frame; while there is no track, the frames between
+candidates are skipped and every candidate is searched.
 A blurred or border-touching board is still followed (its located corners), only the view is rejected.
 Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel), full resolution.
 """
@@ -42,7 +47,6 @@ from core.calibration.detect import (Detection, DetectorSettings, FrameItem, che
 # (a mis-snap moves one corner by a whole spacing; lens distortion changes the grid between frames by a few
 # hundredths of a spacing).
 TRACK_CONSISTENCY = 0.08
-NOT_SEARCHED = "not searched: no board in the searched frame before it"
 # A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel,
 # and frames closer than STEP_S to the last one tracked are skipped (a 60 fps clip is stepped through at 30).
 _STEPPING_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.05)
@@ -57,16 +61,17 @@ MAX_RUN = 32
 
 
 def track_board(gray: np.ndarray, previous: np.ndarray, predicted: np.ndarray, board_size: tuple[int, int],
-                settings: DetectorSettings, info: dict, check: bool = True) -> Detection:
+                settings: DetectorSettings, info: dict, check: bool = True, parity: float = 1.0) -> Detection:
     """Refine the board's corners in `gray` from `predicted` (M, 2) px; `previous` (M, 2) are the last located
-    corners (the consistency check's reference). `info` is the frame's description (label, source, ...).
-    `check=False` (a frame between candidates) only locates the board: no border, contrast or blur verdict."""
+    corners (the consistency check's reference), `parity` the sign of their `saddle_contrast`. `info` is the
+    frame's description (label, source, ...). `check=False` (a frame between candidates) only locates the
+    board: no border, blur or contrast verdict beyond the saddle check."""
     start = time.perf_counter()
     h, w = gray.shape[:2]
     det = Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
                     t_video_s=info.get("t_video_s"), image_size=(w, h), tracked=True)
     try:
-        det.reason = _track_into(det, gray, previous, predicted, tuple(board_size), settings, check)
+        det.reason = _track_into(det, gray, previous, predicted, tuple(board_size), settings, check, parity)
     finally:
         det.seconds = time.perf_counter() - start
     if det.reason or not check:
@@ -75,7 +80,7 @@ def track_board(gray: np.ndarray, previous: np.ndarray, predicted: np.ndarray, b
 
 
 def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicted: np.ndarray,
-                board_size: tuple[int, int], s: DetectorSettings, check: bool) -> str:
+                board_size: tuple[int, int], s: DetectorSettings, check: bool, parity: float) -> str:
     h, w = gray.shape[:2]
     inside = ((predicted[:, 0] >= 0) & (predicted[:, 0] <= w - 1) & (predicted[:, 1] >= 0)
               & (predicted[:, 1] <= h - 1))
@@ -94,6 +99,11 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
     if np.any(moved > 0.25 * spacing):
         worst = int(np.argmax(moved - 0.25 * spacing))
         return f"lost in tracking: corner {worst} moved {moved[worst]:.1f} px from its prediction"
+    pattern = parity * saddle_contrast(gray, refined, board_size)
+    if np.any(pattern < 0.5 * s.min_contrast):
+        worst = int(np.argmin(pattern))
+        return (f"lost in tracking: no checkerboard corner at corner {worst} "
+                f"({max(pattern[worst], 0.0):.0f} gray levels across it)")
     H, _ = cv2.findHomography(previous, refined, 0)
     if H is None:
         return "lost in tracking: the corners no longer form the board's grid"
@@ -104,6 +114,30 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
         return f"lost in tracking: corner {worst} is {misfit[worst]:.1f} px off the board's grid"
     det.located = refined
     return check_view(det, gray, refined, board_size, s) if check else ""
+
+
+def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> np.ndarray:
+    """Per corner (M,), how clearly it is the board's saddle: at 0.3 of the way to the neighbouring corners
+    along both grid diagonals, the two pairs of opposite quadrants are compared, (a + c - b - d) / 2 gray levels,
+    times the sign the board's alternating squares give that corner: the board's dark-to-light contrast at every
+    corner, all with one sign (which one depends on the board's colouring at its first corner), about 0 on a
+    flat or foreign image, and the other sign when the grid has slipped by one square.
+    cornerSubPix does not move on a flat image, so without this a track would carry on through frames where the
+    board has gone (covered, out of the light, the camera turned away). Nearest-pixel samples: 4 per corner."""
+    cols, rows = board_size
+    grid = corners.reshape(rows, cols, 2)
+    along_x = np.gradient(grid, axis=1)  # half the distance between the neighbours in the row (one-sided at ends)
+    along_y = np.gradient(grid, axis=0)
+    h, w = gray.shape[:2]
+
+    def sample(offset):
+        points = np.rint(grid + 0.3 * offset).astype(int)
+        return gray[np.clip(points[..., 1], 0, h - 1), np.clip(points[..., 0], 0, w - 1)].astype(np.float64)
+
+    diagonal = sample(along_x + along_y) + sample(-along_x - along_y)
+    anti = sample(along_x - along_y) + sample(-along_x + along_y)
+    parity = np.where((np.arange(rows)[:, None] + np.arange(cols)[None, :]) % 2 == 0, 1.0, -1.0)
+    return (0.5 * (diagonal - anti) * parity).ravel()
 
 
 def predict_from_flow(previous_gray: np.ndarray, gray: np.ndarray, located: np.ndarray) -> np.ndarray | None:
@@ -132,8 +166,8 @@ def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
     located: np.ndarray | None = None  # last located corners (M, 2) px, in `located_image` at `last_t` s
     located_image: np.ndarray | None = None
     velocity: np.ndarray | None = None  # px / s per corner
+    parity = 1.0  # the sign of the located board's saddle contrast (its colouring at the first corner)
     last_t: float | None = None
-    searched_empty = False
     for info, image in items:
         t = info.get("t_video_s")
         candidate = info.get("candidate", True)
@@ -147,12 +181,7 @@ def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
             located = velocity = None
             continue
         if located is None:
-            if searched_empty and info.get("track"):
-                if candidate:
-                    h, w = image.shape[:2]
-                    out.append(Detection(label=info["label"], source=info["source"],
-                                         frame_index=info.get("frame_index"), t_video_s=t, image_size=(w, h),
-                                         reason=NOT_SEARCHED))
+            if not candidate:  # no track to carry: the next candidate is searched
                 continue
             det = detect_board(image, board_size, settings, info["label"], info["source"],
                                info.get("frame_index"), t)
@@ -162,19 +191,21 @@ def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
                          predict_from_flow(located_image, image, located))
             det = None
             if predicted is not None:
-                det = track_board(image, located, predicted, board_size, settings, info, check=candidate)
+                det = track_board(image, located, predicted, board_size, settings, info, check=candidate,
+                                  parity=parity)
             if det is None or det.located is None:  # lost: search this frame once
                 det = detect_board(image, board_size, settings, info["label"], info["source"],
                                    info.get("frame_index"), t)
         if det.located is not None:
+            if not det.tracked:
+                parity = 1.0 if np.median(saddle_contrast(image, det.located, board_size)) >= 0 else -1.0
             if located is not None and last_t is not None and t is not None and t > last_t:
                 velocity = (det.located - located) / (t - last_t)
             else:
                 velocity = None
-            located, located_image, last_t, searched_empty = det.located, image, t, False
+            located, located_image, last_t = det.located, image, t
         else:
             located = velocity = None
-            searched_empty = True
         if candidate:
             out.append(det)
     return out

@@ -1,0 +1,97 @@
+"""Board tracking between searched video frames (core/calibration/track.py), on rendered frames with true corners.
+
+The frames are rendered in memory (the checkerboard renderer, independent of the tracker) along a hand-held-like
+path: the board sweeps across the image at up to half a square per frame, turns and tilts. Into that path go the
+things a tracker must not paper over: a cut (the board jumps elsewhere from one frame to the next) and frames
+without the board. Each tracked corner is checked against the renderer's true corner.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from calibration_truth import BOARD, PINHOLE_TRUTH, SQUARE_M
+from core.calibration.detect import corner_spacing, detect_board
+from core.calibration.track import detect_many, run_chain
+from core.synthetic.checkerboard import CheckerboardRenderer
+
+FPS = 30.0
+
+
+def _pose(t_s: float, phase: float = 0.0):
+    """A board 0.45-0.6 m away sweeping left-right and up-down, rolling and tilting (camera frame)."""
+    R = Rotation.from_euler("xyz", [0.35 * np.sin(2.0 * t_s + phase), 0.3 * np.sin(1.4 * t_s + phase),
+                                    0.4 * np.sin(1.6 * t_s + phase)]).as_matrix()
+    centre = np.array([0.12 * np.sin(3.5 * t_s + phase), 0.07 * np.sin(2.6 * t_s + phase),
+                       0.52 + 0.06 * np.sin(1.1 * t_s + phase)])
+    board_centre = np.array([(BOARD[0] - 1) * SQUARE_M / 2, (BOARD[1] - 1) * SQUARE_M / 2, 0.0])
+    return R, centre - R @ board_centre
+
+
+@pytest.fixture(scope="module")
+def clip():
+    """90 frames (3 s at 30 fps): frames 0-44 one sweep, 45-59 the same path after a cut (phase jump), 60-64
+    no board, 65-89 the sweep again. Returns (items, true corners (N, M, 2) or None per frame)."""
+    renderer = CheckerboardRenderer(PINHOLE_TRUTH, BOARD, SQUARE_M)
+    rng = np.random.default_rng(4)
+    items, truth = [], []
+    for k in range(90):
+        t = k / FPS
+        info = {"label": f"clip.mp4#{k}", "source": "clip.mp4", "frame_index": k, "t_video_s": t,
+                "track": k % 30 != 0, "candidate": k % 3 == 0}
+        if 60 <= k < 65:
+            image = renderer.render(*_pose(t), rng, noise_sigma=1.5, blur_sigma=0.7)
+            image[:] = image.mean().astype(np.uint8)  # the board out of the picture: an empty gray frame
+            truth.append(None)
+        else:
+            R, t_board = _pose(t, phase=2.5 if 45 <= k < 60 else 0.0)
+            image = renderer.render(R, t_board, rng, noise_sigma=1.5, blur_sigma=0.7)
+            truth.append(renderer.corners_px(R, t_board))
+        items.append((info, image))
+    return items, truth
+
+
+def test_the_board_moves_fast_enough_to_need_a_prediction(clip):
+    """The path is a real test of the tracker: the board moves up to half a square (and more at the corners of
+    the board) between frames, where cornerSubPix from the last position alone snaps onto neighbours."""
+    _, truth = clip
+    steps = [np.abs(truth[k + 1] - truth[k]).max() / np.median(corner_spacing(truth[k], BOARD))
+             for k in range(44)]
+    assert max(steps) > 0.3
+
+
+def test_tracked_corners_land_on_the_true_corners_and_match_a_search(clip):
+    items, truth = clip
+    detections = run_chain(items[:45], BOARD)
+    assert [d.frame_index for d in detections] == list(range(0, 45, 3))  # one per candidate, in order
+    tracked = [d for d in detections if d.tracked and d.found]
+    assert len(tracked) >= 12  # 14 tracked candidates: at most 2 lost and searched again
+    for det in tracked:
+        error = np.linalg.norm(det.corners - truth[det.frame_index], axis=1)
+        assert np.median(error) < 0.1 and error.max() < 0.4, det.label
+        searched = detect_board(items[det.frame_index][1], BOARD)
+        assert np.abs(searched.corners - det.corners).max() < 0.1, det.label
+
+
+def test_a_cut_and_an_empty_stretch_end_the_track_and_nothing_is_invented(clip):
+    items, truth = clip
+    detections = {d.frame_index: d for d in run_chain(items[30:90], BOARD)}
+    after_cut = detections[45]
+    assert not after_cut.tracked  # the track was lost at the cut and the frame searched again
+    for k, det in detections.items():
+        if truth[k] is None:
+            assert not det.found and "no board" in det.reason, det.label
+        elif det.found:
+            assert np.linalg.norm(det.corners - truth[k], axis=1).max() < 0.4, det.label
+    assert all(detections[k].found for k in (45, 48, 51, 54, 57))  # the board after the cut, found and followed
+    assert all(detections[k].found for k in range(66, 90, 3))  # and again as soon as it is back
+
+
+def test_the_thread_pool_returns_the_runs_in_order_and_drops_nothing(clip):
+    items, _ = clip
+    pooled = list(detect_many(items, BOARD, workers=2))
+    assert [d.frame_index for d in pooled] == list(range(0, 90, 3))
+    chained = [det for start in (0, 30, 60) for det in run_chain(items[start:start + 30], BOARD)]
+    for a, b in zip(pooled, chained):
+        assert a.found == b.found and (not a.found or np.array_equal(a.corners, b.corners))
