@@ -179,8 +179,8 @@ def _jsonable(value):
 
 
 def _reason_key(reason: str) -> str:
-    for key in ("no board found", "border", "blurred", "contrast", "mis-snap", "unreadable", "outlier",
-                "fisheye solve", "excluded", "longer than"):
+    for key in ("no board found", "not searched", "border", "blurred", "contrast", "mis-snap", "unreadable",
+                "outlier", "fisheye solve", "excluded", "longer than"):
         if key in reason:
             return {"border": "corners at the border", "contrast": "low contrast", "fisheye solve":
                     "fisheye solve failure", "outlier": "outlier (robust pass)",

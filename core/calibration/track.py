@@ -25,7 +25,8 @@ the detector's per-corner windows (a quarter spacing between candidates), then c
   corner that snapped onto a neighbour, or converged on an edge, breaks the grid);
 - then the detector's own rejections (`detect.check_view`: border, contrast, blur).
 A board lost that way is searched for again in that frame; while there is no track, the frames between
-candidates are skipped and every candidate is searched.
+candidates are skipped and a candidate is searched when the last search that found nothing is SEARCH_RETRY_S
+old (the others are reported `NOT_SEARCHED`).
 A blurred or border-touching board is still followed (its located corners), only the view is rejected.
 Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel), full resolution.
 """
@@ -51,6 +52,10 @@ TRACK_CONSISTENCY = 0.08
 # and frames closer than STEP_S to the last one tracked are skipped (a 60 fps clip is stepped through at 30).
 _STEPPING_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.05)
 STEP_S = 1.0 / 31.0
+# While there is no track, candidates are searched no more often than this (a board partly outside the image
+# costs a search of 6-10 ms per candidate, and it is back on its own time).
+SEARCH_RETRY_S = 0.25
+NOT_SEARCHED = "not searched: no board in a frame searched less than 0.25 s before"
 # Its cornerSubPix half-window, as a fraction of the corner spacing (the constant-velocity prediction is within
 # 0.13 spacing of the board on the bench's clip, whose board moves up to a whole spacing per frame; candidates
 # use the detector's 0.4, `detect.WINDOW_FRACTION`).
@@ -168,6 +173,7 @@ def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
     velocity: np.ndarray | None = None  # px / s per corner
     parity = 1.0  # the sign of the located board's saddle contrast (its colouring at the first corner)
     last_t: float | None = None
+    failed_search_t: float | None = None  # when a search last found no board (the next waits SEARCH_RETRY_S)
     for info, image in items:
         t = info.get("t_video_s")
         candidate = info.get("candidate", True)
@@ -183,16 +189,28 @@ def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
         if located is None:
             if not candidate:  # no track to carry: the next candidate is searched
                 continue
+            if failed_search_t is not None and t is not None and t - failed_search_t < SEARCH_RETRY_S:
+                h, w = image.shape[:2]
+                out.append(Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                                     t_video_s=t, image_size=(w, h), reason=NOT_SEARCHED))
+                continue
             det = detect_board(image, board_size, settings, info["label"], info["source"],
                                info.get("frame_index"), t)
         else:
             dt = (t - last_t) if t is not None and last_t is not None else 0.0
-            predicted = (located + velocity * dt if velocity is not None else
-                         predict_from_flow(located_image, image, located))
             det = None
-            if predicted is not None:
-                det = track_board(image, located, predicted, board_size, settings, info, check=candidate,
-                                  parity=parity)
+            # Constant velocity first; where that loses the board (no velocity yet, or the board changed course),
+            # the flow's prediction, which costs half a search and keeps the track.
+            for predict in ("velocity", "flow"):
+                if predict == "velocity" and velocity is None:
+                    continue
+                predicted = (located + velocity * dt if predict == "velocity" else
+                             predict_from_flow(located_image, image, located))
+                if predicted is not None:
+                    det = track_board(image, located, predicted, board_size, settings, info, check=candidate,
+                                      parity=parity)
+                    if det.located is not None:
+                        break
             if det is None or det.located is None:  # lost: search this frame once
                 det = detect_board(image, board_size, settings, info["label"], info["source"],
                                    info.get("frame_index"), t)
@@ -203,9 +221,11 @@ def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
                 velocity = (det.located - located) / (t - last_t)
             else:
                 velocity = None
-            located, located_image, last_t = det.located, image, t
+            located, located_image, last_t, failed_search_t = det.located, image, t, None
         else:
             located = velocity = None
+            if not det.tracked:
+                failed_search_t = t
         if candidate:
             out.append(det)
     return out

@@ -13,7 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from calibration_truth import BOARD, PINHOLE_TRUTH, SQUARE_M
 from core.calibration.detect import corner_spacing, detect_board
-from core.calibration.track import detect_many, run_chain
+from core.calibration.track import NOT_SEARCHED, SEARCH_RETRY_S, detect_many, run_chain
 from core.synthetic.checkerboard import CheckerboardRenderer
 
 FPS = 30.0
@@ -81,11 +81,15 @@ def test_a_cut_and_an_empty_stretch_end_the_track_and_nothing_is_invented(clip):
     assert not after_cut.tracked  # the track was lost at the cut and the frame searched again
     for k, det in detections.items():
         if truth[k] is None:
-            assert not det.found and "no board" in det.reason, det.label
+            assert not det.found and ("no board" in det.reason or det.reason == NOT_SEARCHED), det.label
         elif det.found:
             assert np.linalg.norm(det.corners - truth[k], axis=1).max() < 0.4, det.label
     assert all(detections[k].found for k in (45, 48, 51, 54, 57))  # the board after the cut, found and followed
-    assert all(detections[k].found for k in range(66, 90, 3))  # and again as soon as it is back
+    # and again once the search that waits after the empty frames is due: every candidate from then on
+    first_back = min(k for k in range(63, 90, 3) if detections[k].found)
+    assert (first_back - 60) / FPS <= SEARCH_RETRY_S + 3 / FPS + 1e-9
+    assert all(detections[k].reason == NOT_SEARCHED for k in range(63, first_back, 3))
+    assert all(detections[k].found for k in range(first_back, 90, 3))
 
 
 def test_the_thread_pool_returns_the_runs_in_order_and_drops_nothing(clip):
