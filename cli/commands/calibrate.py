@@ -34,7 +34,7 @@ def register(subparsers) -> None:
                         help=f"views kept by diversity selection for the final solve ({DEFAULT_MAX_VIEWS})")
     parser.add_argument("--sample-fps", type=float, default=DEFAULT_VIDEO_SAMPLE_FPS,
                         help=f"candidate frames per second of video ({DEFAULT_VIDEO_SAMPLE_FPS:g}; the board is "
-                             "searched for twice a second and tracked in between); 0 = every frame")
+                             "tracked through every frame); 0 = every frame")
     parser.add_argument("--spec-sheet", nargs=5, type=float, metavar=("FOCAL_MM", "SENSOR_W_MM", "SENSOR_H_MM",
                                                                        "WIDTH_PX", "HEIGHT_PX"),
                         help="no images: K from the data sheet (seed 003 eq. 16), no distortion, flagged as such")

@@ -5,6 +5,5 @@ workflow's options read them without loading OpenCV)."""
 # (bench/calibrate_video.py --seed N): 200 views land within 0.04-0.15 px (95th percentile) of the true projection,
 # 140 views up to 0.29 px, the 95 of a 5-per-second sampling up to 0.24 px.
 DEFAULT_MAX_VIEWS = 200
-# Video: candidate views per second, and how often the board is searched for (tracked in between: track.py).
+# Video: candidate views per second (the board is tracked through every frame: track.py).
 DEFAULT_VIDEO_SAMPLE_FPS = 10.0
-VIDEO_SEARCH_INTERVAL_S = 1.0

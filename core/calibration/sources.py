@@ -8,9 +8,9 @@ candidate frame: every image, and for videos the decoded frames nearest to a reg
 second (PTS-based, so variable-frame-rate clips are right; non-reference B-frames are not decoded, so in a clip
 with B-frames a sample may fall on a neighbour of the grid's frame, reported with its own index and time), never
 more than MAX_CANDIDATES_PER_VIDEO per video (a long clip is sampled more sparsely); `sample_fps=None` keeps every
-frame. A video's candidates are searched for the board every `search_interval_s` and tracked from the previous
-candidate in between (their description says `"track": True`; `track.run_chain`): the board moves little from
-one candidate to the next, and tracking costs a quarter of a search. An image that cannot
+frame. A video's board is followed through its decoded frames (`track.detect_many`: searched where there is no
+track, tracked from the frames before elsewhere): the board moves little from one frame to the next, and
+tracking costs a quarter of a search. An image that cannot
 be decoded is yielded as None with a reason and a warning on `progress`, so one corrupt file among good ones is
 skipped, not fatal. Every source is opened read-only. `CandidateFrames(files, sample_fps, progress)` is the same
 stream as a re-iterable with a length (each pass decodes again; `len` probes videos without decoding).
@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from core.calibration.detect import DetectorSettings
-from core.calibration.defaults import DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS, VIDEO_SEARCH_INTERVAL_S
+from core.calibration.defaults import DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FPS
 from core.calibration.pipeline import CalibrationResult, calibrate_frames, check_board
 from core.errors import GeorigInputError
 from core.fileio.kinds import IMAGE_SUFFIXES
@@ -105,35 +105,32 @@ def count_candidates(files: Sequence[Path], sample_fps: float | None) -> int:
 
 
 def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None,
-                     search_interval_s: float | None = VIDEO_SEARCH_INTERVAL_S
-                     ) -> Iterator[tuple[dict, np.ndarray | None]]:
+                     track: bool = True) -> Iterator[tuple[dict, np.ndarray | None]]:
     """Candidate frames with their description (`label`, `source`, `frame_index`, `t_video_s`, `reason`, and
-    for video frames `track`: to be tracked from the frame before rather than searched, and `candidate`: False
-    for the decoded frames between candidates, which the tracker steps through and nothing else uses);
-    `search_interval_s=None` searches every candidate and yields no frames between them."""
+    for video frames, when `track`: `track`, False for a video's first frame and True for the others, which
+    `track.detect_many` follows the board through in order, and `candidate`, False for the decoded frames
+    between candidates, which only carry the track). `track=False`: every candidate searched on its own, and no
+    frames between candidates."""
     progress = ensure_progress(progress)
     for path in files:
         if is_video(path):
             info = probe(path)
             keep = video_candidates(info.frame_times_s, sample_fps)
-            # One decoding thread: the board detection's threads use the other core meanwhile, and FFmpeg's frame
-            # threads cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time (measured here).
+            # One decoding thread: the board's tracker uses the other core meanwhile, and FFmpeg's frame threads
+            # cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time (measured here).
             # A sampled clip yields the decoded frame nearest each sample (non-reference B-frames not decoded).
             # Video frames are the decoded luma as it is (no conversion to full-range gray: the detector and
             # cornerSubPix do not depend on the gray scale, and the conversion cost 1.2 ms a frame in this loop,
             # more than tracking the board).
-            tracking = search_interval_s is not None
-            frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None else
-                      iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, every=tracking,
-                                       luma=True))
-            next_search = -np.inf
-            for frame in frames:
-                t = float(frame.t_video_s)
-                search = frame.sampled and (not tracking or t >= next_search)
-                if search and tracking:
-                    next_search = t + search_interval_s - 1e-6
-                yield ({"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
-                        "t_video_s": t, "track": not search, "candidate": frame.sampled}, frame.image)
+            frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None
+                      else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress,
+                                            every=track, luma=True))
+            for k, frame in enumerate(frames):
+                description = {"label": f"{path.name}#{frame.index}", "source": str(path),
+                               "frame_index": frame.index, "t_video_s": float(frame.t_video_s)}
+                if track:
+                    description.update(track=k > 0, candidate=frame.sampled)
+                yield description, frame.image
         else:
             image = read_gray(path)
             description = {"label": path.name, "source": str(path), "frame_index": None, "t_video_s": None}
@@ -147,15 +144,14 @@ class CandidateFrames:
     """The candidate frames of `files` (`iter_gray_frames`), iterable more than once, with their count."""
 
     def __init__(self, files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None,
-                 search_interval_s: float | None = VIDEO_SEARCH_INTERVAL_S):
-        self.files, self.sample_fps, self.progress = list(files), sample_fps, progress
-        self.search_interval_s = search_interval_s
+                 track: bool = True):
+        self.files, self.sample_fps, self.progress, self.track = list(files), sample_fps, progress, track
 
     def __len__(self) -> int:
         return count_candidates(self.files, self.sample_fps)
 
     def __iter__(self) -> Iterator[tuple[dict, np.ndarray | None]]:
-        return iter_gray_frames(self.files, self.sample_fps, self.progress, self.search_interval_s)
+        return iter_gray_frames(self.files, self.sample_fps, self.progress, self.track)
 
 
 def calibrate(sources: Sequence[str | Path], board_size: tuple[int, int], square_m: float, model: str = "pinhole",

@@ -8,15 +8,16 @@ thread: a tracked candidate costs 1.5 ms (refinement 1.0 ms, the sharpness and c
 stepped through between candidates 0.55 ms, a search (`detect.detect_board`) 5.5 ms; tracked corners land within
 0.02 px (median) of a search's on the same frame (the same `cornerSubPix` windows and criteria).
 
-`detect_many(frames, ...)` runs a stream of frames on a thread pool: the frames are cut into runs (a run starts
-at every frame not flagged `track`), each run is one job (`run_chain`), results come back in input order. Still
-images and videos sampled without tracking are runs of one frame: a plain search (`detect.detect_board`).
+`detect_many(frames, ...)` runs a stream of frames on a thread pool: each still image is one job (a plain search,
+`detect.detect_board`); a video's frames go, in order, to one chain (`iter_chain` on its own thread, fed through
+a bounded queue while the caller decodes the next frames), so the track runs unbroken through the whole video
+and a search is needed only where the board was lost. Results come back in input order.
 
-`run_chain(items, ...)` takes a run of consecutive decoded frames of one video, the first to be searched and the
-others flagged `track` in their description (`sources.iter_gray_frames`), and returns one `Detection` per
-candidate (frames flagged `candidate: False` lie between candidates and only carry the track). Each frame is
-predicted from the last located board at constant velocity (pixels per second, from the last two located frames
-and their PTS times; the first frame after a search by Lucas-Kanade flow, `predict_from_flow`), refined with
+`iter_chain(items, ...)` (`run_chain`: the same as a list) takes consecutive decoded frames of one video
+(`sources.iter_gray_frames`) and yields one `Detection` per candidate (frames flagged `candidate: False` lie
+between candidates and only carry the track). Each frame is
+predicted from the track (`extrapolate`: constant acceleration through the last three located frames at their
+PTS times, or velocity through two: a track starts with two searched frames), refined with
 the detector's per-corner windows (a quarter spacing between candidates), then checked:
 - no corner moved more than a quarter of its spacing from the prediction (the detector's mis-snap rule);
 - every corner is still the board's saddle, with the colouring the track started with (`saddle_contrast`: a
@@ -34,9 +35,11 @@ from __future__ import annotations
 
 import os
 import time
-from concurrent.futures import ThreadPoolExecutor
+import queue
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
-from typing import Callable, Iterable, Iterator, Sequence
+from typing import Callable, Iterable, Iterator
 
 import cv2
 import numpy as np
@@ -56,13 +59,12 @@ STEP_S = 1.0 / 31.0
 # costs a search of 6-10 ms per candidate, and it is back on its own time).
 SEARCH_RETRY_S = 0.25
 NOT_SEARCHED = "not searched: no board in a frame searched less than 0.25 s before"
-# Its cornerSubPix half-window, as a fraction of the corner spacing (the constant-velocity prediction is within
-# 0.13 spacing of the board on the bench's clip, whose board moves up to a whole spacing per frame; candidates
+# Its cornerSubPix half-window, as a fraction of the corner spacing (the track's prediction is within 0.11
+# spacing of the board on the bench's 30 fps clip, whose board moves up to a whole spacing per frame; candidates
 # use the detector's 0.4, `detect.WINDOW_FRACTION`).
 STEPPING_WINDOW_FRACTION = 0.25
-# A run never holds more frames than this (memory: the frames of 2 x workers runs are held at once); a longer run
-# of tracked frames is cut, and its next frame searched.
-MAX_RUN = 32
+# A chain's queue of frames waiting to be tracked (memory: a 4K gray frame is 8 MB).
+CHAIN_QUEUE = 8
 
 
 def track_board(gray: np.ndarray, previous: np.ndarray, predicted: np.ndarray, board_size: tuple[int, int],
@@ -105,8 +107,8 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
         worst = int(np.argmax(moved - 0.25 * spacing))
         return f"lost in tracking: corner {worst} moved {moved[worst]:.1f} px from its prediction"
     pattern = parity * saddle_contrast(gray, refined, board_size)
-    if np.any(pattern < 0.5 * s.min_contrast):
-        worst = int(np.argmin(pattern))
+    if np.any(pattern < 0.5 * s.min_contrast) or np.count_nonzero(np.isfinite(pattern)) < 0.5 * len(pattern):
+        worst = int(np.nanargmin(pattern)) if np.any(np.isfinite(pattern)) else 0
         return (f"lost in tracking: no checkerboard corner at corner {worst} "
                 f"({max(pattern[worst], 0.0):.0f} gray levels across it)")
     H, _ = cv2.findHomography(previous, refined, 0)
@@ -126,7 +128,8 @@ def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int
     along both grid diagonals, the two pairs of opposite quadrants are compared, (a + c - b - d) / 2 gray levels,
     times the sign the board's alternating squares give that corner: the board's dark-to-light contrast at every
     corner, all with one sign (which one depends on the board's colouring at its first corner), about 0 on a
-    flat or foreign image, and the other sign when the grid has slipped by one square.
+    flat or foreign image, and the other sign when the grid has slipped by one square; NaN where a sample falls
+    outside the image (a corner near the edge).
     cornerSubPix does not move on a flat image, so without this a track would carry on through frames where the
     board has gone (covered, out of the light, the camera turned away). Nearest-pixel samples: 4 per corner."""
     cols, rows = board_size
@@ -137,7 +140,9 @@ def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int
 
     def sample(offset):
         points = np.rint(grid + 0.3 * offset).astype(int)
-        return gray[np.clip(points[..., 1], 0, h - 1), np.clip(points[..., 0], 0, w - 1)].astype(np.float64)
+        inside = (points[..., 0] >= 0) & (points[..., 0] < w) & (points[..., 1] >= 0) & (points[..., 1] < h)
+        values = gray[np.clip(points[..., 1], 0, h - 1), np.clip(points[..., 0], 0, w - 1)].astype(np.float64)
+        return np.where(inside, values, np.nan)
 
     diagonal = sample(along_x + along_y) + sample(-along_x - along_y)
     anti = sample(along_x - along_y) + sample(-along_x + along_y)
@@ -145,134 +150,264 @@ def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int
     return (0.5 * (diagonal - anti) * parity).ravel()
 
 
-def predict_from_flow(previous_gray: np.ndarray, gray: np.ndarray, located: np.ndarray) -> np.ndarray | None:
-    """Where the corners `located` (M, 2) in `previous_gray` moved in `gray`: pyramidal Lucas-Kanade on the corners,
-    then the similarity transform that most of them agree on (RANSAC), applied to all; None when the flow finds
-    no agreement. For the first tracked frame after a search, which has no velocity yet (a hand-held board moves
-    up to a whole square between frames)."""
-    points = located.astype(np.float32).reshape(-1, 1, 2)
-    moved, status, _ = cv2.calcOpticalFlowPyrLK(previous_gray, gray, points, None, winSize=(15, 15), maxLevel=3)
-    good = status.ravel() == 1
-    if good.sum() < 4:
-        return None
-    transform, _ = cv2.estimateAffinePartial2D(points[good], moved[good], method=cv2.RANSAC,
-                                               ransacReprojThreshold=2.0)
-    if transform is None:
-        return None
-    return located @ transform[:, :2].T + transform[:, 2]
+def _same_order(previous: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> bool:
+    """Whether two searches of consecutive frames list the same corners in the same order (OpenCV may start a
+    board from its other end): every corner moved less than the corner spacing, and less than it would have
+    with the order reversed."""
+    step = np.linalg.norm(corners - previous, axis=1)
+    reversed_step = np.linalg.norm(corners[::-1] - previous, axis=1)
+    return bool(np.all(step < corner_spacing(previous, board_size)) and step.mean() < reversed_step.mean())
 
 
-def run_chain(items: Sequence[FrameItem], board_size: tuple[int, int],
+def extrapolate(history: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:
+    """The corners at time `t` (s) from the track's last located frames `history` [(t_i, corners_i (M, 2))]:
+    the polynomial through the last three (constant acceleration), or the line through two. Measured on the
+    bench's board videos (the corner that moves most, in corner spacings, 90th percentile): constant velocity
+    misses by 0.085 at 30 fps and 0.32 at 15 fps, constant acceleration by 0.030 and 0.11."""
+    points = history[-3:]
+    times = [p[0] for p in points]
+    predicted = np.zeros_like(points[-1][1])
+    for i, (t_i, corners) in enumerate(points):  # Lagrange form: exact for unequal frame intervals
+        weight = 1.0
+        for j, t_j in enumerate(times):
+            if j != i:
+                weight *= (t - t_j) / (t_i - t_j)
+        predicted += weight * corners
+    return predicted
+
+
+def run_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
               settings: DetectorSettings = DetectorSettings()) -> list[Detection]:
-    """One Detection per candidate of a run of consecutive frames of one video (the first searched, the rest
-    tracked: see the module docstring); frames marked `candidate: False` are stepped through and not returned. An
-    item whose image is None (unreadable) breaks the track."""
-    out: list[Detection] = []
-    located: np.ndarray | None = None  # last located corners (M, 2) px, in `located_image` at `last_t` s
-    located_image: np.ndarray | None = None
-    velocity: np.ndarray | None = None  # px / s per corner
+    """`iter_chain` as a list."""
+    return list(iter_chain(items, board_size, settings))
+
+
+def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
+               settings: DetectorSettings = DetectorSettings()) -> Iterator[Detection]:
+    """One Detection per candidate of consecutive frames of one video, as each is done (searched where there is
+    no track, tracked elsewhere: see the module docstring); frames marked `candidate: False` are stepped
+    through and not returned. An item whose image is None (unreadable) breaks the track."""
+    history: list[tuple[float, np.ndarray]] = []  # the track: (t s, located corners (M, 2) px), last three
     parity = 1.0  # the sign of the located board's saddle contrast (its colouring at the first corner)
-    last_t: float | None = None
     failed_search_t: float | None = None  # when a search last found no board (the next waits SEARCH_RETRY_S)
     for info, image in items:
         t = info.get("t_video_s")
+        t = float(info.get("frame_index") or 0) if t is None else t  # no time: frames equally spaced
         candidate = info.get("candidate", True)
-        if not candidate and located is not None and t is not None and last_t is not None and t - last_t < STEP_S:
+        if not candidate and history and t - history[-1][0] < STEP_S:
             continue
         if image is None:
             if candidate:
-                out.append(Detection(label=info["label"], source=info["source"],
-                                     frame_index=info.get("frame_index"), t_video_s=t, image_size=(0, 0),
-                                     reason=info.get("reason", "unreadable")))
-            located = velocity = None
+                yield Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                                t_video_s=info.get("t_video_s"), image_size=(0, 0),
+                                reason=info.get("reason", "unreadable"))
+            history = []
             continue
-        if located is None:
-            if not candidate:  # no track to carry: the next candidate is searched
+        if len(history) < 2:
+            # No track, or no motion known yet (one searched frame): search. The flow of a checkerboard cannot
+            # give the motion instead: its squares repeat, and Lucas-Kanade locks onto the wrong square when the
+            # board moves about one square between frames (measured at 15 fps: predictions a square off).
+            if not candidate and not history:  # no track to carry: the next candidate is searched
                 continue
-            if failed_search_t is not None and t is not None and t - failed_search_t < SEARCH_RETRY_S:
+            if not history and failed_search_t is not None and t - failed_search_t < SEARCH_RETRY_S:
                 h, w = image.shape[:2]
-                out.append(Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
-                                     t_video_s=t, image_size=(w, h), reason=NOT_SEARCHED))
+                yield Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                                t_video_s=info.get("t_video_s"), image_size=(w, h), reason=NOT_SEARCHED)
                 continue
             det = detect_board(image, board_size, settings, info["label"], info["source"],
-                               info.get("frame_index"), t)
+                               info.get("frame_index"), info.get("t_video_s"))
+            if history and det.located is not None and _same_order(history[-1][1], det.located, board_size):
+                det.extra["continues_track"] = True  # the second frame of a track: keep the first
         else:
-            dt = (t - last_t) if t is not None and last_t is not None else 0.0
-            det = None
-            # Constant velocity first; where that loses the board (no velocity yet, or the board changed course),
-            # the flow's prediction, which costs half a search and keeps the track.
-            for predict in ("velocity", "flow"):
-                if predict == "velocity" and velocity is None:
-                    continue
-                predicted = (located + velocity * dt if predict == "velocity" else
-                             predict_from_flow(located_image, image, located))
-                if predicted is not None:
-                    det = track_board(image, located, predicted, board_size, settings, info, check=candidate,
-                                      parity=parity)
-                    if det.located is not None:
-                        break
-            if det is None or det.located is None:  # lost: search this frame once
+            det = track_board(image, history[-1][1], extrapolate(history, t), board_size, settings, info,
+                              check=candidate, parity=parity)
+            if det.located is None:  # lost: search this frame once (a find continues the track's motion)
                 det = detect_board(image, board_size, settings, info["label"], info["source"],
-                                   info.get("frame_index"), t)
+                                   info.get("frame_index"), info.get("t_video_s"))
+                if det.located is not None and _same_order(history[-1][1], det.located, board_size):
+                    det.extra["continues_track"] = True
         if det.located is not None:
-            if not det.tracked:
-                parity = 1.0 if np.median(saddle_contrast(image, det.located, board_size)) >= 0 else -1.0
-            if located is not None and last_t is not None and t is not None and t > last_t:
-                velocity = (det.located - located) / (t - last_t)
-            else:
-                velocity = None
-            located, located_image, last_t, failed_search_t = det.located, image, t, None
+            if not det.tracked and not det.extra.pop("continues_track", False):
+                # A new track (a search): its colouring, and no motion known.
+                parity = 1.0 if np.nanmedian(saddle_contrast(image, det.located, board_size)) >= 0 else -1.0
+                history = []
+            history = (history + [(t, det.located)])[-3:]
+            failed_search_t = None
         else:
-            located = velocity = None
+            history = []
             if not det.tracked:
                 failed_search_t = t
         if candidate:
-            out.append(det)
-    return out
+            yield det
+
+
+class _Chain:
+    """One video's frames tracked on a pool thread: frames go in through a bounded queue (the decoder waits when
+    the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the candidates fed
+    and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it cannot be interrupted)
+    can be written off with a reason for each."""
+
+    def __init__(self, pool: ThreadPoolExecutor, board_size: tuple[int, int], settings: DetectorSettings):
+        self.timeout_s = settings.frame_timeout_s
+        self.inbox: queue.Queue = queue.Queue(maxsize=CHAIN_QUEUE)
+        self.outbox: queue.Queue = queue.Queue()
+        self.owed: deque = deque()
+        self.abandoned = False
+        self.future = pool.submit(self._run, board_size, settings)
+
+    def _frames(self) -> Iterator[FrameItem]:
+        while not self.abandoned:
+            item = self.inbox.get()
+            if item is None or self.abandoned:
+                return
+            yield item
+
+    def _run(self, board_size, settings) -> None:
+        try:
+            for det in iter_chain(self._frames(), board_size, settings):
+                self.outbox.put(det)
+        finally:
+            self.outbox.put(None)  # the end (also after an error, which `future` keeps)
+
+    def feed(self, item: FrameItem) -> bool:
+        """Queue a frame; False when the tracker has not taken a frame for the settings' frame timeout (it is
+        stuck: it is abandoned)."""
+        try:
+            self.inbox.put(item, timeout=self.timeout_s)
+        except queue.Full:
+            self.abandon()
+            return False
+        if item[0].get("candidate", True):
+            self.owed.append(item[0])
+        return True
+
+    def close(self) -> None:
+        """No more frames: the thread ends after the queued ones."""
+        try:
+            self.inbox.put(None, timeout=self.timeout_s)
+        except queue.Full:  # stuck: what it owes is reported as timed out
+            self.abandon()
+
+    def abandon(self) -> None:
+        """Stop the thread at its next frame (it may be inside OpenCV now); what it owes is reported as timed
+        out by `take`."""
+        self.abandoned = True
+        try:
+            self.inbox.put_nowait(None)  # wakes a thread waiting for frames
+        except queue.Full:
+            pass  # it is busy: it sees `abandoned` at its next frame
+
+    def take(self, wait: bool) -> Iterator[Detection]:
+        """The detections done so far, or (`wait`) all of them, waiting at most the frame timeout for each; when
+        one does not come in time, or the chain was abandoned, the rest of the owed candidates are reported as
+        timed out."""
+        while self.owed:
+            try:
+                det = self.outbox.get(timeout=self.timeout_s) if wait else self.outbox.get_nowait()
+            except queue.Empty:
+                if not wait:
+                    return
+                self.abandon()
+                det = None
+            if det is None:  # the thread ended (or stopped answering) before its frames
+                if self.future.done():
+                    self.future.result()  # an error in the tracker is an error of the program: raised here
+                while self.owed:
+                    yield _unfinished(self.owed.popleft(), f"detection took longer than {self.timeout_s:g} s; "
+                                                           "skipped")
+                return
+            self.owed.popleft()
+            yield det
+
+
+def _unfinished(info: dict, reason: str) -> Detection:
+    return Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                     t_video_s=info.get("t_video_s"), image_size=(0, 0), reason=reason)
 
 
 def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
                 settings: DetectorSettings = DetectorSettings(), workers: int | None = None,
                 on_done: Callable[[Detection], None] | None = None) -> Iterator[Detection]:
-    """Search (and track, see `run_chain`) in a stream of frames on `workers` threads (default: all cores);
-    yields one Detection per frame, in input order.
+    """Search (and track) in a stream of frames on `workers` threads (default: all cores); yields one Detection
+    per candidate frame, in input order.
 
-    At most 2 x workers runs are in flight, so a long video never sits in memory. A frame given as None
-    (unreadable) yields a Detection with its reason taken from the description's "reason" key. A run whose work
-    has not finished `settings.frame_timeout_s` per frame after the caller started waiting for it is reported as
-    timed out and the stream moves on (OpenCV cannot be interrupted: its thread finishes in the background).
+    A frame whose description has no `track` key (a still image) is one job (`detect.detect_board`). A video's
+    frames (`track` in their description) go to one `_Chain` that tracks them in order on its own thread; a frame
+    with `track: False` starts a new chain. At most 2 x workers jobs are in flight and a chain holds at most
+    CHAIN_QUEUE frames, so a long video never sits in memory. A frame given as None (unreadable) yields a
+    Detection with its reason taken from the description's "reason" key. Work that has not finished
+    `settings.frame_timeout_s` after the caller started waiting for it is reported as timed out and the stream
+    moves on (OpenCV cannot be interrupted: its thread finishes in the background).
     """
     workers = workers or max(1, os.cpu_count() or 1)
-    pending: list = []
+    timeout_s = settings.frame_timeout_s
+    pending: deque = deque()  # in input order: (info, Future) of a still image, or a _Chain
+    chain: _Chain | None = None  # the chain being fed (the last in `pending`)
 
-    def unfinished(info, reason):
-        return Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
-                         t_video_s=info.get("t_video_s"), image_size=(0, 0), reason=reason)
+    def drain(wait: bool) -> Iterator[Detection]:
+        """The detections at the head of `pending`, in order: finished jobs and what the chains have done; with
+        `wait`, every job but the chain still being fed is waited for."""
+        while pending:
+            head = pending[0]
+            if isinstance(head, _Chain):
+                yield from head.take(wait and head is not chain)
+                if head is chain or head.owed:
+                    return
+            else:
+                info, future = head
+                if not wait and not future.done():
+                    return
+                try:
+                    yield future.result(timeout=timeout_s)
+                except FutureTimeout:
+                    yield _unfinished(info, f"detection took longer than {timeout_s:g} s; skipped")
+            pending.popleft()
 
-    def results(run, job):
-        try:
-            detections = job.result(timeout=settings.frame_timeout_s * len(run))
-        except FutureTimeout:
-            detections = [unfinished(info, f"detection took longer than {settings.frame_timeout_s:g} s; skipped")
-                          for info, _ in run]
+    def reported(detections: Iterator[Detection]) -> Iterator[Detection]:
         for det in detections:
             if on_done is not None:
                 on_done(det)
             yield det
 
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="board-detect")
-    run: list = []
     try:
         for item in frames:
-            if run and (not item[0].get("track") or len(run) >= MAX_RUN):
-                pending.append((run, pool.submit(run_chain, run, board_size, settings)))
-                run = []
-                while len(pending) >= 2 * workers:
-                    yield from results(*pending.pop(0))
-            run.append(item)
-        if run:
-            pending.append((run, pool.submit(run_chain, run, board_size, settings)))
-        while pending:
-            yield from results(*pending.pop(0))
+            info, image = item
+            if "track" in info:  # a video frame: tracked in order by its video's chain
+                if chain is None or not info["track"] or chain.abandoned:
+                    if chain is not None:
+                        chain.close()
+                    chain = _Chain(pool, board_size, settings)
+                    pending.append(chain)
+                if not chain.feed(item):  # stuck: this frame is lost, the next starts a new chain
+                    if info.get("candidate", True):
+                        pending.append((info, _done(_unfinished(
+                            info, f"detection took longer than {timeout_s:g} s; skipped"))))
+            else:
+                if chain is not None:
+                    chain.close()
+                    chain = None
+                job = (pool.submit(detect_board, image, board_size, settings, info["label"], info["source"],
+                                   info.get("frame_index"), info.get("t_video_s")) if image is not None else
+                       _done(_unfinished(info, info.get("reason", "unreadable"))))
+                pending.append((info, job))
+            yield from reported(drain(wait=False))
+            while len(pending) > 2 * workers:
+                yield from reported(drain(wait=True))
+        if chain is not None:
+            chain.close()
+            chain = None
+        yield from reported(drain(wait=True))
     finally:
+        for job in pending:  # the caller stopped early (an error, a cancel): no thread waits for frames
+            if isinstance(job, _Chain):
+                job.abandon()
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _done(det: Detection) -> Future:
+    future: Future = Future()
+    future.set_result(det)
+    return future
+
+
