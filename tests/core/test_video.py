@@ -116,3 +116,19 @@ def test_frames_near_are_the_targets_without_b_frames(vfr_clip):
     near = list(iter_frames_near(path, info.frame_times_s, targets))
     assert [f.index for f in near] == list(targets)
     assert [f.t_video_s for f in near] == pytest.approx(times[targets], abs=1e-5)
+
+
+def test_frames_near_every_frame_marks_the_samples_among_all_reference_frames(b_frame_clip):
+    """`every=True` (the calibration tracker's stream): every decoded reference frame up to the last target's
+    sample, in order, the samples flagged as `iter_frames_near` picks them, the luma as decoded."""
+    path, types = b_frame_clip
+    b_frames = {i for i, kind in enumerate(types) if kind == "B"}
+    info = probe(path)
+    targets = np.arange(0, 45, 2)
+    picked = [f.index for f in iter_frames_near(path, info.frame_times_s, targets)]
+    stream = list(iter_frames_near(path, info.frame_times_s, targets, every=True, luma=True))
+    indices = [f.index for f in stream]
+    assert indices == [i for i in range(picked[-1] + 1) if i not in b_frames]  # all references, no B-frame
+    assert [f.index for f in stream if f.sampled] == picked
+    luma = {f.index: f.image for f in iter_frames(path, luma=True)}
+    assert all(np.array_equal(f.image, luma[f.index]) for f in stream)
