@@ -1,17 +1,19 @@
 """Benchmark: calibrating a 20 s 1280x960 board video, Georig against the naive OpenCV loop, as whole processes.
 
 Both are timed the way a user runs them, start-up and imports included, on the same file:
-- Georig: `python -m cli calibrate VIDEO --board 9x6 --square 0.03 -o CALIB.json --quiet` (5 candidate frames
-  per second, downscaled detection while decoding, diversity selection, F-test parameter selection, robust
-  second pass, repeated half-split uncertainty, diagnostics, the calibration JSON and the report);
+- Georig: `python -m cli calibrate VIDEO --board 9x6 --square 0.03 -o CALIB.json --quiet` (the board followed
+  through every decoded frame on one thread while the main thread decodes: searched where there is no track,
+  tracked elsewhere (core/calibration/track.py); 10 candidate views per second, diversity selection of up to
+  200, F-test parameter selection, robust second pass, the fold check, diagnostics, the calibration JSON and the
+  report);
 - naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the
   same PyAV decoder, full-resolution `findChessboardCorners` + 11x11 `cornerSubPix` on each, one
   `calibrateCamera` on every detected view.
 Both decode with the same reader (core.video.reader): Georig every reference frame (H.264 frames depend on
-them), the naive loop every frame; the decode floor is printed too, and each program's start-up. Georig's work
-grows with its candidates (5 per second of video) and the naive loop's with the frames: a 15 fps clip halves the
-naive loop's detections, not Georig's, and the ratio is lower there. CPU seconds are printed beside wall seconds:
-on a shared machine the wall clock of a process that decodes on one thread while two threads detect (Georig) and
+them), the naive loop every frame; the decode floor is printed too, and each program's start-up. The decode,
+the start-up and the solve are Georig's floor: a 15 fps clip halves the naive loop's work and not that floor,
+so the ratio is lower there. CPU seconds are printed beside wall seconds:
+on a shared machine the wall clock of a process that decodes on one thread while another tracks (Georig) and
 of one whose decoding is frame-threaded (the naive loop) are disturbed differently; the CPU ratio is the steadier
 figure.
 Accuracy of both: the projection difference to the true camera (mrcal style, after the best small rotation) on a
