@@ -145,6 +145,8 @@ class CalibrationResult:
                 entry["t_video_s"] = det.t_video_s
             if np.isfinite(det.edge_width_px):
                 entry["edge_width_px"] = round(det.edge_width_px, 3)
+            if det.tracked:
+                entry["tracked"] = True
             if det.corners is not None:
                 entry["corners"] = np.round(det.corners, 4).tolist()
             frames.append(entry)
@@ -453,7 +455,7 @@ def detections_from_document(document: dict, path: str | Path | None = None) -> 
                 frame_index=frame.get("frame_index"), t_video_s=frame.get("t_video_s"), image_size=size,
                 corners=None if corners is None else np.asarray(corners, dtype=np.float64).reshape(-1, 2),
                 reason="" if corners is not None else (frame.get("reason") or "no board found"),
-                edge_width_px=float(frame.get("edge_width_px", float("nan")))))
+                edge_width_px=float(frame.get("edge_width_px", float("nan"))), tracked=bool(frame.get("tracked"))))
     except (KeyError, TypeError, ValueError) as exc:
         raise GeorigInputError(f"calibration without the per-frame corners needed to re-solve ({exc}); "
                                "calibrate again from the board images", path) from None
