@@ -260,7 +260,7 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
     aspect = K[0, 0] / K[1, 1]
     columns = _columns(model, names, aspect)
     n = len(columns)
-    lam = 1e-4
+    lam = 1e-7  # Gauss-Newton from the start (every refinement starts near its optimum); raised when a step fails
     blocks = _normal_blocks(model, views, img_flat, K, dist, rvecs, tvecs, columns)
     eye6 = np.eye(6)
     for _ in range(iterations):
