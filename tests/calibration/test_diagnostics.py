@@ -113,6 +113,10 @@ def test_video_source_calibrates_from_sampled_frames(tmp_path):
     assert len(used) >= 15 and all(d.label.startswith("board.mp4#") for d in used)
     errors = [np.linalg.norm(d.corners - truth.corners_px[d.frame_index], axis=1).mean() for d in used]
     assert np.median(errors) < 0.2  # frames are matched to the right truth by PTS
+    # the board is followed through the clip (a search where the track starts or is lost: at 10 fps this board
+    # moves about a square per frame, and half the views need one), and every tracked view is on the true corners
+    tracked = [e for d, e in zip(used, errors) if d.tracked]
+    assert len(tracked) >= 0.4 * len(used) and max(tracked) < 0.3
     diff = diag.projection_difference(result.camera, camera, diag.data_pixels(result.heat, camera.image_size))
     assert np.nanmax(diff) < 0.3 and result.rmse_px < 0.2
     # fx / fy = 1.0019 in this lens: the F test frees it; the stated 1-sigma is not optimistic. (It is pessimistic
