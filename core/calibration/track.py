@@ -46,6 +46,7 @@ import numpy as np
 
 from core.calibration.detect import (Detection, DetectorSettings, FrameItem, check_view, corner_spacing,
                                      detect_board, half_windows, refine_corners)
+from core.gil import short_switch_interval
 
 # The refined grid must be the previous grid moved by a homography to within this fraction of the corner spacing
 # (a mis-snap moves one corner by a whole spacing; lens distortion changes the grid between frames by a few
@@ -339,6 +340,11 @@ def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
     `settings.frame_timeout_s` after the caller started waiting for it is reported as timed out and the stream
     moves on (OpenCV cannot be interrupted: its thread finishes in the background).
     """
+    with short_switch_interval():  # the decoding caller and the chain's thread share the GIL (core/gil.py)
+        yield from _detect_stream(frames, board_size, settings, workers, on_done)
+
+
+def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[Detection]:
     workers = workers or max(1, os.cpu_count() or 1)
     timeout_s = settings.frame_timeout_s
     pending: deque = deque()  # in input order: (info, Future) of a still image, or a _Chain

@@ -99,3 +99,17 @@ def test_the_thread_pool_returns_the_runs_in_order_and_drops_nothing(clip):
     chained = [det for start in (0, 30, 60) for det in run_chain(items[start:start + 30], BOARD)]
     for a, b in zip(pooled, chained):
         assert a.found == b.found and (not a.found or np.array_equal(a.corners, b.corners))
+
+
+def test_the_stream_restores_the_thread_switch_interval_also_when_stopped_early(clip):
+    import sys
+
+    items, _ = clip
+    before = sys.getswitchinterval()
+    stream = detect_many(items, BOARD, workers=2)
+    next(stream)
+    assert sys.getswitchinterval() < before  # shortened while the decoder and the tracker share the GIL
+    stream.close()  # the caller stops (a cancel)
+    assert sys.getswitchinterval() == before
+    list(detect_many(items[:10], BOARD, workers=2))
+    assert sys.getswitchinterval() == before
