@@ -48,6 +48,7 @@ _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
 BUFFER_MB = 256.0      # decoded frames kept for the backward tracks
+DECODE_AHEAD = 32      # frames the decoder runs ahead (it goes on while a backward track runs through the buffer)
 FRAME_STEP = 2         # Lucas-Kanade steps from every FRAME_STEP-th video frame (and every exported one) to the next
 _LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
 NORMAL_FIXED_AFTER_RAYS = 4   # with this many accepted rays the better plane normal is kept
@@ -417,6 +418,6 @@ def _sequence(video: Path | None, indices: list[int], images, keep: list[int], p
         return
     from core.video.reader import iter_frames
 
-    frames = iter_frames(video, keep=keep, gray=True, progress=progress, luma=True)
-    for decoded in prefetched(frames, depth=8):  # decoding overlaps the tracking
+    frames = iter_frames(video, keep=keep, gray=True, progress=progress, luma=True, deblock=False)
+    for decoded in prefetched(frames, depth=DECODE_AHEAD):  # decoding overlaps the tracking
         yield decoded.index, decoded.image

@@ -221,7 +221,8 @@ def _creation_time(container, stream) -> dt.datetime | None:
 
 
 def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool = False,
-                progress: Progress | None = None, threads: bool = True, luma: bool = False) -> Iterator[DecodedFrame]:
+                progress: Progress | None = None, threads: bool = True, luma: bool = False,
+                deblock: bool = True) -> Iterator[DecodedFrame]:
     """Decode a video once and yield the frames whose presentation index is in `keep` (all when None).
 
     `luma`: yield the decoded Y plane as it is (video range, no conversion: the fastest gray, for tracking) when
@@ -229,12 +230,17 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
     stretched to full range by a lookup table, the same values as swscale's gray (`to_ndarray(format="gray")`,
     which builds a new scaler context per frame: 1-4 ms a frame, against 0.5 ms for the table).
 
+    `deblock=False` skips the codec's in-loop deblocking filter (FFmpeg's `skip_loop_filter=all`; H.264 and
+    HEVC): about a fifth less decoding, at pixels a few grey levels off along block edges, an error that drifts
+    until the next keyframe (mean 1-3, at most ~50 grey levels on bench/mark_propagation.py's clip). For
+    tracking, never for images that are kept or exported.
+
     Frames are yielded in presentation order with their PTS time. A damaged stream ends the iteration after the
     last good frame with a warning on `progress` (the frames before the damage are kept).
     """
     wanted = None if keep is None else set(int(i) for i in keep)
     last_wanted = max(wanted) if wanted else None
-    frames = _timed_frames(Path(path), ensure_progress(progress), threads=threads)
+    frames = _timed_frames(Path(path), ensure_progress(progress), threads=threads, deblock=deblock)
     try:
         for index, (frame, t_video_s) in enumerate(frames):
             if wanted is None or index in wanted:
@@ -288,7 +294,7 @@ def _nearest_index(times: np.ndarray, t: float) -> int:
     return i - 1 if len(times) == 1 or abs(times[i - 1] - t) <= abs(times[i] - t) else i
 
 
-def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bool = False):
+def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bool = False, deblock: bool = True):
     """(frame, t_video_s) of every decoded frame in presentation order; damage ends it with a warning."""
     container = _open(path)
     try:
@@ -297,6 +303,8 @@ def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bo
             stream.thread_type = "AUTO"
         if skip_nonref:
             stream.codec_context.skip_frame = "NONREF"
+        if not deblock:
+            stream.codec_context.options = {"skip_loop_filter": "all"}   # read when the decoder opens
         tb = float(stream.time_base)
         start = _stream_start(stream)
         count = 0

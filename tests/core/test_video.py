@@ -116,3 +116,31 @@ def test_frames_near_are_the_targets_without_b_frames(vfr_clip):
     near = list(iter_frames_near(path, info.frame_times_s, targets))
     assert [f.index for f in near] == list(targets)
     assert [f.t_video_s for f in near] == pytest.approx(times[targets], abs=1e-5)
+
+
+def _block_edge_step(image: np.ndarray) -> float:
+    """Mean |step| across H.264's 4-px transform block boundaries over that inside the blocks (columns): about 1
+    for a picture without a block grid, well above 1 where the blocks show."""
+    steps = np.abs(np.diff(image.astype(np.float64), axis=1)).mean(axis=0)
+    at_edges = np.zeros(steps.size, bool)
+    at_edges[3::4] = True   # the step between columns 4k-1 and 4k
+    return float(steps[at_edges].mean() / steps[~at_edges].mean())
+
+
+def test_decoding_without_deblocking_shows_the_blocks(tmp_path):
+    """`deblock=False` skips the in-loop filter: on a coarsely coded clip (crf 45) the block grid of the intra
+    frame shows (it is smoothed away in the deblocked decode), every frame differs by a few grey levels, and the
+    same frames come with the same times."""
+    rng = np.random.default_rng(3)
+    yy, xx = np.mgrid[0:96, 0:128]
+    frames = []
+    for k in range(6):
+        smooth = 128 + 60 * np.sin((xx + 3 * k) / 9.0) * np.cos(yy / 13.0) + rng.normal(0, 6, xx.shape)
+        frames.append(np.dstack([np.clip(smooth, 0, 255).astype(np.uint8)] * 3))
+    path = write_video(tmp_path / "blocky.mp4", frames, fps=10, crf=45)
+    deblocked = list(iter_frames(path, luma=True))
+    raw = list(iter_frames(path, luma=True, deblock=False))
+    assert [f.t_video_s for f in raw] == [f.t_video_s for f in deblocked] and len(raw) == 6
+    assert _block_edge_step(deblocked[0].image) < 1.3 < 3.0 < _block_edge_step(raw[0].image)
+    for a, b in zip(deblocked, raw):
+        assert 0.5 < np.abs(a.image.astype(int) - b.image.astype(int)).mean() < 10
