@@ -12,8 +12,8 @@ past 25 checker targets on the ground and on posts (one twin, parked vans hiding
 For each: found fraction of the visible pairs, pixel error percentiles, false marks, and the points measured
 from the marks (median 3D error, mean NEES; 3 for an honest covariance). Speed: wall and CPU time of the
 propagate processes over those of the `georig export` process of the same clip (whole processes, run alternately
-`--repeat` times, each one's best kept), and of a process that only decodes the clip (the luma of every frame, as
-tracking does): the share of both that no tracking can avoid.
+`--repeat` times, each one's best kept), and of two processes that only decode the clip: as the export does
+(deblocked) and as tracking does (the luma of every frame, without the deblocking filter): the floor of each.
 
     .venv/bin/python bench/mark_propagation.py [--seconds 20] [--targets 25] [--size 1280x960] [--keep DIR]
 """
@@ -53,11 +53,14 @@ def _process(command: list) -> tuple[float, float]:
     return time.perf_counter() - start, _children_cpu_s() - cpu
 
 
-def _decode_only(video: str) -> int:
-    """The `--decode-only` process: decode every frame's luma as the tracking does (PyAV, same threads)."""
+def _decode_only(video: str, deblock: bool) -> int:
+    """The `--decode-only` process: decode every frame, as the export does (`deblock`: the frames it keeps
+    converted to BGR, here none) or as tracking does (the luma of every frame, no deblocking filter)."""
     from core.video.reader import iter_frames
 
-    return sum(1 for _ in iter_frames(video, gray=True, luma=True))
+    if deblock:
+        return sum(1 for _ in iter_frames(video, keep=[]))
+    return sum(1 for _ in iter_frames(video, gray=True, luma=True, deblock=False))
 
 
 def _measured(marks, table, camera, truth):
@@ -82,9 +85,10 @@ def main() -> int:
     parser.add_argument("--keep", type=Path, help="render into this folder (and reuse it if it holds a render)")
     parser.add_argument("--repeat", type=int, default=3, help="runs of each process, alternating (best kept)")
     parser.add_argument("--decode-only", metavar="VIDEO", help=argparse.SUPPRESS)
+    parser.add_argument("--deblock", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.decode_only:
-        _decode_only(args.decode_only)
+        _decode_only(args.decode_only, args.deblock)
         return 0
     width, height = (int(v) for v in args.size.lower().split("x"))
 
@@ -129,14 +133,16 @@ def main() -> int:
             "gcps": [sys.executable, "-m", "cli", *common, "--gcps", drive.gcps_csv, "-o", folder / "marks_gcps.csv"],
             "tracked": [sys.executable, "-m", "cli", *common, "--video", drive.video, "-o",
                         folder / "marks_tracked.csv"],
-            "decode": [sys.executable, __file__, "--decode-only", drive.video]}
+            "decode": [sys.executable, __file__, "--decode-only", drive.video],
+            "decode_deblocked": [sys.executable, __file__, "--decode-only", drive.video, "--deblock"]}
     best = {name: (math.inf, math.inf) for name in runs}
     best["export"] = export_s
     for _ in range(args.repeat):  # alternate the processes; keep each one's best wall and CPU time
         for name, command in runs.items():
             wall, cpu = _process([str(part) for part in command])
             best[name] = (min(best[name][0], wall), min(best[name][1], cpu))
-    export_s, with_gcps_s, tracked_s, decode_s = best["export"], best["gcps"], best["tracked"], best["decode"]
+    export_s, with_gcps_s, tracked_s = best["export"], best["gcps"], best["tracked"]
+    decode_s, deblocked_s = best["decode"], best["decode_deblocked"]
     print(f"{len(seeds) - 1} seeds, {len(clicked)} visible (frame, target) pairs in {len(table.frames)} frames")
     print(f"{'marks':<28}{'found %':>8}{'<=0.6px %':>10}{'p50 px':>8}{'p90 px':>8}{'false %':>8}"
           f"{'pts':>5}{'med cm':>8}{'NEES':>7}")
@@ -153,8 +159,9 @@ def main() -> int:
                               (f"propagate by tracking through all {math.ceil(args.seconds * 36)} video frames",
                                tracked_s)):
         print(f"  {name}: {wall:.1f} / {cpu:.1f} s = {wall / export_s[0]:.2f}x / {cpu / export_s[1]:.2f}x the export")
-    print(f"  decoding the clip alone (in both): {decode_s[0]:.1f} / {decode_s[1]:.1f} s; beyond it, tracking "
-          f"{tracked_s[1] - decode_s[1]:.1f} s CPU, the export {export_s[1] - decode_s[1]:.1f} s")
+    print(f"  decoding the clip alone: as the export does {deblocked_s[0]:.1f} / {deblocked_s[1]:.1f} s, as tracking "
+          f"does (luma, no deblocking) {decode_s[0]:.1f} / {decode_s[1]:.1f} s; beyond its decoding, tracking "
+          f"{tracked_s[1] - decode_s[1]:.1f} s CPU, the export {export_s[1] - deblocked_s[1]:.1f} s")
     return 0
 
 
