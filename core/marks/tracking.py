@@ -1,6 +1,6 @@
 """Propagation of points without coordinates: tracking through the video, checked against the rays so far.
 
-All seeds of one video are tracked in one decoding pass (gray, PyAV), from every `FRAME_STEP`-th frame to the next
+All seeds of one video are tracked in one decoding pass (the luma plane, PyAV), from every `FRAME_STEP`-th frame to the next
 (and through every exported frame and the frames next to a seed, where a track starts without a velocity):
 - pyramidal Lucas-Kanade (OpenCV) on a crop around each track, started from the track's last velocity, of a
   small constellation (the point and two neighbours) so that the local affine motion is known. Every frame is
@@ -19,8 +19,15 @@ All seeds of one video are tracked in one decoding pass (gray, PyAV), from every
   four times the residual spread measured on the accepted marks (at least 2 px). Two disagreements in a row end
   the track ("drifted").
 Tracks run forward from the seed as the video is decoded and backward through a buffer of the last frames
-tracked (`BUFFER_MB` of them: about 12 s of 1280x960 at 36 fps). Without the video the exported frames themselves
-are the sequence; the steps are then large enough to jump to a look-alike, so a mark with a rival of nearly the
+tracked (`BUFFER_MB` of them: about 12 s of 1280x960 at 36 fps). The decoder runs in its own thread
+`DECODE_AHEAD` frames ahead (it goes on while a backward track runs through the buffer) and skips the codec's
+in-loop deblocking filter (`iter_frames(deblock=False)`): decoding is most of the work (bench/mark_propagation.py:
+2.5 of 3.5 s CPU) and a fifth of it goes; the frames then differ from the exported ones by a few grey levels
+along block edges, drifting until the next keyframe. Measured on the bench's drive (crf 18), as found, as few
+false marks, 98.2 % within 0.6 px instead of 99.1 %, median error 0.13 px instead of 0.11; on the tests' drive
+coded at crf 28, 93.1 % within 0.6 px instead of 96.6 %.
+
+Without the video the exported frames themselves are the sequence; the steps are then large enough to jump to a look-alike, so a mark with a rival of nearly the
 same NCC within the search radius (a repeated pattern) is only proposed for review, and so is one that only the
 epipolar line checks (a look-alike along the road passes it): without the video, marks are accepted once accepted
 rays intersect.
