@@ -35,6 +35,7 @@ rays intersect.
 from __future__ import annotations
 
 import math
+import sys
 from collections import deque
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -56,6 +57,7 @@ _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
 BUFFER_MB = 256.0      # decoded frames kept for the backward tracks
 DECODE_AHEAD = 32      # frames the decoder runs ahead (it goes on while a backward track runs through the buffer)
+SWITCH_INTERVAL_S = 0.0005   # Python's thread switch interval while tracking (track_points)
 FRAME_STEP = 2         # Lucas-Kanade steps from every FRAME_STEP-th video frame (and every exported one) to the next
 _LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
 NORMAL_FIXED_AFTER_RAYS = 4   # with this many accepted rays the better plane normal is kept
@@ -169,12 +171,18 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
     the exported frames (FramePose, time order) of the video.
 
     OpenCV runs single-threaded meanwhile: every call works on a crop of a few dozen pixels, where its worker
-    threads only cost CPU (they spin between the calls); the decoder's threads run beside it."""
-    threads = cv2.getNumThreads()
+    threads only cost CPU (they spin between the calls); the decoder's threads run beside it. And Python's thread
+    switch interval is `SWITCH_INTERVAL_S` meanwhile: the decoding thread takes the GIL back after every frame
+    (PyAV's Python side) while the tracking holds it through most of its own work (numpy on small arrays), and at
+    the default 5 ms it waits that long each time: beside a thread busy in Python, decoding the bench's clip took
+    5.9-9.5 s of wall time instead of 2.7-5.5 s at 0.5 ms (on this 2-core machine under load)."""
+    threads, interval = cv2.getNumThreads(), sys.getswitchinterval()
     cv2.setNumThreads(1)
+    sys.setswitchinterval(min(interval, SWITCH_INTERVAL_S))
     try:
         return _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb)
     finally:
+        sys.setswitchinterval(interval)
         cv2.setNumThreads(threads)
 
 
