@@ -97,11 +97,11 @@ def warp_template(src: View, src_uv, dst: View, dst_uv, X, normal, half: int):
     c = half
     J = np.array([[map_u[c, c + 1] - map_u[c, c - 1], map_u[c + 1, c] - map_u[c - 1, c]],
                   [map_v[c, c + 1] - map_v[c, c - 1], map_v[c + 1, c] - map_v[c - 1, c]]]) / 2.0
-    footprint = float(np.linalg.svd(J, compute_uv=False)[0])  # source px per destination px (worst axis)
-    area_scale = float(abs(np.linalg.det(J)))
+    footprint = _largest_singular_value(J)  # source px per destination px (worst axis)
+    area_scale = float(abs(J[0, 0] * J[1, 1] - J[0, 1] * J[1, 0]))
     h, w = src.image.shape[:2]
-    u0, u1 = int(math.floor(np.nanmin(map_u))) - 8, int(math.ceil(np.nanmax(map_u))) + 9
-    v0, v1 = int(math.floor(np.nanmin(map_v))) - 8, int(math.ceil(np.nanmax(map_v))) + 9
+    u0, u1 = int(math.floor(map_u.min())) - 8, int(math.ceil(map_u.max())) + 9   # the maps are finite here
+    v0, v1 = int(math.floor(map_v.min())) - 8, int(math.ceil(map_v.max())) + 9
     if u0 < 0 or v0 < 0 or u1 > w or v1 > h:
         return None, math.nan
     crop = np.asarray(src.image[v0:v1, u0:u1], dtype=np.float32)
@@ -109,6 +109,14 @@ def warp_template(src: View, src_uv, dst: View, dst_uv, X, normal, half: int):
         crop = cv2.GaussianBlur(crop, (0, 0), 0.5 * math.sqrt(footprint ** 2 - 1.0))
     template = cv2.remap(crop, map_u - u0, map_v - v0, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
     return template, 1.0 / math.sqrt(max(area_scale, 1e-18))
+
+
+def _largest_singular_value(J: np.ndarray) -> float:
+    """The larger singular value of a 2x2 matrix (closed form: the square root of the larger eigenvalue of J^T J)."""
+    a, b, c, d = (float(x) for x in J.ravel())
+    s = a * a + b * b + c * c + d * d
+    det = a * d - b * c
+    return math.sqrt(0.5 * (s + math.sqrt(max(s * s - 4.0 * det * det, 0.0))))
 
 
 def _parabola(left: float, centre: float, right: float) -> float:

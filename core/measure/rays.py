@@ -103,11 +103,9 @@ class RayObservation:
 
 def closest_point_to_rays(observations: list["RayObservation"]) -> np.ndarray:
     """The point nearest (least squares, unweighted) to the world lines of the rays: the starting value."""
-    A = np.zeros((3, 3))
-    b = np.zeros(3)
-    for obs in observations:
-        D = obs.direction_world
-        P = np.eye(3) - np.outer(D, D)
-        A += P
-        b += P @ obs.frame.C_world
+    # sum over the rays of P = I - d d^T (the projection across ray d) and of P C, as matrix products
+    D = np.array([obs.direction_world for obs in observations]).reshape(-1, 3)
+    C = np.array([obs.frame.C_world for obs in observations], dtype=np.float64).reshape(-1, 3)
+    A = len(D) * np.eye(3) - D.T @ D
+    b = C.sum(axis=0) - D.T @ np.einsum("ij,ij->i", D, C)
     return np.linalg.lstsq(A, b, rcond=None)[0]
