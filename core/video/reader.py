@@ -232,7 +232,7 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
 
     `deblock=False` skips the codec's in-loop deblocking filter (FFmpeg's `skip_loop_filter=all`; H.264 and
     HEVC): about a fifth less decoding, at pixels a few grey levels off along block edges, an error that drifts
-    until the next keyframe (mean 1-3, at most ~50 grey levels on bench/mark_propagation.py's clip). For
+    until the next keyframe (mean 0.6-3, at most ~50 grey levels on bench/mark_propagation.py's clip). For
     tracking, never for images that are kept or exported.
 
     Frames are yielded in presentation order with their PTS time. A damaged stream ends the iteration after the
