@@ -1,6 +1,6 @@
 """Propagation of points without coordinates: tracking through the video, checked against the rays so far.
 
-All seeds of one video are tracked in one decoding pass (gray, PyAV), from every `FRAME_STEP`-th frame to the next
+All seeds of one video are tracked in one decoding pass (the luma plane, PyAV), from every `FRAME_STEP`-th frame to the next
 (and through every exported frame and the frames next to a seed, where a track starts without a velocity):
 - pyramidal Lucas-Kanade (OpenCV) on a crop around each track, started from the track's last velocity, of a
   small constellation (the point and two neighbours) so that the local affine motion is known. Every frame is
@@ -19,8 +19,15 @@ All seeds of one video are tracked in one decoding pass (gray, PyAV), from every
   four times the residual spread measured on the accepted marks (at least 2 px). Two disagreements in a row end
   the track ("drifted").
 Tracks run forward from the seed as the video is decoded and backward through a buffer of the last frames
-tracked (`BUFFER_MB` of them: about 12 s of 1280x960 at 36 fps). Without the video the exported frames themselves
-are the sequence; the steps are then large enough to jump to a look-alike, so a mark with a rival of nearly the
+tracked (`BUFFER_MB` of them: about 12 s of 1280x960 at 36 fps). The decoder runs in its own thread
+`DECODE_AHEAD` frames ahead (it goes on while a backward track runs through the buffer) and skips the codec's
+in-loop deblocking filter (`iter_frames(deblock=False)`): decoding is most of the work (bench/mark_propagation.py:
+2.5 of 3.5 s CPU) and a fifth of it goes; the frames then differ from the exported ones by a few grey levels
+along block edges, drifting until the next keyframe. Measured on the bench's drive (crf 18), as found, as few
+false marks, 98.2 % within 0.6 px instead of 99.1 %, median error 0.13 px instead of 0.11; on the tests' drive
+coded at crf 28, 93.1 % within 0.6 px instead of 96.6 %.
+
+Without the video the exported frames themselves are the sequence; the steps are then large enough to jump to a look-alike, so a mark with a rival of nearly the
 same NCC within the search radius (a repeated pattern) is only proposed for review, and so is one that only the
 epipolar line checks (a look-alike along the road passes it): without the video, marks are accepted once accepted
 rays intersect.
@@ -36,6 +43,7 @@ import cv2
 import numpy as np
 
 from core.errors import GeorigInputError
+from core.gil import short_switch_interval
 from core.prefetch import prefetched
 from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
 from core.marks.template import View, best_ncc, search, warp_template
@@ -48,6 +56,7 @@ _PATCH_HALF = 10
 _TRACK_END_NCC = 0.5
 _TRACK_ACCEPT_NCC = 0.7
 BUFFER_MB = 256.0      # decoded frames kept for the backward tracks
+DECODE_AHEAD = 32      # frames the decoder runs ahead (it goes on while a backward track runs through the buffer)
 FRAME_STEP = 2         # Lucas-Kanade steps from every FRAME_STEP-th video frame (and every exported one) to the next
 _LK_LEVELS = 2         # pyramid levels above the image (the step from the last velocity is the initial flow)
 NORMAL_FIXED_AFTER_RAYS = 4   # with this many accepted rays the better plane normal is kept
@@ -161,11 +170,16 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
     the exported frames (FramePose, time order) of the video.
 
     OpenCV runs single-threaded meanwhile: every call works on a crop of a few dozen pixels, where its worker
-    threads only cost CPU (they spin between the calls); the decoder's threads run beside it."""
+    threads only cost CPU (they spin between the calls); the decoder's threads run beside it. And Python's thread
+    switch interval is short meanwhile (`core.gil.short_switch_interval`): the decoding thread takes the GIL back
+    after every frame while the tracking holds it through most of its own work (numpy on small arrays); beside a
+    thread busy in Python, decoding the bench's clip took 5.9-9.5 s of wall time at the default 5 ms instead of
+    2.7-5.5 s at 0.5 ms (on this 2-core machine under load)."""
     threads = cv2.getNumThreads()
     cv2.setNumThreads(1)
     try:
-        return _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb)
+        with short_switch_interval():
+            return _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb)
     finally:
         cv2.setNumThreads(threads)
 
@@ -417,6 +431,6 @@ def _sequence(video: Path | None, indices: list[int], images, keep: list[int], p
         return
     from core.video.reader import iter_frames
 
-    frames = iter_frames(video, keep=keep, gray=True, progress=progress, luma=True)
-    for decoded in prefetched(frames, depth=8):  # decoding overlaps the tracking
+    frames = iter_frames(video, keep=keep, gray=True, progress=progress, luma=True, deblock=False)
+    for decoded in prefetched(frames, depth=DECODE_AHEAD):  # decoding overlaps the tracking
         yield decoded.index, decoded.image
