@@ -352,7 +352,7 @@ def _luma(frame) -> np.ndarray | None:
         return None
     plane = frame.planes[0]
     rows = np.frombuffer(plane, dtype=np.uint8).reshape(-1, plane.line_size)
-    return rows[:frame.height, :frame.width].copy()  # a copy: a view would keep the whole YUV frame alive
+    return np.ascontiguousarray(rows[:frame.height, :frame.width])
 
 
 # swscale's limited-range luma to full-range gray: (Y - 16) * 255 / 219, rounded and clipped.
