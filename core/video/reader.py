@@ -347,7 +347,9 @@ def _image(frame, gray: bool, luma: bool) -> np.ndarray:
 
 
 def _luma(frame) -> np.ndarray | None:
-    """The Y plane of a YUV frame as an (h, w) uint8 array (a copy), None for other pixel formats."""
+    """The Y plane of a YUV frame as an (h, w) uint8 array, None for other pixel formats: a view of the decoded
+    frame when its rows are unpadded (it keeps the frame's three planes alive, 1.5 x the luma's size; a copy
+    costs 0.3 ms a 1280x960 frame on the decoding thread, a sixth of the decode), else a copy."""
     if not frame.format.name.startswith(("yuv", "yuvj")):
         return None
     plane = frame.planes[0]
