@@ -158,16 +158,31 @@ class _Views:
         return self.padded(X, self.row_index, 2 * self.size)
 
 
-def _project_all(model, views: _Views, rvecs, tvecs, K, dist):
-    """Residual-order projections (2M,) of every view's points, with the Jacobians on the intrinsics (2M, n_all)
-    and on the poses (2M, 6; rows of view i belong to its pose): the points are moved into the camera frame here
-    (one OpenCV call for all views instead of one per view); the chain rule through `rodrigues` gives the
-    rotation columns."""
+# OpenCV's pinhole coefficient counts: k1 k2 p1 p2 k3, + k4 k5 k6 (rational), + s1..s4 (thin prism).
+_PINHOLE_LENGTHS = (5, 8, 12)
+
+
+def _pinhole_length(dist: np.ndarray, columns) -> int:
+    """The shortest OpenCV coefficient list that holds every nonzero coefficient of `dist` (12) and every free
+    one in `columns`: `projectPoints` costs 3.6x less with 5 coefficients than with 12 (its Jacobian on all of
+    them), with the same projections and Jacobian columns."""
+    nonzero = np.flatnonzero(np.asarray(dist) != 0)
+    needed = max([int(nonzero[-1]) + 1 if nonzero.size else 0]
+                 + [col - 3 for col, _ in columns if col != "f" and col >= 4])
+    return next(n for n in _PINHOLE_LENGTHS if n >= needed)
+
+
+def _project_all(model, views: _Views, rvecs, tvecs, K, dist, columns=()):
+    """Residual-order projections (2M,) of every view's points, with the Jacobians on the intrinsics (2M, n: the
+    first n of ALL_PARAMS, at least those in `columns`) and on the poses (2M, 6; rows of view i belong to its
+    pose): the points are moved into the camera frame here (one OpenCV call for all views instead of one
+    per view); the chain rule through `rodrigues` gives the rotation columns."""
     R, dR = rodrigues(np.hstack(rvecs).T)
     P = views.points
     X = (np.matmul(P, R.transpose(0, 2, 1)) + np.hstack(tvecs).T[:, None, :]).reshape(-1, 3)[views.point_index]
     zero = np.zeros(3)
     if model == "pinhole":
+        dist = dist[:_pinhole_length(dist, columns)]
         proj, J = cv2.projectPoints(X.reshape(-1, 1, 3), zero, zero, K, dist)
         J_point, J_intr = J[:, 3:6], J[:, 6:6 + 4 + len(dist)]
     else:
@@ -186,8 +201,9 @@ def point_jacobians(fit: Fit, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     point itself (P, 2, 3)."""
     zero = np.zeros((3, 1))
     views = _Views([np.asarray(X, dtype=np.float64).reshape(-1, 3)])
-    _, J_intr, B = _project_all(fit.model, views, [zero], [zero], fit.K, fit.dist)
-    A = _intrinsic_jacobian(J_intr, _columns(fit.model, fit.names, fit.K[0, 0] / fit.K[1, 1]))
+    columns = _columns(fit.model, fit.names, fit.K[0, 0] / fit.K[1, 1])
+    _, J_intr, B = _project_all(fit.model, views, [zero], [zero], fit.K, fit.dist, columns)
+    A = _intrinsic_jacobian(J_intr, columns)
     return A.reshape(len(X), 2, -1), B[:, 3:6].reshape(len(X), 2, 3)
 
 
@@ -224,7 +240,7 @@ def _normal_blocks(model, views: _Views, img_flat, K, dist, rvecs, tvecs, column
     Every product is per view (small matrices), the sum of squares an einsum: OpenBLAS threads its dot product
     and matrix-vector product from about 10,000 elements, and on a busy machine waiting for its second thread
     costs 50x the arithmetic (measured: a 10,044-element dot 0.73 ms threaded, 0.013 ms not)."""
-    proj, J_intr, B_all = _project_all(model, views, rvecs, tvecs, K, dist)
+    proj, J_intr, B_all = _project_all(model, views, rvecs, tvecs, K, dist, columns)
     e_all = proj - img_flat
     A_all = _intrinsic_jacobian(J_intr, columns)
     A_views, B_views, e_views = views.padded_rows(A_all), views.padded_rows(B_all), views.padded_rows(e_all)
