@@ -151,6 +151,18 @@ def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int
     return (0.5 * (diagonal - anti) * parity).ravel()
 
 
+def _search(image: np.ndarray, board_size: tuple[int, int], settings: DetectorSettings, info: dict) -> Detection:
+    """The frame's search: the one the feeding thread started (`searched`, a Future), else `detect.detect_board`."""
+    searched = info.get("searched")
+    if searched is not None:
+        try:
+            return searched.result(timeout=settings.frame_timeout_s)
+        except FutureTimeout:
+            return _unfinished(info, f"detection took longer than {settings.frame_timeout_s:g} s; skipped")
+    return detect_board(image, board_size, settings, info["label"], info["source"], info.get("frame_index"),
+                        info.get("t_video_s"))
+
+
 def _same_order(previous: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> bool:
     """Whether two searches of consecutive frames list the same corners in the same order (OpenCV may start a
     board from its other end): every corner moved less than the corner spacing, and less than it would have
@@ -215,16 +227,14 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
                 yield Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
                                 t_video_s=info.get("t_video_s"), image_size=(w, h), reason=NOT_SEARCHED)
                 continue
-            det = detect_board(image, board_size, settings, info["label"], info["source"],
-                               info.get("frame_index"), info.get("t_video_s"))
+            det = _search(image, board_size, settings, info)
             if history and det.located is not None and _same_order(history[-1][1], det.located, board_size):
                 det.extra["continues_track"] = True  # the second frame of a track: keep the first
         else:
             det = track_board(image, history[-1][1], extrapolate(history, t), board_size, settings, info,
                               check=candidate, parity=parity)
             if det.located is None:  # lost: search this frame once (a find continues the track's motion)
-                det = detect_board(image, board_size, settings, info["label"], info["source"],
-                                   info.get("frame_index"), info.get("t_video_s"))
+                det = _search(image, board_size, settings, info)
                 if det.located is not None and _same_order(history[-1][1], det.located, board_size):
                     det.extra["continues_track"] = True
         if det.located is not None:
@@ -249,10 +259,12 @@ class _Chain:
     can be written off with a reason for each."""
 
     def __init__(self, pool: ThreadPoolExecutor, board_size: tuple[int, int], settings: DetectorSettings):
+        self.pool, self.board_size, self.settings = pool, board_size, settings
         self.timeout_s = settings.frame_timeout_s
         self.inbox: queue.Queue = queue.Queue(maxsize=CHAIN_QUEUE)
         self.outbox: queue.Queue = queue.Queue()
         self.owed: deque = deque()
+        self.recent: deque = deque(maxlen=8)  # for the last candidates returned: searched (not tracked)?
         self.abandoned = False
         self.future = pool.submit(self._run, board_size, settings)
 
@@ -272,7 +284,16 @@ class _Chain:
 
     def feed(self, item: FrameItem) -> bool:
         """Queue a frame; False when the tracker has not taken a frame for the settings' frame timeout (it is
-        stuck: it is abandoned)."""
+        stuck: it is abandoned). While the tracker is behind (its queue full) and searching (half its recent
+        candidates were searched, not tracked: a board that moves a square or more between the decoded frames), a
+        candidate's search is started on the pool's other thread before it is queued (`searched` in its
+        description): the tracker takes that search where it needs one, so two threads search."""
+        info, image = item
+        searching = len(self.recent) >= 6 and sum(self.recent) >= len(self.recent) / 2
+        if searching and self.inbox.full() and info.get("candidate", True) and image is not None:
+            searched = self.pool.submit(detect_board, image, self.board_size, self.settings, info["label"],
+                                        info["source"], info.get("frame_index"), info.get("t_video_s"))
+            item = ({**info, "searched": searched}, image)
         try:
             self.inbox.put(item, timeout=self.timeout_s)
         except queue.Full:
@@ -318,6 +339,7 @@ class _Chain:
                                                            "skipped")
                 return
             self.owed.popleft()
+            self.recent.append(not det.tracked)
             yield det
 
 

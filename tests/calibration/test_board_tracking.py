@@ -113,3 +113,20 @@ def test_the_stream_restores_the_thread_switch_interval_also_when_stopped_early(
     assert sys.getswitchinterval() == before
     list(detect_many(items[:10], BOARD, workers=2))
     assert sys.getswitchinterval() == before
+
+
+def test_searches_started_ahead_for_a_searching_tracker_give_the_same_detections(clip):
+    """Every fourth frame (7.5 fps: the board jumps more than a square per frame, so the tracker searches nearly
+    every frame and falls behind the feeding thread, which then starts the candidates' searches on the pool's
+    other thread): the stream returns what the tracker alone finds."""
+    items, truth = clip
+    sparse = [({**info, "track": k > 0, "candidate": True}, image) for k, (info, image) in enumerate(items[::4])]
+    alone = run_chain(sparse, BOARD)
+    assert sum(not d.tracked for d in alone) >= len(alone) / 2  # a searching tracker
+    pooled = list(detect_many(sparse, BOARD, workers=2))
+    assert [d.frame_index for d in pooled] == [d.frame_index for d in alone]
+    for a, b in zip(pooled, alone):
+        assert a.found == b.found and a.tracked == b.tracked
+        assert not a.found or np.array_equal(a.corners, b.corners)
+        assert not a.found or np.abs(a.corners - truth[a.frame_index]).max() < 0.4
+    assert sum(d.found for d in pooled) >= 15
