@@ -292,7 +292,7 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
     if model == "auto":
         first, model_reason = _solve_auto(*points(search), image_size, search)
     else:
-        first = solve(model, *points(search), image_size, views=search, robust=False)
+        first = solve(model, *points(search), image_size, views=search, robust=False, select_robustly=True)
     # Views that broke the search solve (fisheye failures) would only break the final one again: leave them out.
     search_drops = [(v, reason) for v, reason in first.dropped_views if v in chosen]
     chosen = [k for k in chosen if k not in {v for v, _ in search_drops}]
@@ -338,11 +338,11 @@ def _solve_auto(obj, img, image_size, chosen) -> tuple[Solution, str]:
     pinhole = fisheye = None
     errors = []
     try:
-        pinhole = solve("pinhole", obj, img, image_size, views=chosen, robust=False)
+        pinhole = solve("pinhole", obj, img, image_size, views=chosen, robust=False, select_robustly=True)
     except GeorigInputError as exc:
         errors.append(f"pinhole failed: {exc}")
     try:
-        fisheye = solve("fisheye", obj, img, image_size, views=chosen, robust=False)
+        fisheye = solve("fisheye", obj, img, image_size, views=chosen, robust=False, select_robustly=True)
     except GeorigInputError as exc:
         errors.append(f"fisheye failed: {exc}")
     if pinhole is None and fisheye is None:

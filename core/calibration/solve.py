@@ -23,7 +23,9 @@ failure is located by dropping each view in turn.
 
 Robust pass (`solve`): after the first solve, corners with residual > max(CORNER_OUTLIER_FACTOR x median, 0.3 px)
 and views with RMSE > max(VIEW_OUTLIER_FACTOR x median view RMSE, 0.5 px) are dropped, and the solve repeats
-with the same parameter set; every drop is recorded with its reason.
+with the same parameter set; every drop is recorded with its reason. The parameter set itself is chosen again
+without the outlier corners (`select_robustly`): the F test assumes white noise, and a single mis-detected corner
+made every group "significant" in a 10-view rendered set (stated 1-sigma 0.89 px against a true 0.23 px).
 """
 from __future__ import annotations
 
@@ -282,10 +284,21 @@ def _pinhole_once(obj, img, image_size, flags, views, masks, initial=None) -> So
     return _solution_from_fit(fit, obj, img, image_size, flags, views, masks)
 
 
-def choose_pinhole_flags(obj, img, image_size, views, masks) -> Solution:
-    """The pinhole parameter set these views support (F tests, `select_groups`), solved."""
-    base = _pinhole_once(obj, img, image_size, _flags_of("pinhole", set()), views, masks)
-    groups, fit, reasons = select_groups("pinhole", obj, img, base.fit)
+def choose_pinhole_flags(obj, img, image_size, views, masks, near=None) -> Solution:
+    """The pinhole parameter set these views support (F tests, `select_groups`), solved. `near` (K, dist): a
+    solution of nearly the same corners, whose poses (PnP) start the base model (fx = fy, cx, cy, k1; the other
+    terms at 0) instead of a cold OpenCV solve."""
+    base_flags = _flags_of("pinhole", set())
+    if near is None:
+        base = _pinhole_once(obj, img, image_size, base_flags, views, masks).fit
+    else:
+        rvecs, tvecs = poses_for("pinhole", obj, img, near[0], full_dist("pinhole", near[1]))
+        K0 = near[0].copy()
+        K0[0, 0] = K0[1, 1]
+        dist0 = np.zeros(len(ALL_PARAMS["pinhole"]) - 4)
+        dist0[0] = near[1][0]
+        base = refine("pinhole", obj, img, K0, dist0, rvecs, tvecs, free_names("pinhole", set()))
+    groups, fit, reasons = select_groups("pinhole", obj, img, base)
     sol = _solution_from_fit(fit, obj, img, image_size, _flags_of("pinhole", groups), views, masks)
     sol.selection = reasons
     return sol
@@ -387,11 +400,16 @@ def _solve_with_flags(model, obj, img, image_size, flags, views, masks, dropped,
 
 def solve(model: str, object_points: list[np.ndarray], image_points: list[np.ndarray],
           image_size: tuple[int, int], views: list[int] | None = None, flags: int | None = None,
-          robust: bool = True, initial: tuple[np.ndarray, np.ndarray] | None = None) -> Solution:
+          robust: bool = True, initial: tuple[np.ndarray, np.ndarray] | None = None,
+          select_robustly: bool | None = None) -> Solution:
     """Solve `model` ("pinhole" | "fisheye") on the given views; choose the parameter set unless `flags` given.
 
     `views` labels each entry (defaults to 0..n-1) so that drops can be reported in the caller's numbering.
     `initial` (K, dist) warm-starts a solve whose `flags` are given (fewer iterations, same optimum).
+    `robust`: the robust pass after the solve. `select_robustly` (default: as `robust`): choose the parameter set
+    again without the corners the robust rule calls outliers (one mis-detected corner, 4.8 px in a rendered
+    10-view set, makes every group "significant" to the F test, which assumes white noise); a search solve
+    (`robust=False`, its set reused by the final robust solve) asks for it.
     """
     n = len(object_points)
     views = list(range(n)) if views is None else list(views)
@@ -410,35 +428,18 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
         sol = _solve_with_flags(model, object_points, image_points, image_size, flags, views, masks, dropped,
                                 initial)
     sol.dropped_views = list(dropped)
+    if flags is None and (robust if select_robustly is None else select_robustly):
+        sol = _reselect_without_outliers(model, sol, object_points, image_points, image_size, views, min_views,
+                                         dropped)
     if not robust:
         return sol
     selection = sol.selection
-    by_view = {v: k for k, v in enumerate(views)}
     for _ in range(2):
-        norms = np.concatenate([np.linalg.norm(r, axis=1) for r in sol.residuals])
-        corner_limit = max(CORNER_OUTLIER_FACTOR * float(np.median(norms)), 0.3)
-        view_rmse = sol.per_view_rmse
-        view_limit = max(VIEW_OUTLIER_FACTOR * float(np.median(view_rmse)), 0.5)
-        keep_views, new_masks, new_drops, corner_drops = [], [], [], []
-        for slot, v in enumerate(sol.views):
-            if view_rmse[slot] > view_limit and len(sol.views) - len(new_drops) > min_views:
-                new_drops.append((v, f"outlier view: RMSE {view_rmse[slot]:.2f} px > {view_limit:.2f} px"))
-                continue
-            mask = sol.point_masks[slot].copy()
-            used = np.flatnonzero(mask)
-            bad = np.linalg.norm(sol.residuals[slot], axis=1) > corner_limit
-            for corner, value in zip(used[bad], np.linalg.norm(sol.residuals[slot], axis=1)[bad]):
-                corner_drops.append((v, int(corner), float(value)))
-            mask[used[bad]] = False
-            if mask.sum() < 4:
-                new_drops.append((v, "outlier view: too few corners left after dropping outliers"))
-                continue
-            keep_views.append(v)
-            new_masks.append(mask)
-        if not new_drops and not corner_drops:
+        screen = _screen_outliers(sol, min_views)
+        if screen is None:
             break
-        obj = [object_points[by_view[v]][m] for v, m in zip(keep_views, new_masks)]
-        img = [image_points[by_view[v]][m] for v, m in zip(keep_views, new_masks)]
+        keep_views, new_masks, new_drops, corner_drops = screen
+        obj, img = _masked_points(object_points, image_points, views, keep_views, new_masks)
         previous_drops = sol.dropped_views + new_drops
         previous_corners = sol.dropped_corners + corner_drops
         sol = _solve_with_flags(model, obj, img, image_size, sol.flags, keep_views, new_masks, dropped,
@@ -447,6 +448,63 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
         sol.dropped_corners = previous_corners
     sol.selection = selection
     return sol
+
+
+def _masked_points(object_points, image_points, views, keep_views, masks):
+    """The kept views' points (caller's numbering in `views`), each cut to its corner mask."""
+    by_view = {v: k for k, v in enumerate(views)}
+    obj = [object_points[by_view[v]][m] for v, m in zip(keep_views, masks)]
+    img = [image_points[by_view[v]][m] for v, m in zip(keep_views, masks)]
+    return obj, img
+
+
+def _screen_outliers(sol: Solution, min_views: int, drop_views: bool = True):
+    """The robust pass's rule on one solution: corners with residual > max(CORNER_OUTLIER_FACTOR x median,
+    0.3 px) and (`drop_views`) views with RMSE > max(VIEW_OUTLIER_FACTOR x median, 0.5 px). Returns (kept
+    views, their corner masks over all their corners, dropped views with reasons, dropped corners (view, corner,
+    residual px)), or None when nothing is an outlier."""
+    norms = np.concatenate([np.linalg.norm(r, axis=1) for r in sol.residuals])
+    corner_limit = max(CORNER_OUTLIER_FACTOR * float(np.median(norms)), 0.3)
+    view_rmse = sol.per_view_rmse
+    view_limit = max(VIEW_OUTLIER_FACTOR * float(np.median(view_rmse)), 0.5)
+    keep_views, new_masks, new_drops, corner_drops = [], [], [], []
+    for slot, v in enumerate(sol.views):
+        if drop_views and view_rmse[slot] > view_limit and len(sol.views) - len(new_drops) > min_views:
+            new_drops.append((v, f"outlier view: RMSE {view_rmse[slot]:.2f} px > {view_limit:.2f} px"))
+            continue
+        mask = sol.point_masks[slot].copy()
+        used = np.flatnonzero(mask)
+        residual = np.linalg.norm(sol.residuals[slot], axis=1)
+        bad = residual > corner_limit
+        corner_drops += [(v, int(corner), float(value)) for corner, value in zip(used[bad], residual[bad])]
+        mask[used[bad]] = False
+        if mask.sum() < 4:
+            new_drops.append((v, "outlier view: too few corners left after dropping outliers"))
+            continue
+        keep_views.append(v)
+        new_masks.append(mask)
+    if not new_drops and not corner_drops:
+        return None
+    return keep_views, new_masks, new_drops, corner_drops
+
+
+def _reselect_without_outliers(model, sol: Solution, object_points, image_points, image_size, views, min_views,
+                               dropped) -> Solution:
+    """The parameter selection again, without the corners the robust rule drops (the solution as it is when none
+    is an outlier); the drops are recorded on the returned solution. Views are not judged here: a view's RMSE
+    under the polluted selection is inflated by its own outlier corners (the robust pass judges them after)."""
+    screen = _screen_outliers(sol, min_views, drop_views=False)
+    if screen is None:
+        return sol
+    keep_views, masks, view_drops, corner_drops = screen
+    obj, img = _masked_points(object_points, image_points, views, keep_views, masks)
+    if model == "pinhole":
+        again = choose_pinhole_flags(obj, img, image_size, keep_views, masks, near=(sol.K, sol.dist))
+    else:
+        again = choose_fisheye_flags(obj, img, image_size, keep_views, masks, dropped)
+    again.dropped_views = sol.dropped_views + view_drops + [d for d in dropped if d not in sol.dropped_views]
+    again.dropped_corners = sol.dropped_corners + corner_drops
+    return again
 
 
 def parameter_report(sol: Solution) -> list[dict]:

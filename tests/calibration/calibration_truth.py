@@ -24,3 +24,8 @@ WITH_K3_TRUTH = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], 
 
 # The rendered-image lenses of the uncertainty tests, by name.
 RENDERED_LENSES = {"pinhole": PINHOLE_TRUTH, "non-square": NON_SQUARE_TRUTH, "k3": WITH_K3_TRUTH}
+
+# A lens whose distortion is rational only (OpenCV k4, k5 nonzero, k1..k3 = 0): r-dependence 1 / (1 + k4 r^2 +
+# k5 r^4), barrel like k1 < 0 but of a shape k1, k2 cannot follow to the image corners.
+RATIONAL_TRUTH = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                             [0.0, 0.0, 0.0, 0.0, 0.0, 0.3, -0.1, 0.0])

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import re
 
 import cv2
 import numpy as np
@@ -95,7 +96,8 @@ def test_cli_writes_every_output_and_camera_model_reads_it(real_data, tmp_path, 
     camera = CameraModel.load(out / "left.json")
     assert np.allclose(camera.K, document["K"])
     assert np.allclose(formats.read_opencv_yaml(out / "left.yml").K, camera.K)
-    assert (out / "cameras.txt").read_text().count("\n1 OPENCV") == 1
+    # one camera line: OPENCV, or FULL_OPENCV when k3 is free (it is, once the outlier corners leave the selection)
+    assert len(re.findall(r"^1 (?:FULL_)?OPENCV ", (out / "cameras.txt").read_text(), re.M)) == 1
     assert sorted(p.name for p in (out / "preview").iterdir())[0] == "coverage.png"
     assert len(list((out / "preview").glob("preview_*.png"))) == 3
 
