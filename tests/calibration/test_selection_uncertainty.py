@@ -9,26 +9,14 @@ import numpy as np
 import pytest
 
 from calibration_truth import BOARD, NON_SQUARE_TRUTH, PINHOLE_TRUTH, SQUARE_M, WITH_K3_TRUTH
-from core.calibration.board import board_object_points
+from corner_sets import corner_detections as _detections, pose_renderer
 from core.calibration.detect import Detection
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration.pipeline import solve_views
 from core.camera.model import CameraModel
-from core.synthetic.checkerboard import CheckerboardRenderer, diverse_poses
+from core.synthetic.checkerboard import diverse_poses
 
 NON_SQUARE, WITH_K3 = NON_SQUARE_TRUTH, WITH_K3_TRUTH
-
-
-def _detections(truth: CameraModel, n_views: int, pose_seed: int, noise_px: float, noise_seed: int):
-    renderer = CheckerboardRenderer.__new__(CheckerboardRenderer)  # poses and truth only: no ray map needed
-    renderer.camera, renderer.board_size, renderer.square_m = truth, BOARD, SQUARE_M
-    renderer.object_points = board_object_points(BOARD, SQUARE_M)
-    poses = diverse_poses(renderer, n_views, np.random.default_rng(pose_seed), size_range=(0.3, 0.55))
-    rng = np.random.default_rng(noise_seed)
-    return [Detection(label=f"v{k:02d}", source="synthetic", frame_index=None, t_video_s=None,
-                      image_size=truth.image_size, reason="", edge_width_px=2.0,
-                      corners=renderer.corners_px(R, t) + rng.normal(0.0, noise_px, (len(renderer.object_points), 2)))
-            for k, (R, t) in enumerate(poses)]
 
 
 def _error_to_truth(result, truth):
@@ -108,9 +96,7 @@ def test_sigma_at_a_distance_matches_repeated_calibrations(distance):
     from core.calibration.uncertainty import projection_sigma_at_distance
 
     truth, n_views, noise = PINHOLE_TRUTH, 15, 0.1
-    renderer = CheckerboardRenderer.__new__(CheckerboardRenderer)
-    renderer.camera, renderer.board_size, renderer.square_m = truth, BOARD, SQUARE_M
-    renderer.object_points = board_object_points(BOARD, SQUARE_M)
+    renderer = pose_renderer(truth)
     poses = diverse_poses(renderer, n_views, np.random.default_rng(9), size_range=(0.3, 0.55))
     clean = [renderer.corners_px(R, t) for R, t in poses]
     rvecs = [cv2.Rodrigues(R)[0] for R, _ in poses]
@@ -163,9 +149,7 @@ def _bent_board_detections(n_views: int, seed: int, sag_m: float = 0.0003, noise
     """Corners of a board that flexes differently in every view (a centre sag ~ N(0, sag_m), paraboloid), seen
     by PINHOLE_TRUTH, plus white noise; the solver assumes a flat board, so each view's errors are shared by its
     corners: correlated errors the residuals' covariance does not know about."""
-    renderer = CheckerboardRenderer.__new__(CheckerboardRenderer)
-    renderer.camera, renderer.board_size, renderer.square_m = PINHOLE_TRUTH, BOARD, SQUARE_M
-    renderer.object_points = board_object_points(BOARD, SQUARE_M)
+    renderer = pose_renderer(PINHOLE_TRUTH)
     poses = diverse_poses(renderer, n_views, np.random.default_rng(seed), size_range=(0.3, 0.55))
     rng = np.random.default_rng(seed + 1)
     flat = renderer.object_points
