@@ -23,11 +23,13 @@ What a `CalibrationResult` keeps for the GUI:
 - `uncertainty` (uncertainty.py): `covariance_px` (RMS over the data of the covariance 1-sigma), `fold_ratio`
   (the fold check: observed / predicted change when each fold of the views is left out; about 1 for white
   corner noise), `split_px` (per fold, the covariance figure times that fold's ratio) and `split_spread_px`
-  (their standard deviation), `stated_px` (the honest figure: covariance_px x max(1, fold_ratio); also
-  `uncertainty_px`, used by the verdict), `map` (stated 1-sigma per heat-map cell, NaN where no corners; also
-  `uncertainty_map`), `at_board_distance` (`distance_m`: the median board distance, `rms_px`: mrcal's figure
-  for points there, the camera placed by the board poses), `cross_validation_px` (RMS over the folds of the
-  projection change when a fold is left out; also the field of that name);
+  (their standard deviation), `stated_px` (the honest figure: covariance_px x max(1, fold_ratio), with
+  `projection_test`'s `bias_px` in quadrature; also `uncertainty_px`, used by the verdict), `projection_test`
+  (solve.check_projection: the chosen pinhole set against the radially richer one), `map` (stated 1-sigma per
+  heat-map cell, NaN where no corners; also `uncertainty_map`), `at_board_distance` (`distance_m`: the median
+  board distance, `rms_px`: mrcal's figure for points there, the camera placed by the board poses),
+  `cross_validation_px` (RMS over the folds of the projection change when a fold is left out; also the field of
+  that name);
 - `solution.dropped_corners`: (view, corner, residual px) removed by the robust pass (also in the JSON);
 - `to_document()`: the calibration JSON of CONVENTIONS.md (what `formats.write_calibration_json` writes), with
   the corners of every detection, so that `result_from_document` re-solves a saved calibration without images.
@@ -299,7 +301,7 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
     sol = solve(first.model, *points(chosen), image_size, views=chosen, flags=first.flags,
                 initial=(first.K, first.dist))
     sol.dropped_views = search_drops + sol.dropped_views
-    sol.selection = first.selection
+    sol.selection, sol.specification = first.selection, first.specification
     camera = CameraModel(sol.model, image_size, sol.K, sol.dist)
 
     views = _view_records(detections, excluded, chosen, sol, board_size, blurred, limit)
@@ -397,7 +399,7 @@ def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat
     leave-one-fold-out refits, the stated (honest) figure, and its map on the heat-map grid (the covariance map
     scaled to it)."""
     out = {"covariance_px": None, "split_px": [], "split_spread_px": None, "cross_validation_px": None,
-           "fold_ratio": None, "stated_px": None, "map": None,
+           "fold_ratio": None, "stated_px": None, "map": None, "projection_test": dict(sol.specification),
            "distance": "infinity (rotation between calibrations absorbed)"}
     if sol.cov is None or not sol.cov_names:
         return out
@@ -410,7 +412,7 @@ def _uncertainty(camera: CameraModel, sol: Solution, detections, obj_board, heat
         obj = [obj_board[m] for m in sol.point_masks]
         img = [detections[v].corners[m] for v, m in zip(sol.views, sol.point_masks)]
         check = fold_check(sol.fit, obj, img, camera.image_size, pixels, D, sequence=sol.views)
-    stated = stated_sigma(covariance_px, check)
+    stated = stated_sigma(covariance_px, check, sol.specification.get("bias_px", 0.0))
     if sol.fit is not None:
         distance = float(np.median([np.linalg.norm(t) for t in sol.fit.tvecs]))
         at_distance = projection_sigma_at_distance(sol.fit, camera, pixels, distance)

@@ -35,8 +35,10 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from core.calibration.diagnostics import data_pixels, heat_map
 from core.calibration.fdist import f_survival
 from core.calibration.refine import ALL_PARAMS, Fit, full_dist, refine
+from core.calibration.specification import projection_specification_test
 from core.errors import GeorigInputError
 
 # A parameter group is freed when the F test gives a p-value below this (the chance that the fit improves this
@@ -74,6 +76,9 @@ class Solution:
     dropped_corners: list[tuple[int, int, float]] = field(default_factory=list)  # (view, corner, residual px)
     fit: Fit | None = None                # the refinement behind it (normal-equation blocks for the uncertainty)
     selection: dict[str, str] = field(default_factory=dict)  # parameter group -> why it is free or held
+    # The projection specification test of the chosen set against the radially richer one (`check_projection`):
+    # richer (groups), statistic, dof, p_value, bias_px (RMS projection bias estimate over the data, px), freed.
+    specification: dict = field(default_factory=dict)
 
     @property
     def rmse_px(self) -> float:
@@ -299,9 +304,45 @@ def choose_pinhole_flags(obj, img, image_size, views, masks, near=None) -> Solut
         dist0[0] = near[1][0]
         base = refine("pinhole", obj, img, K0, dist0, rvecs, tvecs, free_names("pinhole", set()))
     groups, fit, reasons = select_groups("pinhole", obj, img, base)
+    groups, fit, specification = check_projection(obj, img, image_size, groups, fit, reasons)
     sol = _solution_from_fit(fit, obj, img, image_size, _flags_of("pinhole", groups), views, masks)
-    sol.selection = reasons
+    sol.selection, sol.specification = reasons, specification
     return sol
+
+
+# The radial groups a pinhole set is checked against (specification.py): the shapes k1, k2 cannot follow.
+RADIAL_GROUPS = ("k2", "k3", "rational")
+# The richer fit starts from the chosen one; its projection settles within ~10 steps (the rational terms then creep
+# along a valley in which the projection hardly moves).
+RICH_ITERATIONS = 15
+
+
+def check_projection(obj, img, image_size, groups: set[str], fit: Fit, reasons: dict[str, str]):
+    """The chosen pinhole set against the radially richer one (RADIAL_GROUPS added), by the projection
+    specification test over the pixels where the corners lie: when the chosen set's projection differs from the
+    richer fit's by more than chance explains (p < F_TEST_ALPHA) and by more than its own 1-sigma, it is biased
+    and the richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is kept for the
+    stated 1-sigma. Returns the groups, the fit and the test record (empty when there is nothing richer or
+    the views do not determine the richer set)."""
+    richer = groups | set(RADIAL_GROUPS)
+    if richer == groups:
+        return groups, fit, {}
+    rich = refine("pinhole", obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs, free_names("pinhole", richer),
+                  iterations=RICH_ITERATIONS)
+    pixels = data_pixels(heat_map(np.vstack([np.asarray(i).reshape(-1, 2) for i in img]), image_size),
+                         image_size, per_cell=1)
+    test = projection_specification_test(fit, rich, image_size, pixels)
+    if test is None:
+        return groups, fit, {}
+    record = {"richer": sorted(richer - groups), "statistic": test.statistic, "dof": test.dof,
+              "p_value": test.p_value, "bias_px": float(np.sqrt(test.excess_px2)), "freed": False}
+    if test.material(F_TEST_ALPHA):
+        for group in richer - groups:
+            reasons[group] = ("free: the projection with it held differs from the richer fit's beyond chance "
+                              f"(projection test p = {test.p_value:.1e}, bias ~{record['bias_px']:.3f} px RMS)")
+        record.update(freed=True, bias_px=0.0)
+        return richer, rich, record
+    return groups, fit, record
 
 
 # --- fisheye ------------------------------------------------------------------------------------------------------

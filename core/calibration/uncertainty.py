@@ -19,8 +19,9 @@
   shutter, a model that misses something). The prediction is the fold's own information, not its share of the
   views: a half of 10 views holds far less than half the information (its 1-sigma came out 1.3 x, up to 2.7 x,
   sqrt(2) x the full one's), where a four-fifths fold holds close to four fifths.
-- `stated_sigma(covariance_rms, check)`: the number the verdict and the user get: the covariance figure times
-  max(1, ratio) (never scaled down: a ratio below 1 is the check's own sampling noise).
+- `stated_sigma(covariance_rms, check, bias_px)`: the number the verdict and the user get: the covariance figure
+  times max(1, ratio) (never scaled down: a ratio below 1 is the check's own sampling noise), and in quadrature
+  the projection bias the specification test (specification.py) estimates for a model it could not reject.
 Why not the mean of repeated half splits (the previous rule, max(covariance, halves)): the halves were honest on
 average but halves of few views are no longer "half the data" (above), and each split is a single draw.
 Note on judging a stated 1-sigma: one calibration's true error over the data area is a single draw dominated by
@@ -165,9 +166,11 @@ def fold_check(fit: Fit, obj: list[np.ndarray], img: list[np.ndarray], image_siz
     return FoldCheck(observed, expected, held_fraction) if expected and sum(expected) > 0 else None
 
 
-def stated_sigma(covariance_rms: float | None, check: FoldCheck | None) -> float | None:
+def stated_sigma(covariance_rms: float | None, check: FoldCheck | None, bias_px: float = 0.0) -> float | None:
     """The honest 1-sigma: the covariance figure, scaled up by the fold check's ratio when the views disagree
-    more than the residuals promise (never scaled down: below 1 the ratio is sampling noise of the check)."""
+    more than the residuals promise (never scaled down: below 1 the ratio is sampling noise of the check), with
+    the model's estimated projection bias (`bias_px`, RMS px: solve.check_projection) added in quadrature."""
     if covariance_rms is None or not np.isfinite(covariance_rms):
         return None
-    return float(covariance_rms * max(1.0, check.ratio)) if check is not None else float(covariance_rms)
+    scaled = covariance_rms * max(1.0, check.ratio) if check is not None else covariance_rms
+    return float(np.hypot(scaled, bias_px or 0.0))

@@ -32,7 +32,8 @@ def test_stated_sigma_matches_the_true_error_on_rendered_images(rendered_draws, 
         stated_sq.append(result.uncertainty_px ** 2)
         u = result.uncertainty
         assert len(u["split_px"]) == (5 if n_views >= 10 else n_views) and u["fold_ratio"] > 0
-        assert u["stated_px"] == pytest.approx(u["covariance_px"] * max(1.0, u["fold_ratio"]))
+        bias = u["projection_test"].get("bias_px", 0.0)
+        assert u["stated_px"] == pytest.approx(np.hypot(u["covariance_px"] * max(1.0, u["fold_ratio"]), bias))
     ratio = np.sqrt(np.mean(true_sq) / np.mean(stated_sq))
     assert 0.5 < ratio < 2.0
 
