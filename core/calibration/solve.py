@@ -310,29 +310,32 @@ def choose_pinhole_flags(obj, img, image_size, views, masks, near=None) -> Solut
     return sol
 
 
-# The radial groups a pinhole set is checked against (specification.py): the shapes k1, k2 cannot follow.
-RADIAL_GROUPS = ("k2", "k3", "rational")
+# The radially richer sets a pinhole set is checked against (specification.py), the first the views determine:
+# the shapes k1, k2 cannot follow. The rational terms of a lens without them are often undetermined.
+RICHER_RADIAL = (("k2", "k3", "rational"), ("k2", "k3"))
 # The richer fit starts from the chosen one; its projection settles within ~10 steps (the rational terms then creep
 # along a valley in which the projection hardly moves).
 RICH_ITERATIONS = 15
 
 
 def check_projection(obj, img, image_size, groups: set[str], fit: Fit, reasons: dict[str, str]):
-    """The chosen pinhole set against the radially richer one (RADIAL_GROUPS added), by the projection
-    specification test over the pixels where the corners lie: when the chosen set's projection differs from the
-    richer fit's by more than chance explains (p < F_TEST_ALPHA) and by more than its own 1-sigma, it is biased
-    and the richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is kept for the
-    stated 1-sigma. Returns the groups, the fit and the test record (empty when there is nothing richer or
-    the views do not determine the richer set)."""
-    richer = groups | set(RADIAL_GROUPS)
-    if richer == groups:
-        return groups, fit, {}
-    rich = refine("pinhole", obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs, free_names("pinhole", richer),
-                  iterations=RICH_ITERATIONS)
+    """The chosen pinhole set against a radially richer one (RICHER_RADIAL), by the projection specification
+    test over the pixels where the corners lie: when the chosen set's projection differs from the richer fit's
+    by more than chance explains (p < F_TEST_ALPHA) and by more than its own 1-sigma, it is biased and the
+    richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is kept for the stated
+    1-sigma. Returns the groups, the fit and the test record (empty when nothing richer is determined)."""
     pixels = data_pixels(heat_map(np.vstack([np.asarray(i).reshape(-1, 2) for i in img]), image_size),
                          image_size, per_cell=1)
-    test = projection_specification_test(fit, rich, image_size, pixels)
-    if test is None:
+    for extra in RICHER_RADIAL:
+        richer = groups | set(extra)
+        if richer == groups:
+            return groups, fit, {}
+        rich = refine("pinhole", obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs, free_names("pinhole", richer),
+                      iterations=RICH_ITERATIONS)
+        test = projection_specification_test(fit, rich, image_size, pixels)
+        if test is not None:
+            break
+    else:
         return groups, fit, {}
     record = {"richer": sorted(richer - groups), "statistic": test.statistic, "dof": test.dof,
               "p_value": test.p_value, "bias_px": float(np.sqrt(test.excess_px2)), "freed": False}
