@@ -14,9 +14,11 @@ projection 1-sigma against its RMS distance to the truth (one calibration is one
 scatters from about 0.2 to 2.5 between draws).
 
 `--honesty N`: the stated 1-sigma over N independent pose sets of rendered images per lens (pinhole k1 = -0.28,
-fx / fy = 1.0014, k3 = -0.06, fisheye), at 10, 20 and 40 views (the first views of each 40-view set): RMS of the
-true error over the data area, of the covariance figure and of the stated figure, and RMS(true) / RMS(stated),
-which should lie within 0.5-2 (tests/calibration/test_uncertainty_rendered.py checks it on fewer draws).
+fx / fy = 1.0014, k3 = -0.06, rational only k4 = 0.3 k5 = -0.1, fisheye), at 10, 20 and 40 views (the first
+views of each 40-view set): RMS of the true error over the data area, of the covariance figure and of the stated
+figure, and RMS(true) / RMS(stated), which should lie within 0.5-2 (tests/calibration/test_uncertainty_rendered.py
+checks it on fewer draws); the median and worst 95th percentile of the true error, and in how many sets the
+rational or thin-prism terms were freed.
 
 Run: `.venv/bin/python bench/calibration_accuracy.py [--honesty 12]`
 """
@@ -46,6 +48,9 @@ NON_SQUARE = CameraModel("pinhole", (800, 600), np.array([[640.87, 0, 402.3], [0
                          [-0.28, 0.08, 0.0006, -0.0004, 0.0])
 WITH_K3 = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
                       [-0.30, 0.12, 0.0, 0.0, -0.06])
+# Rational only (k1..k3 = 0): a shape k1, k2 follow only approximately (tests/calibration/test_model_bias.py).
+RATIONAL = CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
+                       [0.0, 0.0, 0.0, 0.0, 0.0, 0.3, -0.1, 0.0])
 LEFT = Path(__file__).resolve().parents[1] / "tests" / "data" / "opencv_left"
 _CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.001)
 
@@ -113,7 +118,7 @@ def honesty(draws: int) -> None:
     from core.calibration.pipeline import solve_views
 
     lenses = {"pinhole k1 = -0.28": PINHOLE, "fx / fy = 1.0014": NON_SQUARE, "k3 = -0.06": WITH_K3,
-              "fisheye": FISHEYE}
+              "rational k4 k5": RATIONAL, "fisheye": FISHEYE}
     print(f"stated 1-sigma over {draws} pose sets of rendered images (RMS over the sets, px)")
     for name, truth in lenses.items():
         sets = []
@@ -123,16 +128,19 @@ def honesty(draws: int) -> None:
             views = render_views(truth, BOARD, 0.03, 40, seed=100 + draw, noise_sigma=1.5, blur_sigma=0.7, **extra)
             sets.append([detect_board(image, BOARD, label=f"v{k:02d}") for k, image in enumerate(views.images)])
         for n in (10, 20, 40):
-            true_sq, cov_sq, stated_sq = [], [], []
+            true_sq, cov_sq, stated_sq, p95, rich = [], [], [], [], 0
             for detections in sets:
                 result = solve_views(detections[:n], BOARD, 0.03, truth.model)
                 error = projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
                 true_sq.append(np.nanmean(error ** 2))
                 cov_sq.append(result.uncertainty["covariance_px"] ** 2)
                 stated_sq.append(result.uncertainty_px ** 2)
+                p95.append(np.nanpercentile(error, 95))
+                rich += truth.model == "pinhole" and len(result.camera.dist) > 5
             t, c, st = (float(np.sqrt(np.mean(v))) for v in (true_sq, cov_sq, stated_sq))
             print(f"  {name:<20} {n:2d} views: true {t:.4f}  covariance {c:.4f}  stated {st:.4f}  "
-                  f"true / stated {t / st:.2f}")
+                  f"true / stated {t / st:.2f}  p95 median {np.median(p95):.3f} max {np.max(p95):.3f}  "
+                  f"rational/prism freed in {rich}/{len(sets)}")
 
 
 def main() -> int:

@@ -4,6 +4,8 @@ The issue's case: the covariance alone promised 0.11 px where calibrations from 
 more (mrcal's own uncertainty on these corners: 0.19 px), and the verdict said GOOD on the optimistic number."""
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from core.calibration import calibrate
@@ -17,7 +19,8 @@ def right(real_data):
 def test_stated_sigma_follows_the_fold_check(right):
     u = right.uncertainty
     assert len(u["split_px"]) == 5 and u["split_spread_px"] > 0
-    assert u["stated_px"] == pytest.approx(u["covariance_px"] * max(1.0, u["fold_ratio"]))
+    bias = u["projection_test"].get("bias_px", 0.0)  # the model bias the projection test estimates, in quadrature
+    assert u["stated_px"] == pytest.approx(math.hypot(u["covariance_px"] * max(1.0, u["fold_ratio"]), bias))
     assert u["fold_ratio"] > 1.5  # the residuals are not white: leaving views out moves the calibration more
     assert 0.25 < right.uncertainty_px < 0.5
 
