@@ -477,7 +477,7 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
                                          dropped)
     if not robust:
         return sol
-    selection = sol.selection
+    selection, specification = sol.selection, sol.specification
     for _ in range(2):
         screen = _screen_outliers(sol, min_views)
         if screen is None:
@@ -490,7 +490,7 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
                                 (sol.K, sol.dist))
         sol.dropped_views = previous_drops + [d for d in dropped if d not in previous_drops]
         sol.dropped_corners = previous_corners
-    sol.selection = selection
+    sol.selection, sol.specification = selection, specification
     return sol
 
 
