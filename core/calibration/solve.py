@@ -196,24 +196,65 @@ def _reason(test: dict) -> str:
 def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[str, str]]:
     """Forward selection of the pinhole parameter groups by F tests: from fx = fy, cx, cy, k1 add, one at a
     time, the group with the smallest p-value while it is below F_TEST_ALPHA and the views determine it.
+    The group to be freed is refined to convergence first: it is freed only if it stays determined and the
+    converged fit is a lens over the corners' reach (`folds_within`); otherwise it is held with that reason and
+    the next candidate tried. (A rational fit sane after the trial's 4 steps reached, converged, a denominator
+    of -0.6 just outside the corners: 9.9 px from the truth at the edge of the data, a covariance of 700 px.)
     Returns the groups, the fit, and the reason per group (fisheye: `choose_fisheye_flags`)."""
     table = PINHOLE_GROUPS
     reasons: dict[str, str] = {}
-    groups, fit = set(), base
+    groups, fit, refused = set(), base, set()
+    reach = radial_reach(base, obj)
     while True:
         trials = {}
         for group, spec in table.items():
-            if group in groups or not all(g in groups for g in spec["after"]):
+            if group in groups or group in refused or not all(g in groups for g in spec["after"]):
                 continue
             bigger = refine(model, obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs,
                             free_names(model, groups | {group}), iterations=TRIAL_ITERATIONS)
             trials[group] = (_test_group(fit, bigger), bigger)
         for group, (test, _) in trials.items():
             reasons[group] = _reason(test)
-        best = min((g for g in trials if trials[g][0]["free"]), key=lambda g: trials[g][0]["p_value"], default=None)
-        if best is None:
+        for best in sorted((g for g in trials if trials[g][0]["free"]), key=lambda g: trials[g][0]["p_value"]):
+            trial = trials[best][1]
+            converged = refine(model, obj, img, trial.K, trial.dist, trial.rvecs, trial.tvecs, trial.names)
+            if converged.covariance() is not None and not folds_within(converged, reach):
+                groups, fit = groups | {best}, converged
+                break
+            refused.add(best)
+            reasons[best] = ("held: converged with it free, the fit " + (
+                "folds the image within the corners' reach (not a lens)" if folds_within(converged, reach)
+                else "is no longer determined by these views"))
+        else:
             return groups, fit, reasons
-        groups, fit = groups | {best}, trials[best][1]
+
+
+# A pinhole model is a lens where its radial mapping r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4
+# + k6 r^6) rises with r and its denominator stays positive: checked out to this multiple of the largest
+# normalised radius the corners reach.
+RADIAL_CHECK_REACH = 1.2
+
+
+def radial_reach(fit: Fit, obj) -> float:
+    """The largest normalised radius |(X / Z, Y / Z)| of the board corners in the fit's poses."""
+    reach = 0.0
+    for o, r, t in zip(obj, fit.rvecs, fit.tvecs):
+        X = np.asarray(o, dtype=np.float64).reshape(-1, 3) @ cv2.Rodrigues(r)[0].T + np.asarray(t).reshape(1, 3)
+        reach = max(reach, float(np.max(np.hypot(X[:, 0], X[:, 1]) / X[:, 2])))
+    return reach
+
+
+def folds_within(fit: Fit, reach: float) -> bool:
+    """Whether the fit's radial mapping (pinhole) stops rising or meets a pole within RADIAL_CHECK_REACH x
+    `reach` (normalised radius)."""
+    if fit.model != "pinhole":
+        return False
+    k = full_dist("pinhole", fit.dist)
+    r = np.linspace(0.0, RADIAL_CHECK_REACH * reach, 256)
+    r2 = r * r
+    numerator = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
+    denominator = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]))
+    return bool(np.any(denominator <= 0) or np.any(np.diff(r * numerator / denominator) <= 0))
 
 
 # --- pinhole ------------------------------------------------------------------------------------------------------
@@ -332,6 +373,8 @@ def check_projection(obj, img, image_size, groups: set[str], fit: Fit, reasons: 
             return groups, fit, {}
         rich = refine("pinhole", obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs, free_names("pinhole", richer),
                       iterations=RICH_ITERATIONS)
+        if folds_within(rich, radial_reach(rich, obj)):
+            continue  # a richer "fit" with a pole or a fold near the corners is no reference for the projection
         test = projection_specification_test(fit, rich, image_size, pixels)
         if test is not None:
             break

@@ -125,16 +125,16 @@ def test_a_rational_lens_fitted_by_k1_k2_is_honest(n_views):
 
 def test_one_mis_detected_corner_does_not_free_the_rich_terms():
     """10 views of the non-square lens at 0.03 px (the rendered sets' corner noise), one corner 4.8 px off: chosen
-    on all corners, the F test frees the rational and thin-prism terms (what happened in 1 of 30 rendered sets,
-    stated 1-sigma 0.89 px against a true 0.23 px); chosen without the outlier corners they stay held and the
-    result lands within 0.2 px (95th percentile) of the truth."""
+    on all corners, the F test frees terms the truth lacks (k3, thin prism: in 1 of 30 rendered sets it freed k3,
+    the rational and the thin-prism terms, stated 1-sigma 0.89 px against a true 0.23 px); chosen without the
+    outlier corners they stay held and the result lands within 0.2 px (95th percentile) of the truth."""
     obj = [board_object_points(BOARD, SQUARE_M)] * 10
     for seed in range(2):
         detections = corner_detections(NON_SQUARE_TRUTH, 10, 60 + seed, 0.03, 70 + seed)
         detections[2].corners[0] += (3.5, -3.3)
         img = [d.corners for d in detections]
         polluted = solve("pinhole", obj, img, (800, 600), robust=False, select_robustly=False)
-        assert "k4, k5, k6 (rational)" not in polluted.fixed
+        assert not {"k3", "k4, k5, k6 (rational)", "s1..s4 (thin prism)"} <= set(polluted.fixed)
         cleaned = solve("pinhole", obj, img, (800, 600), robust=False, select_robustly=True)
         assert {"k4, k5, k6 (rational)", "s1..s4 (thin prism)"} <= set(cleaned.fixed)
         assert "aspect ratio (fx = fy)" not in cleaned.fixed
