@@ -7,6 +7,7 @@ the noise-free bias of a model are exact. Lenses:
 - LENS_RATIONAL_STRONG (k4 = 0.3, k5 = -0.1, k6 = 0.05): k1, k2 alone are biased by ~0.5 px RMS, mostly a
   radial scale (the focal length direction, which the board distance absorbs in the corner fit);
 - K1K2 (k1 = -0.28, k2 = 0.08, square pixels): the false-alarm control.
+And a fit whose radial mapping folds or meets a pole within the corners' reach is no lens (solve.folds_within).
 """
 from __future__ import annotations
 
@@ -19,8 +20,8 @@ from corner_sets import corner_detections, pose_renderer
 from core.calibration.board import board_object_points
 from core.calibration.diagnostics import data_pixels, heat_map, projection_difference
 from core.calibration.pipeline import solve_views
-from core.calibration.refine import refine
-from core.calibration.solve import F_TEST_ALPHA, solve
+from core.calibration.refine import Fit, refine
+from core.calibration.solve import F_TEST_ALPHA, folds_within, solve
 from core.calibration.specification import projection_change, projection_specification_test
 from core.calibration.uncertainty import pixel_jacobian
 from core.camera.model import CameraModel
@@ -142,3 +143,22 @@ def test_one_mis_detected_corner_does_not_free_the_rich_terms():
         result = solve_views(detections, BOARD, SQUARE_M, "pinhole")
         error = projection_difference(result.camera, NON_SQUARE_TRUTH, data_pixels(result.heat, (800, 600)))
         assert np.nanpercentile(error, 95) < 0.2
+
+
+def _pixel_radius_falls(dist, reach: float) -> bool:
+    """Independently of solve.py: along a ray fan out to 1.2 x `reach` (normalised radius), whether
+    cv2.projectPoints' pixel radius ever falls or jumps back (a fold or a pole of the distortion)."""
+    r = np.linspace(1e-3, 1.2 * reach, 400)
+    points = np.column_stack([r, np.zeros_like(r), np.ones_like(r)])
+    pixels, _ = cv2.projectPoints(points, np.zeros(3), np.zeros(3), _K, np.asarray(dist, dtype=float))
+    radius = pixels.reshape(-1, 2)[:, 0] - _K[0, 2]
+    return bool(np.any(np.diff(radius) <= 0))
+
+
+@pytest.mark.parametrize("dist, folds", [
+    ([-0.544, -0.625, 0, 0, -0.48, -0.246, -0.874, -0.664], True),  # a converged rational fit of a rendered set
+    (LENS_RATIONAL_STRONG.dist, False), (K1K2.dist, False), ([-0.45, 0.0, 0, 0, 0.0], True)])
+def test_a_fit_that_folds_within_the_corners_reach_is_no_lens(dist, folds):
+    fit = Fit("pinhole", _K, np.asarray(dist, dtype=float), [], [], [], 0.0, 0, np.zeros((0, 0)),
+              np.zeros((0, 6, 6)), np.zeros((0, 0, 6)))
+    assert folds_within(fit, 0.814) == folds == _pixel_radius_falls(dist, 0.814)
