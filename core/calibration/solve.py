@@ -193,18 +193,22 @@ def _reason(test: dict) -> str:
     return f"held: freeing it improves the fit no more than chance explains (F test p = {test['p_value']:.2g}; {rmse})"
 
 
-def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[str, str]]:
+def select_groups(model: str, obj, img, base: Fit, image_size: tuple[int, int]) -> tuple[set[str], Fit, dict[str, str]]:
     """Forward selection of the pinhole parameter groups by F tests: from fx = fy, cx, cy, k1 add, one at a
     time, the group with the smallest p-value while it is below F_TEST_ALPHA and the views determine it.
     The group to be freed is refined to convergence first: it is freed only if it stays determined and the
     converged fit is a lens over the corners' reach (`folds_within`); otherwise it is held with that reason and
     the next candidate tried. (A rational fit sane after the trial's 4 steps reached, converged, a denominator
     of -0.6 just outside the corners: 9.9 px from the truth at the edge of the data, a covariance of 700 px.)
+    The many, nearly degenerate terms of HIGH_ORDER_GROUPS must also lower the expected projection error over
+    the data (`_worth_freeing`), not only the residuals.
     Returns the groups, the fit, and the reason per group (fisheye: `choose_fisheye_flags`)."""
     table = PINHOLE_GROUPS
     reasons: dict[str, str] = {}
     groups, fit, refused = set(), base, set()
     reach = radial_reach(base, obj)
+    pixels = data_pixels(heat_map(np.vstack([np.asarray(i).reshape(-1, 2) for i in img]), image_size),
+                         image_size, per_cell=1)
     while True:
         trials = {}
         for group, spec in table.items():
@@ -218,15 +222,41 @@ def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[
         for best in sorted((g for g in trials if trials[g][0]["free"]), key=lambda g: trials[g][0]["p_value"]):
             trial = trials[best][1]
             converged = refine(model, obj, img, trial.K, trial.dist, trial.rvecs, trial.tvecs, trial.names)
-            if converged.covariance() is not None and not folds_within(converged, reach):
+            if converged.covariance() is None:
+                held = "held: converged with it free, the fit is no longer determined by these views"
+            elif folds_within(converged, reach):
+                held = "held: converged with it free, the fit folds the image within the corners' reach (not a lens)"
+            else:
+                held = _worth_freeing(best, fit, converged, image_size, pixels)
+            if not held:
                 groups, fit = groups | {best}, converged
                 break
             refused.add(best)
-            reasons[best] = ("held: converged with it free, the fit " + (
-                "folds the image within the corners' reach (not a lens)" if folds_within(converged, reach)
-                else "is no longer determined by these views"))
+            reasons[best] = f"{held} ({reasons[best].split('(', 1)[1]}"
         else:
             return groups, fit, reasons
+
+
+# Groups of many, nearly degenerate terms (the rational k4..k6 trade with k1..k3, and the thin prism with the
+# centre and tangential terms): freed only when they also lower the expected projection error over the data,
+# i.e. when the smaller model's estimated squared bias exceeds the variance they add (specification.py). Their F
+# test is the one that corner errors which are not white (detector bias on rendered images) fool: freed by it
+# alone, the rational terms of a rational-only lens came out with 5x the covariance of k1..k3 and no better.
+HIGH_ORDER_GROUPS = ("rational", "prism")
+
+
+def _worth_freeing(group: str, fit: Fit, bigger: Fit, image_size, pixels) -> str:
+    """"" when `group` may be freed (not high order, or the projection test says the bias it removes exceeds
+    the variance it adds); else the reason it is held."""
+    if group not in HIGH_ORDER_GROUPS:
+        return ""
+    test = projection_specification_test(fit, bigger, image_size, pixels)
+    if test is None:
+        return "held: the projection change it brings is undetermined"
+    if test.excess_px2 > test.expected_px2:  # the test's `material` without its p-value: the F test gave that
+        return ""
+    return (f"held: it would not lower the projection error (bias without it ~{np.sqrt(test.excess_px2):.3f} px "
+            f"RMS, variance it adds ~{np.sqrt(test.expected_px2):.3f} px RMS)")
 
 
 # A pinhole model is a lens where its radial mapping r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4
@@ -344,7 +374,7 @@ def choose_pinhole_flags(obj, img, image_size, views, masks, near=None) -> Solut
         dist0 = np.zeros(len(ALL_PARAMS["pinhole"]) - 4)
         dist0[0] = near[1][0]
         base = refine("pinhole", obj, img, K0, dist0, rvecs, tvecs, free_names("pinhole", set()))
-    groups, fit, reasons = select_groups("pinhole", obj, img, base)
+    groups, fit, reasons = select_groups("pinhole", obj, img, base, image_size)
     groups, fit, specification = check_projection(obj, img, image_size, groups, fit, reasons)
     sol = _solution_from_fit(fit, obj, img, image_size, _flags_of("pinhole", groups), views, masks)
     sol.selection, sol.specification = reasons, specification
@@ -362,8 +392,8 @@ RICH_ITERATIONS = 15
 def check_projection(obj, img, image_size, groups: set[str], fit: Fit, reasons: dict[str, str]):
     """The chosen pinhole set against a radially richer one (RICHER_RADIAL), by the projection specification
     test over the pixels where the corners lie: when the chosen set's projection differs from the richer fit's
-    by more than chance explains (p < F_TEST_ALPHA) and by more than its own 1-sigma, it is biased and the
-    richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is kept for the stated
+    by more than chance explains (p < F_TEST_ALPHA) and its squared bias exceeds the variance the richer set adds,
+    it is biased and the richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is kept for the stated
     1-sigma. Returns the groups, the fit and the test record (empty when nothing richer is determined)."""
     pixels = data_pixels(heat_map(np.vstack([np.asarray(i).reshape(-1, 2) for i in img]), image_size),
                          image_size, per_cell=1)

@@ -15,9 +15,10 @@ on the quantity that matters, the projection of the points at infinity over the 
 
 `excess_px2`: the mean square of d over the data area beyond what Cov(d) predicts for it (an unbiased estimate
 of the restricted model's squared projection bias, its RMS over the pixels; 0 when below). `material`: the test
-rejects the restricted model (p < alpha) AND its estimated bias exceeds its own projection 1-sigma: a
-significant but small bias (the statistic also weighs directions in which the projection hardly moves) is
-better folded into the stated 1-sigma than paid for with a noisier model.
+rejects the restricted model (p < alpha) AND its estimated squared bias exceeds the variance the richer model
+adds (`expected_px2`), i.e. the richer model's expected projection error is the lower: a significant but small
+bias (the statistic also weighs directions in which the projection hardly moves) is better folded into the
+stated 1-sigma than paid for with a noisier model.
 Units: px.
 """
 from __future__ import annotations
@@ -51,7 +52,7 @@ class SpecificationTest:
         return max(self.observed_px2 - self.expected_px2, 0.0)
 
     def material(self, alpha: float) -> bool:
-        return self.p_value < alpha and self.excess_px2 > self.restricted_px2
+        return self.p_value < alpha and self.excess_px2 > self.expected_px2
 
 
 def projection_change(a: CameraModel, b: CameraModel, pixels: np.ndarray) -> np.ndarray:
