@@ -32,21 +32,26 @@ library and mrcal only in that mode). Without mrcal the table says so and the ot
 read from the package metadata).
 
 Measured 2026-12-14 (2-core machine, shared), `MRCAL_PYTHON=/tmp/mrcal312/bin/python` (mrcal 2.5.2.post1,
-Python 3.12.1); Debian's mrcal 2.2 (`MRCAL_PYTHON=/usr/bin/python3`) gives the same distances, RMSE and 1-sigma
+Python 3.12.1); Debian's mrcal 2.2 (`MRCAL_PYTHON=/usr/bin/python3`) gave the same distances, RMSE and 1-sigma
 to the printed digits. Distances in px (median / p95 / max), time of the solve from the corners:
 
 | set | georig | mrcal 2.5 | naive OpenCV loop |
 | --- | --- | --- | --- |
-| fx/fy = 1.0014, truth | 0.005 / 0.016 / 0.037, RMSE 0.033, 1-sigma 0.057, 0.7-1.0 s | 0.025 / 0.060 / 0.125, RMSE 0.033, 1-sigma 0.068, 2.9 s | 0.004 / 0.015 / 0.052, RMSE 0.030, 0.2 s |
-| k3 = -0.06, truth | 0.026 / 0.037 / 0.181, RMSE 0.033, 1-sigma 0.048, 0.9 s | 0.042 / 0.067 / 0.319, RMSE 0.033, 1-sigma 0.054, 2.0 s | 0.412 / 0.710 / 0.956, RMSE 0.307, 0.3 s |
-| opencv_left, careful reference | 0.190 / 0.267 / 0.434, RMSE 0.187, 1-sigma 0.122, 0.5 s | 0.246 / 0.373 / 0.528, RMSE 0.175, 1-sigma 0.172, 2.5 s | 0.665 / 0.995 / 1.308, RMSE 0.409, 0.4 s |
-| opencv_right, 11x11 recipe (no reference) | 1.365 / 1.975 / 2.263, RMSE 0.189, 1-sigma 0.373, 0.8 s | 1.507 / 2.203 / 2.594, RMSE 0.170, 1-sigma 0.164, 1.6 s | (is the recipe) RMSE 0.459, 0.4 s |
+| fx/fy = 1.0014, truth | 0.005 / 0.016 / 0.037, RMSE 0.033, 1-sigma 0.057, 0.3-1.0 s | 0.025 / 0.060 / 0.125, RMSE 0.033, 1-sigma 0.068, 2.6 s | 0.004 / 0.015 / 0.052, RMSE 0.030, 0.1 s |
+| k3 = -0.06, truth | 0.026 / 0.037 / 0.181, RMSE 0.033, 1-sigma 0.048, 0.4 s | 0.042 / 0.067 / 0.319, RMSE 0.033, 1-sigma 0.054, 1.3 s | 0.412 / 0.710 / 0.956, RMSE 0.307, 0.2 s |
+| opencv_left, careful reference | 0.261 / 0.387 / 0.451, RMSE 0.186, 1-sigma 0.123, 0.4 s | 0.248 / 0.376 / 0.526, RMSE 0.175, 1-sigma 0.172, 0.9 s | 0.665 / 0.995 / 1.308, RMSE 0.409, 0.1 s |
+| opencv_right, 11x11 recipe (no reference) | 1.365 / 1.974 / 2.262, RMSE 0.187, 1-sigma 0.301, 0.2 s | 1.506 / 2.184 / 2.598, RMSE 0.171, 1-sigma 0.165, 0.6 s | (is the recipe) RMSE 0.459, 0.1 s |
 
-Georig is closer than mrcal to the truth / reference on every set; against the naive loop it is closer on the
-k3 set and opencv_left, and on the fx/fy set ties it (0.001 px further at the median and p95, 0.015 px closer at
-the max; the truth's k3 = 0, which Georig holds and the naive loop fits). On opencv_right Georig's stated 1-sigma
-(0.373 px) is what two disjoint halves of the views say (0.367 px, tests/calibration/test_real_held_out.py);
-mrcal's 0.164 px, like Georig's covariance figure 0.136 px, assumes white corner noise.
+Georig is closer than mrcal to the truth on both synthetic sets. On opencv_left it is now 0.013 px further
+than mrcal at the median and 0.011 px at the p95 (0.075 px closer at the max): since the parameter set is
+chosen without the corners the robust pass drops (11 here), k3 is free (F test p = 1.7e-4, was 0.0036 on all
+corners), and Georig with k3 held was 0.190 / 0.267 / 0.434 from the reference. Which is nearer the lens is not
+settled by these 13 views: leaving each view out and predicting it (its pose by PnP) gives 0.1914 px with k3
+free against 0.1903 px held, and the reference is itself one OpenCV calibration with a 1-sigma of the same order
+as these differences. Against the naive loop Georig is closer on the k3 set and opencv_left, and on the fx/fy
+set ties it (0.001 px further at the median and p95, 0.015 px closer at the max; the truth's k3 = 0, which
+Georig holds and the naive loop fits). On opencv_right Georig's stated 1-sigma (0.301 px, the fold check) is
+what parts of the views say; mrcal's 0.165 px, like Georig's covariance figure, assumes white corner noise.
 
 Run: `.venv/bin/python bench/mrcal_compare.py`
 """
