@@ -20,7 +20,11 @@ figure, and RMS(true) / RMS(stated), which should lie within 0.5-2 (tests/calibr
 checks it on fewer draws); the median and worst 95th percentile of the true error, and in how many sets the
 rational or thin-prism terms were freed.
 
-Run: `.venv/bin/python bench/calibration_accuracy.py [--honesty 12]`
+`--model-bias N`: rational-only lenses on corner-noise sets (0.1 px): is the error to the truth bias (the chosen
+parameter set fitted to the noise-free corners) or variance, how much of it is a focal-length (radial scale)
+error, and does the stated 1-sigma cover it.
+
+Run: `.venv/bin/python bench/calibration_accuracy.py [--honesty 12 | --model-bias 8]`
 """
 from __future__ import annotations
 
@@ -143,9 +147,64 @@ def honesty(draws: int) -> None:
                   f"rational/prism freed in {rich}/{len(sets)}")
 
 
+def model_bias(draws: int) -> None:
+    """Bias or variance? Rational-only lenses, corner-noise sets (true corners + 0.1 px white noise, N pose sets
+    per view count): the pipeline's error to the truth, its stated 1-sigma, the chosen set's own bias (the same
+    parameter set fitted to the noise-free corners) and the share of the squared error along the projection's
+    focal-length direction (a radial scale: what the board distance trades with)."""
+    from core.calibration.detect import Detection
+    from core.calibration.pipeline import solve_views
+    from core.calibration.solve import solve
+    from core.calibration.specification import projection_change
+    from core.calibration.uncertainty import pixel_jacobian
+    from core.synthetic.checkerboard import CheckerboardRenderer, diverse_poses
+
+    K = np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]])
+    lenses = {"k4 = 0.1, k5 = -0.05": CameraModel("pinhole", (800, 600), K, [0, 0, 0, 0, 0, 0.1, -0.05, 0]),
+              "k4 = 0.3, k5 = -0.1": RATIONAL}
+    print(f"rational-only lenses, corner noise 0.1 px, {draws} pose sets (RMS over the sets, px)")
+    for name, truth in lenses.items():
+        renderer = CheckerboardRenderer(truth, BOARD, 0.03)
+        obj = board_object_points(BOARD, 0.03)
+        for n in (15, 30):
+            true_sq, stated_sq, bias_sq, p95, bias_p95, along_f, total, held = [], [], [], [], [], 0.0, 0.0, {}
+            for draw in range(draws):
+                poses = diverse_poses(renderer, n, np.random.default_rng(40 + draw), size_range=(0.3, 0.55))
+                clean = [renderer.corners_px(R, t) for R, t in poses]
+                rng = np.random.default_rng(90 + draw)
+                detections = [Detection(f"v{k:02d}", "synthetic", None, None, truth.image_size,
+                                        c + rng.normal(0.0, 0.1, c.shape), "", 2.0) for k, c in enumerate(clean)]
+                result = solve_views(detections, BOARD, 0.03, "pinhole")
+                pixels = data_pixels(result.heat, truth.image_size)
+                error = projection_difference(result.camera, truth, pixels)
+                noise_free = solve("pinhole", [obj] * n, clean, truth.image_size, flags=result.solution.flags,
+                                   robust=False, initial=(result.camera.K, result.camera.dist))
+                bias = projection_difference(CameraModel("pinhole", truth.image_size, noise_free.K, noise_free.dist),
+                                             truth, pixels)
+                vector = projection_change(truth, result.camera, pixels)
+                ok = np.all(np.isfinite(vector), axis=1)
+                D = pixel_jacobian(truth, ["f"], np.eye(1), pixels[ok]).ravel()
+                along_f += float(D @ vector[ok].ravel()) ** 2 / float(D @ D)
+                total += float(np.sum(vector[ok] ** 2))
+                true_sq.append(np.nanmean(error ** 2))
+                stated_sq.append(result.uncertainty_px ** 2)
+                bias_sq.append(np.nanmean(bias ** 2))
+                p95.append(np.nanpercentile(error, 95))
+                bias_p95.append(np.nanpercentile(bias, 95))
+                key = ", ".join(g for g in ("k3", "k4, k5, k6 (rational)") if g not in result.fixed) or "k1, k2"
+                held[key] = held.get(key, 0) + 1
+            t, st, b = (float(np.sqrt(np.mean(v))) for v in (true_sq, stated_sq, bias_sq))
+            print(f"  {name:<22} {n:2d} views: true {t:.3f} (p95 {min(p95):.2f}-{max(p95):.2f})  stated {st:.3f}  "
+                  f"true / stated {t / st:.2f}  bias of the chosen set {b:.3f} (p95 up to {max(bias_p95):.3f})  "
+                  f"along f {along_f / total:.0%}  free beyond k2: {held}")
+
+
 def main() -> int:
     if len(sys.argv) == 3 and sys.argv[1] == "--honesty":
         honesty(int(sys.argv[2]))
+        return 0
+    if len(sys.argv) == 3 and sys.argv[1] == "--model-bias":
+        model_bias(int(sys.argv[2]))
         return 0
     with tempfile.TemporaryDirectory() as tmp:
         synthetic_case("pinhole synthetic, k1 = -0.28 (reference: truth)", PINHOLE, Path(tmp), seed=11,
