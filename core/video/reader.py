@@ -54,6 +54,7 @@ class DecodedFrame:
     index: int          # index in presentation order
     t_video_s: float    # PTS in seconds from stream start
     image: np.ndarray   # HxWx3 BGR uint8, or HxW uint8 when decoded as gray
+    sampled: bool = True  # `iter_frames_near(every=True)`: chosen for a target (False: a frame between them)
 
 
 def _open(path: Path):
@@ -221,7 +222,8 @@ def _creation_time(container, stream) -> dt.datetime | None:
 
 
 def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool = False,
-                progress: Progress | None = None, threads: bool = True, luma: bool = False) -> Iterator[DecodedFrame]:
+                progress: Progress | None = None, threads: bool = True, luma: bool = False,
+                deblock: bool = True) -> Iterator[DecodedFrame]:
     """Decode a video once and yield the frames whose presentation index is in `keep` (all when None).
 
     `luma`: yield the decoded Y plane as it is (video range, no conversion: the fastest gray, for tracking) when
@@ -229,12 +231,17 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
     stretched to full range by a lookup table, the same values as swscale's gray (`to_ndarray(format="gray")`,
     which builds a new scaler context per frame: 1-4 ms a frame, against 0.5 ms for the table).
 
+    `deblock=False` skips the codec's in-loop deblocking filter (FFmpeg's `skip_loop_filter=all`; H.264 and
+    HEVC): about a fifth less decoding, at pixels a few grey levels off along block edges, an error that drifts
+    until the next keyframe (mean 0.6-3, at most ~50 grey levels on bench/mark_propagation.py's clip). For
+    tracking, never for images that are kept or exported.
+
     Frames are yielded in presentation order with their PTS time. A damaged stream ends the iteration after the
     last good frame with a warning on `progress` (the frames before the damage are kept).
     """
     wanted = None if keep is None else set(int(i) for i in keep)
     last_wanted = max(wanted) if wanted else None
-    frames = _timed_frames(Path(path), ensure_progress(progress), threads=threads)
+    frames = _timed_frames(Path(path), ensure_progress(progress), threads=threads, deblock=deblock)
     try:
         for index, (frame, t_video_s) in enumerate(frames):
             if wanted is None or index in wanted:
@@ -246,7 +253,8 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
 
 
 def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Iterable[int], gray: bool = False,
-                     progress: Progress | None = None) -> Iterator[DecodedFrame]:
+                     progress: Progress | None = None, every: bool = False,
+                     luma: bool = False) -> Iterator[DecodedFrame]:
     """For each frame index in `targets`, the nearest frame in time that the decoder produces when it skips the
     non-reference frames (FFmpeg's `skip_frame = NONREF`: B-frames nothing else is predicted from are not
     decoded), each yielded once, in presentation order, with its own index and PTS time (not the target's).
@@ -254,30 +262,47 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
     For samplers that need some frame near each target and not that exact one (calibration candidates): a clip
     with B-frames decodes fewer frames; a clip without them (every frame a reference) yields exactly `targets`.
     `frame_times_s` is `probe(path).frame_times_s` (every frame's PTS in presentation order): a decoded frame's
-    index is the position of its PTS there. Damage ends the iteration as in `iter_frames`.
+    index is the position of its PTS there. `every`: yield every decoded frame up to the last target's, those
+    chosen for a target with `sampled=True` and the others `sampled=False` (for trackers that follow something
+    through the frames between samples). `luma` as in `iter_frames`. Damage ends the iteration as in
+    `iter_frames`.
     """
     times = np.asarray(frame_times_s, dtype=np.float64)
     target_times = times[np.unique(np.asarray(list(targets), dtype=np.int64))]
     if target_times.size == 0:
         return
     frames = _timed_frames(Path(path), ensure_progress(progress), threads=False, skip_nonref=True)
+
+    def decoded(entry) -> DecodedFrame:
+        index, t_video_s, frame, sampled = entry
+        return DecodedFrame(index=index, t_video_s=t_video_s, image=_image(frame, gray, luma), sampled=sampled)
+
     previous, next_target, last_index = None, 0, -1
     try:
         for frame, t_video_s in frames:
-            current = (_nearest_index(times, t_video_s), t_video_s, frame)
+            current = [_nearest_index(times, t_video_s), t_video_s, frame, False]
             while next_target < target_times.size and target_times[next_target] <= t_video_s:
                 target = target_times[next_target]
                 # The nearer of the decoded frames either side of the target; a tie takes the earlier one.
                 pick = previous if previous is not None and target - previous[1] <= t_video_s - target else current
                 if pick[0] != last_index:
-                    yield DecodedFrame(index=pick[0], t_video_s=pick[1], image=_image(pick[2], gray, False))
+                    pick[3] = True
                     last_index = pick[0]
+                    if not every:
+                        yield decoded(pick)
                 next_target += 1
+            if every and previous is not None:
+                yield decoded(previous)
             if next_target == target_times.size:
+                if every and current[3]:
+                    yield decoded(current)
                 return
             previous = current
         if previous is not None and previous[0] != last_index:  # targets after the last decoded frame
-            yield DecodedFrame(index=previous[0], t_video_s=previous[1], image=_image(previous[2], gray, False))
+            previous[3] = True
+            yield decoded(previous)
+        elif every and previous is not None:
+            yield decoded(previous)
     finally:
         frames.close()
 
@@ -288,7 +313,7 @@ def _nearest_index(times: np.ndarray, t: float) -> int:
     return i - 1 if len(times) == 1 or abs(times[i - 1] - t) <= abs(times[i] - t) else i
 
 
-def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bool = False):
+def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bool = False, deblock: bool = True):
     """(frame, t_video_s) of every decoded frame in presentation order; damage ends it with a warning."""
     container = _open(path)
     try:
@@ -297,6 +322,8 @@ def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bo
             stream.thread_type = "AUTO"
         if skip_nonref:
             stream.codec_context.skip_frame = "NONREF"
+        if not deblock:
+            stream.codec_context.options = {"skip_loop_filter": "all"}   # read when the decoder opens
         tb = float(stream.time_base)
         start = _stream_start(stream)
         count = 0

@@ -1,0 +1,419 @@
+"""Board tracking through a video: a full search now and then, `cornerSubPix` from the predicted corners between.
+
+Why: a calibration's error falls as 1 / sqrt(views), and a board video holds many more views than a search per
+frame can afford (the naive loop's full-resolution `findChessboardCorners` costs 5-10 ms a frame). From one
+frame to the next the board moves a few pixels (up to a whole square in the bench's clip), so each corner is
+refined straight from where the previous frames put it. Measured on the bench's 1280x960 board video, one
+thread: a tracked candidate costs 1.5 ms (refinement 1.0 ms, the sharpness and contrast check 0.5 ms), a frame
+stepped through between candidates 0.55 ms, a search (`detect.detect_board`) 5.5 ms; tracked corners land within
+0.02 px (median) of a search's on the same frame (the same `cornerSubPix` windows and criteria).
+
+`detect_many(frames, ...)` runs a stream of frames on a thread pool: each still image is one job (a plain search,
+`detect.detect_board`); a video's frames go, in order, to one chain (`iter_chain` on its own thread, fed through
+a bounded queue while the caller decodes the next frames), so the track runs unbroken through the whole video
+and a search is needed only where the board was lost. Results come back in input order.
+
+`iter_chain(items, ...)` (`run_chain`: the same as a list) takes consecutive decoded frames of one video
+(`sources.iter_gray_frames`) and yields one `Detection` per candidate (frames flagged `candidate: False` lie
+between candidates and only carry the track). Each frame is
+predicted from the track (`extrapolate`: constant acceleration through the last three located frames at their
+PTS times, or velocity through two: a track starts with two searched frames), refined with
+the detector's per-corner windows (a quarter spacing between candidates), then checked:
+- no corner moved more than a quarter of its spacing from the prediction (the detector's mis-snap rule);
+- every corner is still the board's saddle, with the colouring the track started with (`saddle_contrast`: a
+  flat frame, a hand over the board or a slip by one square fail it);
+- the refined grid is the previous one moved by a homography to within TRACK_CONSISTENCY of the spacing (a
+  corner that snapped onto a neighbour, or converged on an edge, breaks the grid);
+- then the detector's own rejections (`detect.check_view`: border, contrast, blur).
+A board lost that way is searched for again in that frame; while there is no track, the frames between
+candidates are skipped and a candidate is searched when the last search that found nothing is SEARCH_RETRY_S
+old (the others are reported `NOT_SEARCHED`).
+A blurred or border-touching board is still followed (its located corners), only the view is rejected.
+Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel), full resolution.
+"""
+from __future__ import annotations
+
+import os
+import time
+import queue
+from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
+from typing import Callable, Iterable, Iterator
+
+import cv2
+import numpy as np
+
+from core.calibration.detect import (Detection, DetectorSettings, FrameItem, check_view, corner_spacing,
+                                     detect_board, half_windows, refine_corners)
+from core.gil import short_switch_interval
+
+# The refined grid must be the previous grid moved by a homography to within this fraction of the corner spacing
+# (a mis-snap moves one corner by a whole spacing; lens distortion changes the grid between frames by a few
+# hundredths of a spacing).
+TRACK_CONSISTENCY = 0.08
+# A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel,
+# and frames closer than STEP_S to the last one tracked are skipped (a 60 fps clip is stepped through at 30).
+_STEPPING_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.05)
+STEP_S = 1.0 / 31.0
+# While there is no track, candidates are searched no more often than this (a board partly outside the image
+# costs a search of 6-10 ms per candidate, and it is back on its own time).
+SEARCH_RETRY_S = 0.25
+NOT_SEARCHED = "not searched: no board in a frame searched less than 0.25 s before"
+# Its cornerSubPix half-window, as a fraction of the corner spacing (the track's prediction is within 0.11
+# spacing of the board on the bench's 30 fps clip, whose board moves up to a whole spacing per frame; candidates
+# use the detector's 0.4, `detect.WINDOW_FRACTION`).
+STEPPING_WINDOW_FRACTION = 0.25
+# A chain's queue of frames waiting to be tracked (memory: a 4K gray frame is 8 MB).
+CHAIN_QUEUE = 8
+
+
+def track_board(gray: np.ndarray, previous: np.ndarray, predicted: np.ndarray, board_size: tuple[int, int],
+                settings: DetectorSettings, info: dict, check: bool = True, parity: float = 1.0) -> Detection:
+    """Refine the board's corners in `gray` from `predicted` (M, 2) px; `previous` (M, 2) are the last located
+    corners (the consistency check's reference), `parity` the sign of their `saddle_contrast`. `info` is the
+    frame's description (label, source, ...). `check=False` (a frame between candidates) only locates the
+    board: no border, blur or contrast verdict beyond the saddle check."""
+    start = time.perf_counter()
+    h, w = gray.shape[:2]
+    det = Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                    t_video_s=info.get("t_video_s"), image_size=(w, h), tracked=True)
+    try:
+        det.reason = _track_into(det, gray, previous, predicted, tuple(board_size), settings, check, parity)
+    finally:
+        det.seconds = time.perf_counter() - start
+    if det.reason or not check:
+        det.corners = None
+    return det
+
+
+def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicted: np.ndarray,
+                board_size: tuple[int, int], s: DetectorSettings, check: bool, parity: float) -> str:
+    h, w = gray.shape[:2]
+    inside = ((predicted[:, 0] >= 0) & (predicted[:, 0] <= w - 1) & (predicted[:, 1] >= 0)
+              & (predicted[:, 1] <= h - 1))
+    if not inside.all():
+        return "lost in tracking: the board left the image"
+    spacing = corner_spacing(predicted, board_size)
+    if check:
+        half = half_windows(predicted, board_size, s)
+        refined = refine_corners(gray, predicted, half)
+    else:  # a stepping frame: a window of STEPPING_WINDOW_FRACTION of the spacing, the prediction being close
+        half = np.clip(np.floor(STEPPING_WINDOW_FRACTION * spacing), 2, s.max_half_window).astype(int)
+        refined = refine_corners(gray, predicted, half, _STEPPING_CRITERIA)
+    det.half_windows = half
+    moved = np.linalg.norm(refined - predicted, axis=1)
+    det.extra["max_refine_shift_px"] = float(moved.max())
+    if np.any(moved > 0.25 * spacing):
+        worst = int(np.argmax(moved - 0.25 * spacing))
+        return f"lost in tracking: corner {worst} moved {moved[worst]:.1f} px from its prediction"
+    pattern = parity * saddle_contrast(gray, refined, board_size)
+    if np.any(pattern < 0.5 * s.min_contrast) or np.count_nonzero(np.isfinite(pattern)) < 0.5 * len(pattern):
+        worst = int(np.nanargmin(pattern)) if np.any(np.isfinite(pattern)) else 0
+        return (f"lost in tracking: no checkerboard corner at corner {worst} "
+                f"({max(pattern[worst], 0.0):.0f} gray levels across it)")
+    H, _ = cv2.findHomography(previous, refined, 0)
+    if H is None:
+        return "lost in tracking: the corners no longer form the board's grid"
+    mapped = cv2.perspectiveTransform(previous.reshape(-1, 1, 2), H).reshape(-1, 2)
+    misfit = np.linalg.norm(refined - mapped, axis=1)
+    if np.any(misfit > TRACK_CONSISTENCY * spacing):
+        worst = int(np.argmax(misfit - TRACK_CONSISTENCY * spacing))
+        return f"lost in tracking: corner {worst} is {misfit[worst]:.1f} px off the board's grid"
+    det.located = refined
+    return check_view(det, gray, refined, board_size, s) if check else ""
+
+
+def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> np.ndarray:
+    """Per corner (M,), how clearly it is the board's saddle: at 0.3 of the way to the neighbouring corners
+    along both grid diagonals, the two pairs of opposite quadrants are compared, (a + c - b - d) / 2 gray levels,
+    times the sign the board's alternating squares give that corner: the board's dark-to-light contrast at every
+    corner, all with one sign (which one depends on the board's colouring at its first corner), about 0 on a
+    flat or foreign image, and the other sign when the grid has slipped by one square; NaN where a sample falls
+    outside the image (a corner near the edge).
+    cornerSubPix does not move on a flat image, so without this a track would carry on through frames where the
+    board has gone (covered, out of the light, the camera turned away). Nearest-pixel samples: 4 per corner."""
+    cols, rows = board_size
+    grid = corners.reshape(rows, cols, 2)
+    along_x = np.gradient(grid, axis=1)  # half the distance between the neighbours in the row (one-sided at ends)
+    along_y = np.gradient(grid, axis=0)
+    h, w = gray.shape[:2]
+
+    def sample(offset):
+        points = np.rint(grid + 0.3 * offset).astype(int)
+        inside = (points[..., 0] >= 0) & (points[..., 0] < w) & (points[..., 1] >= 0) & (points[..., 1] < h)
+        values = gray[np.clip(points[..., 1], 0, h - 1), np.clip(points[..., 0], 0, w - 1)].astype(np.float64)
+        return np.where(inside, values, np.nan)
+
+    diagonal = sample(along_x + along_y) + sample(-along_x - along_y)
+    anti = sample(along_x - along_y) + sample(-along_x + along_y)
+    parity = np.where((np.arange(rows)[:, None] + np.arange(cols)[None, :]) % 2 == 0, 1.0, -1.0)
+    return (0.5 * (diagonal - anti) * parity).ravel()
+
+
+def _same_order(previous: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> bool:
+    """Whether two searches of consecutive frames list the same corners in the same order (OpenCV may start a
+    board from its other end): every corner moved less than the corner spacing, and less than it would have
+    with the order reversed."""
+    step = np.linalg.norm(corners - previous, axis=1)
+    reversed_step = np.linalg.norm(corners[::-1] - previous, axis=1)
+    return bool(np.all(step < corner_spacing(previous, board_size)) and step.mean() < reversed_step.mean())
+
+
+def extrapolate(history: list[tuple[float, np.ndarray]], t: float) -> np.ndarray:
+    """The corners at time `t` (s) from the track's last located frames `history` [(t_i, corners_i (M, 2))]:
+    the polynomial through the last three (constant acceleration), or the line through two. Measured on the
+    bench's board videos (the corner that moves most, in corner spacings, 90th percentile): constant velocity
+    misses by 0.085 at 30 fps and 0.32 at 15 fps, constant acceleration by 0.030 and 0.11."""
+    points = history[-3:]
+    times = [p[0] for p in points]
+    predicted = np.zeros_like(points[-1][1])
+    for i, (t_i, corners) in enumerate(points):  # Lagrange form: exact for unequal frame intervals
+        weight = 1.0
+        for j, t_j in enumerate(times):
+            if j != i:
+                weight *= (t - t_j) / (t_i - t_j)
+        predicted += weight * corners
+    return predicted
+
+
+def run_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
+              settings: DetectorSettings = DetectorSettings()) -> list[Detection]:
+    """`iter_chain` as a list."""
+    return list(iter_chain(items, board_size, settings))
+
+
+def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
+               settings: DetectorSettings = DetectorSettings()) -> Iterator[Detection]:
+    """One Detection per candidate of consecutive frames of one video, as each is done (searched where there is
+    no track, tracked elsewhere: see the module docstring); frames marked `candidate: False` are stepped
+    through and not returned. An item whose image is None (unreadable) breaks the track."""
+    history: list[tuple[float, np.ndarray]] = []  # the track: (t s, located corners (M, 2) px), last three
+    parity = 1.0  # the sign of the located board's saddle contrast (its colouring at the first corner)
+    failed_search_t: float | None = None  # when a search last found no board (the next waits SEARCH_RETRY_S)
+    for info, image in items:
+        t = info.get("t_video_s")
+        t = float(info.get("frame_index") or 0) if t is None else t  # no time: frames equally spaced
+        candidate = info.get("candidate", True)
+        if not candidate and history and t - history[-1][0] < STEP_S:
+            continue
+        if image is None:
+            if candidate:
+                yield Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                                t_video_s=info.get("t_video_s"), image_size=(0, 0),
+                                reason=info.get("reason", "unreadable"))
+            history = []
+            continue
+        if len(history) < 2:
+            # No track, or no motion known yet (one searched frame): search. The flow of a checkerboard cannot
+            # give the motion instead: its squares repeat, and Lucas-Kanade locks onto the wrong square when the
+            # board moves about one square between frames (measured at 15 fps: predictions a square off).
+            if not candidate and not history:  # no track to carry: the next candidate is searched
+                continue
+            if not history and failed_search_t is not None and t - failed_search_t < SEARCH_RETRY_S:
+                h, w = image.shape[:2]
+                yield Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                                t_video_s=info.get("t_video_s"), image_size=(w, h), reason=NOT_SEARCHED)
+                continue
+            det = detect_board(image, board_size, settings, info["label"], info["source"],
+                               info.get("frame_index"), info.get("t_video_s"))
+            if history and det.located is not None and _same_order(history[-1][1], det.located, board_size):
+                det.extra["continues_track"] = True  # the second frame of a track: keep the first
+        else:
+            det = track_board(image, history[-1][1], extrapolate(history, t), board_size, settings, info,
+                              check=candidate, parity=parity)
+            if det.located is None:  # lost: search this frame once (a find continues the track's motion)
+                det = detect_board(image, board_size, settings, info["label"], info["source"],
+                                   info.get("frame_index"), info.get("t_video_s"))
+                if det.located is not None and _same_order(history[-1][1], det.located, board_size):
+                    det.extra["continues_track"] = True
+        if det.located is not None:
+            if not det.tracked and not det.extra.pop("continues_track", False):
+                # A new track (a search): its colouring, and no motion known.
+                parity = 1.0 if np.nanmedian(saddle_contrast(image, det.located, board_size)) >= 0 else -1.0
+                history = []
+            history = (history + [(t, det.located)])[-3:]
+            failed_search_t = None
+        else:
+            history = []
+            if not det.tracked:
+                failed_search_t = t
+        if candidate:
+            yield det
+
+
+class _Chain:
+    """One video's frames tracked on a pool thread: frames go in through a bounded queue (the decoder waits when
+    the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the candidates fed
+    and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it cannot be interrupted)
+    can be written off with a reason for each."""
+
+    def __init__(self, pool: ThreadPoolExecutor, board_size: tuple[int, int], settings: DetectorSettings):
+        self.timeout_s = settings.frame_timeout_s
+        self.inbox: queue.Queue = queue.Queue(maxsize=CHAIN_QUEUE)
+        self.outbox: queue.Queue = queue.Queue()
+        self.owed: deque = deque()
+        self.abandoned = False
+        self.future = pool.submit(self._run, board_size, settings)
+
+    def _frames(self) -> Iterator[FrameItem]:
+        while not self.abandoned:
+            item = self.inbox.get()
+            if item is None or self.abandoned:
+                return
+            yield item
+
+    def _run(self, board_size, settings) -> None:
+        try:
+            for det in iter_chain(self._frames(), board_size, settings):
+                self.outbox.put(det)
+        finally:
+            self.outbox.put(None)  # the end (also after an error, which `future` keeps)
+
+    def feed(self, item: FrameItem) -> bool:
+        """Queue a frame; False when the tracker has not taken a frame for the settings' frame timeout (it is
+        stuck: it is abandoned)."""
+        try:
+            self.inbox.put(item, timeout=self.timeout_s)
+        except queue.Full:
+            self.abandon()
+            return False
+        if item[0].get("candidate", True):
+            self.owed.append(item[0])
+        return True
+
+    def close(self) -> None:
+        """No more frames: the thread ends after the queued ones."""
+        try:
+            self.inbox.put(None, timeout=self.timeout_s)
+        except queue.Full:  # stuck: what it owes is reported as timed out
+            self.abandon()
+
+    def abandon(self) -> None:
+        """Stop the thread at its next frame (it may be inside OpenCV now); what it owes is reported as timed
+        out by `take`."""
+        self.abandoned = True
+        try:
+            self.inbox.put_nowait(None)  # wakes a thread waiting for frames
+        except queue.Full:
+            pass  # it is busy: it sees `abandoned` at its next frame
+
+    def take(self, wait: bool) -> Iterator[Detection]:
+        """The detections done so far, or (`wait`) all of them, waiting at most the frame timeout for each; when
+        one does not come in time, or the chain was abandoned, the rest of the owed candidates are reported as
+        timed out."""
+        while self.owed:
+            try:
+                det = self.outbox.get(timeout=self.timeout_s) if wait else self.outbox.get_nowait()
+            except queue.Empty:
+                if not wait:
+                    return
+                self.abandon()
+                det = None
+            if det is None:  # the thread ended (or stopped answering) before its frames
+                if self.future.done():
+                    self.future.result()  # an error in the tracker is an error of the program: raised here
+                while self.owed:
+                    yield _unfinished(self.owed.popleft(), f"detection took longer than {self.timeout_s:g} s; "
+                                                           "skipped")
+                return
+            self.owed.popleft()
+            yield det
+
+
+def _unfinished(info: dict, reason: str) -> Detection:
+    return Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
+                     t_video_s=info.get("t_video_s"), image_size=(0, 0), reason=reason)
+
+
+def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
+                settings: DetectorSettings = DetectorSettings(), workers: int | None = None,
+                on_done: Callable[[Detection], None] | None = None) -> Iterator[Detection]:
+    """Search (and track) in a stream of frames on `workers` threads (default: all cores); yields one Detection
+    per candidate frame, in input order.
+
+    A frame whose description has no `track` key (a still image) is one job (`detect.detect_board`). A video's
+    frames (`track` in their description) go to one `_Chain` that tracks them in order on its own thread; a frame
+    with `track: False` starts a new chain. At most 2 x workers jobs are in flight and a chain holds at most
+    CHAIN_QUEUE frames, so a long video never sits in memory. A frame given as None (unreadable) yields a
+    Detection with its reason taken from the description's "reason" key. Work that has not finished
+    `settings.frame_timeout_s` after the caller started waiting for it is reported as timed out and the stream
+    moves on (OpenCV cannot be interrupted: its thread finishes in the background).
+    """
+    with short_switch_interval():  # the decoding caller and the chain's thread share the GIL (core/gil.py)
+        yield from _detect_stream(frames, board_size, settings, workers, on_done)
+
+
+def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[Detection]:
+    workers = workers or max(1, os.cpu_count() or 1)
+    timeout_s = settings.frame_timeout_s
+    pending: deque = deque()  # in input order: (info, Future) of a still image, or a _Chain
+    chain: _Chain | None = None  # the chain being fed (the last in `pending`)
+
+    def drain(wait: bool) -> Iterator[Detection]:
+        """The detections at the head of `pending`, in order: finished jobs and what the chains have done; with
+        `wait`, every job but the chain still being fed is waited for."""
+        while pending:
+            head = pending[0]
+            if isinstance(head, _Chain):
+                yield from head.take(wait and head is not chain)
+                if head is chain or head.owed:
+                    return
+            else:
+                info, future = head
+                if not wait and not future.done():
+                    return
+                try:
+                    yield future.result(timeout=timeout_s)
+                except FutureTimeout:
+                    yield _unfinished(info, f"detection took longer than {timeout_s:g} s; skipped")
+            pending.popleft()
+
+    def reported(detections: Iterator[Detection]) -> Iterator[Detection]:
+        for det in detections:
+            if on_done is not None:
+                on_done(det)
+            yield det
+
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="board-detect")
+    try:
+        for item in frames:
+            info, image = item
+            if "track" in info:  # a video frame: tracked in order by its video's chain
+                if chain is None or not info["track"] or chain.abandoned:
+                    if chain is not None:
+                        chain.close()
+                    chain = _Chain(pool, board_size, settings)
+                    pending.append(chain)
+                if not chain.feed(item):  # stuck: this frame is lost, the next starts a new chain
+                    if info.get("candidate", True):
+                        pending.append((info, _done(_unfinished(
+                            info, f"detection took longer than {timeout_s:g} s; skipped"))))
+            else:
+                if chain is not None:
+                    chain.close()
+                    chain = None
+                job = (pool.submit(detect_board, image, board_size, settings, info["label"], info["source"],
+                                   info.get("frame_index"), info.get("t_video_s")) if image is not None else
+                       _done(_unfinished(info, info.get("reason", "unreadable"))))
+                pending.append((info, job))
+            yield from reported(drain(wait=False))
+            while len(pending) > 2 * workers:
+                yield from reported(drain(wait=True))
+        if chain is not None:
+            chain.close()
+            chain = None
+        yield from reported(drain(wait=True))
+    finally:
+        for job in pending:  # the caller stopped early (an error, a cancel): no thread waits for frames
+            if isinstance(job, _Chain):
+                job.abandon()
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _done(det: Detection) -> Future:
+    future: Future = Future()
+    future.set_result(det)
+    return future
+
+
