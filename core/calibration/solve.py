@@ -11,6 +11,11 @@ much is below F_TEST_ALPHA and the views determine it (its covariance is finite)
 always free; forward selection over the groups aspect ratio (fx != fy), k2, p1 p2, k3, k4..k6 (rational), s1..s4
 (thin prism). Fisheye: k1, k2 always free; k4, then k3, held at 0 when the test does not support them.
 `Solution.selection` keeps the reason per group (for the calibration JSON's per-parameter report).
+A group the F test picks is refined to convergence and freed only if it stays determined and the fit stays a lens
+over the corners' reach (`folds_within`); the rational and thin-prism groups must also lower the expected
+projection error (`_worth_freeing`). The chosen set is then checked against a radially richer one on the
+projection (`check_projection`, specification.py): a material bias frees the richer set, a small one is kept
+(`Solution.specification["bias_px"]`) for the stated 1-sigma.
 
 The fits: a cold start by `cv2.calibrateCamera` / `cv2.fisheye.calibrate`, then refine.py's Levenberg-Marquardt
 with poses eliminated (OpenCV's residuals and Jacobians), which also gives the covariance of the free intrinsics
