@@ -11,6 +11,11 @@ much is below F_TEST_ALPHA and the views determine it (its covariance is finite)
 always free; forward selection over the groups aspect ratio (fx != fy), k2, p1 p2, k3, k4..k6 (rational), s1..s4
 (thin prism). Fisheye: k1, k2 always free; k4, then k3, held at 0 when the test does not support them.
 `Solution.selection` keeps the reason per group (for the calibration JSON's per-parameter report).
+A group the F test picks is refined to convergence and freed only if it stays determined and the fit stays a lens
+over the corners' reach (`folds_within`); the rational and thin-prism groups must also lower the expected
+projection error (`_worth_freeing`). The chosen set is then checked against a radially richer one on the
+projection (`check_projection`, specification.py): a material bias frees the richer set, a small one is kept
+(`Solution.specification["bias_px"]`) for the stated 1-sigma.
 
 The fits: a cold start by `cv2.calibrateCamera` / `cv2.fisheye.calibrate`, then refine.py's Levenberg-Marquardt
 with poses eliminated (OpenCV's residuals and Jacobians), which also gives the covariance of the free intrinsics
@@ -23,7 +28,9 @@ failure is located by dropping each view in turn.
 
 Robust pass (`solve`): after the first solve, corners with residual > max(CORNER_OUTLIER_FACTOR x median, 0.3 px)
 and views with RMSE > max(VIEW_OUTLIER_FACTOR x median view RMSE, 0.5 px) are dropped, and the solve repeats
-with the same parameter set; every drop is recorded with its reason.
+with the same parameter set; every drop is recorded with its reason. The parameter set itself is chosen again
+without the outlier corners (`select_robustly`): the F test assumes white noise, and a single mis-detected corner
+made every group "significant" in a 10-view rendered set (stated 1-sigma 0.89 px against a true 0.23 px).
 """
 from __future__ import annotations
 
@@ -33,8 +40,10 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from core.calibration.diagnostics import data_pixels, heat_map
 from core.calibration.fdist import f_survival
 from core.calibration.refine import ALL_PARAMS, Fit, full_dist, refine
+from core.calibration.specification import projection_specification_test
 from core.errors import GeorigInputError
 
 # A parameter group is freed when the F test gives a p-value below this (the chance that the fit improves this
@@ -72,6 +81,9 @@ class Solution:
     dropped_corners: list[tuple[int, int, float]] = field(default_factory=list)  # (view, corner, residual px)
     fit: Fit | None = None                # the refinement behind it (normal-equation blocks for the uncertainty)
     selection: dict[str, str] = field(default_factory=dict)  # parameter group -> why it is free or held
+    # The projection specification test of the chosen set against the radially richer one (`check_projection`):
+    # richer (groups), statistic, dof, p_value, bias_px (RMS projection bias estimate over the data, px), freed.
+    specification: dict = field(default_factory=dict)
 
     @property
     def rmse_px(self) -> float:
@@ -186,27 +198,98 @@ def _reason(test: dict) -> str:
     return f"held: freeing it improves the fit no more than chance explains (F test p = {test['p_value']:.2g}; {rmse})"
 
 
-def select_groups(model: str, obj, img, base: Fit) -> tuple[set[str], Fit, dict[str, str]]:
+def select_groups(model: str, obj, img, base: Fit, image_size: tuple[int, int]) -> tuple[set[str], Fit, dict[str, str]]:
     """Forward selection of the pinhole parameter groups by F tests: from fx = fy, cx, cy, k1 add, one at a
     time, the group with the smallest p-value while it is below F_TEST_ALPHA and the views determine it.
+    The group to be freed is refined to convergence first: it is freed only if it stays determined and the
+    converged fit is a lens over the corners' reach (`folds_within`); otherwise it is held with that reason and
+    the next candidate tried. (A rational fit sane after the trial's 4 steps reached, converged, a denominator
+    of -0.6 just outside the corners: 9.9 px from the truth at the edge of the data, a covariance of 700 px.)
+    The many, nearly degenerate terms of HIGH_ORDER_GROUPS must also lower the expected projection error over
+    the data (`_worth_freeing`), not only the residuals.
     Returns the groups, the fit, and the reason per group (fisheye: `choose_fisheye_flags`)."""
     table = PINHOLE_GROUPS
     reasons: dict[str, str] = {}
-    groups, fit = set(), base
+    groups, fit, refused = set(), base, set()
+    reach = radial_reach(base, obj)
+    pixels = data_pixels(heat_map(np.vstack([np.asarray(i).reshape(-1, 2) for i in img]), image_size),
+                         image_size, per_cell=1)
     while True:
         trials = {}
         for group, spec in table.items():
-            if group in groups or not all(g in groups for g in spec["after"]):
+            if group in groups or group in refused or not all(g in groups for g in spec["after"]):
                 continue
             bigger = refine(model, obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs,
                             free_names(model, groups | {group}), iterations=TRIAL_ITERATIONS)
             trials[group] = (_test_group(fit, bigger), bigger)
         for group, (test, _) in trials.items():
             reasons[group] = _reason(test)
-        best = min((g for g in trials if trials[g][0]["free"]), key=lambda g: trials[g][0]["p_value"], default=None)
-        if best is None:
+        for best in sorted((g for g in trials if trials[g][0]["free"]), key=lambda g: trials[g][0]["p_value"]):
+            trial = trials[best][1]
+            converged = refine(model, obj, img, trial.K, trial.dist, trial.rvecs, trial.tvecs, trial.names)
+            if converged.covariance() is None:
+                held = "held: converged with it free, the fit is no longer determined by these views"
+            elif folds_within(converged, reach):
+                held = "held: converged with it free, the fit folds the image within the corners' reach (not a lens)"
+            else:
+                held = _worth_freeing(best, fit, converged, image_size, pixels)
+            if not held:
+                groups, fit = groups | {best}, converged
+                break
+            refused.add(best)
+            reasons[best] = f"{held} ({reasons[best].split('(', 1)[1]}"
+        else:
             return groups, fit, reasons
-        groups, fit = groups | {best}, trials[best][1]
+
+
+# Groups of many, nearly degenerate terms (the rational k4..k6 trade with k1..k3, and the thin prism with the
+# centre and tangential terms): freed only when they also lower the expected projection error over the data,
+# i.e. when the smaller model's estimated squared bias exceeds the variance they add (specification.py). Their F
+# test is the one that corner errors which are not white (detector bias on rendered images) fool: freed by it
+# alone, the rational terms of a rational-only lens came out with 5x the covariance of k1..k3 and no better.
+HIGH_ORDER_GROUPS = ("rational", "prism")
+
+
+def _worth_freeing(group: str, fit: Fit, bigger: Fit, image_size, pixels) -> str:
+    """"" when `group` may be freed (not high order, or the projection test says the bias it removes exceeds
+    the variance it adds); else the reason it is held."""
+    if group not in HIGH_ORDER_GROUPS:
+        return ""
+    test = projection_specification_test(fit, bigger, image_size, pixels)
+    if test is None:
+        return "held: the projection change it brings is undetermined"
+    if test.excess_px2 > test.expected_px2:  # the test's `material` without its p-value: the F test gave that
+        return ""
+    return (f"held: it would not lower the projection error (bias without it ~{np.sqrt(test.excess_px2):.3f} px "
+            f"RMS, variance it adds ~{np.sqrt(test.expected_px2):.3f} px RMS)")
+
+
+# A pinhole model is a lens where its radial mapping r_d = r (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4
+# + k6 r^6) rises with r and its denominator stays positive: checked out to this multiple of the largest
+# normalised radius the corners reach.
+RADIAL_CHECK_REACH = 1.2
+
+
+def radial_reach(fit: Fit, obj) -> float:
+    """The largest normalised radius |(X / Z, Y / Z)| of the board corners in the fit's poses."""
+    reach = 0.0
+    for o, r, t in zip(obj, fit.rvecs, fit.tvecs):
+        X = np.asarray(o, dtype=np.float64).reshape(-1, 3) @ cv2.Rodrigues(r)[0].T + np.asarray(t).reshape(1, 3)
+        reach = max(reach, float(np.max(np.hypot(X[:, 0], X[:, 1]) / X[:, 2])))
+    return reach
+
+
+def folds_within(fit: Fit, reach: float) -> bool:
+    """Whether the fit's radial mapping (pinhole) stops rising or meets a pole within RADIAL_CHECK_REACH x
+    `reach` (normalised radius)."""
+    if fit.model != "pinhole":
+        return False
+    k = full_dist("pinhole", fit.dist)
+    r = np.linspace(0.0, RADIAL_CHECK_REACH * reach, 256)
+    r2 = r * r
+    numerator = 1 + r2 * (k[0] + r2 * (k[1] + r2 * k[4]))
+    denominator = 1 + r2 * (k[5] + r2 * (k[6] + r2 * k[7]))
+    return bool(np.any(denominator <= 0) or np.any(np.diff(r * numerator / denominator) <= 0))
 
 
 # --- pinhole ------------------------------------------------------------------------------------------------------
@@ -282,13 +365,65 @@ def _pinhole_once(obj, img, image_size, flags, views, masks, initial=None) -> So
     return _solution_from_fit(fit, obj, img, image_size, flags, views, masks)
 
 
-def choose_pinhole_flags(obj, img, image_size, views, masks) -> Solution:
-    """The pinhole parameter set these views support (F tests, `select_groups`), solved."""
-    base = _pinhole_once(obj, img, image_size, _flags_of("pinhole", set()), views, masks)
-    groups, fit, reasons = select_groups("pinhole", obj, img, base.fit)
+def choose_pinhole_flags(obj, img, image_size, views, masks, near=None) -> Solution:
+    """The pinhole parameter set these views support (F tests, `select_groups`), solved. `near` (K, dist): a
+    solution of nearly the same corners, whose poses (PnP) start the base model (fx = fy, cx, cy, k1; the other
+    terms at 0) instead of a cold OpenCV solve."""
+    base_flags = _flags_of("pinhole", set())
+    if near is None:
+        base = _pinhole_once(obj, img, image_size, base_flags, views, masks).fit
+    else:
+        rvecs, tvecs = poses_for("pinhole", obj, img, near[0], full_dist("pinhole", near[1]))
+        K0 = near[0].copy()
+        K0[0, 0] = K0[1, 1]
+        dist0 = np.zeros(len(ALL_PARAMS["pinhole"]) - 4)
+        dist0[0] = near[1][0]
+        base = refine("pinhole", obj, img, K0, dist0, rvecs, tvecs, free_names("pinhole", set()))
+    groups, fit, reasons = select_groups("pinhole", obj, img, base, image_size)
+    groups, fit, specification = check_projection(obj, img, image_size, groups, fit, reasons)
     sol = _solution_from_fit(fit, obj, img, image_size, _flags_of("pinhole", groups), views, masks)
-    sol.selection = reasons
+    sol.selection, sol.specification = reasons, specification
     return sol
+
+
+# The radially richer sets a pinhole set is checked against (specification.py), the first the views determine:
+# the shapes k1, k2 cannot follow. The rational terms of a lens without them are often undetermined.
+RICHER_RADIAL = (("k2", "k3", "rational"), ("k2", "k3"))
+# The richer fit starts from the chosen one; its projection settles within ~10 steps (the rational terms then creep
+# along a valley in which the projection hardly moves).
+RICH_ITERATIONS = 15
+
+
+def check_projection(obj, img, image_size, groups: set[str], fit: Fit, reasons: dict[str, str]):
+    """The chosen pinhole set against a radially richer one (RICHER_RADIAL), by the projection specification
+    test over the pixels where the corners lie: when the chosen set's projection differs from the richer fit's
+    by more than chance explains (p < F_TEST_ALPHA) and its squared bias exceeds the variance the richer set adds,
+    it is biased and the richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is kept for the stated
+    1-sigma. Returns the groups, the fit and the test record (empty when nothing richer is determined)."""
+    pixels = data_pixels(heat_map(np.vstack([np.asarray(i).reshape(-1, 2) for i in img]), image_size),
+                         image_size, per_cell=1)
+    for extra in RICHER_RADIAL:
+        richer = groups | set(extra)
+        if richer == groups:
+            return groups, fit, {}
+        rich = refine("pinhole", obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs, free_names("pinhole", richer),
+                      iterations=RICH_ITERATIONS)
+        if folds_within(rich, radial_reach(rich, obj)):
+            continue  # a richer "fit" with a pole or a fold near the corners is no reference for the projection
+        test = projection_specification_test(fit, rich, image_size, pixels)
+        if test is not None:
+            break
+    else:
+        return groups, fit, {}
+    record = {"richer": sorted(richer - groups), "statistic": test.statistic, "dof": test.dof,
+              "p_value": test.p_value, "bias_px": float(np.sqrt(test.excess_px2)), "freed": False}
+    if test.material(F_TEST_ALPHA):
+        for group in richer - groups:
+            reasons[group] = ("free: the projection with it held differs from the richer fit's beyond chance "
+                              f"(projection test p = {test.p_value:.1e}, bias ~{record['bias_px']:.3f} px RMS)")
+        record.update(freed=True, bias_px=0.0)
+        return richer, rich, record
+    return groups, fit, record
 
 
 # --- fisheye ------------------------------------------------------------------------------------------------------
@@ -387,11 +522,16 @@ def _solve_with_flags(model, obj, img, image_size, flags, views, masks, dropped,
 
 def solve(model: str, object_points: list[np.ndarray], image_points: list[np.ndarray],
           image_size: tuple[int, int], views: list[int] | None = None, flags: int | None = None,
-          robust: bool = True, initial: tuple[np.ndarray, np.ndarray] | None = None) -> Solution:
+          robust: bool = True, initial: tuple[np.ndarray, np.ndarray] | None = None,
+          select_robustly: bool | None = None) -> Solution:
     """Solve `model` ("pinhole" | "fisheye") on the given views; choose the parameter set unless `flags` given.
 
     `views` labels each entry (defaults to 0..n-1) so that drops can be reported in the caller's numbering.
     `initial` (K, dist) warm-starts a solve whose `flags` are given (fewer iterations, same optimum).
+    `robust`: the robust pass after the solve. `select_robustly` (default: as `robust`): choose the parameter set
+    again without the corners the robust rule calls outliers (one mis-detected corner, 4.8 px in a rendered
+    10-view set, makes every group "significant" to the F test, which assumes white noise); a search solve
+    (`robust=False`, its set reused by the final robust solve) asks for it.
     """
     n = len(object_points)
     views = list(range(n)) if views is None else list(views)
@@ -410,43 +550,83 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
         sol = _solve_with_flags(model, object_points, image_points, image_size, flags, views, masks, dropped,
                                 initial)
     sol.dropped_views = list(dropped)
+    if flags is None and (robust if select_robustly is None else select_robustly):
+        sol = _reselect_without_outliers(model, sol, object_points, image_points, image_size, views, min_views,
+                                         dropped)
     if not robust:
         return sol
-    selection = sol.selection
-    by_view = {v: k for k, v in enumerate(views)}
+    selection, specification = sol.selection, sol.specification
     for _ in range(2):
-        norms = np.concatenate([np.linalg.norm(r, axis=1) for r in sol.residuals])
-        corner_limit = max(CORNER_OUTLIER_FACTOR * float(np.median(norms)), 0.3)
-        view_rmse = sol.per_view_rmse
-        view_limit = max(VIEW_OUTLIER_FACTOR * float(np.median(view_rmse)), 0.5)
-        keep_views, new_masks, new_drops, corner_drops = [], [], [], []
-        for slot, v in enumerate(sol.views):
-            if view_rmse[slot] > view_limit and len(sol.views) - len(new_drops) > min_views:
-                new_drops.append((v, f"outlier view: RMSE {view_rmse[slot]:.2f} px > {view_limit:.2f} px"))
-                continue
-            mask = sol.point_masks[slot].copy()
-            used = np.flatnonzero(mask)
-            bad = np.linalg.norm(sol.residuals[slot], axis=1) > corner_limit
-            for corner, value in zip(used[bad], np.linalg.norm(sol.residuals[slot], axis=1)[bad]):
-                corner_drops.append((v, int(corner), float(value)))
-            mask[used[bad]] = False
-            if mask.sum() < 4:
-                new_drops.append((v, "outlier view: too few corners left after dropping outliers"))
-                continue
-            keep_views.append(v)
-            new_masks.append(mask)
-        if not new_drops and not corner_drops:
+        screen = _screen_outliers(sol, min_views)
+        if screen is None:
             break
-        obj = [object_points[by_view[v]][m] for v, m in zip(keep_views, new_masks)]
-        img = [image_points[by_view[v]][m] for v, m in zip(keep_views, new_masks)]
+        keep_views, new_masks, new_drops, corner_drops = screen
+        obj, img = _masked_points(object_points, image_points, views, keep_views, new_masks)
         previous_drops = sol.dropped_views + new_drops
         previous_corners = sol.dropped_corners + corner_drops
         sol = _solve_with_flags(model, obj, img, image_size, sol.flags, keep_views, new_masks, dropped,
                                 (sol.K, sol.dist))
         sol.dropped_views = previous_drops + [d for d in dropped if d not in previous_drops]
         sol.dropped_corners = previous_corners
-    sol.selection = selection
+    sol.selection, sol.specification = selection, specification
     return sol
+
+
+def _masked_points(object_points, image_points, views, keep_views, masks):
+    """The kept views' points (caller's numbering in `views`), each cut to its corner mask."""
+    by_view = {v: k for k, v in enumerate(views)}
+    obj = [object_points[by_view[v]][m] for v, m in zip(keep_views, masks)]
+    img = [image_points[by_view[v]][m] for v, m in zip(keep_views, masks)]
+    return obj, img
+
+
+def _screen_outliers(sol: Solution, min_views: int, drop_views: bool = True):
+    """The robust pass's rule on one solution: corners with residual > max(CORNER_OUTLIER_FACTOR x median,
+    0.3 px) and (`drop_views`) views with RMSE > max(VIEW_OUTLIER_FACTOR x median, 0.5 px). Returns (kept
+    views, their corner masks over all their corners, dropped views with reasons, dropped corners (view, corner,
+    residual px)), or None when nothing is an outlier."""
+    norms = np.concatenate([np.linalg.norm(r, axis=1) for r in sol.residuals])
+    corner_limit = max(CORNER_OUTLIER_FACTOR * float(np.median(norms)), 0.3)
+    view_rmse = sol.per_view_rmse
+    view_limit = max(VIEW_OUTLIER_FACTOR * float(np.median(view_rmse)), 0.5)
+    keep_views, new_masks, new_drops, corner_drops = [], [], [], []
+    for slot, v in enumerate(sol.views):
+        if drop_views and view_rmse[slot] > view_limit and len(sol.views) - len(new_drops) > min_views:
+            new_drops.append((v, f"outlier view: RMSE {view_rmse[slot]:.2f} px > {view_limit:.2f} px"))
+            continue
+        mask = sol.point_masks[slot].copy()
+        used = np.flatnonzero(mask)
+        residual = np.linalg.norm(sol.residuals[slot], axis=1)
+        bad = residual > corner_limit
+        corner_drops += [(v, int(corner), float(value)) for corner, value in zip(used[bad], residual[bad])]
+        mask[used[bad]] = False
+        if mask.sum() < 4:
+            new_drops.append((v, "outlier view: too few corners left after dropping outliers"))
+            continue
+        keep_views.append(v)
+        new_masks.append(mask)
+    if not new_drops and not corner_drops:
+        return None
+    return keep_views, new_masks, new_drops, corner_drops
+
+
+def _reselect_without_outliers(model, sol: Solution, object_points, image_points, image_size, views, min_views,
+                               dropped) -> Solution:
+    """The parameter selection again, without the corners the robust rule drops (the solution as it is when none
+    is an outlier); the drops are recorded on the returned solution. Views are not judged here: a view's RMSE
+    under the polluted selection is inflated by its own outlier corners (the robust pass judges them after)."""
+    screen = _screen_outliers(sol, min_views, drop_views=False)
+    if screen is None:
+        return sol
+    keep_views, masks, view_drops, corner_drops = screen
+    obj, img = _masked_points(object_points, image_points, views, keep_views, masks)
+    if model == "pinhole":
+        again = choose_pinhole_flags(obj, img, image_size, keep_views, masks, near=(sol.K, sol.dist))
+    else:
+        again = choose_fisheye_flags(obj, img, image_size, keep_views, masks, dropped)
+    again.dropped_views = sol.dropped_views + view_drops + [d for d in dropped if d not in sol.dropped_views]
+    again.dropped_corners = sol.dropped_corners + corner_drops
+    return again
 
 
 def parameter_report(sol: Solution) -> list[dict]:
