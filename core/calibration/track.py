@@ -46,16 +46,18 @@ import numpy as np
 
 from core.calibration.detect import (Detection, DetectorSettings, FrameItem, check_view, corner_spacing,
                                      detect_board, half_windows, refine_corners)
-from core.gil import short_switch_interval
+from core.threads import opencv_single_threaded
 
 # The refined grid must be the previous grid moved by a homography to within this fraction of the corner spacing
 # (a mis-snap moves one corner by a whole spacing; lens distortion changes the grid between frames by a few
 # hundredths of a spacing).
 TRACK_CONSISTENCY = 0.08
 # A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel,
-# and frames closer than STEP_S to the last one tracked are skipped (a 60 fps clip is stepped through at 30).
+# and frames closer than STEP_S to the last one tracked are skipped: the track is carried at least 16 times a
+# second (constant acceleration at 15 fps misses by 0.11 spacing, 90th percentile, within the window below; at
+# 30 fps every other frame is stepped, and the accuracy of 7 rendered clips did not change: p95 0.042-0.081 px).
 _STEPPING_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.05)
-STEP_S = 1.0 / 31.0
+STEP_S = 1.0 / 16.0
 # While there is no track, candidates are searched no more often than this (a board partly outside the image
 # costs a search of 6-10 ms per candidate, and it is back on its own time).
 SEARCH_RETRY_S = 0.25
@@ -362,7 +364,7 @@ def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
     `settings.frame_timeout_s` after the caller started waiting for it is reported as timed out and the stream
     moves on (OpenCV cannot be interrupted: its thread finishes in the background).
     """
-    with short_switch_interval():  # the decoding caller and the chain's thread share the GIL (core/gil.py)
+    with opencv_single_threaded():  # the pool's threads are the parallelism (core/threads.py)
         yield from _detect_stream(frames, board_size, settings, workers, on_done)
 
 

@@ -43,7 +43,7 @@ import cv2
 import numpy as np
 
 from core.errors import GeorigInputError
-from core.gil import short_switch_interval
+from core.threads import opencv_single_threaded, short_switch_interval
 from core.prefetch import prefetched
 from core.marks.records import ACCEPTED, NEEDS_REVIEW, REJECTED, ProposedMark
 from core.marks.template import View, best_ncc, search, warp_template
@@ -171,17 +171,12 @@ def track_points(seeds: list[TrackSeed], images, frames, video: Path | None, opt
 
     OpenCV runs single-threaded meanwhile: every call works on a crop of a few dozen pixels, where its worker
     threads only cost CPU (they spin between the calls); the decoder's threads run beside it. And Python's thread
-    switch interval is short meanwhile (`core.gil.short_switch_interval`): the decoding thread takes the GIL back
+    switch interval is short meanwhile (`core.threads.short_switch_interval`): the decoding thread takes the GIL back
     after every frame while the tracking holds it through most of its own work (numpy on small arrays); beside a
     thread busy in Python, decoding the bench's clip took 5.9-9.5 s of wall time at the default 5 ms instead of
     2.7-5.5 s at 0.5 ms (on this 2-core machine under load)."""
-    threads = cv2.getNumThreads()
-    cv2.setNumThreads(1)
-    try:
-        with short_switch_interval():
-            return _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb)
-    finally:
-        cv2.setNumThreads(threads)
+    with opencv_single_threaded(), short_switch_interval():
+        return _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb)
 
 
 def _track_points(seeds, images, frames, video, options, reports, progress, buffer_mb) -> list[ProposedMark]:

@@ -320,6 +320,10 @@ def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bo
         stream = _video_stream(container, path)
         if threads:
             stream.thread_type = "AUTO"
+        else:
+            # One thread. PyAV's default is not that: slice threads on every core, which on the bench's 1280x960
+            # clip cost 1.22 s of CPU against 0.86 s for one thread, for 0.07 s less wall time.
+            stream.codec_context.thread_count = 1
         if skip_nonref:
             stream.codec_context.skip_frame = "NONREF"
         if not deblock:

@@ -101,18 +101,18 @@ def test_the_thread_pool_returns_the_runs_in_order_and_drops_nothing(clip):
         assert a.found == b.found and (not a.found or np.array_equal(a.corners, b.corners))
 
 
-def test_the_stream_restores_the_thread_switch_interval_also_when_stopped_early(clip):
-    import sys
+def test_the_stream_restores_opencvs_thread_count_also_when_stopped_early(clip):
+    import cv2
 
     items, _ = clip
-    before = sys.getswitchinterval()
+    before = cv2.getNumThreads()
     stream = detect_many(items, BOARD, workers=2)
     next(stream)
-    assert sys.getswitchinterval() < before  # shortened while the decoder and the tracker share the GIL
+    assert cv2.getNumThreads() == 1  # the pool's threads are the parallelism
     stream.close()  # the caller stops (a cancel)
-    assert sys.getswitchinterval() == before
+    assert cv2.getNumThreads() == before
     list(detect_many(items[:10], BOARD, workers=2))
-    assert sys.getswitchinterval() == before
+    assert cv2.getNumThreads() == before
 
 
 def test_searches_started_ahead_for_a_searching_tracker_give_the_same_detections(clip):
