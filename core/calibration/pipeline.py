@@ -414,7 +414,10 @@ def _uncertainty(camera: CameraModel, sol: Solution, heat: np.ndarray, cross_val
     stated = stated_sigma(covariance_px, check, sol.specification.get("bias_px", 0.0))
     if sol.fit is not None:
         distance = float(np.median([np.linalg.norm(t) for t in sol.fit.tvecs]))
-        at_distance = projection_sigma_at_distance(sol.fit, camera, pixels, distance)
+        # mrcal's figure, a summary: one pixel per heat-map cell (a quarter of the map's; the joint covariance
+        # of intrinsics and every pose costs 0.04 s at two per cell for 190 views)
+        at_distance = projection_sigma_at_distance(sol.fit, camera, diag.data_pixels(heat, camera.image_size,
+                                                                                      per_cell=1), distance)
         out["at_board_distance"] = {"distance_m": distance, "rms_px": float(np.sqrt(np.nanmean(at_distance ** 2)))}
     rows, cols = heat.shape
     w, h = camera.image_size

@@ -28,6 +28,7 @@ from core.calibration.defaults import DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FP
 from core.calibration.pipeline import CalibrationResult, calibrate_frames, check_board
 from core.errors import GeorigInputError
 from core.fileio.kinds import IMAGE_SUFFIXES
+from core.prefetch import prefetched
 from core.progress import Progress, ensure_progress
 from core.video.reader import VIDEO_SUFFIXES, frame_indices_at_rate, iter_frames, iter_frames_near, probe
 
@@ -116,21 +117,7 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, pro
         if is_video(path):
             info = probe(path)
             keep = video_candidates(info.frame_times_s, sample_fps)
-            # One decoding thread: the board's tracker uses the other core meanwhile, and FFmpeg's frame threads
-            # cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time (measured here).
-            # A sampled clip yields the decoded frame nearest each sample (non-reference B-frames not decoded).
-            # Video frames are the decoded luma as it is (no conversion to full-range gray: the detector and
-            # cornerSubPix do not depend on the gray scale, and the conversion cost 1.2 ms a frame in this loop,
-            # more than tracking the board).
-            frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None
-                      else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress,
-                                            every=track, luma=True))
-            for k, frame in enumerate(frames):
-                description = {"label": f"{path.name}#{frame.index}", "source": str(path),
-                               "frame_index": frame.index, "t_video_s": float(frame.t_video_s)}
-                if track:
-                    description.update(track=k > 0, candidate=frame.sampled)
-                yield description, frame.image
+            yield from _video_items(path, info, keep, track, progress)
         else:
             image = read_gray(path)
             description = {"label": path.name, "source": str(path), "frame_index": None, "t_video_s": None}
@@ -138,6 +125,68 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, pro
                 progress.warn(f"{path}: cannot decode this image; skipped")
                 description["reason"] = "unreadable image (corrupt or not an image)"
             yield description, image
+
+
+# A tracked video is decoded in two parts at once (from a keyframe near its middle), each on its own thread with
+# its own track: on 2 cores one decoder thread and one tracker leave a core idle while the other waits.
+# Measured on the bench's 1280x960 clip (keyframes at 0, 8.2 and 16.6 s: parts of 41 and 59 %): decoding the candidates
+# and the frames between them 0.66 s of wall time instead of 1.16 s, the whole `georig calibrate` 1.51 s instead
+# of 1.60 s (best of 3; the two tracks then share the cores).
+SPLIT_RANGE = (0.3, 0.7)  # the keyframe must lie in this part of the clip (share of its duration)
+
+
+def split_time(info) -> float | None:
+    """The keyframe time (s) nearest the middle of the clip, if one lies within SPLIT_RANGE of its duration."""
+    keyframes = info.keyframe_times_s
+    if keyframes is None or info.frame_count < 2:
+        return None
+    t0, t1 = float(info.frame_times_s[0]), float(info.frame_times_s[-1])
+    inside = [k for k in keyframes if t0 + SPLIT_RANGE[0] * (t1 - t0) <= k <= t0 + SPLIT_RANGE[1] * (t1 - t0)]
+    return min(inside, key=lambda k: abs(k - 0.5 * (t0 + t1))) if inside else None
+
+
+def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Iterator[tuple[dict, np.ndarray]]:
+    """A video's candidate frames (and, when tracking, the frames between them), as `iter_gray_frames` says.
+
+    One decoding thread per part (the tracker works beside it), and FFmpeg's own threads off: they cost 0.1-0.25 s
+    more CPU for a 600-frame 1280x960 clip at the same wall time (measured here). A sampled clip yields the
+    decoded frame nearest each sample (non-reference B-frames not decoded). Video frames are the decoded luma as
+    it is (no conversion to full-range gray: the detector and cornerSubPix do not depend on the gray scale, and
+    the conversion cost 1.2 ms a frame in this loop, more than tracking the board). A tracked clip with a
+    keyframe near its middle (`split_time`) is decoded in two parts at once, in background threads, their frames
+    interleaved here; each part is its own track (`chain` in the description)."""
+    if keep is None or not track:
+        frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None
+                  else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, luma=True))
+        for k, frame in enumerate(frames):
+            description = {"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
+                           "t_video_s": float(frame.t_video_s)}
+            if track:
+                description.update(track=k > 0, candidate=True)
+            yield description, frame.image
+        return
+    split = split_time(info)
+    segments = [(None, None)] if split is None else [(None, split), (split, None)]
+
+    def part(chain: int, segment) -> Iterator[tuple[dict, np.ndarray]]:
+        frames = iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, every=True,
+                                  luma=True, segment_s=segment)
+        for k, frame in enumerate(frames):
+            yield ({"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
+                    "t_video_s": float(frame.t_video_s), "track": k > 0, "candidate": frame.sampled,
+                    "chain": chain}, frame.image)
+
+    if len(segments) == 1:
+        yield from part(0, segments[0])
+        return
+    streams = [iter(prefetched(part(chain, segment), depth=4)) for chain, segment in enumerate(segments)]
+    while streams:  # round robin, so that both parts are decoded and tracked at once
+        for stream in list(streams):
+            item = next(stream, None)
+            if item is None:
+                streams.remove(stream)
+            else:
+                yield item
 
 
 class CandidateFrames:

@@ -36,6 +36,7 @@ from __future__ import annotations
 import os
 import time
 import queue
+import threading
 from collections import deque
 from concurrent.futures import Future, ThreadPoolExecutor
 from concurrent.futures import TimeoutError as FutureTimeout
@@ -268,7 +269,11 @@ class _Chain:
         self.owed: deque = deque()
         self.recent: deque = deque(maxlen=8)  # for the last candidates returned: searched (not tracked)?
         self.abandoned = False
-        self.future = pool.submit(self._run, board_size, settings)
+        # Its own thread, not the pool's: a video decoded in two parts has two chains at once, and the pool's
+        # threads stay free for the searches the feeding thread starts ahead (`feed`).
+        self.future: Future = Future()
+        threading.Thread(target=self._run, args=(board_size, settings), daemon=True,
+                         name="board-track").start()
 
     def _frames(self) -> Iterator[FrameItem]:
         while not self.abandoned:
@@ -281,8 +286,11 @@ class _Chain:
         try:
             for det in iter_chain(self._frames(), board_size, settings):
                 self.outbox.put(det)
+            self.future.set_result(None)
+        except BaseException as exc:  # kept for `take`, which raises it in the caller
+            self.future.set_exception(exc)
         finally:
-            self.outbox.put(None)  # the end (also after an error, which `future` keeps)
+            self.outbox.put(None)  # the end
 
     def feed(self, item: FrameItem) -> bool:
         """Queue a frame; False when the tracker has not taken a frame for the settings' frame timeout (it is
@@ -372,7 +380,7 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
     workers = workers or max(1, os.cpu_count() or 1)
     timeout_s = settings.frame_timeout_s
     pending: deque = deque()  # in input order: (info, Future) of a still image, or a _Chain
-    chain: _Chain | None = None  # the chain being fed (the last in `pending`)
+    chains: dict = {}  # the chains being fed, by (video, part): a video decoded in two parts has two
 
     def drain(wait: bool) -> Iterator[Detection]:
         """The detections at the head of `pending`, in order: finished jobs and what the chains have done; with
@@ -380,8 +388,9 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
         while pending:
             head = pending[0]
             if isinstance(head, _Chain):
-                yield from head.take(wait and head is not chain)
-                if head is chain or head.owed:
+                feeding = any(head is c for c in chains.values())
+                yield from head.take(wait and not feeding)
+                if feeding or head.owed:
                     return
             else:
                 info, future = head
@@ -403,30 +412,37 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
     try:
         for item in frames:
             info, image = item
-            if "track" in info:  # a video frame: tracked in order by its video's chain
+            if "track" in info:  # a video frame: tracked in order by its video's (part's) chain
+                key = (info["source"], info.get("chain", 0))
+                chain = chains.get(key)
                 if chain is None or not info["track"] or chain.abandoned:
                     if chain is not None:
                         chain.close()
-                    chain = _Chain(pool, board_size, settings)
+                    for other in [k for k in chains if k[0] != key[0]]:  # another video: its chains are done
+                        chains.pop(other).close()
+                    chain = chains[key] = _Chain(pool, board_size, settings)
                     pending.append(chain)
                 if not chain.feed(item):  # stuck: this frame is lost, the next starts a new chain
                     if info.get("candidate", True):
                         pending.append((info, _done(_unfinished(
                             info, f"detection took longer than {timeout_s:g} s; skipped"))))
             else:
-                if chain is not None:
+                for chain in chains.values():
                     chain.close()
-                    chain = None
+                chains.clear()
                 job = (pool.submit(detect_board, image, board_size, settings, info["label"], info["source"],
                                    info.get("frame_index"), info.get("t_video_s")) if image is not None else
                        _done(_unfinished(info, info.get("reason", "unreadable"))))
                 pending.append((info, job))
             yield from reported(drain(wait=False))
-            while len(pending) > 2 * workers:
+            while len(pending) > 2 * workers:  # too much in flight: wait for the oldest (not for a chain being fed)
+                before = len(pending)
                 yield from reported(drain(wait=True))
-        if chain is not None:
+                if len(pending) == before:
+                    break
+        for chain in chains.values():
             chain.close()
-            chain = None
+        chains.clear()
         yield from reported(drain(wait=True))
     finally:
         for job in pending:  # the caller stopped early (an error, a cancel): no thread waits for frames

@@ -41,6 +41,7 @@ class VideoInfo:
     creation_time: dt.datetime | None  # container `creation_time` tag, timezone-aware UTC, if present
     damage: str | None = None      # truncated or damaged: what can be read vs what the container's index lists
     readable_duration_s: float | None = None  # end of the last readable frame when `damage` (else duration_s)
+    keyframe_times_s: np.ndarray | None = None  # PTS of the keyframes (where decoding can start), seconds
 
     @property
     def nominal_fps(self) -> float:
@@ -136,7 +137,7 @@ def probe(path: str | Path) -> VideoInfo:
         stream = _video_stream(container, path)
         tb = float(stream.time_base)
         start = _stream_start(stream)
-        pts, ends = [], []
+        pts, ends, keyframes = [], [], []
         read_error = None
         try:
             for packet in container.demux(stream):
@@ -144,6 +145,8 @@ def probe(path: str | Path) -> VideoInfo:
                     continue
                 pts.append(packet.pts)
                 ends.append(packet.pts + (packet.duration or 0))
+                if packet.is_keyframe:
+                    keyframes.append(packet.pts)
         except av.error.FFmpegError as exc:
             if not pts:
                 raise GeorigInputError(f"cannot read the video packets ({_short(exc)})", path) from None
@@ -167,7 +170,8 @@ def probe(path: str | Path) -> VideoInfo:
                          codec=stream.codec_context.name, frame_count=len(times), frame_times_s=times,
                          duration_s=index_duration if damage and index_duration else readable,
                          mtime_utc=mtime, creation_time=_creation_time(container, stream), damage=damage,
-                         readable_duration_s=readable)
+                         readable_duration_s=readable,
+                         keyframe_times_s=(np.sort(np.asarray(keyframes, dtype=np.int64)) - start) * tb)
     finally:
         container.close()
 
@@ -253,8 +257,8 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
 
 
 def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Iterable[int], gray: bool = False,
-                     progress: Progress | None = None, every: bool = False,
-                     luma: bool = False) -> Iterator[DecodedFrame]:
+                     progress: Progress | None = None, every: bool = False, luma: bool = False,
+                     segment_s: tuple[float | None, float | None] = (None, None)) -> Iterator[DecodedFrame]:
     """For each frame index in `targets`, the nearest frame in time that the decoder produces when it skips the
     non-reference frames (FFmpeg's `skip_frame = NONREF`: B-frames nothing else is predicted from are not
     decoded), each yielded once, in presentation order, with its own index and PTS time (not the target's).
@@ -264,14 +268,21 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
     `frame_times_s` is `probe(path).frame_times_s` (every frame's PTS in presentation order): a decoded frame's
     index is the position of its PTS there. `every`: yield every decoded frame up to the last target's, those
     chosen for a target with `sampled=True` and the others `sampled=False` (for trackers that follow something
-    through the frames between samples). `luma` as in `iter_frames`. Damage ends the iteration as in
-    `iter_frames`.
+    through the frames between samples). `luma` as in `iter_frames`. `segment_s` (start, end): only the frames
+    from `start` (a keyframe's time: decoding starts there) to before `end`, and the targets in that span, so
+    that parts of a clip can be decoded in parallel. Damage ends the iteration as in `iter_frames`.
     """
     times = np.asarray(frame_times_s, dtype=np.float64)
     target_times = times[np.unique(np.asarray(list(targets), dtype=np.int64))]
+    start_s, end_s = segment_s
+    if start_s is not None:
+        target_times = target_times[target_times >= start_s - 1e-6]
+    if end_s is not None:
+        target_times = target_times[target_times < end_s - 1e-6]
     if target_times.size == 0:
         return
-    frames = _timed_frames(Path(path), ensure_progress(progress), threads=False, skip_nonref=True)
+    frames = _timed_frames(Path(path), ensure_progress(progress), threads=False, skip_nonref=True,
+                           start_s=start_s, end_s=end_s)
 
     def decoded(entry) -> DecodedFrame:
         index, t_video_s, frame, sampled = entry
@@ -313,8 +324,11 @@ def _nearest_index(times: np.ndarray, t: float) -> int:
     return i - 1 if len(times) == 1 or abs(times[i - 1] - t) <= abs(times[i] - t) else i
 
 
-def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bool = False, deblock: bool = True):
-    """(frame, t_video_s) of every decoded frame in presentation order; damage ends it with a warning."""
+def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bool = False, deblock: bool = True,
+                  start_s: float | None = None, end_s: float | None = None):
+    """(frame, t_video_s) of every decoded frame in presentation order; damage ends it with a warning.
+    `start_s` (a keyframe's time, `VideoInfo.keyframe_times_s`): decoding starts there (a seek), frames before
+    it are not yielded; `end_s`: the frames from that time on are not decoded."""
     container = _open(path)
     try:
         stream = _video_stream(container, path)
@@ -332,10 +346,17 @@ def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bo
         start = _stream_start(stream)
         count = 0
         try:
+            if start_s is not None and start_s > 0:
+                container.seek(int(round(start_s / tb)) + start, stream=stream, backward=True, any_frame=False)
             for frame in container.decode(stream):
                 if frame.pts is None:
                     continue
-                yield frame, (frame.pts - start) * tb
+                t_video_s = (frame.pts - start) * tb
+                if start_s is not None and t_video_s < start_s - 1e-6:
+                    continue  # an open GOP's leading frames: they belong to the segment before
+                if end_s is not None and t_video_s >= end_s - 1e-6:
+                    break
+                yield frame, t_video_s
                 count += 1
                 progress.check()
         except av.error.FFmpegError as exc:

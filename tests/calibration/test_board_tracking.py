@@ -130,3 +130,48 @@ def test_searches_started_ahead_for_a_searching_tracker_give_the_same_detections
         assert not a.found or np.array_equal(a.corners, b.corners)
         assert not a.found or np.abs(a.corners - truth[a.frame_index]).max() < 0.4
     assert sum(d.found for d in pooled) >= 15
+
+
+def _encode(path, frames, fps: float, keyint: int):
+    """Gray frames as H.264 with a keyframe every `keyint` frames and no B-frames."""
+    from fractions import Fraction
+
+    import av
+
+    with av.open(str(path), mode="w") as out:
+        stream = out.add_stream("libx264", rate=Fraction(fps).limit_denominator(1000))
+        stream.height, stream.width = frames[0].shape
+        stream.pix_fmt = "yuv420p"
+        stream.options = {"crf": "18", "preset": "veryfast", "bf": "0", "g": str(keyint),
+                          "keyint_min": str(keyint), "sc_threshold": "0"}
+        for image in frames:
+            for packet in stream.encode(av.VideoFrame.from_ndarray(np.repeat(image[:, :, None], 3, axis=2),
+                                                                   format="bgr24")):
+                out.mux(packet)
+        for packet in stream.encode():
+            out.mux(packet)
+
+
+def test_a_clip_decoded_in_two_parts_at_once_gives_the_views_of_one_pass(clip, tmp_path, monkeypatch):
+    """A clip with a keyframe near its middle is decoded in two parts, each on its own thread with its own track;
+    the views come back in time order, on the true corners, and as one decoding pass finds them."""
+    from core.calibration import sources
+
+    items, truth = clip
+    path = tmp_path / "board.mp4"
+    _encode(path, [image for _, image in items[:60]], FPS, keyint=30)  # keyframes at 0 and 1 s: split at 1 s
+    info = sources.probe(path)
+    assert sources.split_time(info) == pytest.approx(1.0, abs=1e-3)
+    keep = sources.video_candidates(info.frame_times_s, 10.0)
+    stream = list(sources.iter_gray_frames([path], 10.0))
+    assert {d["chain"] for d, _ in stream} == {0, 1}
+    assert all((d["t_video_s"] >= 1.0 - 1e-6) == (d["chain"] == 1) for d, _ in stream)  # split at the keyframe
+    split = list(detect_many(stream, BOARD, workers=2))
+    assert [d.frame_index for d in split] == sorted(keep.tolist())  # every candidate once, in time order
+    monkeypatch.setattr(sources, "split_time", lambda info: None)
+    whole = list(detect_many(sources.iter_gray_frames([path], 10.0), BOARD, workers=2))
+    assert [d.frame_index for d in whole] == [d.frame_index for d in split]
+    for a, b in zip(split, whole):
+        assert a.found and b.found
+        assert np.abs(a.corners - truth[a.frame_index]).max() < 0.4
+        assert np.abs(a.corners - b.corners).max() < 0.1  # the same corners (a search or a track of them)
