@@ -175,3 +175,33 @@ def test_a_clip_decoded_in_two_parts_at_once_gives_the_views_of_one_pass(clip, t
         assert a.found and b.found
         assert np.abs(a.corners - truth[a.frame_index]).max() < 0.4
         assert np.abs(a.corners - b.corners).max() < 0.1  # the same corners (a search or a track of them)
+
+
+def test_a_cancel_stops_a_video_in_two_parts_and_leaves_no_thread_behind(clip, tmp_path):
+    import threading
+    import time
+
+    from core.calibration import calibrate
+    from core.errors import Cancelled
+    from core.progress import Progress
+
+    items, _ = clip
+    path = tmp_path / "board.mp4"
+    _encode(path, [image for _, image in items[:60]], FPS, keyint=30)
+    before = threading.active_count()
+    progress = Progress()
+    seen = []
+
+    def cancel_after_three(done, total, label):
+        seen.append(done)
+        if done == 3:
+            progress.token.cancel()
+
+    progress.on_update = cancel_after_three
+    with pytest.raises(Cancelled):
+        calibrate([path], BOARD, SQUARE_M, progress=progress)
+    assert 3 <= max(seen) < 12  # stopped within a few frames of the cancel (decoders and tracks)
+    deadline = time.monotonic() + 5.0
+    while threading.active_count() > before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert threading.active_count() <= before  # no decoder, tracker or pool thread still running
