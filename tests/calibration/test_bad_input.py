@@ -115,17 +115,10 @@ def test_images_of_different_sizes_are_refused_naming_the_odd_one(real_data, tmp
 
 
 def test_cancel_stops_detection(real_data):
+    from cancelling import progress_cancelled_after
     from core.errors import Cancelled
 
-    progress = Progress()
-    seen = []
-
-    def cancel_after_three(done, total, label):
-        seen.append(done)
-        if done == 3:
-            progress.token.cancel()
-
-    progress.on_update = cancel_after_three
+    progress, seen = progress_cancelled_after(3)
     with pytest.raises(Cancelled):
         calibrate([real_data / "opencv_left"], (9, 6), 0.025, progress=progress)
     assert max(seen) == 3

@@ -181,23 +181,15 @@ def test_a_cancel_stops_a_video_in_two_parts_and_leaves_no_thread_behind(clip, t
     import threading
     import time
 
+    from cancelling import progress_cancelled_after
     from core.calibration import calibrate
     from core.errors import Cancelled
-    from core.progress import Progress
 
     items, _ = clip
     path = tmp_path / "board.mp4"
     _encode(path, [image for _, image in items[:60]], FPS, keyint=30)
     before = threading.active_count()
-    progress = Progress()
-    seen = []
-
-    def cancel_after_three(done, total, label):
-        seen.append(done)
-        if done == 3:
-            progress.token.cancel()
-
-    progress.on_update = cancel_after_three
+    progress, seen = progress_cancelled_after(3)
     with pytest.raises(Cancelled):
         calibrate([path], BOARD, SQUARE_M, progress=progress)
     assert 3 <= max(seen) < 12  # stopped within a few frames of the cancel (decoders and tracks)
