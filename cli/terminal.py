@@ -12,9 +12,8 @@ BAR_DELAY_S = 1.0
 
 @contextmanager
 def terminal_progress(quiet: bool = False):
-    """Yield a `Progress` that draws a tqdm bar on stderr (when it is a terminal) and prints warnings."""
-    from tqdm import tqdm
-
+    """Yield a `Progress` that draws a tqdm bar on stderr (when it is a terminal) and prints warnings. tqdm is
+    imported only when a bar is drawn (20 ms of start-up otherwise)."""
     state = {"bar": None, "label": None}
     show = sys.stderr.isatty() and not quiet
 
@@ -23,6 +22,8 @@ def terminal_progress(quiet: bool = False):
             return
         bar = state["bar"]
         if bar is None or label != state["label"]:
+            from tqdm import tqdm
+
             if bar is not None:
                 bar.close()
             bar = tqdm(total=total, desc=label or None, unit="", leave=False, delay=BAR_DELAY_S, file=sys.stderr,
