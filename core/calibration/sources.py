@@ -127,22 +127,35 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, pro
             yield description, image
 
 
-# A tracked video is decoded in two parts at once (from a keyframe near its middle), each on its own thread with
-# its own track: on 2 cores one decoder thread and one tracker leave a core idle while the other waits.
-# Measured on the bench's 1280x960 clip (keyframes at 0, 8.2 and 16.6 s: parts of 41 and 59 %): decoding the candidates
-# and the frames between them 0.66 s of wall time instead of 1.16 s, the whole `georig calibrate` 1.51 s instead
-# of 1.60 s (best of 3; the two tracks then share the cores).
-SPLIT_RANGE = (0.3, 0.7)  # the keyframe must lie in this part of the clip (share of its duration)
+# A tracked video is decoded in parts at once (from keyframes), each on its own thread with its own track: on 2
+# cores one decoder thread and one tracker leave a core idle while the other waits, and parts of unequal length
+# leave the longest one alone at the end. Measured on the bench's 1280x960 clip (keyframes at 0, 8.2 and 16.6 s):
+# decoding and tracking took 1.16 s of wall time in one part, 0.95 s in two (41 and 59 %) and 0.92 s in three
+# (41, 42, 17 %): then the two cores are busy (1.6 s of CPU), so more parts only add threads.
+MAX_PARTS = 2
+MIN_PART_S = 2.0  # a part's track starts with two searches: shorter parts are not worth it
 
 
-def split_time(info) -> float | None:
-    """The keyframe time (s) nearest the middle of the clip, if one lies within SPLIT_RANGE of its duration."""
-    keyframes = info.keyframe_times_s
-    if keyframes is None or info.frame_count < 2:
-        return None
+def split_times(info) -> list[float]:
+    """The keyframe times (s) where the clip is cut into parts: for 2 and then 3 parts, the keyframe nearest each
+    ideal cut; the fewest parts whose longest is within 10 % of the best found, none when no cut leaves parts of
+    MIN_PART_S."""
+    keyframes = np.asarray(info.keyframe_times_s if info.keyframe_times_s is not None else [], dtype=np.float64)
+    if info.frame_count < 2 or keyframes.size < 2:
+        return []
     t0, t1 = float(info.frame_times_s[0]), float(info.frame_times_s[-1])
-    inside = [k for k in keyframes if t0 + SPLIT_RANGE[0] * (t1 - t0) <= k <= t0 + SPLIT_RANGE[1] * (t1 - t0)]
-    return min(inside, key=lambda k: abs(k - 0.5 * (t0 + t1))) if inside else None
+    best: list[float] = []
+    best_longest = t1 - t0
+    for parts in range(2, MAX_PARTS + 1):
+        ideal = t0 + (t1 - t0) * np.arange(1, parts) / parts
+        cuts = sorted({float(keyframes[np.argmin(np.abs(keyframes - t))]) for t in ideal})
+        bounds = [t0] + cuts + [t1]
+        lengths = np.diff(bounds)
+        if len(cuts) != parts - 1 or np.any(lengths < MIN_PART_S):
+            continue
+        if lengths.max() < 0.9 * best_longest:
+            best, best_longest = cuts, float(lengths.max())
+    return best
 
 
 def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Iterator[tuple[dict, np.ndarray]]:
@@ -152,9 +165,9 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
     more CPU for a 600-frame 1280x960 clip at the same wall time (measured here). A sampled clip yields the
     decoded frame nearest each sample (non-reference B-frames not decoded). Video frames are the decoded luma as
     it is (no conversion to full-range gray: the detector and cornerSubPix do not depend on the gray scale, and
-    the conversion cost 1.2 ms a frame in this loop, more than tracking the board). A tracked clip with a
-    keyframe near its middle (`split_time`) is decoded in two parts at once, in background threads, their frames
-    interleaved here; each part is its own track (`chain` in the description)."""
+    the conversion cost 1.2 ms a frame in this loop, more than tracking the board). A tracked clip with
+    keyframes where it can be cut (`split_times`) is decoded in parts at once, in background threads, their
+    frames interleaved here; each part is its own track (`chain` in the description)."""
     if keep is None or not track:
         frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None
                   else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, luma=True))
@@ -165,8 +178,8 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
                 description.update(track=k > 0, candidate=True)
             yield description, frame.image
         return
-    split = split_time(info)
-    segments = [(None, None)] if split is None else [(None, split), (split, None)]
+    cuts = split_times(info)
+    segments = list(zip([None] + cuts, cuts + [None]))
 
     def part(chain: int, segment) -> Iterator[tuple[dict, np.ndarray]]:
         frames = iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, every=True,

@@ -160,15 +160,16 @@ def test_a_clip_decoded_in_two_parts_at_once_gives_the_views_of_one_pass(clip, t
     items, truth = clip
     path = tmp_path / "board.mp4"
     _encode(path, [image for _, image in items[:60]], FPS, keyint=30)  # keyframes at 0 and 1 s: split at 1 s
+    monkeypatch.setattr(sources, "MIN_PART_S", 0.5)  # (a 2 s clip; real clips are cut in parts of 2 s or more)
     info = sources.probe(path)
-    assert sources.split_time(info) == pytest.approx(1.0, abs=1e-3)
+    assert sources.split_times(info) == pytest.approx([1.0], abs=1e-3)
     keep = sources.video_candidates(info.frame_times_s, 10.0)
     stream = list(sources.iter_gray_frames([path], 10.0))
     assert {d["chain"] for d, _ in stream} == {0, 1}
     assert all((d["t_video_s"] >= 1.0 - 1e-6) == (d["chain"] == 1) for d, _ in stream)  # split at the keyframe
     split = list(detect_many(stream, BOARD, workers=2))
     assert [d.frame_index for d in split] == sorted(keep.tolist())  # every candidate once, in time order
-    monkeypatch.setattr(sources, "split_time", lambda info: None)
+    monkeypatch.setattr(sources, "split_times", lambda info: [])
     whole = list(detect_many(sources.iter_gray_frames([path], 10.0), BOARD, workers=2))
     assert [d.frame_index for d in whole] == [d.frame_index for d in split]
     for a, b in zip(split, whole):
@@ -177,17 +178,18 @@ def test_a_clip_decoded_in_two_parts_at_once_gives_the_views_of_one_pass(clip, t
         assert np.abs(a.corners - b.corners).max() < 0.1  # the same corners (a search or a track of them)
 
 
-def test_a_cancel_stops_a_video_in_two_parts_and_leaves_no_thread_behind(clip, tmp_path):
+def test_a_cancel_stops_a_video_in_two_parts_and_leaves_no_thread_behind(clip, tmp_path, monkeypatch):
     import threading
     import time
 
     from cancelling import progress_cancelled_after
-    from core.calibration import calibrate
+    from core.calibration import calibrate, sources
     from core.errors import Cancelled
 
     items, _ = clip
     path = tmp_path / "board.mp4"
     _encode(path, [image for _, image in items[:60]], FPS, keyint=30)
+    monkeypatch.setattr(sources, "MIN_PART_S", 0.5)
     before = threading.active_count()
     progress, seen = progress_cancelled_after(3)
     with pytest.raises(Cancelled):
