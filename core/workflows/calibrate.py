@@ -69,10 +69,12 @@ def run_calibrate(options: CalibrateOptions, progress: Progress | None = None,
             write_previews(options.preview, result, progress=progress)
     lines = report_lines(result)
     found, used = result.n_found, result.n_used
+    n_tracked = sum(d.tracked and d.found for d in result.detections)
+    tracked = f" ({n_tracked} followed from the frames before)" if n_tracked else ""
     rejected = sum(v.status in ("rejected", "dropped") for v in result.views)
     cv = "n/a" if result.cross_validation_px is None else f"{result.cross_validation_px:.2f} px"
     line = (f"calibrated {result.model} {result.image_size[0]}x{result.image_size[1]}: {len(result.views)} frames, "
-            f"{found} boards found, {used} used, {rejected} rejected; RMSE {result.rmse_px:.3f} px, coverage "
+            f"{found} boards found{tracked}, {used} used, {rejected} rejected; RMSE {result.rmse_px:.3f} px, coverage "
             f"{result.coverage_percent:.0f} %, cross-validation {cv}; verdict {result.verdict.upper()}"
             + (f" -> {options.output}" if options.output is not None else ""))
     return CalibrateResult(lines=lines, summary=line, warnings=list(progress.warnings), calibration=result)
