@@ -231,18 +231,16 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
                                 t_video_s=info.get("t_video_s"), image_size=(w, h), reason=NOT_SEARCHED)
                 continue
             det = _search(image, board_size, settings, info)
-            if history and det.located is not None and _same_order(history[-1][1], det.located, board_size):
-                det.extra["continues_track"] = True  # the second frame of a track: keep the first
         else:
             det = track_board(image, history[-1][1], extrapolate(history, t), board_size, settings, info,
                               check=candidate, parity=parity)
-            if det.located is None:  # lost: search this frame once (a find continues the track's motion)
+            if det.located is None:  # lost: search this frame once
                 det = _search(image, board_size, settings, info)
-                if det.located is not None and _same_order(history[-1][1], det.located, board_size):
-                    det.extra["continues_track"] = True
         if det.located is not None:
-            if not det.tracked and not det.extra.pop("continues_track", False):
-                # A new track (a search): its colouring, and no motion known.
+            # A search continues the track (the second frame of a track, or a find where the track was lost: the
+            # motion so far still predicts the next frame) when it lists the same corners in the same order.
+            continues = det.tracked or bool(history) and _same_order(history[-1][1], det.located, board_size)
+            if not continues:  # a new track: its colouring, and no motion known
                 parity = 1.0 if np.nanmedian(saddle_contrast(image, det.located, board_size)) >= 0 else -1.0
                 history = []
             history = (history + [(t, det.located)])[-3:]
@@ -256,7 +254,7 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
 
 
 class _Chain:
-    """One video's frames tracked on a pool thread: frames go in through a bounded queue (the decoder waits when
+    """One video's (part's) frames tracked on their own thread: frames go in through a bounded queue (the decoder waits when
     the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the candidates fed
     and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it cannot be interrupted)
     can be written off with a reason for each."""
