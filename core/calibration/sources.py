@@ -158,6 +158,12 @@ def split_times(info) -> list[float]:
     return best
 
 
+def _described(path: Path, frame) -> dict:
+    """A video frame's description (detect.FrameItem's): label, source, frame index and PTS time."""
+    return {"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
+            "t_video_s": float(frame.t_video_s)}
+
+
 def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Iterator[tuple[dict, np.ndarray]]:
     """A video's candidate frames (and, when tracking, the frames between them), as `iter_gray_frames` says.
 
@@ -172,8 +178,7 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
         frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None
                   else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, luma=True))
         for k, frame in enumerate(frames):
-            description = {"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
-                           "t_video_s": float(frame.t_video_s)}
+            description = _described(path, frame)
             if track:
                 description.update(track=k > 0, candidate=True)
             yield description, frame.image
@@ -185,9 +190,7 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
         frames = iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, every=True,
                                   luma=True, segment_s=segment)
         for k, frame in enumerate(frames):
-            yield ({"label": f"{path.name}#{frame.index}", "source": str(path), "frame_index": frame.index,
-                    "t_video_s": float(frame.t_video_s), "track": k > 0, "candidate": frame.sampled,
-                    "chain": chain}, frame.image)
+            yield {**_described(path, frame), "track": k > 0, "candidate": frame.sampled, "chain": chain}, frame.image
 
     if len(segments) == 1:
         yield from part(0, segments[0])
