@@ -63,6 +63,7 @@ STEP_S = 1.0 / 16.0
 # costs a search of 6-10 ms per candidate, and it is back on its own time).
 SEARCH_RETRY_S = 0.25
 NOT_SEARCHED = "not searched: no board in a frame searched less than 0.25 s before"
+LEFT_THE_IMAGE = "lost in tracking: the board left the image"
 # Its cornerSubPix half-window, as a fraction of the corner spacing (the track's prediction is within 0.11
 # spacing of the board on the bench's 30 fps clip, whose board moves up to a whole spacing per frame; candidates
 # use the detector's 0.4, `detect.WINDOW_FRACTION`).
@@ -96,7 +97,7 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
     inside = ((predicted[:, 0] >= 0) & (predicted[:, 0] <= w - 1) & (predicted[:, 1] >= 0)
               & (predicted[:, 1] <= h - 1))
     if not inside.all():
-        return "lost in tracking: the board left the image"
+        return LEFT_THE_IMAGE
     spacing = corner_spacing(predicted, board_size)
     if check:
         half = half_windows(predicted, board_size, s)
@@ -234,6 +235,13 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
         else:
             det = track_board(image, history[-1][1], extrapolate(history, t), board_size, settings, info,
                               check=candidate, parity=parity)
+            if det.located is None and det.reason == LEFT_THE_IMAGE:
+                # Part of the board is outside: no search can find it whole (and a failed search of a partial
+                # board costs 20-45 ms); the next is due SEARCH_RETRY_S later, as after a failed search.
+                history, failed_search_t = [], t
+                if candidate:
+                    yield det
+                continue
             if det.located is None:  # lost: search this frame once
                 det = _search(image, board_size, settings, info)
         if det.located is not None:
