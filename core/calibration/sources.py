@@ -137,9 +137,9 @@ MIN_PART_S = 2.0  # a part's track starts with two searches: shorter parts are n
 
 
 def split_times(info) -> list[float]:
-    """The keyframe times (s) where the clip is cut into parts: for 2 and then 3 parts, the keyframe nearest each
-    ideal cut; the fewest parts whose longest is within 10 % of the best found, none when no cut leaves parts of
-    MIN_PART_S."""
+    """The keyframe times (s) where the clip is cut into parts: for 2 up to MAX_PARTS parts, the keyframe nearest
+    each ideal cut; the fewest parts whose longest is within 10 % of the best found, none when no cut leaves parts
+    of MIN_PART_S."""
     keyframes = np.asarray(info.keyframe_times_s if info.keyframe_times_s is not None else [], dtype=np.float64)
     if info.frame_count < 2 or keyframes.size < 2:
         return []

@@ -62,7 +62,7 @@ STEP_S = 1.0 / 16.0
 # While there is no track, candidates are searched no more often than this (a board partly outside the image
 # costs a search of 6-10 ms per candidate, and it is back on its own time).
 SEARCH_RETRY_S = 0.25
-NOT_SEARCHED = "not searched: no board in a frame searched less than 0.25 s before"
+NOT_SEARCHED = f"not searched: no board in a frame searched less than {SEARCH_RETRY_S:g} s before"
 LEFT_THE_IMAGE = "lost in tracking: the board left the image"
 # Its cornerSubPix half-window, as a fraction of the corner spacing (the track's prediction is within 0.11
 # spacing of the board on the bench's 30 fps clip, whose board moves up to a whole spacing per frame; candidates
@@ -162,7 +162,7 @@ def _search(image: np.ndarray, board_size: tuple[int, int], settings: DetectorSe
         try:
             return searched.result(timeout=settings.frame_timeout_s)
         except FutureTimeout:
-            return _unfinished(info, f"detection took longer than {settings.frame_timeout_s:g} s; skipped")
+            return _unfinished(info, _timed_out(settings.frame_timeout_s))
     return detect_board(image, board_size, settings, info["label"], info["source"], info.get("frame_index"),
                         info.get("t_video_s"))
 
@@ -215,9 +215,7 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
             continue
         if image is None:
             if candidate:
-                yield Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
-                                t_video_s=info.get("t_video_s"), image_size=(0, 0),
-                                reason=info.get("reason", "unreadable"))
+                yield _unfinished(info, info.get("reason", "unreadable"))
             history = []
             continue
         if len(history) < 2:
@@ -227,9 +225,7 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
             if not candidate and not history:  # no track to carry: the next candidate is searched
                 continue
             if not history and failed_search_t is not None and t - failed_search_t < SEARCH_RETRY_S:
-                h, w = image.shape[:2]
-                yield Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
-                                t_video_s=info.get("t_video_s"), image_size=(w, h), reason=NOT_SEARCHED)
+                yield _unfinished(info, NOT_SEARCHED, image)
                 continue
             det = _search(image, board_size, settings, info)
         else:
@@ -351,17 +347,22 @@ class _Chain:
                 if self.future.done():
                     self.future.result()  # an error in the tracker is an error of the program: raised here
                 while self.owed:
-                    yield _unfinished(self.owed.popleft(), f"detection took longer than {self.timeout_s:g} s; "
-                                                           "skipped")
+                    yield _unfinished(self.owed.popleft(), _timed_out(self.timeout_s))
                 return
             self.owed.popleft()
             self.recent.append(not det.tracked)
             yield det
 
 
-def _unfinished(info: dict, reason: str) -> Detection:
+def _unfinished(info: dict, reason: str, image: np.ndarray | None = None) -> Detection:
+    """A candidate without a board, for `reason` (its image size when the image is at hand)."""
+    size = (image.shape[1], image.shape[0]) if image is not None else (0, 0)
     return Detection(label=info["label"], source=info["source"], frame_index=info.get("frame_index"),
-                     t_video_s=info.get("t_video_s"), image_size=(0, 0), reason=reason)
+                     t_video_s=info.get("t_video_s"), image_size=size, reason=reason)
+
+
+def _timed_out(timeout_s: float) -> str:
+    return f"detection took longer than {timeout_s:g} s; skipped"
 
 
 def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
@@ -405,7 +406,7 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
                 try:
                     yield future.result(timeout=timeout_s)
                 except FutureTimeout:
-                    yield _unfinished(info, f"detection took longer than {timeout_s:g} s; skipped")
+                    yield _unfinished(info, _timed_out(timeout_s))
             pending.popleft()
 
     def reported(detections: Iterator[Detection]) -> Iterator[Detection]:
@@ -430,8 +431,7 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
                     pending.append(chain)
                 if not chain.feed(item):  # stuck: this frame is lost, the next starts a new chain
                     if info.get("candidate", True):
-                        pending.append((info, _done(_unfinished(
-                            info, f"detection took longer than {timeout_s:g} s; skipped"))))
+                        pending.append((info, _done(_unfinished(info, _timed_out(timeout_s)))))
             else:
                 for chain in chains.values():
                     chain.close()
