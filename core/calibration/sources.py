@@ -129,7 +129,8 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, pro
 
 # A tracked video is decoded in parts at once (from keyframes), each on its own thread with its own track: on 2
 # cores one decoder thread and one tracker leave a core idle while the other waits, and parts of unequal length
-# leave the longest one alone at the end. Measured on the bench's 1280x960 clip (keyframes at 0, 8.2 and 16.6 s):
+# leave the longest one alone at the end. Measured (a scratch timing of `track.detect_many` on this stream) on the
+# bench's 1280x960 clip (keyframes at 0, 8.2 and 16.6 s):
 # decoding and tracking took 1.16 s of wall time in one part, 0.95 s in two (41 and 59 %) and 0.92 s in three
 # (41, 42, 17 %): then the two cores are busy (1.6 s of CPU), so more parts only add threads.
 MAX_PARTS = 2
