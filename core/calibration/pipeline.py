@@ -427,7 +427,9 @@ def _uncertainty(camera: CameraModel, sol: Solution, heat: np.ndarray, cross_val
     np.add.at(total, (cell_r, cell_c), np.nan_to_num(sigma) ** 2)
     np.add.at(count, (cell_r, cell_c), 1)
     with np.errstate(invalid="ignore", divide="ignore"):
-        grid = np.where(count > 0, np.sqrt(total / count), np.nan) * (stated / covariance_px)
+        # scaled to the stated figure (noise-free corners give a zero covariance: nothing to scale)
+        grid = np.where(count > 0, np.sqrt(total / count), np.nan) * (stated / covariance_px if covariance_px > 0
+                                                                       else 1.0)
     out.update(covariance_px=covariance_px, stated_px=stated, map=grid)
     if check is not None:
         folds = [covariance_px * r for r in check.fold_ratios()]

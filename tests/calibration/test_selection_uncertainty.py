@@ -60,6 +60,15 @@ def test_terms_the_truth_lacks_are_held_with_their_reason():
     assert [p["name"] for p in document["parameters"]][:5] == ["fx", "fy", "cx", "cy", "k1"]
 
 
+def test_noise_free_corners_give_the_truth_and_a_zero_uncertainty():
+    """Exact corners (a synthetic export, a careless test) leave no residual: the solve lands on the truth and
+    states a zero 1-sigma rather than dividing by it."""
+    result = solve_views(_detections(PINHOLE_TRUTH, 12, 9, 0.0, 0), BOARD, SQUARE_M, "pinhole")
+    assert np.nanmax(_error_to_truth(result, PINHOLE_TRUTH)) < 1e-4
+    assert result.uncertainty_px < 1e-4
+    assert np.nanmax(result.uncertainty_map) < 1e-4
+
+
 @pytest.mark.parametrize("n_views", [10, 20, 40])
 def test_stated_sigma_matches_the_true_error(n_views):
     """Over repeated noise draws on the same poses, the RMS of the true error over the data area (one calibration's
