@@ -22,8 +22,9 @@ What a `CalibrationResult` keeps for the GUI:
   name, value, std, free, reason: solve.parameter_report), `health`, `verdict`, `model_reason` (for `auto`);
 - `uncertainty` (uncertainty.py): `covariance_px` (RMS over the data of the covariance 1-sigma), `fold_ratio`
   (the fold check: observed / predicted change when each fold of the views is left out; about 1 for white
-  corner noise), `split_px` (per fold, the covariance figure times that fold's ratio) and `split_spread_px`
-  (their standard deviation), `stated_px` (the honest figure: covariance_px x max(1, fold_ratio), with
+  corner noise; `fold_p_value`: its chance under white noise; `fold_scale`: the ratio where that is under
+  uncertainty.FOLD_ALPHA, else 1), `split_px` (per fold, the covariance figure times that fold's ratio) and
+  `split_spread_px` (their standard deviation), `stated_px` (the honest figure: covariance_px x fold_scale, with
   `projection_test`'s `bias_px` in quadrature; also `uncertainty_px`, used by the verdict), `projection_test`
   (solve.check_projection: the chosen pinhole set against the radially richer one), `map` (stated 1-sigma per
   heat-map cell, NaN where no corners; also `uncertainty_map`), `at_board_distance` (`distance_m`: the median
@@ -58,7 +59,7 @@ from core.calibration.coverage import cell_fill, next_views, radius_reach, view_
 from core.calibration.solve import Solution, parameter_report, solve
 from core.calibration.track import detect_many
 from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
-                                         projection_sigma_at_distance, stated_sigma)
+                                         projection_sigma_at_distance, fold_scale, stated_sigma)
 from core.camera.model import CALIBRATION_FORMAT, CALIBRATION_VERSION, CameraModel
 from core.errors import GeorigInputError
 from core.progress import Progress, ensure_progress
@@ -400,7 +401,8 @@ def _uncertainty(camera: CameraModel, sol: Solution, heat: np.ndarray, cross_val
     leave-one-fold-out refits, the stated (honest) figure, and its map on the heat-map grid (the covariance map
     scaled to it)."""
     out = {"covariance_px": None, "split_px": [], "split_spread_px": None, "cross_validation_px": None,
-           "fold_ratio": None, "stated_px": None, "map": None, "projection_test": dict(sol.specification),
+           "fold_ratio": None, "fold_p_value": None, "fold_scale": None, "stated_px": None, "map": None,
+           "projection_test": dict(sol.specification),
            "distance": "infinity (rotation between calibrations absorbed)"}
     if sol.cov is None or not sol.cov_names:
         return out
@@ -434,6 +436,7 @@ def _uncertainty(camera: CameraModel, sol: Solution, heat: np.ndarray, cross_val
     if check is not None:
         folds = [covariance_px * r for r in check.fold_ratios()]
         out.update(split_px=folds, split_spread_px=float(np.nanstd(folds)), fold_ratio=check.ratio,
+                   fold_p_value=check.p_value, fold_scale=fold_scale(check),
                    cross_validation_px=float(np.sqrt(np.mean(check.observed_px2))))
     return out
 

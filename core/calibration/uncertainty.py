@@ -19,9 +19,14 @@
   shutter, a model that misses something). The prediction is the fold's own information, not its share of the
   views: a half of 10 views holds far less than half the information (its 1-sigma came out 1.3 x, up to 2.7 x,
   sqrt(2) x the full one's), where a four-fifths fold holds close to four fifths.
-- `stated_sigma(covariance_rms, check, bias_px)`: the number the verdict and the user get: the covariance figure
-  times max(1, ratio) (never scaled down: a ratio below 1 is the check's own sampling noise), and in quadrature
+- `stated_sigma(covariance_rms, check, bias_px)`: the number the verdict and the user get: the covariance figure,
+  times the fold ratio where the folds disagree significantly more than white noise explains (`FoldCheck.p_value`
+  under FOLD_ALPHA: never scaled down, and not scaled up by the check's own sampling noise), and in quadrature
   the projection bias the specification test (specification.py) estimates for a model it could not reject.
+  Why a test and not max(1, ratio): the ratio of five folds scatters widely under white noise, and max(1, .)
+  of a ratio about 1 is biased upwards. On 19 rendered 20 s board videos (bench/calibrate_video.py --seed 1..19)
+  the fold ratio was uncorrelated with the true error (correlation 0.00, RMS 1.01), and max(1, ratio) made the
+  stated figure 13 % more conservative for nothing.
 Why not the mean of repeated half splits (the previous rule, max(covariance, halves)): the halves were honest on
 average but halves of few views are no longer "half the data" (above), and each split is a single draw.
 Note on judging a stated 1-sigma: one calibration's true error over the data area is a single draw dominated by
@@ -37,11 +42,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from core.calibration.diagnostics import best_rotation, perturbed_camera
+from core.calibration.fdist import f_survival
 from core.calibration.rays import unit_rays
 from core.calibration.refine import Fit, point_jacobians, rodrigues
 from core.camera.model import CameraModel
 
 FOLDS = 5
+# The fold check inflates the stated figure only when its ratio is this unlikely under white corner noise.
+FOLD_ALPHA = 0.05
 MIN_FOLD_VIEWS = 6   # fewer views: leaving a fold out leaves too little to refit; no fold check
 # Finite-difference step of the pixel Jacobian, in 1-sigmas of each parameter: small enough to stay linear where
 # the parameters are strongly correlated (the rational model's k1..k6 have 1-sigmas of order 10 that cancel;
@@ -57,11 +65,26 @@ class FoldCheck:
     observed_px2: list[float]
     expected_px2: list[float]
     held_fraction: list[float]  # the share of the corners each fold holds out
+    variance_px4: list[float]  # per fold, the variance of observed_px2 under white corner noise
+    residual_dof: int  # the degrees of freedom of the corner noise estimate
 
     @property
     def ratio(self) -> float:
         """sqrt(sum observed / sum predicted): about 1 for white corner noise, above when errors are correlated."""
         return float(np.sqrt(sum(self.observed_px2) / sum(self.expected_px2)))
+
+    @property
+    def effective_dof(self) -> float:
+        """Satterthwaite's degrees of freedom of sum(observed) (a sum of weighted chi-squares under white noise):
+        2 E^2 / Var, the folds taken as independent."""
+        total_variance = sum(self.variance_px4)
+        return 2.0 * sum(self.expected_px2) ** 2 / total_variance if total_variance > 0 else float("inf")
+
+    @property
+    def p_value(self) -> float:
+        """P(a ratio this large or larger | white corner noise): ratio^2 against F(effective_dof, residual_dof)
+        (the prediction uses the residuals' estimate of the noise)."""
+        return f_survival(self.ratio ** 2, self.effective_dof, max(self.residual_dof, 1))
 
     def fold_ratios(self) -> list[float]:
         return [float(np.sqrt(o / e)) if e > 0 else float("nan") for o, e in zip(self.observed_px2,
@@ -145,10 +168,11 @@ def fold_check(fit: Fit, pixels: np.ndarray, D: np.ndarray, sequence: list[int] 
     if cov_full is None:
         return None
     order = np.argsort(np.arange(n) if sequence is None else np.asarray(sequence), kind="stable")
-    observed, expected, held_fraction = [], [], []
+    observed, expected, variance, held_fraction = [], [], [], []
     folds = folds or (FOLDS if n >= 2 * FOLDS else n)
     valid = np.all(np.isfinite(D), axis=(0, 2))
     D = D[:, valid]
+    M = np.einsum("jna,kna->jk", D, D) / D.shape[1]  # mean over the pixels of D^T D: observed = delta^T M delta
     for held in np.array_split(order, folds):
         step = fit.without_views(held)
         if step is None:
@@ -159,15 +183,26 @@ def fold_check(fit: Fit, pixels: np.ndarray, D: np.ndarray, sequence: list[int] 
         held_fraction.append(1.0 - obs_keep / fit.n_obs)
         # For white corner noise of the full fit's sigma, Cov(part - full) = C_part - C_full (nested fits).
         delta_cov = np.linalg.inv(S_keep) * fit.sigma2 - cov_full
-        expected.append(float(np.mean(np.einsum("jna,jk,kna->n", D, delta_cov, D))))
-    return FoldCheck(observed, expected, held_fraction) if expected and sum(expected) > 0 else None
+        MC = M @ delta_cov
+        expected.append(float(np.trace(MC)))
+        variance.append(float(2.0 * np.sum(MC * MC.T)))  # Var(d^T M d) = 2 tr((M C)^2) for d ~ N(0, C)
+    if not expected or sum(expected) <= 0:
+        return None
+    return FoldCheck(observed, expected, held_fraction, variance, fit.dof)
+
+
+def fold_scale(check: FoldCheck | None) -> float:
+    """The factor the fold check puts on the covariance figure: its ratio where significant (above), else 1."""
+    if check is None or check.ratio <= 1.0 or check.p_value >= FOLD_ALPHA:
+        return 1.0
+    return check.ratio
 
 
 def stated_sigma(covariance_rms: float | None, check: FoldCheck | None, bias_px: float = 0.0) -> float | None:
     """The honest 1-sigma: the covariance figure, scaled up by the fold check's ratio when the views disagree
-    more than the residuals promise (never scaled down: below 1 the ratio is sampling noise of the check), with
-    the model's estimated projection bias (`bias_px`, RMS px: solve.check_projection) added in quadrature."""
+    significantly more than the residuals promise (`FoldCheck.p_value` < FOLD_ALPHA; never scaled down), with the
+    model's estimated projection bias (`bias_px`, RMS px: solve.check_projection) added in quadrature."""
     if covariance_rms is None or not np.isfinite(covariance_rms):
         return None
-    scaled = covariance_rms * max(1.0, check.ratio) if check is not None else covariance_rms
+    scaled = covariance_rms * fold_scale(check)
     return float(np.hypot(scaled, bias_px or 0.0))

@@ -20,8 +20,9 @@ def test_stated_sigma_follows_the_fold_check(right):
     u = right.uncertainty
     assert len(u["split_px"]) == 5 and u["split_spread_px"] > 0
     bias = u["projection_test"].get("bias_px", 0.0)  # the model bias the projection test estimates, in quadrature
-    assert u["stated_px"] == pytest.approx(math.hypot(u["covariance_px"] * max(1.0, u["fold_ratio"]), bias))
     assert u["fold_ratio"] > 1.5  # the residuals are not white: leaving views out moves the calibration more
+    assert u["fold_p_value"] < 1e-3 and u["fold_scale"] == u["fold_ratio"]  # far beyond white noise's scatter
+    assert u["stated_px"] == pytest.approx(math.hypot(u["covariance_px"] * u["fold_ratio"], bias))
     assert 0.25 < right.uncertainty_px < 0.5
 
 

@@ -13,6 +13,7 @@ from corner_sets import corner_detections as _detections, pose_renderer
 from core.calibration.detect import Detection
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration.pipeline import solve_views
+from core.calibration.uncertainty import FOLD_ALPHA
 from core.camera.model import CameraModel
 from core.synthetic.checkerboard import diverse_poses
 
@@ -177,13 +178,31 @@ def _bent_board_detections(n_views: int, seed: int, sag_m: float = 0.0003, noise
 def test_correlated_errors_are_caught_by_the_fold_check():
     """A bent board: the covariance alone is optimistic (3.9x here); the fold check sees the views disagree and
     the stated 1-sigma holds over draws (true / stated 1.34 here)."""
-    true_sq, stated_sq, covariance_sq, ratios = [], [], [], []
+    true_sq, stated_sq, covariance_sq, ratios, p_values = [], [], [], [], []
     for draw in range(8):
         result = solve_views(_bent_board_detections(20, 200 + draw), BOARD, SQUARE_M, "pinhole")
         true_sq.append(np.nanmean(_error_to_truth(result, PINHOLE_TRUTH) ** 2))
         stated_sq.append(result.uncertainty_px ** 2)
         covariance_sq.append(result.uncertainty["covariance_px"] ** 2)
         ratios.append(result.uncertainty["fold_ratio"])
+        p_values.append(result.uncertainty["fold_p_value"])
     assert np.mean(ratios) > 1.8  # single draws scatter (0.95 to 5.2 here)
+    assert np.mean(np.array(p_values) < FOLD_ALPHA) >= 0.5  # and most are significant
     assert np.sqrt(np.mean(true_sq) / np.mean(covariance_sq)) > 1.5
     assert 0.5 < np.sqrt(np.mean(true_sq) / np.mean(stated_sq)) < 2.0
+
+
+def test_the_fold_check_rarely_inflates_white_noise():
+    """Under white corner noise the fold ratio scatters about 1 (five folds: 0.5 to 2.1 here); its p-value is
+    about uniform, so the stated figure is scaled up in about FOLD_ALPHA of calibrations, not in every one whose
+    ratio happens to exceed 1 (max(1, ratio) inflated the figure by 10-15 % on average for nothing)."""
+    p_values, ratios = [], []
+    for draw in range(30):
+        result = solve_views(_detections(PINHOLE_TRUTH, 12, 60 + draw, 0.1, 700 + draw), BOARD, SQUARE_M,
+                             "pinhole")
+        p_values.append(result.uncertainty["fold_p_value"])
+        ratios.append(result.uncertainty["fold_ratio"])
+    p_values, ratios = np.array(p_values), np.array(ratios)
+    assert np.mean(ratios > 1.0) > 0.25  # max(1, ratio) would have scaled all of these
+    assert np.mean(p_values < FOLD_ALPHA) <= 0.15
+    assert 0.25 < np.mean(p_values < 0.5) < 0.75  # about uniform

@@ -14,6 +14,7 @@ from calibration_truth import BOARD, SQUARE_M
 from calibration_truth import RENDERED_LENSES
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration.pipeline import solve_views
+from core.calibration.uncertainty import FOLD_ALPHA
 
 
 def _calibrate(detections, lens):
@@ -33,7 +34,8 @@ def test_stated_sigma_matches_the_true_error_on_rendered_images(rendered_draws, 
         u = result.uncertainty
         assert len(u["split_px"]) == (5 if n_views >= 10 else n_views) and u["fold_ratio"] > 0
         bias = u["projection_test"].get("bias_px", 0.0)
-        assert u["stated_px"] == pytest.approx(np.hypot(u["covariance_px"] * max(1.0, u["fold_ratio"]), bias))
+        assert u["fold_scale"] == (u["fold_ratio"] if u["fold_p_value"] < FOLD_ALPHA else 1.0) >= 1.0
+        assert u["stated_px"] == pytest.approx(np.hypot(u["covariance_px"] * u["fold_scale"], bias))
     ratio = np.sqrt(np.mean(true_sq) / np.mean(stated_sq))
     assert 0.5 < ratio < 2.0
 
