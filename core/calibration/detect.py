@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
+from core.calibration.rectified import CornerPatches, crop_patches
+
 WINDOW_FRACTION = 0.4
 # The board is searched with one global threshold first, then (only where that finds none) with adaptive
 # thresholding, which uneven light needs: measured on the 100 candidates of the bench's board video, both find the
@@ -80,6 +82,10 @@ class Detection:
     located: np.ndarray | None = None  # the refined corners even when the view is rejected (blur, border,
     #                                    contrast): where the board is, for tracking into the next frame
     tracked: bool = False           # found by tracking from the previous frame (track.py), not by a search
+    patches: CornerPatches | None = None  # the frame's pixels about each corner (still images: rectified.py
+    #                                      locates the corners again once a first calibration is known)
+    relocated: bool = False         # `corners` are rectified.py's (tangent planes), not the detector's
+    detected: np.ndarray | None = None  # the detector's corners, where `corners` are relocated
 
     @property
     def found(self) -> bool:
@@ -112,8 +118,9 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarr
 
 def detect_board(gray: np.ndarray, board_size: tuple[int, int], settings: DetectorSettings = DetectorSettings(),
                  label: str = "", source: str = "", frame_index: int | None = None,
-                 t_video_s: float | None = None) -> Detection:
-    """Find and refine the inner corners of a `board_size = (cols, rows)` board in one gray uint8 image."""
+                 t_video_s: float | None = None, keep_patches: bool = False) -> Detection:
+    """Find and refine the inner corners of a `board_size = (cols, rows)` board in one gray uint8 image;
+    `keep_patches`: keep the image about each corner of a found board (`Detection.patches`)."""
     start = time.perf_counter()
     h, w = gray.shape[:2]
     det = Detection(label=label, source=source, frame_index=frame_index, t_video_s=t_video_s, image_size=(w, h))
@@ -123,6 +130,8 @@ def detect_board(gray: np.ndarray, board_size: tuple[int, int], settings: Detect
         det.seconds = time.perf_counter() - start
     if det.reason:
         det.corners = None
+    elif keep_patches:
+        det.patches = crop_patches(gray, det.corners, det.half_windows)
     return det
 
 

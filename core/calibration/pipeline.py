@@ -56,6 +56,7 @@ from core.calibration.defaults import DEFAULT_MAX_VIEWS
 from core.calibration.detect import Detection, DetectorSettings, FrameItem
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
+from core.calibration.rectified import tangent_plane_corners
 from core.calibration.solve import Solution, parameter_report, solve
 from core.calibration.track import detect_many
 from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
@@ -150,6 +151,8 @@ class CalibrationResult:
                 entry["edge_width_px"] = round(det.edge_width_px, 3)
             if det.tracked:
                 entry["tracked"] = True
+            if det.relocated:
+                entry["relocated"] = True
             if det.corners is not None:
                 entry["corners"] = np.round(det.corners, 4).tolist()
             frames.append(entry)
@@ -298,6 +301,10 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         first, model_reason = _solve_auto(*points(search), image_size, search)
     else:
         first = solve(model, *points(search), image_size, views=search, robust=False, select_robustly=True)
+    relocated = relocate_corners(detections, candidates, CameraModel(first.model, image_size, first.K, first.dist))
+    if relocated is not None:  # the still images' corners, located again with the lens known: solve on those
+        detections = relocated
+        first = solve(first.model, *points(search), image_size, views=search, robust=False, select_robustly=True)
     # Views that broke the search solve (fisheye failures) would only break the final one again: leave them out.
     search_drops = [(v, reason) for v, reason in first.dropped_views if v in chosen]
     chosen = [k for k in chosen if k not in {v for v, _ in search_drops}]
@@ -328,6 +335,22 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         uncertainty_map=uncertainty["map"], health=health, verdict=diag.verdict(health), model_reason=model_reason,
         settings={"requested_model": model, "max_views": max_views, "cross_validate": cross_validate},
         parameters=parameter_report(sol), coverage=coverage, uncertainty=uncertainty)
+
+
+def relocate_corners(detections: list[Detection], views: list[int], camera: CameraModel) -> list[Detection] | None:
+    """`detections` with the corners of `views` that kept their pixels (still images) located again in the
+    tangent planes of `camera` (rectified.py: a lens's curvature biases the detector outwards, the same way in
+    every view), as new Detections marked `relocated`; None when no view kept its pixels (video frames)."""
+    if not any(detections[k].patches is not None for k in views):
+        return None
+    out = list(detections)
+    for k in views:
+        det = detections[k]
+        if det.patches is not None:
+            detected = det.detected if det.relocated else det.corners  # a re-solve starts from the detector's again
+            out[k] = replace(det, corners=tangent_plane_corners(det.patches, detected, camera), relocated=True,
+                             detected=detected)
+    return out
 
 
 def _coverage(points, image_size, grid3, heat, features) -> dict:
@@ -465,7 +488,8 @@ def detections_from_document(document: dict, path: str | Path | None = None) -> 
                 frame_index=frame.get("frame_index"), t_video_s=frame.get("t_video_s"), image_size=size,
                 corners=None if corners is None else np.asarray(corners, dtype=np.float64).reshape(-1, 2),
                 reason="" if corners is not None else (frame.get("reason") or "no board found"),
-                edge_width_px=float(frame.get("edge_width_px", float("nan"))), tracked=bool(frame.get("tracked"))))
+                edge_width_px=float(frame.get("edge_width_px", float("nan"))), tracked=bool(frame.get("tracked")),
+                relocated=bool(frame.get("relocated"))))
     except (KeyError, TypeError, ValueError) as exc:
         raise GeorigInputError(f"calibration without the per-frame corners needed to re-solve ({exc}); "
                                "calibrate again from the board images", path) from None

@@ -436,8 +436,10 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
                 for chain in chains.values():
                     chain.close()
                 chains.clear()
+                # A still keeps its corners' pixels: they are located again once the lens is known (rectified.py).
                 job = (pool.submit(detect_board, image, board_size, settings, info["label"], info["source"],
-                                   info.get("frame_index"), info.get("t_video_s")) if image is not None else
+                                   info.get("frame_index"), info.get("t_video_s"), keep_patches=True)
+                       if image is not None else
                        _done(_unfinished(info, info.get("reason", "unreadable"))))
                 pending.append((info, job))
             yield from reported(drain(wait=False))

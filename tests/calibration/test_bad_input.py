@@ -162,10 +162,10 @@ def test_a_frame_that_hangs_the_detector_is_skipped_after_the_timeout(monkeypatc
     release = threading.Event()
     real = detect.detect_board
 
-    def slow_on_frame_1(image, board_size, settings, label, *rest):
+    def slow_on_frame_1(image, board_size, settings, label, *rest, **options):
         if label == "f1":
             release.wait(30.0)  # stands in for OpenCV's quad search running for minutes
-        return real(image, board_size, settings, label, *rest)
+        return real(image, board_size, settings, label, *rest, **options)
 
     monkeypatch.setattr(track, "detect_board", slow_on_frame_1)
     image = np.full((60, 80), 128, np.uint8)

@@ -87,7 +87,9 @@ def test_excluding_a_view_resolves_without_detection(pinhole_views):
     again = result.resolve(excluded={label})
     assert again.views[0].status == "excluded"
     assert again.n_used == result.n_used - 1
-    assert again.detections is result.detections
+    # the same detections (their corners located again with the new solve's lens: rectified.py), not new ones
+    assert [d.label for d in again.detections] == [d.label for d in result.detections]
+    assert all(a.patches is b.patches for a, b in zip(again.detections, result.detections))
     restored = again.resolve(excluded=set())
     assert restored.n_used == result.n_used
     assert np.allclose(restored.camera.K, result.camera.K)

@@ -1,0 +1,174 @@
+"""Corners located again in the plane tangent to each corner's ray, once a first calibration is known.
+
+Why: a corner refinement finds the point where the image gradients of the board's straight edges meet. Through a
+distorting lens those edges are curved within the refinement window, and the point found is pulled outwards
+(away from the image centre, more with the radius). That bias is shared by every view, so no number of views
+averages it out: the solve absorbs it into the distortion and it stays in the projection as a floor. Measured on
+rendered stills against the true corners (0.7 px blur, 1.5 grey levels of noise, the detector's windows):
+
+| lens | cornerSubPix: RMS, radial bias | here: RMS, radial bias |
+|---|---|---|
+| fisheye, 270 px focal length, small boards | 0.030 px, +0.021 px | 0.014 px, -0.002 px |
+| pinhole k1 = -0.28, 640 px | 0.024 px, +0.006 px | 0.012 px, 0.000 px |
+
+How (Foerstner's corner operator in warped coordinates): for the pixels p of the corner's window, with image
+gradients g (Sobel), the corner q is the point every gradient is orthogonal to, sum w g g^T (p - q) = 0, solved
+in closed form. Here p and g are first carried into the tangent plane of the corner's ray (the first
+calibration's lens model): a perspective view keeps the board's edges straight. The map from image to tangent
+plane is a cubic polynomial per corner, fitted to the lens model's exact projection of a 7 x 7 grid over the
+window (its misfit is under 1e-4 px); gradients transform by its inverse transposed Jacobian. Weights: a Gaussian
+of the window's half-width about the current estimate, three passes. The pixels are those of the frame itself
+(no resampling). Datta, Kim and Kanade ("Accurate camera calibration using iterative refinement of control
+points", 2009) refine in one fronto-parallel image per view instead; the tangent plane needs no board pose.
+
+Patches: the frame's pixels around each corner (`CornerPatches`, kept at detection time) are all this needs.
+Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from core.calibration.rays import unit_rays
+from core.camera.model import CameraModel
+
+# Crop beyond the largest window (px): the Sobel kernel's pixel, and the corner's move from where it was detected.
+PATCH_MARGIN_PX = 3
+PASSES = 3
+# A corner that would move farther than this from the detector's keeps the detector's position (the two agree to
+# a few hundredths of a pixel; farther means the window holds something else).
+MAX_MOVE_PX = 1.0
+_GRID = 7  # the tangent-plane grid per side that the polynomial map is fitted to
+
+
+@dataclass
+class CornerPatches:
+    """Crops of one frame around its corners: `images` (M, C, C) uint8, `origins` (M, 2) int, the crops'
+    top-left pixels (x, y) in the frame, `half_windows` (M,) the refinement half-windows (px)."""
+
+    images: np.ndarray
+    origins: np.ndarray
+    half_windows: np.ndarray
+
+
+def crop_patches(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarray) -> CornerPatches:
+    """Square crops (half-side max half-window + PATCH_MARGIN_PX) of `gray` about each corner (M, 2); the frame
+    is padded by replication where a crop reaches past its border."""
+    half_windows = np.broadcast_to(np.asarray(half_windows, dtype=int), (len(corners),)).copy()
+    radius = int(half_windows.max()) + PATCH_MARGIN_PX
+    side = 2 * radius + 1
+    padded = cv2.copyMakeBorder(gray, radius, radius, radius, radius, cv2.BORDER_REPLICATE)
+    centre = np.rint(np.asarray(corners, dtype=np.float64)).astype(int)
+    steps = np.arange(side)
+    images = padded[centre[:, 1, None, None] + steps[None, :, None], centre[:, 0, None, None] + steps[None, None, :]]
+    return CornerPatches(np.ascontiguousarray(images), centre - radius, half_windows)
+
+
+def _tangent_frames(camera: CameraModel, corners: np.ndarray):
+    """Per corner: its unit ray z, tangent axes x (the camera's x axis made orthogonal to z) and y = z cross x, and
+    the image's scale there (px per unit length in the tangent plane at distance 1), and which rays exist."""
+    z, valid = unit_rays(camera, corners)
+    x = np.array([1.0, 0.0, 0.0]) - z[:, :1] * z
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    y = np.cross(z, x)
+    eps = 1e-4
+    p0 = camera.project(z)
+    scale = 0.5 * (np.linalg.norm(camera.project(z + eps * x) - p0, axis=1)
+                   + np.linalg.norm(camera.project(z + eps * y) - p0, axis=1)) / eps
+    return z, x, y, scale, valid & np.isfinite(scale) & (scale > 0)
+
+
+def _cubic_terms(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The 10 monomials of a bivariate cubic at u, v: (..., 10)."""
+    return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v, u ** 3, u * u * v, u * v * v, v ** 3], axis=-1)
+
+
+def _cubic_map(coef: np.ndarray, u: np.ndarray, v: np.ndarray):
+    """The cubics `coef` (m, 10, 2) (monomials in `_cubic_terms` order) at u, v (m, K), and their u and v
+    derivatives, each (m, K, 2): evaluated term by term (a (m, K, 10) array of monomials costs twice as much)."""
+    a = [coef[:, i, None, :] for i in range(10)]
+    u, v = u[..., None], v[..., None]
+    uu, uv, vv = u * u, u * v, v * v
+    value = a[0] + a[1] * u + a[2] * v + a[3] * uu + a[4] * uv + a[5] * vv + (a[6] * u + a[7] * v) * uu \
+        + (a[8] * u + a[9] * v) * vv
+    d_u = a[1] + 2 * a[3] * u + a[4] * v + 3 * a[6] * uu + 2 * a[7] * uv + a[8] * vv
+    d_v = a[2] + a[4] * u + 2 * a[5] * v + a[7] * uu + 2 * a[8] * uv + 3 * a[9] * vv
+    return value, d_u, d_v
+
+
+def tangent_plane_corners(patches: CornerPatches, corners: np.ndarray, camera: CameraModel) -> np.ndarray:
+    """The corners (M, 2) px located again in their tangent planes (module docstring), from `corners` (the
+    detector's, in the frame the patches were cropped from). A corner whose ray does not exist under `camera`,
+    whose window leaves its crop, has no corner (a singular gradient matrix) or that would move more than
+    MAX_MOVE_PX keeps its position."""
+    corners = np.asarray(corners, dtype=np.float64)
+    out = corners.copy()
+    z, x, y, scale, valid = _tangent_frames(camera, corners)
+    crop = patches.images.shape[1]
+    stacked = patches.images.reshape(-1, crop).astype(np.float32)  # one Sobel call for every crop
+    grad_x = cv2.Sobel(stacked, cv2.CV_32F, 1, 0, ksize=3).reshape(-1, crop, crop) / 8.0
+    grad_y = cv2.Sobel(stacked, cv2.CV_32F, 0, 1, ksize=3).reshape(-1, crop, crop) / 8.0
+    half = patches.half_windows
+    for h in np.unique(half[valid]):
+        index = np.flatnonzero(valid & (half == h))
+        out[index] = _locate(index, int(h), corners, patches, grad_x, grad_y, camera, z, x, y, scale)
+    return out
+
+
+def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) -> np.ndarray:
+    """`tangent_plane_corners` for the corners `index`, which share the half-window `h`."""
+    c, zi, xi, yi, si = corners[index], z[index], x[index], y[index], scale[index]
+    # The map image offset -> tangent-plane offset (both px), a cubic in offsets over `reach`, fitted to the lens
+    # model's projection of a grid of tangent-plane offsets.
+    reach = h + 2.0
+    grid = np.linspace(-reach, reach, _GRID)
+    tangent = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
+    directions = zi[:, None, :] + (tangent[None, :, :1] * xi[:, None, :] + tangent[None, :, 1:] * yi[:, None, :]) \
+        / si[:, None, None]
+    image = camera.project(directions.reshape(-1, 3)).reshape(len(index), -1, 2) - c[:, None, :]
+    if not np.all(np.isfinite(image)):
+        return c
+    terms = _cubic_terms(image[..., 0] / reach, image[..., 1] / reach)
+    terms_T = terms.transpose(0, 2, 1)
+    coef = np.linalg.solve(np.matmul(terms_T, terms), np.matmul(terms_T, tangent / reach))  # (m, 10, 2)
+    # The window: the frame's pixels within h of the rounded corner.
+    steps = np.arange(-h, h + 1)
+    du, dv = (a.ravel() for a in np.meshgrid(steps, steps))
+    centre = np.rint(c).astype(int)
+    local = patches.origins[index]
+    rows = centre[:, 1, None] + dv[None, :] - local[:, 1, None]
+    cols = centre[:, 0, None] + du[None, :] - local[:, 0, None]
+    crop = grad_x.shape[1]
+    inside = np.all((rows >= 1) & (rows <= crop - 2) & (cols >= 1) & (cols <= crop - 2), axis=1)  # Sobel's support
+    rows, cols = np.clip(rows, 0, crop - 1), np.clip(cols, 0, crop - 1)
+    which = index[:, None]
+    g_x = grad_x[which, rows, cols].astype(np.float64)
+    g_y = grad_y[which, rows, cols].astype(np.float64)
+    offset_x = (centre[:, 0, None] + du[None, :] - c[:, 0, None]) / reach  # image offsets from the corner, scaled
+    offset_y = (centre[:, 1, None] + dv[None, :] - c[:, 1, None]) / reach
+    position, J_u, J_v = _cubic_map(coef, offset_x, offset_y)
+    position = position * reach  # tangent-plane px, (m, K, 2); J_u, J_v: d tangent / d image u and v
+    # g_tangent = J^-T g_image, J = [[J_u0, J_v0], [J_u1, J_v1]] (d tangent_i / d image_j), inverted in closed form
+    det = J_u[..., 0] * J_v[..., 1] - J_v[..., 0] * J_u[..., 1]
+    t_x = (J_v[..., 1] * g_x - J_u[..., 1] * g_y) / det
+    t_y = (-J_v[..., 0] * g_x + J_u[..., 0] * g_y) / det
+    gradient = np.stack([t_x, t_y], axis=-1)  # (m, K, 2)
+    along = np.sum(gradient * position, axis=-1)  # g . p
+    estimate = np.zeros((len(index), 2))  # tangent-plane px from the detected corner
+    solvable = np.ones(len(index), bool)
+    for _ in range(PASSES):
+        weight = np.exp(-np.sum((position - estimate[:, None, :]) ** 2, axis=-1) / float(h * h))
+        weighted_T = (gradient * weight[..., None]).transpose(0, 2, 1)  # (m, 2, K)
+        A = np.matmul(weighted_T, gradient)  # sum w g g^T
+        b = np.matmul(weighted_T, along[..., None])[..., 0]  # sum w g (g . p)
+        determinant = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
+        solvable = determinant > 1e-12 * (A[:, 0, 0] + A[:, 1, 1]) ** 2
+        safe = np.where(solvable, determinant, 1.0)
+        estimate = np.where(solvable[:, None], np.column_stack([A[:, 1, 1] * b[:, 0] - A[:, 0, 1] * b[:, 1],
+                                                                 A[:, 0, 0] * b[:, 1] - A[:, 1, 0] * b[:, 0]])
+                            / safe[:, None], 0.0)
+    back = camera.project(zi + (estimate[:, :1] * xi + estimate[:, 1:] * yi) / si[:, None])
+    ok = inside & solvable & np.all(np.isfinite(back), axis=1) & (np.linalg.norm(back - c, axis=1) < MAX_MOVE_PX)
+    return np.where(ok[:, None], back, c)

@@ -1,0 +1,76 @@
+"""rectified.py: corners located again in the tangent planes of their rays, against the renderer's true corners.
+
+The detector's `cornerSubPix` sees the board's edges curved by the lens and is pulled outwards, the same way in
+every view (a bias no number of views averages out); the relocated corners lose that bias. Truth: the session's
+rendered views (the renderer's corners, an independent projection of the board), the true lens."""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from calibration_truth import BOARD, FISHEYE_TRUTH, PINHOLE_TRUTH, SQUARE_M
+from core.calibration import pipeline
+from core.calibration.detect import detect_board
+from core.calibration.diagnostics import data_pixels, projection_difference
+from core.calibration import calibrate
+from core.calibration.rectified import crop_patches, tangent_plane_corners
+from core.camera.model import CameraModel
+from core.synthetic.checkerboard import CheckerboardRenderer
+
+
+def _errors(views, truth):
+    """Per corner of every found board: the detector's and the relocated error (px, (N, 2) each) and the unit
+    vector from the principal point (the direction of the lens's bias)."""
+    detected, relocated, outward = [], [], []
+    for image, true in zip(views.images, views.corners_px):
+        det = detect_board(image, BOARD, keep_patches=True)
+        if det.corners is None:
+            continue
+        detected.append(det.corners - true)
+        relocated.append(tangent_plane_corners(det.patches, det.corners, truth) - true)
+        radial = true - truth.K[:2, 2]
+        outward.append(radial / np.linalg.norm(radial, axis=1, keepdims=True))
+    return np.vstack(detected), np.vstack(relocated), np.vstack(outward)
+
+
+@pytest.mark.parametrize("lens", ["fisheye", "pinhole"])
+def test_relocation_removes_the_outward_bias_and_halves_the_error(lens, fisheye_views, pinhole_views):
+    _, views = fisheye_views if lens == "fisheye" else pinhole_views
+    truth = FISHEYE_TRUTH if lens == "fisheye" else PINHOLE_TRUTH
+    detected, relocated, outward = _errors(views, truth)
+    bias_detected = np.mean(np.sum(detected * outward, axis=1))
+    bias_relocated = np.mean(np.sum(relocated * outward, axis=1))
+    assert bias_detected > 0.004  # outwards (measured: fisheye +0.021, pinhole +0.006 px)
+    assert abs(bias_relocated) < 0.3 * bias_detected
+    assert np.sqrt(np.mean(relocated ** 2)) < 0.7 * np.sqrt(np.mean(detected ** 2))
+
+
+def test_an_ideal_corner_under_no_distortion_stays_where_it_is():
+    """No lens distortion, a fronto-parallel board turned 17 degrees: the relocated corners match the truth to
+    0.01 px (no bias of the method's own: the polynomial map, the gradients' transform, the weights; the
+    detector's cornerSubPix is up to 0.034 px off here). Edges along the pixel rows are avoided: there both are
+    off by a few hundredths with the corners' sub-pixel phase."""
+    camera = CameraModel("pinhole", (640, 480), np.array([[600.0, 0, 320.3], [0, 600.0, 240.6], [0, 0, 1]]), [0.0] * 5)
+    renderer = CheckerboardRenderer(camera, BOARD, SQUARE_M)
+    R, t = cv2.Rodrigues(np.array([0.0, 0.0, 0.3]))[0], np.array([-0.11, -0.07, 0.6])
+    image = renderer.render(R, t, np.random.default_rng(0), noise_sigma=0.0, blur_sigma=0.7)
+    true = renderer.corners_px(R, t)
+    det = detect_board(image, BOARD, keep_patches=True)
+    relocated = tangent_plane_corners(det.patches, det.corners, camera)
+    assert np.max(np.linalg.norm(relocated - true, axis=1)) < 0.01
+
+
+def test_the_pipeline_relocates_still_images_and_lands_closer_to_the_truth(fisheye_views, monkeypatch):
+    folder, _ = fisheye_views
+    relocated = calibrate([folder], BOARD, SQUARE_M, model="fisheye", cross_validate=False)
+    frames = relocated.to_document()["frames"]
+    assert all(f.get("relocated") for f in frames if f["used"])
+    monkeypatch.setattr(pipeline, "relocate_corners", lambda *args: None)
+    detected = calibrate([folder], BOARD, SQUARE_M, model="fisheye", cross_validate=False)
+    error = {}
+    for name, result in (("relocated", relocated), ("detected", detected)):
+        pixels = data_pixels(result.heat, FISHEYE_TRUTH.image_size)
+        error[name] = np.sqrt(np.nanmean(projection_difference(result.camera, FISHEYE_TRUTH, pixels) ** 2))
+    assert error["relocated"] < 0.8 * error["detected"]
+    assert relocated.rmse_px < detected.rmse_px
