@@ -67,6 +67,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BOARD = (9, 6)
+SYNTHETIC_SETS = 6  # pose sets per synthetic lens (each set is one draw of a calibration's error)
 
 
 # --- the mrcal side (runs under MRCAL_PYTHON) ---------------------------------------------------------------------
@@ -174,8 +175,12 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
     corners = [d.corners for d in result.detections if d.found]
     mrcal = run_mrcal(python, corners, reference.image_size, square_m, float(result.camera.fy), pixels)
 
+    rows = {}
+
     def row(label, camera, rmse, sigma, seconds):
         d = projection_difference(camera, reference, pixels)
+        rows[label.rstrip("0123456789.")] = {"rms": float(np.sqrt(np.nanmean(d ** 2))),
+                                             "p95": float(np.nanpercentile(d, 95)), "sigma": sigma}
         sigma_text = f"{sigma:6.3f}" if sigma is not None else "     -"
         print(f"  {label:<8} median {np.nanmedian(d):.3f}  p95 {np.nanpercentile(d, 95):.3f}  max {np.nanmax(d):.3f}"
               f"  RMSE {rmse:.3f}  stated 1-sigma {sigma_text}  {seconds:5.2f} s")
@@ -190,6 +195,24 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
     row("naive", naive, naive_rms, None, naive_s)
     print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}; detection and solve "
           f"{detect_and_solve_s:.2f} s")
+    return rows
+
+
+def summary(name: str, sets: list[dict]) -> None:
+    """One lens over several pose sets: one calibration's error is a single draw (dominated by a few modes; a set
+    can land a method 0.005 px or 0.05 px from the truth), so the methods are compared over the sets: the RMS of
+    each set's RMS distance, the worst set's p95, and for the stated 1-sigma RMS(true) / RMS(stated)."""
+    import numpy as np
+
+    print(f"{name}: over {len(sets)} pose sets")
+    for method in sets[0]:
+        rms = np.array([s[method]["rms"] for s in sets if method in s])
+        p95 = max(s[method]["p95"] for s in sets if method in s)
+        sigmas = [s[method]["sigma"] for s in sets if method in s and s[method]["sigma"] is not None]
+        honesty = (f"  true / stated {np.sqrt(np.mean(rms ** 2)) / np.sqrt(np.mean(np.square(sigmas))):.2f}"
+                   if sigmas else "")
+        print(f"  {method:<8} RMS distance {np.sqrt(np.mean(rms ** 2)):.3f} (sets {rms.min():.3f}-{rms.max():.3f})"
+              f"  worst p95 {p95:.3f}{honesty}")
 
 
 def main() -> int:
@@ -211,16 +234,19 @@ def main() -> int:
                           [-0.28, 0.08, 0.0006, -0.0004, 0.0]), 11),
              ("synthetic, k3 = -0.06 (reference: truth)",
               CameraModel("pinhole", (800, 600), np.array([[640.0, 0, 402.3], [0, 640.0, 297.8], [0, 0, 1]]),
-                          [-0.30, 0.12, 0.0, 0.0, -0.06]), 13)]
+                          [-0.30, 0.12, 0.0, 0.0, -0.06]), 31)]
     with tempfile.TemporaryDirectory() as tmp:
-        for name, truth, seed in cases:
-            views = render_views(truth, BOARD, 0.03, 24, seed=seed, noise_sigma=1.5, blur_sigma=0.7,
-                                 size_range=(0.3, 0.55))
-            folder = Path(tmp) / f"set{seed}"
-            folder.mkdir()
-            for k, image in enumerate(views.images):
-                cv2.imwrite(str(folder / f"view{k:02d}.png"), image)
-            compare(name, views.images, 0.03, truth, folder, python)
+        for name, truth, first_seed in cases:
+            sets = []
+            for seed in range(first_seed, first_seed + SYNTHETIC_SETS):
+                views = render_views(truth, BOARD, 0.03, 24, seed=seed, noise_sigma=1.5, blur_sigma=0.7,
+                                     size_range=(0.3, 0.55))
+                folder = Path(tmp) / f"set{seed}"
+                folder.mkdir()
+                for k, image in enumerate(views.images):
+                    cv2.imwrite(str(folder / f"view{k:02d}.png"), image)
+                sets.append(compare(f"{name}, pose set {seed}", views.images, 0.03, truth, folder, python))
+            summary(name, sets)
     left = ROOT / "tests" / "data" / "opencv_left"
     images = {p.name: cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(left.glob("left*.jpg"))}
     reference, _ = classic_solve("pinhole", classic_corners([im for n, im in images.items() if n != "left02.jpg"]),

@@ -14,7 +14,7 @@ from core.calibration import pipeline
 from core.calibration.detect import detect_board
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration import calibrate
-from core.calibration.rectified import crop_patches, tangent_plane_corners
+from core.calibration.rectified import tangent_plane_corners
 from core.camera.model import CameraModel
 from core.synthetic.checkerboard import CheckerboardRenderer
 
