@@ -25,6 +25,7 @@ nearest each sample); the rendered clip has none to skip, `--b-frames 2` re-enco
 coding of many cameras) and both methods read that.
 
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
+or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 19 --cache DIR`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run; `--cache`
 keeps the rendered clip for the next run).
 """
@@ -114,7 +115,12 @@ def main() -> int:
     parser.add_argument("--b-frames", type=int, default=0,
                         help="re-encode the clip with this many B-frames between references (a camera's coding; "
                              "the default 0 is the rendered clip: every frame a reference)")
+    parser.add_argument("--honesty-seeds", type=int, metavar="N",
+                        help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
+                             "compare the stated 1-sigma with the true error over them")
     args = parser.parse_args()
+    if args.honesty_seeds:
+        return honesty_over_clips(args)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         folder = args.cache or tmp
@@ -173,6 +179,30 @@ def main() -> int:
     print(f"speed-up {naive_s / georig_s:.1f}x (naive {naive_s:.2f} s / georig {georig_s:.2f} s, whole processes; "
           f"CPU {naive_cpu / georig_cpu:.1f}x); accuracy ratio (p95 vs truth, naive / georig) "
           f"{np.nanpercentile(diff_naive, 95) / np.nanpercentile(diff_georig, 95):.2f}")
+    return 0
+
+
+def honesty_over_clips(args) -> int:
+    """One calibration's true error is a single draw (dominated by the focal-length mode on these clips), so the
+    stated 1-sigma is judged over clips: RMS(true) / RMS(stated) over the seeds' clips, with the p95 range."""
+    from core.calibration import calibrate
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.cache or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        for seed in range(1, args.honesty_seeds + 1):
+            video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed)
+            result = calibrate([video], BOARD, SQUARE_M)
+            diff = projection_difference(result.camera, TRUTH, data_pixels(result.heat, TRUTH.image_size))
+            true_rms = float(np.sqrt(np.nanmean(diff ** 2)))
+            rows.append((true_rms, result.uncertainty_px, float(np.nanpercentile(diff, 95))))
+            print(f"seed {seed:2d}: {result.n_used} views, true RMS {true_rms:.4f} px, stated {result.uncertainty_px:.4f}"
+                  f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px", flush=True)
+    table = np.array(rows)
+    print(f"over {len(rows)} clips: RMS(true) / RMS(stated) "
+          f"{np.sqrt(np.mean(table[:, 0] ** 2)) / np.sqrt(np.mean(table[:, 1] ** 2)):.2f}; "
+          f"p95 from the truth {table[:, 2].min():.3f}-{table[:, 2].max():.3f} px")
     return 0
 
 

@@ -154,7 +154,8 @@ def run_mrcal(python: str | None, corners: list, image_size, square_m: float, fo
         return result
 
 
-def compare(name: str, images: list, square_m: float, reference, folder: Path, python: str | None) -> None:
+def compare(name: str, images: list, square_m: float, reference, folder: Path, python: str | None,
+            referee: bool = False) -> dict:
     import numpy as np
 
     from calibration_accuracy import classic_corners, classic_solve
@@ -195,7 +196,43 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
     row("naive", naive, naive_rms, None, naive_s)
     print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}; detection and solve "
           f"{detect_and_solve_s:.2f} s")
+    if referee:
+        held_out(result, square_m, pixels, python)
     return rows
+
+
+def held_out(result, square_m: float, pixels, python: str | None) -> None:
+    """The referee where no truth exists: each view left out in turn, Georig and mrcal solved on the others
+    (the same corners), the left-out view's corners predicted (its pose by PnP with those intrinsics): RMS over
+    every corner of every left-out view."""
+    import cv2
+    import numpy as np
+
+    from core.calibration.board import board_object_points
+    from core.calibration.pipeline import solve_views
+    from core.camera.model import CameraModel
+
+    detections = [d for d in result.detections if d.found]
+    obj = board_object_points(BOARD, square_m)
+
+    def squared_misses(camera, corners):
+        _, rvec, tvec = cv2.solvePnP(obj, corners, camera.K, camera.dist)
+        projected, _ = cv2.projectPoints(obj, rvec, tvec, camera.K, camera.dist)
+        return np.sum((projected.reshape(-1, 2) - corners) ** 2, axis=1)
+
+    misses = {"georig": [], "mrcal": []}
+    for k, det in enumerate(detections):
+        rest = [d for j, d in enumerate(detections) if j != k]
+        misses["georig"].append(squared_misses(solve_views(rest, BOARD, square_m, "pinhole",
+                                                           cross_validate=False).camera, det.corners))
+        mrcal = run_mrcal(python, [d.corners for d in rest], result.image_size, square_m, float(result.camera.fy),
+                          pixels)
+        if "error" not in mrcal:
+            camera = CameraModel("pinhole", result.image_size, np.array(mrcal["K"]), np.array(mrcal["dist"]))
+            misses["mrcal"].append(squared_misses(camera, det.corners))
+    text = ", ".join(f"{m} {np.sqrt(np.mean(np.concatenate(v))):.4f} px" for m, v in misses.items()
+                     if len(v) == len(detections))
+    print(f"  each of the {len(detections)} views left out and predicted (RMS over its corners): {text}")
 
 
 def summary(name: str, sets: list[dict]) -> None:
@@ -252,13 +289,13 @@ def main() -> int:
     reference, _ = classic_solve("pinhole", classic_corners([im for n, im in images.items() if n != "left02.jpg"]),
                                  (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
     compare("real opencv_left (reference: careful OpenCV, without left02)", list(images.values()), 0.025,
-            reference, left, python)
+            reference, left, python, referee=True)
     right = ROOT / "tests" / "data" / "opencv_right"
     images = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(right.glob("right*.jpg"))]
     reference, _ = classic_solve("pinhole", classic_corners(images), (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
     compare("real opencv_right (no careful reference: distances are to the OpenCV 11x11 recipe, 4 px longer in "
             "fx than Georig and mrcal on Georig's corners alike; read the stated 1-sigma)", images, 0.025,
-            reference, right, python)
+            reference, right, python, referee=True)
     return 0
 
 
