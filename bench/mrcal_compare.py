@@ -31,27 +31,29 @@ library and mrcal only in that mode). Without mrcal the table says so and the ot
 2.5 and 2.2 take the same command line and corners file here; 2.5 has no `mrcal.__version__` (the version is
 read from the package metadata).
 
-Measured 2026-12-14 (2-core machine, shared), `MRCAL_PYTHON=/tmp/mrcal312/bin/python` (mrcal 2.5.2.post1,
-Python 3.12.1); Debian's mrcal 2.2 (`MRCAL_PYTHON=/usr/bin/python3`) gave the same distances, RMSE and 1-sigma
-to the printed digits. Distances in px (median / p95 / max), time of the solve from the corners:
+Measured 2026-12-15 (2-core machine), `MRCAL_PYTHON=/tmp/mrcal312/bin/python` (mrcal 2.5.2.post1, Python 3.12.1).
+Georig's corners of still images are now located again in the tangent planes of the first solve's lens
+(core/calibration/rectified.py) and mrcal gets those same corners. Synthetic lenses over SYNTHETIC_SETS = 6 pose
+sets each (one set is one draw: a method can land 0.005 px or 0.05 px from the truth on a set): RMS over the sets
+of each set's RMS distance to the truth (the range over the sets), the worst set's p95, and RMS(true) /
+RMS(stated 1-sigma). Real sets: median / p95 / max distance to the reference, and the leave-one-view-out
+prediction (each view left out, the rest solved, its corners predicted with its PnP pose), the referee where no
+truth exists.
 
 | set | georig | mrcal 2.5 | naive OpenCV loop |
 | --- | --- | --- | --- |
-| fx/fy = 1.0014, truth | 0.005 / 0.016 / 0.037, RMSE 0.033, 1-sigma 0.057, 0.3-1.0 s | 0.025 / 0.060 / 0.125, RMSE 0.033, 1-sigma 0.068, 2.6 s | 0.004 / 0.015 / 0.052, RMSE 0.030, 0.1 s |
-| k3 = -0.06, truth | 0.026 / 0.037 / 0.181, RMSE 0.033, 1-sigma 0.048, 0.4 s | 0.042 / 0.067 / 0.319, RMSE 0.033, 1-sigma 0.054, 1.3 s | 0.412 / 0.710 / 0.956, RMSE 0.307, 0.2 s |
-| opencv_left, careful reference | 0.261 / 0.387 / 0.451, RMSE 0.186, 1-sigma 0.123, 0.4 s | 0.248 / 0.376 / 0.526, RMSE 0.175, 1-sigma 0.172, 0.9 s | 0.665 / 0.995 / 1.308, RMSE 0.409, 0.1 s |
-| opencv_right, 11x11 recipe (no reference) | 1.365 / 1.974 / 2.262, RMSE 0.187, 1-sigma 0.301, 0.2 s | 1.506 / 2.184 / 2.598, RMSE 0.171, 1-sigma 0.165, 0.6 s | (is the recipe) RMSE 0.459, 0.1 s |
+| fx/fy = 1.0014, truth | 0.016 (0.006-0.029), p95 <= 0.046, true/stated 0.64 | 0.021 (0.005-0.031), p95 <= 0.052, 0.69 | 0.317 (0.007-0.755), p95 <= 1.170 |
+| k3 = -0.06, truth | 0.026 (0.008-0.035), p95 <= 0.048, true/stated 1.10 | 0.034 (0.004-0.061), p95 <= 0.090, 1.18 | 0.045 (0.019-0.066), p95 <= 0.103 |
+| opencv_left, careful reference | 0.247 / 0.375 / 0.651, RMSE 0.185, 1-sigma 0.123; left out 0.2658 | 0.181 / 0.277 / 0.327, RMSE 0.169, 1-sigma 0.168; left out 0.2628 | 0.665 / 0.995 / 1.308, RMSE 0.409 |
+| opencv_right, 11x11 recipe (no reference) | 1.444 / 2.074 / 2.396, RMSE 0.187, 1-sigma 0.356; left out 0.3473 | 1.519 / 2.202 / 2.610, RMSE 0.171, 1-sigma 0.166; left out 0.3472 | (is the recipe) RMSE 0.459 |
 
-Georig is closer than mrcal to the truth on both synthetic sets. On opencv_left it is now 0.013 px further
-than mrcal at the median and 0.011 px at the p95 (0.075 px closer at the max): since the parameter set is
-chosen without the corners the robust pass drops (11 here), k3 is free (F test p = 1.7e-4, was 0.0036 on all
-corners), and Georig with k3 held was 0.190 / 0.267 / 0.434 from the reference. Which is nearer the lens is not
-settled by these 13 views: leaving each view out and predicting it (its pose by PnP) gives 0.1914 px with k3
-free against 0.1903 px held, and the reference is itself one OpenCV calibration with a 1-sigma of the same order
-as these differences. Against the naive loop Georig is closer on the k3 set and opencv_left, and on the fx/fy
-set ties it (0.001 px further at the median and p95, 0.015 px closer at the max; the truth's k3 = 0, which
-Georig holds and the naive loop fits). On opencv_right Georig's stated 1-sigma (0.301 px, the fold check) is
-what parts of the views say; mrcal's 0.165 px, like Georig's covariance figure, assumes white corner noise.
+Georig is closer than mrcal to the truth on both synthetic lenses over the sets, and closer than the naive loop
+(whose k3, free, swings: 0.755 px RMS on one set). On opencv_left mrcal, on the same corners, is closer to the
+reference (0.07 px at the median); the reference is itself an OpenCV calibration on cornerSubPix corners, with
+the detector's outward bias that the relocation removes, and a 1-sigma of the same order as the difference. The
+referee that needs no reference says the two predict left-out views equally (0.2658 vs 0.2628 px, 1 %; on
+opencv_right 0.3473 vs 0.3472). On opencv_right Georig's stated 1-sigma (0.356 px, the fold check) is what parts
+of the views say; mrcal's 0.166 px, like Georig's covariance figure, assumes white corner noise.
 
 Run: `.venv/bin/python bench/mrcal_compare.py`
 """
