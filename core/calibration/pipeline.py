@@ -114,6 +114,7 @@ class CalibrationResult:
     parameters: list[dict] = field(default_factory=list)  # solve.parameter_report: value, std, free, reason
     coverage: dict = field(default_factory=dict)          # see _coverage
     uncertainty: dict = field(default_factory=dict)       # see _uncertainty
+    relocation: dict = field(default_factory=dict)        # see relocation_summary (still images only)
 
     @property
     def n_found(self) -> int:
@@ -166,6 +167,7 @@ class CalibrationResult:
             "parameters": self.parameters,
             "projection_uncertainty": _jsonable({k: v for k, v in self.uncertainty.items()}),
             "coverage": _jsonable(self.coverage),
+            "corner_relocation": self.relocation,
             "board": {"cols": self.board_size[0], "rows": self.board_size[1], "square_m": self.square_m},
             "coverage_3x3": self.coverage_3x3.tolist(), "heat_map": self.heat.tolist(), "frames": frames,
             "dropped_corners": [{"label": self.detections[v].label, "corner": c, "residual_px": round(r, 4)}
@@ -334,7 +336,8 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         cross_validation_px=uncertainty["cross_validation_px"], uncertainty_px=uncertainty["stated_px"],
         uncertainty_map=uncertainty["map"], health=health, verdict=diag.verdict(health), model_reason=model_reason,
         settings={"requested_model": model, "max_views": max_views, "cross_validate": cross_validate},
-        parameters=parameter_report(sol), coverage=coverage, uncertainty=uncertainty)
+        parameters=parameter_report(sol), coverage=coverage, uncertainty=uncertainty,
+        relocation=relocation_summary([detections[v] for v in sol.views], camera))
 
 
 def relocate_corners(detections: list[Detection], views: list[int], camera: CameraModel) -> list[Detection] | None:
@@ -351,6 +354,21 @@ def relocate_corners(detections: list[Detection], views: list[int], camera: Came
             out[k] = replace(det, corners=tangent_plane_corners(det.patches, detected, camera), relocated=True,
                              detected=detected)
     return out
+
+
+def relocation_summary(detections: list[Detection], camera: CameraModel) -> dict:
+    """What the relocation did to the solved views' corners (rectified.py): how many views, the median move (px)
+    and its mean component away from the principal point (px: the detector's outward bias through the lens);
+    empty when no view was relocated (video frames)."""
+    moved = [(d.corners - d.detected, d.detected) for d in detections if d.relocated and d.detected is not None]
+    if not moved:
+        return {}
+    shift = np.vstack([m for m, _ in moved])
+    radial = np.vstack([p for _, p in moved]) - camera.K[:2, 2]
+    radius = np.linalg.norm(radial, axis=1)
+    outward = np.sum(shift * radial, axis=1)[radius > 1.0] / radius[radius > 1.0]
+    return {"views": len(moved), "median_move_px": round(float(np.median(np.linalg.norm(shift, axis=1))), 4),
+            "detector_outward_px": round(float(-np.mean(outward)), 4)}
 
 
 def _coverage(points, image_size, grid3, heat, features) -> dict:

@@ -31,6 +31,7 @@ CALIBRATION_SCHEMA = schema.obj({
     "coverage_3x3": schema.array(), "heat_map": schema.array(), "frames": schema.array(),
     "dropped_corners": schema.array(), "source": schema.string(), "spec_sheet": schema.obj(),
     "parameters": schema.array(), "projection_uncertainty": schema.obj(), "coverage": schema.obj(),
+    "corner_relocation": schema.obj(),
 }, required=("image_size", "K", "dist"))
 MODELS = ("pinhole", "fisheye")
 _UNDISTORT_CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)

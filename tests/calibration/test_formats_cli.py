@@ -88,6 +88,8 @@ def test_cli_writes_every_output_and_camera_model_reads_it(real_data, tmp_path, 
     assert status == 0
     assert printed[-1].startswith("calibrated pinhole 640x480: 13 frames, 13 boards found, 13 used, 0 rejected")
     assert "verdict" in printed[-1] and "coverage 76 %" in printed[-1]  # the top-left and bottom-left zones are thin
+    relocated = next(line for line in printed if line.startswith("corners "))
+    assert "in 13 views" in relocated and "outward bias" in relocated
     document = json.loads((out / "left.json").read_text())
     assert document["format"] == "georig-calibration" and document["version"] == 1
     assert document["rmse_px"] <= 0.25 and len(document["frames"]) == 13

@@ -64,8 +64,11 @@ def test_an_ideal_corner_under_no_distortion_stays_where_it_is():
 def test_the_pipeline_relocates_still_images_and_lands_closer_to_the_truth(fisheye_views, monkeypatch):
     folder, _ = fisheye_views
     relocated = calibrate([folder], BOARD, SQUARE_M, model="fisheye", cross_validate=False)
-    frames = relocated.to_document()["frames"]
-    assert all(f.get("relocated") for f in frames if f["used"])
+    document = relocated.to_document()
+    assert all(f.get("relocated") for f in document["frames"] if f["used"])
+    summary = document["corner_relocation"]
+    assert summary["views"] == relocated.n_used and 0.005 < summary["detector_outward_px"] < 0.05
+    assert summary["median_move_px"] < 0.1
     monkeypatch.setattr(pipeline, "relocate_corners", lambda *args: None)
     detected = calibrate([folder], BOARD, SQUARE_M, model="fisheye", cross_validate=False)
     error = {}
