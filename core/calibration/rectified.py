@@ -54,16 +54,16 @@ class CornerPatches:
 
 
 def crop_patches(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarray) -> CornerPatches:
-    """Square crops (half-side max half-window + PATCH_MARGIN_PX) of `gray` about each corner (M, 2); the frame
-    is padded by replication where a crop reaches past its border."""
+    """Square crops (half-side max half-window + PATCH_MARGIN_PX) of `gray` about each corner (M, 2); where a crop
+    reaches past the frame's border its edge pixels are repeated."""
     half_windows = np.broadcast_to(np.asarray(half_windows, dtype=int), (len(corners),)).copy()
     radius = int(half_windows.max()) + PATCH_MARGIN_PX
-    side = 2 * radius + 1
-    padded = cv2.copyMakeBorder(gray, radius, radius, radius, radius, cv2.BORDER_REPLICATE)
+    steps = np.arange(-radius, radius + 1)
     centre = np.rint(np.asarray(corners, dtype=np.float64)).astype(int)
-    steps = np.arange(side)
-    images = padded[centre[:, 1, None, None] + steps[None, :, None], centre[:, 0, None, None] + steps[None, None, :]]
-    return CornerPatches(np.ascontiguousarray(images), centre - radius, half_windows)
+    rows = np.clip(centre[:, 1, None] + steps[None, :], 0, gray.shape[0] - 1)
+    cols = np.clip(centre[:, 0, None] + steps[None, :], 0, gray.shape[1] - 1)
+    images = gray[rows[:, :, None], cols[:, None, :]]
+    return CornerPatches(images, centre - radius, half_windows)
 
 
 def _tangent_frames(camera: CameraModel, corners: np.ndarray):

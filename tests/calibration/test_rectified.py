@@ -14,7 +14,7 @@ from core.calibration import pipeline
 from core.calibration.detect import detect_board
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration import calibrate
-from core.calibration.rectified import tangent_plane_corners
+from core.calibration.rectified import crop_patches, tangent_plane_corners
 from core.camera.model import CameraModel
 from core.synthetic.checkerboard import CheckerboardRenderer
 
@@ -77,3 +77,16 @@ def test_the_pipeline_relocates_still_images_and_lands_closer_to_the_truth(fishe
         error[name] = np.sqrt(np.nanmean(projection_difference(result.camera, FISHEYE_TRUTH, pixels) ** 2))
     assert error["relocated"] < 0.8 * error["detected"]
     assert relocated.rmse_px < detected.rmse_px
+
+
+def test_a_crop_past_the_frame_repeats_its_edge_and_a_corner_there_keeps_a_sane_position():
+    gray = np.arange(40 * 60, dtype=np.uint16).reshape(40, 60).astype(np.uint8)
+    corners = np.array([[0.4, 0.3], [59.2, 39.1], [30.0, 20.0]])
+    patches = crop_patches(gray, corners, np.array([4, 4, 4]))
+    side = 2 * (4 + 3) + 1
+    assert patches.images.shape == (3, side, side)
+    assert patches.images[0, 0, 0] == gray[0, 0] and patches.images[1, -1, -1] == gray[-1, -1]
+    assert np.array_equal(patches.images[2], gray[20 - 7:20 + 8, 30 - 7:30 + 8])
+    camera = CameraModel("pinhole", (60, 40), np.array([[50.0, 0, 30.0], [0, 50.0, 20.0], [0, 0, 1]]), [-0.2, 0, 0, 0, 0])
+    moved = tangent_plane_corners(patches, corners, camera)  # no board here: nothing to find, nothing breaks
+    assert np.all(np.isfinite(moved)) and np.all(np.linalg.norm(moved - corners, axis=1) <= 1.0)
