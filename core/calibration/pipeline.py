@@ -358,16 +358,18 @@ def relocate_corners(detections: list[Detection], views: list[int], camera: Came
 
 def relocation_summary(detections: list[Detection], camera: CameraModel) -> dict:
     """What the relocation did to the solved views' corners (rectified.py): how many views, the median move (px)
-    and its mean component away from the principal point (px: the detector's outward bias through the lens);
-    empty when no view was relocated (video frames)."""
-    moved = [(d.corners - d.detected, d.detected) for d in detections if d.relocated and d.detected is not None]
+    and its mean component away from the principal point (px: the detector's outward bias through the lens;
+    not known for corners read back from a calibration file, which keeps only the relocated ones); empty when
+    no view was relocated (video frames)."""
+    relocated = [d for d in detections if d.relocated]
+    moved = [(d.corners - d.detected, d.detected) for d in relocated if d.detected is not None]
     if not moved:
-        return {}
+        return {"views": len(relocated)} if relocated else {}
     shift = np.vstack([m for m, _ in moved])
     radial = np.vstack([p for _, p in moved]) - camera.K[:2, 2]
     radius = np.linalg.norm(radial, axis=1)
     outward = np.sum(shift * radial, axis=1)[radius > 1.0] / radius[radius > 1.0]
-    return {"views": len(moved), "median_move_px": round(float(np.median(np.linalg.norm(shift, axis=1))), 4),
+    return {"views": len(relocated), "median_move_px": round(float(np.median(np.linalg.norm(shift, axis=1))), 4),
             "detector_outward_px": round(float(-np.mean(outward)), 4)}
 
 

@@ -121,7 +121,7 @@ def report_lines(result) -> list[str]:
         near = f"; at the boards' distance {near['distance_m']:.2f} m: {near['rms_px']:.3f} px" if near else ""
         lines.append(f"1-sigma    projection {result.uncertainty_px:.3f} px (RMS where the views put data; "
                      f"covariance {u['covariance_px']:.3f} px{halves}{near})")
-    if result.relocation:
+    if result.relocation.get("median_move_px") is not None:
         r = result.relocation
         lines.append(f"corners    located again in the lens's tangent planes in {r['views']} views (median move "
                      f"{r['median_move_px']:.3f} px): the detector's outward bias through the lens, "
