@@ -99,9 +99,14 @@ class QtCalibrationQuality(QWidget):
             near = uncertainty.get("at_board_distance")
             near = f"; at the boards' distance ({near['distance_m']:.2f} m) {near['rms_px']:.3f} px" if near else ""
             spread = self.map.range_text()
+            relocation = getattr(result, "relocation", None) or {}
+            relocated = (f"; corners of {relocation['views']} views located again in the lens's tangent planes"
+                         + (f" (the detector's {relocation['detector_outward_px']:+.3f} px outward bias removed)"
+                            if "detector_outward_px" in relocation else "")) if relocation else ""
             self.summary.setText(f"stated <b>{stated:.3f} px</b>{', ' + spread if spread else ''} (covariance "
-                                 f"{uncertainty['covariance_px']:.3f} px{halves}{near}); corners reach {100 * coverage.get('radius_reach', 0):.0f} % of the "
-                                 "way to the image corners")
+                                 f"{uncertainty['covariance_px']:.3f} px{halves}{near}); corners reach "
+                                 f"{100 * coverage.get('radius_reach', 0):.0f} % of the way to the image corners"
+                                 f"{relocated}")
         for key, bar in self.bars.items():
             bar.setValue(int(round(100 * coverage.get("bars", {}).get(key, 0.0))))
         hints = coverage.get("next_views") or []

@@ -42,6 +42,10 @@ def test_quality_widget_shows_the_numbers(qtbot):
     for hint in result.coverage["next_views"]:
         assert hint in widget.hints.text()
     assert widget.map.grid.shape == result.heat.shape
+    assert "tangent planes" not in text  # corners given as numbers: nothing was located again
+    result.relocation = {"views": 16, "median_move_px": 0.021, "detector_outward_px": 0.006}
+    widget.set_result(result)
+    assert "corners of 16 views located again" in widget.summary.text() and "+0.006 px" in widget.summary.text()
     widget.set_result(None)
     assert widget.summary.text() == "no projection uncertainty" and widget.map.grid is None
 
