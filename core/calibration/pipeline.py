@@ -303,7 +303,8 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         first, model_reason = _solve_auto(*points(search), image_size, search)
     else:
         first = solve(model, *points(search), image_size, views=search, robust=False, select_robustly=True)
-    relocated = relocate_corners(detections, candidates, CameraModel(first.model, image_size, first.K, first.dist))
+    relocated = relocate_corners(detections, sorted(set(search) | set(chosen)),
+                                 CameraModel(first.model, image_size, first.K, first.dist))
     if relocated is not None:  # the still images' corners, located again with the lens known: solve on those
         detections = relocated
         first = solve(first.model, *points(search), image_size, views=search, robust=False, select_robustly=True)
