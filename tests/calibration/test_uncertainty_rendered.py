@@ -10,11 +10,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from calibration_truth import BOARD, SQUARE_M
-from calibration_truth import RENDERED_LENSES
+from calibration_truth import BOARD, FISHEYE_TRUTH, RENDERED_LENSES, SQUARE_M
+from core.calibration.detect import detect_board
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration.pipeline import solve_views
 from core.calibration.uncertainty import FOLD_ALPHA
+from core.synthetic.checkerboard import render_views
 
 
 def _calibrate(detections, lens):
@@ -55,6 +56,27 @@ def test_done_when_on_rendered_images(rendered_lens_draws, lens):
             assert report["k3"]["free"] and result.camera.dist[4] == pytest.approx(-0.06, abs=0.03)
         true_sq.append(np.nanmean(error ** 2))
         stated_sq.append(result.uncertainty_px ** 2)
+    assert 0.5 < np.sqrt(np.mean(true_sq) / np.mean(stated_sq)) < 2.0
+
+
+@pytest.mark.slow
+def test_fisheye_small_boards_state_an_honest_1_sigma():
+    """The fisheye with small boards, whose detector bias (shared by every view) kept its error at about 0.05 px
+    whatever the view count, twice the stated figure at 40 views: with the corners located again in the lens's
+    tangent planes (rectified.py) the error falls with the views and the stated 1-sigma holds (measured over 20
+    pose sets: 0.0165 px true, true / stated 0.81 at 20 views)."""
+    true_sq, stated_sq = [], []
+    for draw in range(6):
+        views = render_views(FISHEYE_TRUTH, BOARD, SQUARE_M, 20, seed=100 + draw, noise_sigma=1.5, blur_sigma=0.7,
+                             size_range=(0.2, 0.32), max_tilt_deg=35.0)
+        detections = [detect_board(image, BOARD, label=f"v{k:02d}", keep_patches=True)
+                      for k, image in enumerate(views.images)]
+        result = solve_views(detections, BOARD, SQUARE_M, "fisheye")
+        error = projection_difference(result.camera, FISHEYE_TRUTH, data_pixels(result.heat, FISHEYE_TRUTH.image_size))
+        assert np.nanpercentile(error, 95) < 0.1
+        true_sq.append(np.nanmean(error ** 2))
+        stated_sq.append(result.uncertainty_px ** 2)
+    assert np.sqrt(np.mean(true_sq)) < 0.03
     assert 0.5 < np.sqrt(np.mean(true_sq) / np.mean(stated_sq)) < 2.0
 
 
