@@ -16,12 +16,15 @@ gradients g (Sobel), the corner q is the point every gradient is orthogonal to, 
 in closed form. Here p and g are first carried into the tangent plane of the corner's ray (the first
 calibration's lens model): a perspective view keeps the board's edges straight. The map from image to tangent
 plane is a cubic polynomial per corner, fitted to the lens model's exact projection of a 7 x 7 grid over the
-window (its misfit is under 1e-4 px); gradients transform by its inverse transposed Jacobian. Weights: a Gaussian
+window (its misfit over the window: 1e-6 px at a fisheye's centre, 0.002 px at its image corner); gradients
+transform by its inverse transposed Jacobian. Weights: a Gaussian
 of the window's half-width about the current estimate, three passes. The pixels are those of the frame itself
 (no resampling). Datta, Kim and Kanade ("Accurate camera calibration using iterative refinement of control
 points", 2009) refine in one fronto-parallel image per view instead; the tangent plane needs no board pose.
 
-Patches: the frame's pixels around each corner (`CornerPatches`, kept at detection time) are all this needs.
+Patches: the frame's pixels around each corner (`CornerPatches`, kept at detection time) are all this needs. Still
+images keep them (`detect.detect_board(keep_patches=True)`); video frames do not (the README's board-video row:
+there the compressed frames' noise, not this bias, limits the corners, and the step would triple the time).
 Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel).
 """
 from __future__ import annotations
@@ -128,11 +131,16 @@ def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) 
     directions = zi[:, None, :] + (tangent[None, :, :1] * xi[:, None, :] + tangent[None, :, 1:] * yi[:, None, :]) \
         / si[:, None, None]
     image = camera.project(directions.reshape(-1, 3)).reshape(len(index), -1, 2) - c[:, None, :]
-    if not np.all(np.isfinite(image)):
-        return c
+    # A window reaching past what the model projects (a fisheye's rays near 90 degrees): that corner stays.
+    mapped = np.all(np.isfinite(image), axis=(1, 2))
+    image[~mapped] = tangent  # a placeholder (identity) so that every corner's system is solvable
     terms = _cubic_terms(image[..., 0] / reach, image[..., 1] / reach)
     terms_T = terms.transpose(0, 2, 1)
-    coef = np.linalg.solve(np.matmul(terms_T, terms), np.matmul(terms_T, tangent / reach))  # (m, 10, 2)
+    normal = np.matmul(terms_T, terms)
+    conditioned = np.linalg.cond(normal) < 1e12
+    normal[~conditioned] = np.eye(10)
+    mapped &= conditioned
+    coef = np.linalg.solve(normal, np.matmul(terms_T, tangent / reach))  # (m, 10, 2)
     # The window: the frame's pixels within h of the rounded corner.
     steps = np.arange(-h, h + 1)
     du, dv = (a.ravel() for a in np.meshgrid(steps, steps))
@@ -170,5 +178,6 @@ def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) 
                                                                  A[:, 0, 0] * b[:, 1] - A[:, 1, 0] * b[:, 0]])
                             / safe[:, None], 0.0)
     back = camera.project(zi + (estimate[:, :1] * xi + estimate[:, 1:] * yi) / si[:, None])
-    ok = inside & solvable & np.all(np.isfinite(back), axis=1) & (np.linalg.norm(back - c, axis=1) < MAX_MOVE_PX)
+    ok = mapped & inside & solvable & np.all(np.isfinite(back), axis=1) & (np.linalg.norm(back - c, axis=1)
+                                                                           < MAX_MOVE_PX)
     return np.where(ok[:, None], back, c)

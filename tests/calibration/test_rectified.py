@@ -90,3 +90,20 @@ def test_a_crop_past_the_frame_repeats_its_edge_and_a_corner_there_keeps_a_sane_
     camera = CameraModel("pinhole", (60, 40), np.array([[50.0, 0, 30.0], [0, 50.0, 20.0], [0, 0, 1]]), [-0.2, 0, 0, 0, 0])
     moved = tangent_plane_corners(patches, corners, camera)  # no board here: nothing to find, nothing breaks
     assert np.all(np.isfinite(moved)) and np.all(np.linalg.norm(moved - corners, axis=1) <= 1.0)
+
+
+def test_a_corner_whose_window_the_lens_cannot_project_stays_and_the_others_move(fisheye_views):
+    """A fisheye corner 88.5 degrees from the axis (its window's tangent plane reaches past 90 degrees, where the
+    OpenCV model projects nothing) keeps its position, without holding back the other corners of its window size
+    (a NaN in one corner's map had kept every corner of the group where the detector put it)."""
+    _, views = fisheye_views
+    image, true = views.images[0], views.corners_px[0]
+    det = detect_board(image, BOARD, keep_patches=True)
+    corners = det.corners.copy()
+    corners[0] = (745.0, 556.0)  # 88.5 degrees off the axis under the true lens
+    patches = crop_patches(image, corners, np.full(len(corners), int(det.half_windows.max())))
+    moved = tangent_plane_corners(patches, corners, FISHEYE_TRUTH)
+    assert np.array_equal(moved[0], corners[0])
+    error = {name: np.mean(np.linalg.norm(c[1:] - true[1:], axis=1)) for name, c in (("moved", moved),
+                                                                                     ("detected", det.corners))}
+    assert error["moved"] < error["detected"]
