@@ -30,6 +30,7 @@ Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import cv2
 import numpy as np
@@ -54,6 +55,10 @@ class CornerPatches:
     images: np.ndarray
     origins: np.ndarray
     half_windows: np.ndarray
+
+    def subset(self, index: np.ndarray) -> "CornerPatches":
+        """The crops of the corners `index`."""
+        return CornerPatches(self.images[index], self.origins[index], self.half_windows[index])
 
 
 def crop_patches(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarray) -> CornerPatches:
@@ -88,17 +93,21 @@ def _cubic_terms(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.stack([np.ones_like(u), u, v, u * u, u * v, v * v, u ** 3, u * u * v, u * v * v, v ** 3], axis=-1)
 
 
-def _cubic_map(coef: np.ndarray, u: np.ndarray, v: np.ndarray):
-    """The cubics `coef` (m, 10, 2) (monomials in `_cubic_terms` order) at u, v (m, K), and their u and v
-    derivatives, each (m, K, 2): evaluated term by term (a (m, K, 10) array of monomials costs twice as much)."""
-    a = [coef[:, i, None, :] for i in range(10)]
-    u, v = u[..., None], v[..., None]
-    uu, uv, vv = u * u, u * v, v * v
-    value = a[0] + a[1] * u + a[2] * v + a[3] * uu + a[4] * uv + a[5] * vv + (a[6] * u + a[7] * v) * uu \
-        + (a[8] * u + a[9] * v) * vv
-    d_u = a[1] + 2 * a[3] * u + a[4] * v + 3 * a[6] * uu + 2 * a[7] * uv + a[8] * vv
-    d_v = a[2] + a[4] * u + 2 * a[5] * v + a[7] * uu + 2 * a[8] * uv + 3 * a[9] * vv
-    return value, d_u, d_v
+@lru_cache(maxsize=64)
+def _window(h: int):
+    """A half-window h's pixel offsets du, dv (K,) from its middle pixel, and the cubic's monomials there with
+    their u and v derivatives (K, 10) each, u, v the offsets over h + 2 (the reach the map is fitted over):
+    shared by every corner of that window size (read-only)."""
+    steps = np.arange(-h, h + 1)
+    du, dv = (a.ravel() for a in np.meshgrid(steps, steps))
+    u, v = du / (h + 2.0), dv / (h + 2.0)
+    zero, one = np.zeros_like(u), np.ones_like(u)
+    d_u = np.stack([zero, one, zero, 2 * u, v, zero, 3 * u * u, 2 * u * v, v * v, zero], axis=-1)
+    d_v = np.stack([zero, zero, one, zero, u, 2 * v, zero, u * u, 2 * u * v, 3 * v * v], axis=-1)
+    out = (du, dv, _cubic_terms(u, v), d_u, d_v)
+    for array in out:
+        array.setflags(write=False)
+    return out
 
 
 def tangent_plane_corners(patches: CornerPatches, corners: np.ndarray, camera: CameraModel) -> np.ndarray:
@@ -130,7 +139,9 @@ def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) 
     tangent = np.stack(np.meshgrid(grid, grid), axis=-1).reshape(-1, 2)
     directions = zi[:, None, :] + (tangent[None, :, :1] * xi[:, None, :] + tangent[None, :, 1:] * yi[:, None, :]) \
         / si[:, None, None]
-    image = camera.project(directions.reshape(-1, 3)).reshape(len(index), -1, 2) - c[:, None, :]
+    centre = np.rint(c).astype(int)  # the window's middle pixel: the map is fitted about it, so that every corner
+    #                                  of the group evaluates it at the same integer offsets
+    image = camera.project(directions.reshape(-1, 3)).reshape(len(index), -1, 2) - centre[:, None, :]
     # A window reaching past what the model projects (a fisheye's rays near 90 degrees): that corner stays.
     mapped = np.all(np.isfinite(image), axis=(1, 2))
     image[~mapped] = tangent  # a placeholder (identity) so that every corner's system is solvable
@@ -142,9 +153,7 @@ def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) 
     mapped &= conditioned
     coef = np.linalg.solve(normal, np.matmul(terms_T, tangent / reach))  # (m, 10, 2)
     # The window: the frame's pixels within h of the rounded corner.
-    steps = np.arange(-h, h + 1)
-    du, dv = (a.ravel() for a in np.meshgrid(steps, steps))
-    centre = np.rint(c).astype(int)
+    du, dv, terms, d_u, d_v = _window(h)
     local = patches.origins[index]
     rows = centre[:, 1, None] + dv[None, :] - local[:, 1, None]
     cols = centre[:, 0, None] + du[None, :] - local[:, 0, None]
@@ -154,28 +163,25 @@ def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) 
     which = index[:, None]
     g_x = grad_x[which, rows, cols].astype(np.float64)
     g_y = grad_y[which, rows, cols].astype(np.float64)
-    offset_x = (centre[:, 0, None] + du[None, :] - c[:, 0, None]) / reach  # image offsets from the corner, scaled
-    offset_y = (centre[:, 1, None] + dv[None, :] - c[:, 1, None]) / reach
-    position, J_u, J_v = _cubic_map(coef, offset_x, offset_y)
-    position = position * reach  # tangent-plane px, (m, K, 2); J_u, J_v: d tangent / d image u and v
+    position = np.matmul(terms, coef) * reach  # tangent-plane px, (m, K, 2)
+    J_u, J_v = np.matmul(d_u, coef), np.matmul(d_v, coef)  # d tangent / d image u and v, (m, K, 2)
     # g_tangent = J^-T g_image, J = [[J_u0, J_v0], [J_u1, J_v1]] (d tangent_i / d image_j), inverted in closed form
     det = J_u[..., 0] * J_v[..., 1] - J_v[..., 0] * J_u[..., 1]
     t_x = (J_v[..., 1] * g_x - J_u[..., 1] * g_y) / det
     t_y = (-J_v[..., 0] * g_x + J_u[..., 0] * g_y) / det
-    gradient = np.stack([t_x, t_y], axis=-1)  # (m, K, 2)
-    along = np.sum(gradient * position, axis=-1)  # g . p
+    along = t_x * position[..., 0] + t_y * position[..., 1]  # g . p
+    # Per pixel, what the weighted sums need: g g^T's three entries and g (g . p), (m, K, 5)
+    products = np.stack([t_x * t_x, t_x * t_y, t_y * t_y, t_x * along, t_y * along], axis=-1)
     estimate = np.zeros((len(index), 2))  # tangent-plane px from the detected corner
     solvable = np.ones(len(index), bool)
     for _ in range(PASSES):
-        weight = np.exp(-np.sum((position - estimate[:, None, :]) ** 2, axis=-1) / float(h * h))
-        weighted_T = (gradient * weight[..., None]).transpose(0, 2, 1)  # (m, 2, K)
-        A = np.matmul(weighted_T, gradient)  # sum w g g^T
-        b = np.matmul(weighted_T, along[..., None])[..., 0]  # sum w g (g . p)
-        determinant = A[:, 0, 0] * A[:, 1, 1] - A[:, 0, 1] * A[:, 1, 0]
-        solvable = determinant > 1e-12 * (A[:, 0, 0] + A[:, 1, 1]) ** 2
+        distance2 = (position[..., 0] - estimate[:, :1]) ** 2 + (position[..., 1] - estimate[:, 1:]) ** 2
+        weight = np.exp(distance2 * (-1.0 / (h * h)))
+        xx, xy, yy, bx, by = np.matmul(weight[:, None, :], products)[:, 0, :].T  # sum w g g^T, sum w g (g . p)
+        determinant = xx * yy - xy * xy
+        solvable = determinant > 1e-12 * (xx + yy) ** 2
         safe = np.where(solvable, determinant, 1.0)
-        estimate = np.where(solvable[:, None], np.column_stack([A[:, 1, 1] * b[:, 0] - A[:, 0, 1] * b[:, 1],
-                                                                 A[:, 0, 0] * b[:, 1] - A[:, 1, 0] * b[:, 0]])
+        estimate = np.where(solvable[:, None], np.column_stack([yy * bx - xy * by, xx * by - xy * bx])
                             / safe[:, None], 0.0)
     back = camera.project(zi + (estimate[:, :1] * xi + estimate[:, 1:] * yi) / si[:, None])
     ok = mapped & inside & solvable & np.all(np.isfinite(back), axis=1) & (np.linalg.norm(back - c, axis=1)

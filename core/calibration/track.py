@@ -47,6 +47,7 @@ import numpy as np
 
 from core.calibration.detect import (Detection, DetectorSettings, FrameItem, check_view, corner_spacing,
                                      detect_board, half_windows, refine_corners)
+from core.calibration.rectified import crop_patches
 from core.threads import opencv_single_threaded
 
 # The refined grid must be the previous grid moved by a homography to within this fraction of the corner spacing
@@ -125,7 +126,12 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
         worst = int(np.argmax(misfit - TRACK_CONSISTENCY * spacing))
         return f"lost in tracking: corner {worst} is {misfit[worst]:.1f} px off the board's grid"
     det.located = refined
-    return check_view(det, gray, refined, board_size, s) if check else ""
+    if not check:
+        return ""
+    reason = check_view(det, gray, refined, board_size, s)
+    if not reason:  # a view: its corners' pixels kept for the relocation (rectified.py, pipeline.relocate_corners)
+        det.patches = crop_patches(gray, refined, half)
+    return reason
 
 
 def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> np.ndarray:
@@ -164,7 +170,7 @@ def _search(image: np.ndarray, board_size: tuple[int, int], settings: DetectorSe
         except FutureTimeout:
             return _unfinished(info, _timed_out(settings.frame_timeout_s))
     return detect_board(image, board_size, settings, info["label"], info["source"], info.get("frame_index"),
-                        info.get("t_video_s"))
+                        info.get("t_video_s"), keep_patches=True)
 
 
 def _same_order(previous: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> bool:
@@ -304,7 +310,8 @@ class _Chain:
         searching = len(self.recent) >= 6 and sum(self.recent) >= len(self.recent) / 2
         if searching and self.inbox.full() and info.get("candidate", True) and image is not None:
             searched = self.pool.submit(detect_board, image, self.board_size, self.settings, info["label"],
-                                        info["source"], info.get("frame_index"), info.get("t_video_s"))
+                                        info["source"], info.get("frame_index"), info.get("t_video_s"),
+                                        keep_patches=True)
             item = ({**info, "searched": searched}, image)
         try:
             self.inbox.put(item, timeout=self.timeout_s)
@@ -436,7 +443,6 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
                 for chain in chains.values():
                     chain.close()
                 chains.clear()
-                # A still keeps its corners' pixels: they are located again once the lens is known (rectified.py).
                 job = (pool.submit(detect_board, image, board_size, settings, info["label"], info["source"],
                                    info.get("frame_index"), info.get("t_video_s"), keep_patches=True)
                        if image is not None else

@@ -16,7 +16,7 @@ from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration import calibrate
 from core.calibration.rectified import crop_patches, tangent_plane_corners
 from core.camera.model import CameraModel
-from core.synthetic.checkerboard import CheckerboardRenderer
+from core.synthetic.checkerboard import CheckerboardRenderer, render_calibration_video
 
 
 def _errors(views, truth):
@@ -107,3 +107,23 @@ def test_a_corner_whose_window_the_lens_cannot_project_stays_and_the_others_move
     error = {name: np.mean(np.linalg.norm(c[1:] - true[1:], axis=1)) for name, c in (("moved", moved),
                                                                                      ("detected", det.corners))}
     assert error["moved"] < error["detected"]
+
+
+@pytest.mark.slow
+def test_a_fisheye_board_video_is_relocated_and_its_1_sigma_holds(tmp_path, monkeypatch):
+    """A fisheye board video: its views' detector bias (shared, outwards) is large against what 100-odd views
+    determine, so the views are located again (pipeline.video_bias_matters). Without that the calibration
+    stated 0.019 px while 0.098 px from the truth on the bench's 20 s clip."""
+    truth = render_calibration_video(tmp_path / "fisheye.mp4", FISHEYE_TRUTH, BOARD, SQUARE_M, duration_s=8.0,
+                                     fps=30.0, seed=1)
+    relocated = calibrate([truth.path], BOARD, SQUARE_M, model="fisheye")
+    monkeypatch.setattr(pipeline, "video_bias_matters", lambda *args: False)
+    detected = calibrate([truth.path], BOARD, SQUARE_M, model="fisheye")
+    assert relocated.relocation["views"] == relocated.n_used and relocated.relocation["detector_outward_px"] > 0.01
+    assert not detected.relocation
+    error = {}
+    for name, result in (("relocated", relocated), ("detected", detected)):
+        pixels = data_pixels(result.heat, FISHEYE_TRUTH.image_size)
+        error[name] = np.sqrt(np.nanmean(projection_difference(result.camera, FISHEYE_TRUTH, pixels) ** 2))
+    assert error["relocated"] < 0.6 * error["detected"]
+    assert error["relocated"] / relocated.uncertainty_px < 2.0 < error["detected"] / detected.uncertainty_px
