@@ -25,7 +25,7 @@ nearest each sample); the rendered clip has none to skip, `--b-frames 2` re-enco
 coding of many cameras) and both methods read that.
 
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
-or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 19 --cache DIR`
+or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 19 --cache DIR [--lens fisheye]`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run; `--cache`
 keeps the rendered clip for the next run).
 """
@@ -57,6 +57,11 @@ SQUARE_M = 0.03
 # The issue's lens: fx / fy = 1105.0 / 1103.5 = 1.0014 (non-square pixels a calibration must free).
 TRUTH = CameraModel("pinhole", (1280, 960), np.array([[1105.0, 0, 645.3], [0, 1103.5, 478.1], [0, 0, 1]]),
                     [-0.28, 0.08, 0.0005, -0.0003, 0.0])
+# For --honesty-seeds --lens fisheye: the tests' fisheye (tests/calibration/calibration_truth.py), about 150 degrees
+# across the diagonal, whose detector bias the relocation removes (core/calibration/rectified.py).
+FISHEYE = CameraModel("fisheye", (800, 600), np.array([[270.0, 0, 401.2], [0, 270.8, 301.1], [0, 0, 1]]),
+                      [0.04, -0.015, 0.003, -0.0008])
+LENSES = {"pinhole": TRUTH, "fisheye": FISHEYE}
 
 
 def timed(command: list[str]) -> tuple[float, float]:
@@ -69,12 +74,14 @@ def timed(command: list[str]) -> tuple[float, float]:
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
-def rendered_clip(folder: Path, fps: float, seconds: float, b_frames: int = 0, seed: int = 7) -> Path:
-    video = folder / f"board_{fps:g}fps_{seconds:g}s_seed{seed}.mp4"
+def rendered_clip(folder: Path, fps: float, seconds: float, b_frames: int = 0, seed: int = 7,
+                  lens: str = "pinhole") -> Path:
+    prefix = "board" if lens == "pinhole" else f"board_{lens}"
+    video = folder / f"{prefix}_{fps:g}fps_{seconds:g}s_seed{seed}.mp4"
     if not video.exists():
         t0 = time.perf_counter()
         partial = video.with_suffix(".part.mp4")
-        render_calibration_video(partial, TRUTH, BOARD, SQUARE_M, duration_s=seconds, fps=fps, seed=seed)
+        render_calibration_video(partial, LENSES[lens], BOARD, SQUARE_M, duration_s=seconds, fps=fps, seed=seed)
         partial.rename(video)
         print(f"rendered {video.name} in {time.perf_counter() - t0:.1f} s")
     if not b_frames:
@@ -115,6 +122,8 @@ def main() -> int:
     parser.add_argument("--b-frames", type=int, default=0,
                         help="re-encode the clip with this many B-frames between references (a camera's coding; "
                              "the default 0 is the rendered clip: every frame a reference)")
+    parser.add_argument("--lens", choices=sorted(LENSES), default="pinhole",
+                        help="with --honesty-seeds: the issue's pinhole lens (default) or a fisheye")
     parser.add_argument("--honesty-seeds", type=int, metavar="N",
                         help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
                              "compare the stated 1-sigma with the true error over them")
@@ -192,13 +201,16 @@ def honesty_over_clips(args) -> int:
         folder = args.cache or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         for seed in range(1, args.honesty_seeds + 1):
-            video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed)
-            result = calibrate([video], BOARD, SQUARE_M)
-            diff = projection_difference(result.camera, TRUTH, data_pixels(result.heat, TRUTH.image_size))
+            truth = LENSES[args.lens]
+            video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed, args.lens)
+            result = calibrate([video], BOARD, SQUARE_M, model=truth.model)
+            diff = projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
             true_rms = float(np.sqrt(np.nanmean(diff ** 2)))
             rows.append((true_rms, result.uncertainty_px, float(np.nanpercentile(diff, 95))))
+            relocated = (f"; views relocated, detector bias {result.relocation['detector_outward_px']:+.3f} px"
+                         if result.relocation.get("median_move_px") is not None else "")
             print(f"seed {seed:2d}: {result.n_used} views, true RMS {true_rms:.4f} px, stated {result.uncertainty_px:.4f}"
-                  f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px", flush=True)
+                  f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px{relocated}", flush=True)
     table = np.array(rows)
     print(f"over {len(rows)} clips: RMS(true) / RMS(stated) "
           f"{np.sqrt(np.mean(table[:, 0] ** 2)) / np.sqrt(np.mean(table[:, 1] ** 2)):.2f}; "
