@@ -36,6 +36,7 @@ from functools import lru_cache
 
 import cv2
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from core.calibration.rays import unit_rays
 from core.camera.model import CameraModel
@@ -68,12 +69,19 @@ def crop_patches(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarray
     reaches past the frame's border its edge pixels are repeated."""
     half_windows = np.broadcast_to(np.asarray(half_windows, dtype=int), (len(corners),)).copy()
     radius = int(half_windows.max()) + PATCH_MARGIN_PX
-    steps = np.arange(-radius, radius + 1)
+    side = 2 * radius + 1
     centre = np.rint(np.asarray(corners, dtype=np.float64)).astype(int)
-    rows = np.clip(centre[:, 1, None] + steps[None, :], 0, gray.shape[0] - 1)
-    cols = np.clip(centre[:, 0, None] + steps[None, :], 0, gray.shape[1] - 1)
-    images = gray[rows[:, :, None], cols[:, None, :]]
-    return CornerPatches(images, centre - radius, half_windows)
+    origins = centre - radius
+    h, w = gray.shape[:2]
+    if (np.all(origins >= 0) and np.all(origins[:, 0] + side <= w) and np.all(origins[:, 1] + side <= h)):
+        # every crop inside the frame: one gather from the frame's windows (a tenth of the cost of the indices below)
+        images = sliding_window_view(gray, (side, side))[origins[:, 1], origins[:, 0]]
+    else:
+        steps = np.arange(side)
+        rows = np.clip(origins[:, 1, None] + steps[None, :], 0, h - 1)
+        cols = np.clip(origins[:, 0, None] + steps[None, :], 0, w - 1)
+        images = gray[rows[:, :, None], cols[:, None, :]]
+    return CornerPatches(images, origins, half_windows)
 
 
 def _tangent_frames(camera: CameraModel, corners: np.ndarray):
