@@ -58,7 +58,7 @@ from core.calibration.defaults import DEFAULT_MAX_VIEWS
 from core.calibration.detect import Detection, DetectorSettings, FrameItem
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
-from core.calibration.rectified import tangent_plane_corners
+from core.calibration.rectified import CornerPatches, tangent_plane_corners
 from core.calibration.solve import Solution, parameter_report, solve
 from core.calibration.track import detect_many
 from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
@@ -392,10 +392,10 @@ def _detected(det: Detection) -> np.ndarray:
 
 
 # The detector's mean outward bias is estimated on BIAS_SAMPLE_CORNERS corners spread over each of
-# BIAS_SAMPLE_VIEWS video views spread through the video (the relocation's own scatter, about 0.02 px a corner,
-# averages to 0.003 px), and matters when it exceeds BIAS_MATTERS_FRACTION of the calibration's expected
-# projection 1-sigma: a shared error of a quarter of it adds 3 % to the error in quadrature.
-BIAS_SAMPLE_VIEWS = 8
+# BIAS_SAMPLE_VIEWS video views spread through the video (each corner in its own window: a sample cut to one
+# window size scattered 2-3x more between runs), and matters when it exceeds BIAS_MATTERS_FRACTION of the
+# calibration's expected projection 1-sigma: a shared error of a quarter of it adds 3 % to the error in quadrature.
+BIAS_SAMPLE_VIEWS = 16
 BIAS_SAMPLE_CORNERS = 8
 BIAS_MATTERS_FRACTION = 0.25
 
@@ -404,21 +404,25 @@ def video_bias_matters(views: list[Detection], camera: CameraModel, sigma_px: fl
     """Whether the detector's mean outward bias through `camera`, estimated on a sample of the corners of `views`
     (their relocation against the detector's corners), exceeds BIAS_MATTERS_FRACTION x `sigma_px` (the
     projection 1-sigma the solve expects; None: it matters). On the bench's clips: the pinhole board videos
-    (seeds 1-12) 0.001-0.010 px against 0.014-0.021 px, not relocated; a fisheye board video 0.039 px against
+    (seeds 1-12) 0.003-0.009 px against 0.014-0.021 px, not relocated; a fisheye board video 0.036 px against
     0.004 px, relocated (its true error 0.098 -> 0.027 px, its stated 1-sigma 0.019 px)."""
     if sigma_px is None:
         return True
-    principal = camera.K[:2, 2]
-    outward = []
+    by_window: dict[int, list] = {}  # the sample's corners by half-window, each crop cut to its own window: one
+    #                                  call per window size for the whole sample
     for k in np.unique(np.linspace(0, len(views) - 1, BIAS_SAMPLE_VIEWS).astype(int)):
         det = views[k]
-        detected = _detected(det)
-        sample = np.unique(np.linspace(0, len(detected) - 1, BIAS_SAMPLE_CORNERS).astype(int))
-        moved = tangent_plane_corners(det.patches.subset(sample), detected[sample], camera)
-        radial = detected[sample] - principal
+        for c in np.unique(np.linspace(0, len(det.patches.images) - 1, BIAS_SAMPLE_CORNERS).astype(int)):
+            h = int(det.patches.half_windows[c])
+            by_window.setdefault(h, []).append((det.patches.subset([c]).trimmed(h), _detected(det)[c]))
+    shifts = []
+    for group in by_window.values():
+        detected = np.array([corner for _, corner in group])
+        moved = tangent_plane_corners(CornerPatches.joined([patch for patch, _ in group]), detected, camera)
+        radial = detected - camera.K[:2, 2]
         direction = radial / np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-9)
-        outward.append(np.sum((detected[sample] - moved) * direction, axis=1))
-    bias = float(np.mean(np.concatenate(outward))) if outward else 0.0
+        shifts.append(np.sum((detected - moved) * direction, axis=1))
+    bias = float(np.mean(np.concatenate(shifts))) if shifts else 0.0
     return bias > BIAS_MATTERS_FRACTION * sigma_px
 
 

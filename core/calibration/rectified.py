@@ -63,6 +63,20 @@ class CornerPatches:
         """The crops of the corners `index`."""
         return CornerPatches(self.images[index], self.origins[index], self.half_windows[index])
 
+    def trimmed(self, half_window: int) -> "CornerPatches":
+        """The crops cut down to what `half_window` (at most every corner's) needs, with that half-window: crops
+        of different frames then share a size and go through `tangent_plane_corners` together."""
+        cut = (self.images.shape[1] - 1) // 2 - (int(half_window) + PATCH_MARGIN_PX)
+        side = self.images.shape[1] - 2 * cut
+        return CornerPatches(self.images[:, cut:cut + side, cut:cut + side], self.origins + cut,
+                             np.full(len(self.images), int(half_window)))
+
+    @staticmethod
+    def joined(parts: list["CornerPatches"]) -> "CornerPatches":
+        """Crops of one size from several frames as one set."""
+        return CornerPatches(np.concatenate([p.images for p in parts]), np.concatenate([p.origins for p in parts]),
+                             np.concatenate([p.half_windows for p in parts]))
+
 
 def crop_patches(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarray) -> CornerPatches:
     """Square crops (half-side max half-window + PATCH_MARGIN_PX) of `gray` about each corner (M, 2); where a crop

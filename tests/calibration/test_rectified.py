@@ -87,6 +87,9 @@ def test_a_crop_past_the_frame_repeats_its_edge_and_a_corner_there_keeps_a_sane_
     assert patches.images.shape == (3, side, side)
     assert patches.images[0, 0, 0] == gray[0, 0] and patches.images[1, -1, -1] == gray[-1, -1]
     assert np.array_equal(patches.images[2], gray[20 - 7:20 + 8, 30 - 7:30 + 8])
+    small = patches.trimmed(2)  # cut to what a 2 px half-window needs: the same pixels about the same corner
+    assert small.images.shape == (3, 11, 11) and np.array_equal(small.images[2], gray[20 - 5:20 + 6, 30 - 5:30 + 6])
+    assert np.array_equal(small.origins[2], (25, 15)) and list(small.half_windows) == [2, 2, 2]
     camera = CameraModel("pinhole", (60, 40), np.array([[50.0, 0, 30.0], [0, 50.0, 20.0], [0, 0, 1]]), [-0.2, 0, 0, 0, 0])
     moved = tangent_plane_corners(patches, corners, camera)  # no board here: nothing to find, nothing breaks
     assert np.all(np.isfinite(moved)) and np.all(np.linalg.norm(moved - corners, axis=1) <= 1.0)
