@@ -148,17 +148,14 @@ def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int
     along_x = np.gradient(grid, axis=1)  # half the distance between the neighbours in the row (one-sided at ends)
     along_y = np.gradient(grid, axis=0)
     h, w = gray.shape[:2]
-
-    def sample(offset):
-        points = np.rint(grid + 0.3 * offset).astype(int)
-        inside = (points[..., 0] >= 0) & (points[..., 0] < w) & (points[..., 1] >= 0) & (points[..., 1] < h)
-        values = gray[np.clip(points[..., 1], 0, h - 1), np.clip(points[..., 0], 0, w - 1)].astype(np.float64)
-        return np.where(inside, values, np.nan)
-
-    diagonal = sample(along_x + along_y) + sample(-along_x - along_y)
-    anti = sample(along_x - along_y) + sample(-along_x + along_y)
+    # the four samples at once (one gather): +diagonal, -diagonal, +anti-diagonal, -anti-diagonal
+    diagonal, anti = along_x + along_y, along_x - along_y
+    points = np.rint(grid[None] + 0.3 * np.stack([diagonal, -diagonal, anti, -anti])).astype(int)
+    inside = (points[..., 0] >= 0) & (points[..., 0] < w) & (points[..., 1] >= 0) & (points[..., 1] < h)
+    values = gray[np.clip(points[..., 1], 0, h - 1), np.clip(points[..., 0], 0, w - 1)].astype(np.float64)
+    values[~inside] = np.nan
     parity = np.where((np.arange(rows)[:, None] + np.arange(cols)[None, :]) % 2 == 0, 1.0, -1.0)
-    return (0.5 * (diagonal - anti) * parity).ravel()
+    return (0.5 * (values[0] + values[1] - values[2] - values[3]) * parity).ravel()
 
 
 def _search(image: np.ndarray, board_size: tuple[int, int], settings: DetectorSettings, info: dict) -> Detection:
