@@ -44,8 +44,6 @@ What a `CalibrationResult` keeps for the GUI:
 """
 from __future__ import annotations
 
-import os
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Iterable, Sized
@@ -58,7 +56,7 @@ from core.calibration.defaults import DEFAULT_MAX_VIEWS
 from core.calibration.detect import Detection, DetectorSettings, FrameItem
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
-from core.calibration.rectified import CornerPatches, tangent_plane_corners
+from core.calibration.relocation import expected_sigma, relocate_corners, relocation_summary
 from core.calibration.solve import Solution, parameter_report, solve
 from core.calibration.track import detect_many
 from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
@@ -116,7 +114,7 @@ class CalibrationResult:
     parameters: list[dict] = field(default_factory=list)  # solve.parameter_report: value, std, free, reason
     coverage: dict = field(default_factory=dict)          # see _coverage
     uncertainty: dict = field(default_factory=dict)       # see _uncertainty
-    relocation: dict = field(default_factory=dict)        # see relocation_summary (still images only)
+    relocation: dict = field(default_factory=dict)        # relocation.relocation_summary
 
     @property
     def n_found(self) -> int:
@@ -307,7 +305,7 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         first = solve(model, *points(search), image_size, views=search, robust=False, select_robustly=True)
     relocated = relocate_corners(detections, sorted(set(search) | set(chosen)),
                                  CameraModel(first.model, image_size, first.K, first.dist),
-                                 _expected_sigma(first, detections, image_size, len(chosen)))
+                                 expected_sigma(first, detections, image_size, len(chosen)))
     if relocated is not None:  # the corners located again with the lens known: solve on those
         detections = relocated
         first = solve(first.model, *points(search), image_size, views=search, robust=False, select_robustly=True)
@@ -342,105 +340,6 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         settings={"requested_model": model, "max_views": max_views, "cross_validate": cross_validate},
         parameters=parameter_report(sol), coverage=coverage, uncertainty=uncertainty,
         relocation=relocation_summary([detections[v] for v in sol.views], camera))
-
-
-def relocate_corners(detections: list[Detection], views: list[int], camera: CameraModel,
-                     video_sigma_px: float | None = None) -> list[Detection] | None:
-    """`detections` with the corners of `views` that kept their pixels located again in the tangent planes of
-    `camera` (rectified.py: a lens's curvature biases the detector outwards, the same way in every view), as new
-    Detections marked `relocated`; None when nothing is relocated.
-    Still images are always relocated (cheap, and the corners' error halves). Video frames are relocated only
-    where the detector's bias matters (`video_bias_matters`): their corners carry the compressed frames' noise,
-    which the relocation hardly lowers (0.070 -> 0.066 px on the bench's clips), and with large windows it costs
-    about 25 ms a view, more than the rest of the calibration."""
-    kept = [k for k in views if detections[k].patches is not None]
-    if not kept:
-        return None
-    frames = [k for k in kept if detections[k].frame_index is not None]
-    if frames and not video_bias_matters([detections[k] for k in frames], camera, video_sigma_px):
-        kept = [k for k in kept if detections[k].frame_index is None]
-        if not kept:
-            return None
-    def relocated(det: Detection) -> Detection:
-        detected = _detected(det)
-        return replace(det, corners=tangent_plane_corners(det.patches, detected, camera), relocated=True,
-                       detected=detected)
-
-    out = list(detections)
-    with ThreadPoolExecutor(max_workers=max(1, os.cpu_count() or 1)) as pool:  # numpy's array work frees the GIL
-        for k, det in zip(kept, pool.map(relocated, [detections[k] for k in kept])):
-            out[k] = det
-    return out
-
-
-def _expected_sigma(search: Solution, detections: list[Detection], image_size, n_final: int) -> float | None:
-    """The projection 1-sigma (px, RMS over the search views' data area, rotation absorbed) the final solve of
-    `n_final` views can expect: the search solve's covariance figure scaled by sqrt(search views / final
-    views). None when the search solve has no covariance."""
-    if search.cov is None or not search.cov_names:
-        return None
-    corners = np.vstack([detections[v].corners for v in search.views])
-    pixels = diag.data_pixels(diag.heat_map(corners, image_size), image_size, per_cell=1)
-    camera = CameraModel(search.model, image_size, search.K, search.dist)
-    sigma = projection_sigma(camera, search.cov_names, search.cov, pixels)
-    return float(np.sqrt(np.nanmean(sigma ** 2)) * np.sqrt(len(search.views) / max(n_final, 1)))
-
-
-def _detected(det: Detection) -> np.ndarray:
-    """The detector's corners (a re-solve starts from them again, not from a relocation)."""
-    return det.detected if det.relocated else det.corners
-
-
-# The detector's mean outward bias is estimated on BIAS_SAMPLE_CORNERS corners spread over each of
-# BIAS_SAMPLE_VIEWS video views spread through the video (each corner in its own window: a sample cut to one
-# window size scattered 2-3x more between runs), and matters when it exceeds BIAS_MATTERS_FRACTION of the
-# calibration's expected projection 1-sigma: a shared error of a quarter of it adds 3 % to the error in quadrature.
-BIAS_SAMPLE_VIEWS = 16
-BIAS_SAMPLE_CORNERS = 8
-BIAS_MATTERS_FRACTION = 0.25
-
-
-def video_bias_matters(views: list[Detection], camera: CameraModel, sigma_px: float | None) -> bool:
-    """Whether the detector's mean outward bias through `camera`, estimated on a sample of the corners of `views`
-    (their relocation against the detector's corners), exceeds BIAS_MATTERS_FRACTION x `sigma_px` (the
-    projection 1-sigma the solve expects; None: it matters). On the bench's clips: the pinhole board videos
-    (seeds 1-12) 0.003-0.009 px against 0.014-0.021 px, not relocated; a fisheye board video 0.036 px against
-    0.004 px, relocated (its true error 0.098 -> 0.027 px, its stated 1-sigma 0.019 px)."""
-    if sigma_px is None:
-        return True
-    by_window: dict[int, list] = {}  # the sample's corners by half-window, each crop cut to its own window: one
-    #                                  call per window size for the whole sample
-    for k in np.unique(np.linspace(0, len(views) - 1, BIAS_SAMPLE_VIEWS).astype(int)):
-        det = views[k]
-        for c in np.unique(np.linspace(0, len(det.patches.images) - 1, BIAS_SAMPLE_CORNERS).astype(int)):
-            h = int(det.patches.half_windows[c])
-            by_window.setdefault(h, []).append((det.patches.subset([c]).trimmed(h), _detected(det)[c]))
-    shifts = []
-    for group in by_window.values():
-        detected = np.array([corner for _, corner in group])
-        moved = tangent_plane_corners(CornerPatches.joined([patch for patch, _ in group]), detected, camera)
-        radial = detected - camera.K[:2, 2]
-        direction = radial / np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-9)
-        shifts.append(np.sum((detected - moved) * direction, axis=1))
-    bias = float(np.mean(np.concatenate(shifts))) if shifts else 0.0
-    return bias > BIAS_MATTERS_FRACTION * sigma_px
-
-
-def relocation_summary(detections: list[Detection], camera: CameraModel) -> dict:
-    """What the relocation did to the solved views' corners (rectified.py): how many views, the median move (px)
-    and its mean component away from the principal point (px: the detector's outward bias through the lens;
-    not known for corners read back from a calibration file, which keeps only the relocated ones); empty when
-    no view was relocated (video frames)."""
-    relocated = [d for d in detections if d.relocated]
-    moved = [(d.corners - d.detected, d.detected) for d in relocated if d.detected is not None]
-    if not moved:
-        return {"views": len(relocated)} if relocated else {}
-    shift = np.vstack([m for m, _ in moved])
-    radial = np.vstack([p for _, p in moved]) - camera.K[:2, 2]
-    radius = np.linalg.norm(radial, axis=1)
-    outward = np.sum(shift * radial, axis=1)[radius > 1.0] / radius[radius > 1.0]
-    return {"views": len(relocated), "median_move_px": round(float(np.median(np.linalg.norm(shift, axis=1))), 4),
-            "detector_outward_px": round(float(-np.mean(outward)), 4)}
 
 
 def _coverage(points, image_size, grid3, heat, features) -> dict:

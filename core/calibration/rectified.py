@@ -24,7 +24,7 @@ points", 2009) refine in one fronto-parallel image per view instead; the tangent
 
 Patches: the frame's pixels around each corner (`CornerPatches`, kept at detection time: `detect.detect_board(
 keep_patches=True)`, and the board tracker's views) are all this needs. The pipeline relocates still images
-always, video views where the bias matters against the calibration's 1-sigma (`pipeline.video_bias_matters`:
+always, video views where the bias matters against the calibration's 1-sigma (`relocation.video_bias_matters`:
 a fisheye board video, not the pinhole bench clips, whose compressed frames' noise swamps it). Cost: about 7.5 ms
 a view of 54 corners with half-windows 5-18 px.
 Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel).

@@ -129,7 +129,7 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
     if not check:
         return ""
     reason = check_view(det, gray, refined, board_size, s)
-    if not reason:  # a view: its corners' pixels kept for the relocation (rectified.py, pipeline.relocate_corners)
+    if not reason:  # a view: its corners' pixels kept for the relocation (rectified.py, relocation.relocate_corners)
         det.patches = crop_patches(gray, refined, half)
     return reason
 

@@ -1,0 +1,114 @@
+"""Which views' corners are located again once the first solve knows the lens, and what that did.
+
+rectified.py locates a corner in its ray's tangent plane; this module applies it to a calibration's detections:
+`relocate_corners` (still images always, video views where `video_bias_matters`), `expected_sigma` (the
+1-sigma the final solve can expect, the yardstick), `relocation_summary` (views, median move, the detector's mean
+outward bias removed: the report's `corners` line and the JSON's `corner_relocation`). Units: px.
+"""
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+
+from core.calibration import diagnostics as diag
+from core.calibration.detect import Detection
+from core.calibration.rectified import CornerPatches, tangent_plane_corners
+from core.calibration.solve import Solution
+from core.calibration.uncertainty import projection_sigma
+from core.camera.model import CameraModel
+
+
+def relocate_corners(detections: list[Detection], views: list[int], camera: CameraModel,
+                     video_sigma_px: float | None = None) -> list[Detection] | None:
+    """`detections` with the corners of `views` that kept their pixels located again in the tangent planes of
+    `camera` (rectified.py: a lens's curvature biases the detector outwards, the same way in every view), as new
+    Detections marked `relocated`; None when nothing is relocated.
+    Still images are always relocated (cheap, and the corners' error halves). Video frames are relocated only
+    where the detector's bias matters (`video_bias_matters`): their corners carry the compressed frames' noise,
+    which the relocation hardly lowers (0.070 -> 0.066 px on the bench's clips), and at 7.5 ms a view it would
+    add 1.4 s to a 1.5 s calibration of a 200-view board video."""
+    kept = [k for k in views if detections[k].patches is not None]
+    if not kept:
+        return None
+    frames = [k for k in kept if detections[k].frame_index is not None]
+    if frames and not video_bias_matters([detections[k] for k in frames], camera, video_sigma_px):
+        kept = [k for k in kept if detections[k].frame_index is None]
+        if not kept:
+            return None
+    out = list(detections)
+    for k in kept:  # one thread: two (numpy's small arrays, the GIL) took 1.56 s against 1.23 s for 176 views
+        detected = _detected(detections[k])
+        out[k] = replace(detections[k], corners=tangent_plane_corners(detections[k].patches, detected, camera),
+                         relocated=True, detected=detected)
+    return out
+
+
+def expected_sigma(search: Solution, detections: list[Detection], image_size, n_final: int) -> float | None:
+    """The projection 1-sigma (px, RMS over the search views' data area, rotation absorbed) the final solve of
+    `n_final` views can expect: the search solve's covariance figure scaled by sqrt(search views / final
+    views). None when the search solve has no covariance."""
+    if search.cov is None or not search.cov_names:
+        return None
+    corners = np.vstack([detections[v].corners for v in search.views])
+    pixels = diag.data_pixels(diag.heat_map(corners, image_size), image_size, per_cell=1)
+    camera = CameraModel(search.model, image_size, search.K, search.dist)
+    sigma = projection_sigma(camera, search.cov_names, search.cov, pixels)
+    return float(np.sqrt(np.nanmean(sigma ** 2)) * np.sqrt(len(search.views) / max(n_final, 1)))
+
+
+def _detected(det: Detection) -> np.ndarray:
+    """The detector's corners (a re-solve starts from them again, not from a relocation)."""
+    return det.detected if det.relocated else det.corners
+
+
+# The detector's mean outward bias is estimated on BIAS_SAMPLE_CORNERS corners spread over each of
+# BIAS_SAMPLE_VIEWS video views spread through the video (each corner in its own window: a sample cut to one
+# window size scattered 2-3x more between runs), and matters when it exceeds BIAS_MATTERS_FRACTION of the
+# calibration's expected projection 1-sigma: a shared error of a quarter of it adds 3 % to the error in quadrature.
+BIAS_SAMPLE_VIEWS = 16
+BIAS_SAMPLE_CORNERS = 8
+BIAS_MATTERS_FRACTION = 0.25
+
+
+def video_bias_matters(views: list[Detection], camera: CameraModel, sigma_px: float | None) -> bool:
+    """Whether the detector's mean outward bias through `camera`, estimated on a sample of the corners of `views`
+    (their relocation against the detector's corners), exceeds BIAS_MATTERS_FRACTION x `sigma_px` (the
+    projection 1-sigma the solve expects; None: it matters). On the bench's clips: the pinhole board videos
+    (seeds 1-12) 0.003-0.009 px against 0.014-0.021 px, not relocated; a fisheye board video 0.036 px against
+    0.004 px, relocated (its true error 0.098 -> 0.027 px, its stated 1-sigma 0.019 px)."""
+    if sigma_px is None:
+        return True
+    by_window: dict[int, list] = {}  # the sample's corners by half-window, each crop cut to its own window: one
+    #                                  call per window size for the whole sample
+    for k in np.unique(np.linspace(0, len(views) - 1, BIAS_SAMPLE_VIEWS).astype(int)):
+        det = views[k]
+        for c in np.unique(np.linspace(0, len(det.patches.images) - 1, BIAS_SAMPLE_CORNERS).astype(int)):
+            h = int(det.patches.half_windows[c])
+            by_window.setdefault(h, []).append((det.patches.subset([c]).trimmed(h), _detected(det)[c]))
+    shifts = []
+    for group in by_window.values():
+        detected = np.array([corner for _, corner in group])
+        moved = tangent_plane_corners(CornerPatches.joined([patch for patch, _ in group]), detected, camera)
+        radial = detected - camera.K[:2, 2]
+        direction = radial / np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-9)
+        shifts.append(np.sum((detected - moved) * direction, axis=1))
+    bias = float(np.mean(np.concatenate(shifts))) if shifts else 0.0
+    return bias > BIAS_MATTERS_FRACTION * sigma_px
+
+
+def relocation_summary(detections: list[Detection], camera: CameraModel) -> dict:
+    """What the relocation did to the solved views' corners (rectified.py): how many views, the median move (px)
+    and its mean component away from the principal point (px: the detector's outward bias through the lens;
+    not known for corners read back from a calibration file, which keeps only the relocated ones); empty when
+    no view was relocated (a board video whose bias does not matter)."""
+    relocated = [d for d in detections if d.relocated]
+    moved = [(d.corners - d.detected, d.detected) for d in relocated if d.detected is not None]
+    if not moved:
+        return {"views": len(relocated)} if relocated else {}
+    shift = np.vstack([m for m, _ in moved])
+    radial = np.vstack([p for _, p in moved]) - camera.K[:2, 2]
+    radius = np.linalg.norm(radial, axis=1)
+    outward = np.sum(shift * radial, axis=1)[radius > 1.0] / radius[radius > 1.0]
+    return {"views": len(relocated), "median_move_px": round(float(np.median(np.linalg.norm(shift, axis=1))), 4),
+            "detector_outward_px": round(float(-np.mean(outward)), 4)}
