@@ -261,8 +261,8 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
 
 
 class _Chain:
-    """One video's (part's) frames tracked on their own thread: frames go in through a bounded queue (the decoder waits when
-    the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the candidates fed
+    """One video's (part's) frames tracked on their own thread: frames go in through a bounded queue (the decoder
+    waits when the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the candidates fed
     and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it cannot be interrupted)
     can be written off with a reason for each."""
 
