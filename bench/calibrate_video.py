@@ -207,8 +207,9 @@ def honesty_over_clips(args) -> int:
             diff = projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
             true_rms = float(np.sqrt(np.nanmean(diff ** 2)))
             rows.append((true_rms, result.uncertainty_px, float(np.nanpercentile(diff, 95))))
-            relocated = (f"; views relocated, detector bias {result.relocation['detector_outward_px']:+.3f} px"
-                         if result.relocation.get("median_move_px") is not None else "")
+            check = result.relocation.get("video_check") or {}
+            relocated = (f"; detector bias {check['video_bias_px']:+.4f} px against {check['limit_px']:.4f} px: "
+                         + ("relocated" if check["relocated"] else "as detected")) if check else ""
             print(f"seed {seed:2d}: {result.n_used} views, true RMS {true_rms:.4f} px, stated {result.uncertainty_px:.4f}"
                   f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px{relocated}", flush=True)
     table = np.array(rows)

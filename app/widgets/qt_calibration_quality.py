@@ -99,10 +99,7 @@ class QtCalibrationQuality(QWidget):
             near = uncertainty.get("at_board_distance")
             near = f"; at the boards' distance ({near['distance_m']:.2f} m) {near['rms_px']:.3f} px" if near else ""
             spread = self.map.range_text()
-            relocation = getattr(result, "relocation", None) or {}
-            relocated = (f"; corners of {relocation['views']} views located again in the lens's tangent planes"
-                         + (f" (the detector's {relocation['detector_outward_px']:+.3f} px outward bias removed)"
-                            if "detector_outward_px" in relocation else "")) if relocation else ""
+            relocated = _relocation_text(getattr(result, "relocation", None) or {})
             self.summary.setText(f"stated <b>{stated:.3f} px</b>{', ' + spread if spread else ''} (covariance "
                                  f"{uncertainty['covariance_px']:.3f} px{halves}{near}); corners reach "
                                  f"{100 * coverage.get('radius_reach', 0):.0f} % of the way to the image corners"
@@ -114,3 +111,17 @@ class QtCalibrationQuality(QWidget):
             self.hints.setText("<b>Next views:</b> no board views yet")
         else:
             self.hints.setText("<b>Next views:</b> " + ("; ".join(hints) if hints else "the set is complete"))
+
+
+def _relocation_text(relocation: dict) -> str:
+    """The summary's clause on the corners located again in the lens's tangent planes (core/calibration/
+    relocation.py), or on why a video's were not."""
+    if relocation.get("views"):
+        bias = relocation.get("detector_outward_px")
+        return (f"; corners of {relocation['views']} views located again in the lens's tangent planes"
+                + (f" (the detector's {bias:+.3f} px outward bias removed)" if bias is not None else ""))
+    check = relocation.get("video_check")
+    if check and not check["relocated"]:
+        return (f"; corners as detected (the detector's bias, {check['video_bias_px']:+.3f} px, is under a quarter "
+                f"of the expected 1-sigma)")
+    return ""

@@ -303,9 +303,9 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         first, model_reason = _solve_auto(*points(search), image_size, search)
     else:
         first = solve(model, *points(search), image_size, views=search, robust=False, select_robustly=True)
-    relocated = relocate_corners(detections, sorted(set(search) | set(chosen)),
-                                 CameraModel(first.model, image_size, first.K, first.dist),
-                                 expected_sigma(first, detections, image_size, len(chosen)))
+    relocated, video_check = relocate_corners(detections, sorted(set(search) | set(chosen)),
+                                              CameraModel(first.model, image_size, first.K, first.dist),
+                                              expected_sigma(first, detections, image_size, len(chosen)))
     if relocated is not None:  # the corners located again with the lens known: solve on those
         detections = relocated
         first = solve(first.model, *points(search), image_size, views=search, robust=False, select_robustly=True)
@@ -339,7 +339,7 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
         uncertainty_map=uncertainty["map"], health=health, verdict=diag.verdict(health), model_reason=model_reason,
         settings={"requested_model": model, "max_views": max_views, "cross_validate": cross_validate},
         parameters=parameter_report(sol), coverage=coverage, uncertainty=uncertainty,
-        relocation=relocation_summary([detections[v] for v in sol.views], camera))
+        relocation=relocation_summary([detections[v] for v in sol.views], camera, video_check))
 
 
 def _coverage(points, image_size, grid3, heat, features) -> dict:

@@ -1,7 +1,7 @@
 """Which views' corners are located again once the first solve knows the lens, and what that did.
 
 rectified.py locates a corner in its ray's tangent plane; this module applies it to a calibration's detections:
-`relocate_corners` (still images always, video views where `video_bias_matters`), `expected_sigma` (the
+`relocate_corners` (still images always, video views where `video_check` says the bias matters), `expected_sigma` (the
 1-sigma the final solve can expect, the yardstick), `relocation_summary` (views, median move, the detector's mean
 outward bias removed: the report's `corners` line and the JSON's `corner_relocation`). Units: px.
 """
@@ -20,28 +20,28 @@ from core.camera.model import CameraModel
 
 
 def relocate_corners(detections: list[Detection], views: list[int], camera: CameraModel,
-                     video_sigma_px: float | None = None) -> list[Detection] | None:
+                     video_sigma_px: float | None = None) -> tuple[list[Detection] | None, dict]:
     """`detections` with the corners of `views` that kept their pixels located again in the tangent planes of
     `camera` (rectified.py: a lens's curvature biases the detector outwards, the same way in every view), as new
-    Detections marked `relocated`; None when nothing is relocated.
+    Detections marked `relocated` (None when nothing is relocated), and the video check (`video_check`: {} for
+    still images).
     Still images are always relocated (cheap, and the corners' error halves). Video frames are relocated only
-    where the detector's bias matters (`video_bias_matters`): their corners carry the compressed frames' noise,
-    which the relocation hardly lowers (0.070 -> 0.066 px on the bench's clips), and at 7.5 ms a view it would
-    add 1.4 s to a 1.5 s calibration of a 200-view board video."""
+    where the detector's bias matters: their corners carry the compressed frames' noise, which the relocation
+    hardly lowers (0.070 -> 0.066 px on the bench's clips), and at 7.5 ms a view it would add 1.4 s to a 1.5 s
+    calibration of a 200-view board video."""
     kept = [k for k in views if detections[k].patches is not None]
-    if not kept:
-        return None
     frames = [k for k in kept if detections[k].frame_index is not None]
-    if frames and not video_bias_matters([detections[k] for k in frames], camera, video_sigma_px):
+    check = video_check([detections[k] for k in frames], camera, video_sigma_px) if frames else {}
+    if check and not check["relocated"]:
         kept = [k for k in kept if detections[k].frame_index is None]
-        if not kept:
-            return None
+    if not kept:
+        return None, check
     out = list(detections)
     for k in kept:  # one thread: two (numpy's small arrays, the GIL) took 1.56 s against 1.23 s for 176 views
         detected = _detected(detections[k])
         out[k] = replace(detections[k], corners=tangent_plane_corners(detections[k].patches, detected, camera),
                          relocated=True, detected=detected)
-    return out
+    return out, check
 
 
 def expected_sigma(search: Solution, detections: list[Detection], image_size, n_final: int) -> float | None:
@@ -71,14 +71,14 @@ BIAS_SAMPLE_CORNERS = 8
 BIAS_MATTERS_FRACTION = 0.25
 
 
-def video_bias_matters(views: list[Detection], camera: CameraModel, sigma_px: float | None) -> bool:
-    """Whether the detector's mean outward bias through `camera`, estimated on a sample of the corners of `views`
-    (their relocation against the detector's corners), exceeds BIAS_MATTERS_FRACTION x `sigma_px` (the
-    projection 1-sigma the solve expects; None: it matters). On the bench's clips: the pinhole board videos
-    (seeds 1-12) 0.003-0.009 px against 0.014-0.021 px, not relocated; a fisheye board video 0.036 px against
-    0.004 px, relocated (its true error 0.098 -> 0.027 px, its stated 1-sigma 0.019 px)."""
-    if sigma_px is None:
-        return True
+def video_check(views: list[Detection], camera: CameraModel, sigma_px: float | None) -> dict:
+    """Whether the video views are relocated: the detector's mean outward bias through `camera` estimated on a
+    sample of their corners (`video_bias_px`: their relocation against the detector's corners), the limit it is
+    held to (`limit_px`: BIAS_MATTERS_FRACTION x `sigma_px`, the projection 1-sigma the solve expects; None when
+    that is unknown, and then they are relocated) and the verdict (`relocated`). On the bench's clips
+    (`bench/calibrate_video.py --honesty-seeds 12 [--lens fisheye]` prints it): the pinhole board videos
+    0.003-0.009 px against 0.014-0.021 px, not relocated; the fisheye board videos about 0.035 px against 0.004 px,
+    relocated (the first clip's true error 0.098 -> 0.025 px, its stated 1-sigma 0.018 px)."""
     by_window: dict[int, list] = {}  # the sample's corners by half-window, each crop cut to its own window: one
     #                                  call per window size for the whole sample
     for k in np.unique(np.linspace(0, len(views) - 1, BIAS_SAMPLE_VIEWS).astype(int)):
@@ -94,21 +94,28 @@ def video_bias_matters(views: list[Detection], camera: CameraModel, sigma_px: fl
         direction = radial / np.maximum(np.linalg.norm(radial, axis=1, keepdims=True), 1e-9)
         shifts.append(np.sum((detected - moved) * direction, axis=1))
     bias = float(np.mean(np.concatenate(shifts))) if shifts else 0.0
-    return bias > BIAS_MATTERS_FRACTION * sigma_px
+    limit = None if sigma_px is None else BIAS_MATTERS_FRACTION * sigma_px
+    return {"video_bias_px": round(bias, 4), "limit_px": None if limit is None else round(limit, 4),
+            "relocated": limit is None or bias > limit}
 
 
-def relocation_summary(detections: list[Detection], camera: CameraModel) -> dict:
-    """What the relocation did to the solved views' corners (rectified.py): how many views, the median move (px)
-    and its mean component away from the principal point (px: the detector's outward bias through the lens;
-    not known for corners read back from a calibration file, which keeps only the relocated ones); empty when
-    no view was relocated (a board video whose bias does not matter)."""
+def relocation_summary(detections: list[Detection], camera: CameraModel, check: dict | None = None) -> dict:
+    """What the relocation did to the solved views' corners (rectified.py): how many views (`views`), the median
+    move (px) and its mean component away from the principal point (`detector_outward_px`: the detector's
+    outward bias through the lens; not known for corners read back from a calibration file, which keeps only the
+    relocated ones), and for a video the check that decided (`video_check`); empty for views that were neither
+    relocated nor checked."""
     relocated = [d for d in detections if d.relocated]
+    out: dict = {"views": len(relocated)} if relocated or check else {}
+    if check:
+        out["video_check"] = dict(check)
     moved = [(d.corners - d.detected, d.detected) for d in relocated if d.detected is not None]
     if not moved:
-        return {"views": len(relocated)} if relocated else {}
+        return out
     shift = np.vstack([m for m, _ in moved])
     radial = np.vstack([p for _, p in moved]) - camera.K[:2, 2]
     radius = np.linalg.norm(radial, axis=1)
     outward = np.sum(shift * radial, axis=1)[radius > 1.0] / radius[radius > 1.0]
-    return {"views": len(relocated), "median_move_px": round(float(np.median(np.linalg.norm(shift, axis=1))), 4),
-            "detector_outward_px": round(float(-np.mean(outward)), 4)}
+    out.update(median_move_px=round(float(np.median(np.linalg.norm(shift, axis=1))), 4),
+               detector_outward_px=round(float(-np.mean(outward)), 4))
+    return out

@@ -121,11 +121,16 @@ def report_lines(result) -> list[str]:
         near = f"; at the boards' distance {near['distance_m']:.2f} m: {near['rms_px']:.3f} px" if near else ""
         lines.append(f"1-sigma    projection {result.uncertainty_px:.3f} px (RMS where the views put data; "
                      f"covariance {u['covariance_px']:.3f} px{halves}{near})")
-    if result.relocation.get("median_move_px") is not None:
-        r = result.relocation
+    r = result.relocation
+    if r.get("median_move_px") is not None:
         lines.append(f"corners    located again in the lens's tangent planes in {r['views']} views (median move "
                      f"{r['median_move_px']:.3f} px): the detector's outward bias through the lens, "
                      f"{r['detector_outward_px']:+.3f} px on average, removed")
+    elif r.get("video_check") and not r["video_check"]["relocated"]:
+        check = r["video_check"]
+        lines.append(f"corners    as detected: the detector's outward bias through the lens, "
+                     f"{check['video_bias_px']:+.3f} px on a sample, is under a quarter of the expected 1-sigma "
+                     f"({check['limit_px']:.3f} px)")
     if result.coverage.get("next_views"):
         lines.append("next views " + "; ".join(result.coverage["next_views"]))
     counts = result.rejection_counts()

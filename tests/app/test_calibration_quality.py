@@ -46,6 +46,10 @@ def test_quality_widget_shows_the_numbers(qtbot):
     result.relocation = {"views": 16, "median_move_px": 0.021, "detector_outward_px": 0.006}
     widget.set_result(result)
     assert "corners of 16 views located again" in widget.summary.text() and "+0.006 px" in widget.summary.text()
+    result.relocation = {"views": 0, "video_check": {"video_bias_px": 0.004, "limit_px": 0.015, "relocated": False}}
+    widget.set_result(result)
+    assert "corners as detected" in widget.summary.text() and "+0.004 px" in widget.summary.text()
+    assert "located again" not in widget.summary.text()
     widget.set_result(None)
     assert widget.summary.text() == "no projection uncertainty" and widget.map.grid is None
 

@@ -125,8 +125,10 @@ def test_video_source_calibrates_from_sampled_frames(tmp_path):
     assert "aspect ratio (fx = fy)" not in result.fixed and np.nanpercentile(diff, 95) < 0.2
     assert result.camera.fx / result.camera.fy == pytest.approx(520.0 / 521.0, abs=5e-4)
     assert 0.1 < np.sqrt(np.nanmean(diff ** 2)) / result.uncertainty_px < 2.0 and result.uncertainty_px < 0.15
-    # this lens's detector bias is small against the noise: the video's views are not located again (rectified.py)
-    assert not result.relocation and not any(d.relocated for d in result.detections)
+    # this lens's detector bias is small against the noise: the video's views are not located again (relocation.py)
+    check = result.relocation["video_check"]
+    assert not check["relocated"] and abs(check["video_bias_px"]) < check["limit_px"]
+    assert result.relocation["views"] == 0 and not any(d.relocated for d in result.detections)
 
 
 def test_long_videos_are_sampled_more_sparsely():

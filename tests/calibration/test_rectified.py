@@ -69,7 +69,7 @@ def test_the_pipeline_relocates_still_images_and_lands_closer_to_the_truth(fishe
     summary = document["corner_relocation"]
     assert summary["views"] == relocated.n_used and 0.005 < summary["detector_outward_px"] < 0.05
     assert summary["median_move_px"] < 0.1
-    monkeypatch.setattr(pipeline, "relocate_corners", lambda *args: None)  # pipeline's name for it
+    monkeypatch.setattr(pipeline, "relocate_corners", lambda *args: (None, {}))  # pipeline's name for it
     detected = calibrate([folder], BOARD, SQUARE_M, model="fisheye", cross_validate=False)
     error = {}
     for name, result in (("relocated", relocated), ("detected", detected)):
@@ -115,15 +115,17 @@ def test_a_corner_whose_window_the_lens_cannot_project_stays_and_the_others_move
 @pytest.mark.slow
 def test_a_fisheye_board_video_is_relocated_and_its_1_sigma_holds(tmp_path, monkeypatch):
     """A fisheye board video: its views' detector bias (shared, outwards) is large against what 100-odd views
-    determine, so the views are located again (relocation.video_bias_matters). Without that the calibration
+    determine, so the views are located again (relocation.video_check). Without that the calibration
     stated 0.019 px while 0.098 px from the truth on the bench's 20 s clip."""
     truth = render_calibration_video(tmp_path / "fisheye.mp4", FISHEYE_TRUTH, BOARD, SQUARE_M, duration_s=8.0,
                                      fps=30.0, seed=1)
     relocated = calibrate([truth.path], BOARD, SQUARE_M, model="fisheye")
-    monkeypatch.setattr(relocation, "video_bias_matters", lambda *args: False)
+    check = relocated.relocation["video_check"]
+    assert check["relocated"] and check["video_bias_px"] > 4 * check["limit_px"]
+    monkeypatch.setattr(relocation, "video_check", lambda *args: {**check, "relocated": False})
     detected = calibrate([truth.path], BOARD, SQUARE_M, model="fisheye")
     assert relocated.relocation["views"] == relocated.n_used and relocated.relocation["detector_outward_px"] > 0.01
-    assert not detected.relocation
+    assert detected.relocation["views"] == 0 and not any(d.relocated for d in detected.detections)
     error = {}
     for name, result in (("relocated", relocated), ("detected", detected)):
         pixels = data_pixels(result.heat, FISHEYE_TRUTH.image_size)
