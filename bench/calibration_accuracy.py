@@ -24,7 +24,10 @@ rational or thin-prism terms were freed.
 parameter set fitted to the noise-free corners) or variance, how much of it is a focal-length (radial scale)
 error, and does the stated 1-sigma cover it.
 
-Run: `.venv/bin/python bench/calibration_accuracy.py [--honesty 12 | --model-bias 8]`
+`--corners N`: the corners themselves against the renderer's, the detector's and the relocated ones
+(core/calibration/rectified.py): RMS and the mean outward bias.
+
+Run: `.venv/bin/python bench/calibration_accuracy.py [--honesty 12 | --model-bias 8 | --corners 3]`
 """
 from __future__ import annotations
 
@@ -200,7 +203,43 @@ def model_bias(draws: int) -> None:
                   f"along f {along_f / total:.0%}  free beyond k2: {held}")
 
 
+def corner_bias(draws: int) -> None:
+    """The corners themselves against the renderer's true corners (N pose sets of 40 views per lens, the honesty
+    sets' rendering): the detector's (cornerSubPix) and the relocated ones (core/calibration/rectified.py, with
+    the true lens): RMS per coordinate and the mean outward component (away from the principal point)."""
+    from core.calibration.detect import detect_board
+    from core.calibration.rectified import tangent_plane_corners
+
+    print(f"corners against the truth, {draws} pose sets of 40 rendered views per lens (px)")
+    for name, truth in {"pinhole k1 = -0.28": PINHOLE, "fisheye, small boards": FISHEYE}.items():
+        errors = {"detector": [], "relocated": []}
+        outward = []
+        for draw in range(draws):
+            extra = dict(size_range=(0.2, 0.32), max_tilt_deg=35.0) if truth.model == "fisheye" else dict(
+                size_range=(0.3, 0.55))
+            views = render_views(truth, BOARD, 0.03, 40, seed=100 + draw, noise_sigma=1.5, blur_sigma=0.7, **extra)
+            for image, true in zip(views.images, views.corners_px):
+                det = detect_board(image, BOARD, keep_patches=True)
+                if det.corners is None:
+                    continue
+                errors["detector"].append(det.corners - true)
+                errors["relocated"].append(tangent_plane_corners(det.patches, det.corners, truth) - true)
+                radial = true - truth.K[:2, 2]
+                outward.append(radial / np.linalg.norm(radial, axis=1, keepdims=True))
+        direction = np.vstack(outward)
+        # the same corners for both: those the detector put within 0.5 px (a mis-detected view, which the solve's
+        # robust pass drops, would otherwise dominate either RMS)
+        kept = np.linalg.norm(np.vstack(errors["detector"]), axis=1) < 0.5
+        for method, found in errors.items():
+            e = np.vstack(found)[kept]
+            print(f"  {name:<22} {method:<9}: RMS {np.sqrt(np.mean(e ** 2)):.4f}  outward "
+                  f"{np.mean(np.sum(e * direction[kept], axis=1)):+.4f}  ({kept.sum()} of {len(kept)} corners)")
+
+
 def main() -> int:
+    if len(sys.argv) == 3 and sys.argv[1] == "--corners":
+        corner_bias(int(sys.argv[2]))
+        return 0
     if len(sys.argv) == 3 and sys.argv[1] == "--honesty":
         honesty(int(sys.argv[2]))
         return 0

@@ -4,7 +4,8 @@ Why: a corner refinement finds the point where the image gradients of the board'
 distorting lens those edges are curved within the refinement window, and the point found is pulled outwards
 (away from the image centre, more with the radius). That bias is shared by every view, so no number of views
 averages it out: the solve absorbs it into the distortion and it stays in the projection as a floor. Measured on
-rendered stills against the true corners (0.7 px blur, 1.5 grey levels of noise, the detector's windows):
+rendered stills against the true corners (0.7 px blur, 1.5 grey levels of noise, the detector's windows; 3 pose
+sets of 40 views, `python bench/calibration_accuracy.py --corners 3`):
 
 | lens | cornerSubPix: RMS, radial bias | here: RMS, radial bias |
 |---|---|---|
