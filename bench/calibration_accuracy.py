@@ -133,8 +133,7 @@ def honesty(draws: int) -> None:
             extra = dict(size_range=(0.2, 0.32), max_tilt_deg=35.0) if truth.model == "fisheye" else dict(
                 size_range=(0.3, 0.55))
             views = render_views(truth, BOARD, 0.03, 40, seed=100 + draw, noise_sigma=1.5, blur_sigma=0.7, **extra)
-            sets.append([detect_board(image, BOARD, label=f"v{k:02d}", keep_patches=True)  # as the pipeline
-                         for k, image in enumerate(views.images)])
+            sets.append([detect_board(image, BOARD, label=f"v{k:02d}") for k, image in enumerate(views.images)])
         for n in (10, 20, 40):
             true_sq, cov_sq, stated_sq, p95, rich = [], [], [], [], 0
             for detections in sets:
@@ -219,7 +218,7 @@ def corner_bias(draws: int) -> None:
                 size_range=(0.3, 0.55))
             views = render_views(truth, BOARD, 0.03, 40, seed=100 + draw, noise_sigma=1.5, blur_sigma=0.7, **extra)
             for image, true in zip(views.images, views.corners_px):
-                det = detect_board(image, BOARD, keep_patches=True)
+                det = detect_board(image, BOARD)
                 if det.corners is None:
                     continue
                 errors["detector"].append(det.corners - true)

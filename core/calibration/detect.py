@@ -82,8 +82,8 @@ class Detection:
     located: np.ndarray | None = None  # the refined corners even when the view is rejected (blur, border,
     #                                    contrast): where the board is, for tracking into the next frame
     tracked: bool = False           # found by tracking from the previous frame (track.py), not by a search
-    patches: CornerPatches | None = None  # the frame's pixels about each corner (still images: rectified.py
-    #                                      locates the corners again once a first calibration is known)
+    patches: CornerPatches | None = None  # the frame's pixels about each corner of a view (relocation.py
+    #                                      locates the corners again once a first calibration knows the lens)
     relocated: bool = False         # `corners` are rectified.py's (tangent planes), not the detector's
     detected: np.ndarray | None = None  # the detector's corners, where `corners` are relocated
 
@@ -118,9 +118,8 @@ def refine_corners(gray: np.ndarray, corners: np.ndarray, half_windows: np.ndarr
 
 def detect_board(gray: np.ndarray, board_size: tuple[int, int], settings: DetectorSettings = DetectorSettings(),
                  label: str = "", source: str = "", frame_index: int | None = None,
-                 t_video_s: float | None = None, keep_patches: bool = False) -> Detection:
-    """Find and refine the inner corners of a `board_size = (cols, rows)` board in one gray uint8 image;
-    `keep_patches`: keep the image about each corner of a found board (`Detection.patches`)."""
+                 t_video_s: float | None = None) -> Detection:
+    """Find and refine the inner corners of a `board_size = (cols, rows)` board in one gray uint8 image."""
     start = time.perf_counter()
     h, w = gray.shape[:2]
     det = Detection(label=label, source=source, frame_index=frame_index, t_video_s=t_video_s, image_size=(w, h))
@@ -130,8 +129,6 @@ def detect_board(gray: np.ndarray, board_size: tuple[int, int], settings: Detect
         det.seconds = time.perf_counter() - start
     if det.reason:
         det.corners = None
-    elif keep_patches:
-        det.patches = crop_patches(gray, det.corners, det.half_windows)
     return det
 
 
@@ -180,7 +177,8 @@ def half_windows(corners: np.ndarray, board_size: tuple[int, int], s: DetectorSe
 def check_view(det: Detection, gray: np.ndarray, refined: np.ndarray, board_size: tuple[int, int],
                s: DetectorSettings) -> str:
     """The rejections every found or tracked board goes through (border, contrast, blur); "" keeps it and sets
-    `det.corners`, and `det.edge_width_px` is measured on the way."""
+    `det.corners` and `det.patches` (the frame's pixels about them, for relocation.py; 0.05 ms), and
+    `det.edge_width_px` is measured on the way."""
     h, w = gray.shape[:2]
     margin = s.border_px
     if (np.any(refined < margin) or np.any(refined[:, 0] > w - 1 - margin)
@@ -194,6 +192,7 @@ def check_view(det: Detection, gray: np.ndarray, refined: np.ndarray, board_size
     if edge_width > s.max_edge_width_px:
         return f"blurred (edges {edge_width:.1f} px wide, limit {s.max_edge_width_px:.1f})"
     det.corners = refined
+    det.patches = crop_patches(gray, refined, det.half_windows)
     return ""
 
 

@@ -23,8 +23,8 @@ of the window's half-width about the current estimate, three passes. The pixels 
 (no resampling). Datta, Kim and Kanade ("Accurate camera calibration using iterative refinement of control
 points", 2009) refine in one fronto-parallel image per view instead; the tangent plane needs no board pose.
 
-Patches: the frame's pixels around each corner (`CornerPatches`, kept at detection time: `detect.detect_board(
-keep_patches=True)`, and the board tracker's views) are all this needs. The pipeline relocates still images
+Patches: the frame's pixels around each corner (`CornerPatches`, kept with every view at detection,
+`detect.check_view`) are all this needs. The pipeline relocates still images
 always, video views where the bias matters against the calibration's 1-sigma (`relocation.video_bias_matters`:
 a fisheye board video, not the pinhole bench clips, whose compressed frames' noise swamps it). Cost: about 7.5 ms
 a view of 54 corners with half-windows 5-18 px.
@@ -170,13 +170,13 @@ def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) 
     # A window reaching past what the model projects (a fisheye's rays near 90 degrees): that corner stays.
     mapped = np.all(np.isfinite(image), axis=(1, 2))
     image[~mapped] = tangent  # a placeholder (identity) so that every corner's system is solvable
-    terms = _cubic_terms(image[..., 0] / reach, image[..., 1] / reach)
-    terms_T = terms.transpose(0, 2, 1)
-    normal = np.matmul(terms_T, terms)
+    fit_terms = _cubic_terms(image[..., 0] / reach, image[..., 1] / reach)  # (m, grid points, 10)
+    fit_terms_T = fit_terms.transpose(0, 2, 1)
+    normal = np.matmul(fit_terms_T, fit_terms)
     conditioned = np.linalg.cond(normal) < 1e12
     normal[~conditioned] = np.eye(10)
     mapped &= conditioned
-    coef = np.linalg.solve(normal, np.matmul(terms_T, tangent / reach))  # (m, 10, 2)
+    coef = np.linalg.solve(normal, np.matmul(fit_terms_T, tangent / reach))  # (m, 10, 2)
     # The window: the frame's pixels within h of the rounded corner.
     du, dv, terms, d_u, d_v = _window(h)
     local = patches.origins[index]

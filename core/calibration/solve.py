@@ -398,8 +398,8 @@ def check_projection(obj, img, image_size, groups: set[str], fit: Fit, reasons: 
     """The chosen pinhole set against a radially richer one (RICHER_RADIAL), by the projection specification
     test over the pixels where the corners lie: when the chosen set's projection differs from the richer fit's
     by more than chance explains (p < F_TEST_ALPHA) and its squared bias exceeds the variance the richer set adds,
-    it is biased and the richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is kept for the stated
-    1-sigma. Returns the groups, the fit and the test record (empty when nothing richer is determined)."""
+    it is biased and the richer set is taken (its reasons updated); otherwise its estimated bias (`bias_px`) is
+    kept for the stated 1-sigma. Returns the groups, the fit and the test record (empty when nothing richer is determined)."""
     pixels = data_pixels(heat_map(np.vstack([np.asarray(i).reshape(-1, 2) for i in img]), image_size),
                          image_size, per_cell=1)
     for extra in RICHER_RADIAL:

@@ -47,7 +47,6 @@ import numpy as np
 
 from core.calibration.detect import (Detection, DetectorSettings, FrameItem, check_view, corner_spacing,
                                      detect_board, half_windows, refine_corners)
-from core.calibration.rectified import crop_patches
 from core.threads import opencv_single_threaded
 
 # The refined grid must be the previous grid moved by a homography to within this fraction of the corner spacing
@@ -126,12 +125,7 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
         worst = int(np.argmax(misfit - TRACK_CONSISTENCY * spacing))
         return f"lost in tracking: corner {worst} is {misfit[worst]:.1f} px off the board's grid"
     det.located = refined
-    if not check:
-        return ""
-    reason = check_view(det, gray, refined, board_size, s)
-    if not reason:  # a view: its corners' pixels kept for the relocation (rectified.py, relocation.relocate_corners)
-        det.patches = crop_patches(gray, refined, half)
-    return reason
+    return check_view(det, gray, refined, board_size, s) if check else ""
 
 
 def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> np.ndarray:
@@ -167,7 +161,7 @@ def _search(image: np.ndarray, board_size: tuple[int, int], settings: DetectorSe
         except FutureTimeout:
             return _unfinished(info, _timed_out(settings.frame_timeout_s))
     return detect_board(image, board_size, settings, info["label"], info["source"], info.get("frame_index"),
-                        info.get("t_video_s"), keep_patches=True)
+                        info.get("t_video_s"))
 
 
 def _same_order(previous: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> bool:
@@ -262,8 +256,8 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
 
 class _Chain:
     """One video's (part's) frames tracked on their own thread: frames go in through a bounded queue (the decoder
-    waits when the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the candidates fed
-    and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it cannot be interrupted)
+    waits when the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the
+    candidates fed and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it cannot be interrupted)
     can be written off with a reason for each."""
 
     def __init__(self, pool: ThreadPoolExecutor, board_size: tuple[int, int], settings: DetectorSettings):
@@ -307,8 +301,7 @@ class _Chain:
         searching = len(self.recent) >= 6 and sum(self.recent) >= len(self.recent) / 2
         if searching and self.inbox.full() and info.get("candidate", True) and image is not None:
             searched = self.pool.submit(detect_board, image, self.board_size, self.settings, info["label"],
-                                        info["source"], info.get("frame_index"), info.get("t_video_s"),
-                                        keep_patches=True)
+                                        info["source"], info.get("frame_index"), info.get("t_video_s"))
             item = ({**info, "searched": searched}, image)
         try:
             self.inbox.put(item, timeout=self.timeout_s)
@@ -441,7 +434,7 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
                     chain.close()
                 chains.clear()
                 job = (pool.submit(detect_board, image, board_size, settings, info["label"], info["source"],
-                                   info.get("frame_index"), info.get("t_video_s"), keep_patches=True)
+                                   info.get("frame_index"), info.get("t_video_s"))
                        if image is not None else
                        _done(_unfinished(info, info.get("reason", "unreadable"))))
                 pending.append((info, job))

@@ -40,7 +40,7 @@ def _rendered_sets(truth, n_views: int, draws: int) -> list[list]:
     for draw in range(draws):
         views = render_views(truth, BOARD, SQUARE_M, n_views, seed=300 + draw, noise_sigma=1.5, blur_sigma=0.7,
                              size_range=(0.3, 0.55))
-        sets.append([detect_board(image, BOARD, label=f"v{k:02d}", source=f"draw{draw}", keep_patches=True)
+        sets.append([detect_board(image, BOARD, label=f"v{k:02d}", source=f"draw{draw}")
                      for k, image in enumerate(views.images)])
     return sets
 

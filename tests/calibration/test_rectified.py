@@ -24,7 +24,7 @@ def _errors(views, truth):
     vector from the principal point (the direction of the lens's bias)."""
     detected, relocated, outward = [], [], []
     for image, true in zip(views.images, views.corners_px):
-        det = detect_board(image, BOARD, keep_patches=True)
+        det = detect_board(image, BOARD)
         if det.corners is None:
             continue
         detected.append(det.corners - true)
@@ -56,7 +56,7 @@ def test_an_ideal_corner_under_no_distortion_stays_where_it_is():
     R, t = cv2.Rodrigues(np.array([0.0, 0.0, 0.3]))[0], np.array([-0.11, -0.07, 0.6])
     image = renderer.render(R, t, np.random.default_rng(0), noise_sigma=0.0, blur_sigma=0.7)
     true = renderer.corners_px(R, t)
-    det = detect_board(image, BOARD, keep_patches=True)
+    det = detect_board(image, BOARD)
     relocated = tangent_plane_corners(det.patches, det.corners, camera)
     assert np.max(np.linalg.norm(relocated - true, axis=1)) < 0.01
 
@@ -101,7 +101,7 @@ def test_a_corner_whose_window_the_lens_cannot_project_stays_and_the_others_move
     (a NaN in one corner's map had kept every corner of the group where the detector put it)."""
     _, views = fisheye_views
     image, true = views.images[0], views.corners_px[0]
-    det = detect_board(image, BOARD, keep_patches=True)
+    det = detect_board(image, BOARD)
     corners = det.corners.copy()
     corners[0] = (745.0, 556.0)  # 88.5 degrees off the axis under the true lens
     patches = crop_patches(image, corners, np.full(len(corners), int(det.half_windows.max())))

@@ -69,7 +69,7 @@ def test_fisheye_small_boards_state_an_honest_1_sigma():
     for draw in range(6):
         views = render_views(FISHEYE_TRUTH, BOARD, SQUARE_M, 20, seed=100 + draw, noise_sigma=1.5, blur_sigma=0.7,
                              size_range=(0.2, 0.32), max_tilt_deg=35.0)
-        detections = [detect_board(image, BOARD, label=f"v{k:02d}", keep_patches=True)
+        detections = [detect_board(image, BOARD, label=f"v{k:02d}")
                       for k, image in enumerate(views.images)]
         result = solve_views(detections, BOARD, SQUARE_M, "fisheye")
         error = projection_difference(result.camera, FISHEYE_TRUTH, data_pixels(result.heat, FISHEYE_TRUTH.image_size))
