@@ -56,7 +56,7 @@ from core.calibration.defaults import DEFAULT_MAX_VIEWS
 from core.calibration.detect import Detection, DetectorSettings, FrameItem
 from core.calibration.select import select_diverse, view_features, zone_of
 from core.calibration.coverage import cell_fill, next_views, radius_reach, view_bars
-from core.calibration.relocation import expected_sigma, relocate_corners, relocation_summary
+from core.calibration.relocation import relocate_corners, relocation_summary
 from core.calibration.solve import Solution, parameter_report, solve
 from core.calibration.track import detect_many
 from core.calibration.uncertainty import (fold_check, pixel_jacobian, projection_sigma,
@@ -298,17 +298,19 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
     def points(views):
         return [obj_board for _ in views], [detections[k].corners for k in views]
 
+    def search_solve(model_name: str) -> Solution:  # the parameter set, chosen on the search views
+        return solve(model_name, *points(search), image_size, views=search, robust=False, select_robustly=True)
+
     model_reason = ""
     if model == "auto":
         first, model_reason = _solve_auto(*points(search), image_size, search)
     else:
-        first = solve(model, *points(search), image_size, views=search, robust=False, select_robustly=True)
-    relocated, video_check = relocate_corners(detections, sorted(set(search) | set(chosen)),
-                                              CameraModel(first.model, image_size, first.K, first.dist),
-                                              expected_sigma(first, detections, image_size, len(chosen)))
+        first = search_solve(model)
+    relocated, video_check = relocate_corners(detections, sorted(set(search) | set(chosen)), first, image_size,
+                                              len(chosen))
     if relocated is not None:  # the corners located again with the lens known: solve on those
         detections = relocated
-        first = solve(first.model, *points(search), image_size, views=search, robust=False, select_robustly=True)
+        first = search_solve(first.model)
     # Views that broke the search solve (fisheye failures) would only break the final one again: leave them out.
     search_drops = [(v, reason) for v, reason in first.dropped_views if v in chosen]
     chosen = [k for k in chosen if k not in {v for v, _ in search_drops}]

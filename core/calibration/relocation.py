@@ -1,9 +1,9 @@
 """Which views' corners are located again once the first solve knows the lens, and what that did.
 
 rectified.py locates a corner in its ray's tangent plane; this module applies it to a calibration's detections:
-`relocate_corners` (still images always, video views where `video_check` says the bias matters), `expected_sigma` (the
-1-sigma the final solve can expect, the yardstick), `relocation_summary` (views, median move, the detector's mean
-outward bias removed: the report's `corners` line and the JSON's `corner_relocation`). Units: px.
+`relocate_corners` (still images always, video views where `video_check` says the bias matters, against
+`expected_sigma`, the 1-sigma the final solve can expect), `relocation_summary` (views, median move, the
+detector's mean outward bias removed: the report's `corners` line and the JSON's `corner_relocation`). Units: px.
 """
 from __future__ import annotations
 
@@ -19,19 +19,22 @@ from core.calibration.uncertainty import projection_sigma
 from core.camera.model import CameraModel
 
 
-def relocate_corners(detections: list[Detection], views: list[int], camera: CameraModel,
-                     video_sigma_px: float | None = None) -> tuple[list[Detection] | None, dict]:
-    """`detections` with the corners of `views` that kept their pixels located again in the tangent planes of
-    `camera` (rectified.py: a lens's curvature biases the detector outwards, the same way in every view), as new
-    Detections marked `relocated` (None when nothing is relocated), and the video check (`video_check`: {} for
-    still images).
+def relocate_corners(detections: list[Detection], views: list[int], search: Solution, image_size,
+                     n_final: int) -> tuple[list[Detection] | None, dict]:
+    """`detections` with the corners of `views` that kept their pixels located again in the tangent planes of the
+    search solve's lens (rectified.py: a lens's curvature biases the detector outwards, the same way in every
+    view), as new Detections marked `relocated` (None when nothing is relocated), and the video check
+    (`video_check`, against the 1-sigma a final solve of `n_final` views can expect; {} for still images).
     Still images are always relocated (cheap, and the corners' error halves). Video frames are relocated only
     where the detector's bias matters: their corners carry the compressed frames' noise, which the relocation
-    hardly lowers (0.070 -> 0.066 px on the bench's clips), and at 7.5 ms a view it would add 1.4 s to a 1.5 s
-    calibration of a 200-view board video."""
+    hardly lowers (the pinhole bench clips' true error 0.044 -> 0.041 px over 10 clips: `bench/calibrate_video.py
+    --honesty-seeds 10 --force-relocation`), and at 7.5 ms a view it would add 1.4 s to a 1.5 s calibration of a
+    200-view board video."""
+    camera = CameraModel(search.model, image_size, search.K, search.dist)
     kept = [k for k in views if detections[k].patches is not None]
     frames = [k for k in kept if detections[k].frame_index is not None]
-    check = video_check([detections[k] for k in frames], camera, video_sigma_px) if frames else {}
+    check = (video_check([detections[k] for k in frames], camera, expected_sigma(search, detections, image_size,
+                                                                                  n_final)) if frames else {})
     if check and not check["relocated"]:
         kept = [k for k in kept if detections[k].frame_index is None]
     if not kept:
