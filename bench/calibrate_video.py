@@ -124,6 +124,9 @@ def main() -> int:
                              "the default 0 is the rendered clip: every frame a reference)")
     parser.add_argument("--lens", choices=sorted(LENSES), default="pinhole",
                         help="with --honesty-seeds: the issue's pinhole lens (default) or a fisheye")
+    parser.add_argument("--force-relocation", action="store_true",
+                        help="with --honesty-seeds: relocate the video views whatever the bias check says (what "
+                             "the relocation would bring where the check skips it)")
     parser.add_argument("--honesty-seeds", type=int, metavar="N",
                         help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
                              "compare the stated 1-sigma with the true error over them")
@@ -193,9 +196,14 @@ def main() -> int:
 
 def honesty_over_clips(args) -> int:
     """One calibration's true error is a single draw (dominated by the focal-length mode on these clips), so the
-    stated 1-sigma is judged over clips: RMS(true) / RMS(stated) over the seeds' clips, with the p95 range."""
-    from core.calibration import calibrate
+    stated 1-sigma is judged over clips: RMS(true) / RMS(stated) over the seeds' clips, with the p95 range; the
+    fold check's ratio per clip, its correlation with true / covariance over the clips, and what the previous
+    rule, covariance x max(1, ratio), would have stated."""
+    from core.calibration import calibrate, relocation
 
+    if args.force_relocation:
+        bias_check = relocation.video_check
+        relocation.video_check = lambda *a: {**bias_check(*a), "relocated": True}
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.cache or Path(tmp)
@@ -206,16 +214,24 @@ def honesty_over_clips(args) -> int:
             result = calibrate([video], BOARD, SQUARE_M, model=truth.model)
             diff = projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
             true_rms = float(np.sqrt(np.nanmean(diff ** 2)))
-            rows.append((true_rms, result.uncertainty_px, float(np.nanpercentile(diff, 95))))
+            u = result.uncertainty
+            rows.append((true_rms, result.uncertainty_px, float(np.nanpercentile(diff, 95)), u["covariance_px"],
+                         u["fold_ratio"] or float("nan"), np.hypot(u["covariance_px"] * max(1.0, u["fold_ratio"] or 1.0),
+                                                                  u["projection_test"].get("bias_px", 0.0))))
             check = result.relocation.get("video_check") or {}
             relocated = (f"; detector bias {check['video_bias_px']:+.4f} px against {check['limit_px']:.4f} px: "
                          + ("relocated" if check["relocated"] else "as detected")) if check else ""
             print(f"seed {seed:2d}: {result.n_used} views, true RMS {true_rms:.4f} px, stated {result.uncertainty_px:.4f}"
-                  f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px{relocated}", flush=True)
+                  f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px, fold ratio "
+                  f"{rows[-1][4]:.2f}{relocated}", flush=True)
     table = np.array(rows)
-    print(f"over {len(rows)} clips: RMS(true) / RMS(stated) "
-          f"{np.sqrt(np.mean(table[:, 0] ** 2)) / np.sqrt(np.mean(table[:, 1] ** 2)):.2f}; "
-          f"p95 from the truth {table[:, 2].min():.3f}-{table[:, 2].max():.3f} px")
+    rms = lambda column: float(np.sqrt(np.mean(table[:, column] ** 2)))  # noqa: E731
+    print(f"over {len(rows)} clips: true RMS {rms(0):.4f} px, RMS(true) / RMS(stated) {rms(0) / rms(1):.2f} "
+          f"(covariance alone {rms(0) / rms(3):.2f}; covariance x max(1, fold ratio), the previous rule, "
+          f"{rms(0) / rms(5):.2f}); p95 from the truth {table[:, 2].min():.3f}-{table[:, 2].max():.3f} px")
+    if len(rows) > 2:
+        print(f"fold ratio: RMS {rms(4):.2f}, correlation with true / covariance "
+              f"{np.corrcoef(table[:, 0] / table[:, 3], table[:, 4])[0, 1]:.2f}")
     return 0
 
 

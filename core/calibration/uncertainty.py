@@ -10,8 +10,8 @@
   distance: the point fixed in the boards' frames, the camera placed by the mean of the views' poses, intrinsics
   and poses varying jointly (their full covariance from the fit's normal blocks). The calibration result gives
   it at the median board distance (`uncertainty["at_board_distance"]`).
-- `fold_check(fit, pixels, D)`: the views in FOLDS contiguous blocks; each block is left
-  out in turn and the rest refined from the full solution (one Gauss-Newton step). For white corner noise the change of a nested refit
+- `fold_check(fit, pixels, D)`: the views in FOLDS contiguous blocks; each block is left out in turn and the rest
+  refined from the full solution (one Gauss-Newton step). For white corner noise the change of a nested refit
   has covariance C_part - C_full (C_part: the refit's own covariance at the full fit's corner noise), so the
   covariance predicts each fold's mean square projection change; the observed change over the predicted one
   (`FoldCheck.ratio`, about 1 for white noise) says how far the views disagree beyond what the residuals
@@ -24,9 +24,9 @@
   under FOLD_ALPHA: never scaled down, and not scaled up by the check's own sampling noise), and in quadrature
   the projection bias the specification test (specification.py) estimates for a model it could not reject.
   Why a test and not max(1, ratio): the ratio of five folds scatters widely under white noise, and max(1, .)
-  of a ratio about 1 is biased upwards. On 19 rendered 20 s board videos (bench/calibrate_video.py --seed 1..19)
-  the fold ratio was uncorrelated with the true error (correlation 0.00, RMS 1.01), and max(1, ratio) made the
-  stated figure 13 % more conservative for nothing.
+  of a ratio about 1 is biased upwards. On 19 rendered 20 s board videos (`bench/calibrate_video.py
+  --honesty-seeds 19` prints these) the fold ratio was uncorrelated with true / covariance (correlation 0.00, RMS
+  1.01), and with max(1, ratio) true / stated was 0.57 where the test gives 0.64.
 Why not the mean of repeated half splits (the previous rule, max(covariance, halves)): the halves were honest on
 average but halves of few views are no longer "half the data" (above), and each split is a single draw.
 Note on judging a stated 1-sigma: one calibration's true error over the data area is a single draw dominated by
