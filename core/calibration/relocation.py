@@ -28,8 +28,8 @@ def relocate_corners(detections: list[Detection], views: list[int], search: Solu
     Still images are always relocated (cheap, and the corners' error halves). Video frames are relocated only
     where the detector's bias matters: their corners carry the compressed frames' noise, which the relocation
     does not lower (the pinhole bench clips' true error 0.044 -> 0.039 px RMS over 10 clips, its stated 1-sigma
-    as honest either way: `bench/calibrate_video.py --honesty-seeds 10 [--force-relocation]`), and at 7.5 ms a
-    view it would add 1.4 s to a 1.5 s calibration of a 200-view board video."""
+    as honest either way: `bench/calibrate_video.py --honesty-seeds 10 [--force-relocation]`), and it more than
+    doubles the time (the seed 7 clip's 188 views, in-process: 3.4-3.9 s against 1.6 s)."""
     camera = CameraModel(search.model, image_size, search.K, search.dist)
     kept = [k for k in views if detections[k].patches is not None]
     frames = [k for k in kept if detections[k].frame_index is not None]
