@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import cv2
@@ -212,7 +213,7 @@ def corner_bias(draws: int) -> None:
     print(f"corners against the truth, {draws} pose sets of 40 rendered views per lens (px)")
     for name, truth in {"pinhole k1 = -0.28": PINHOLE, "fisheye, small boards": FISHEYE}.items():
         errors = {"detector": [], "relocated": []}
-        outward = []
+        outward, seconds = [], 0.0
         for draw in range(draws):
             extra = dict(size_range=(0.2, 0.32), max_tilt_deg=35.0) if truth.model == "fisheye" else dict(
                 size_range=(0.3, 0.55))
@@ -222,7 +223,9 @@ def corner_bias(draws: int) -> None:
                 if det.corners is None:
                     continue
                 errors["detector"].append(det.corners - true)
+                start = time.perf_counter()
                 errors["relocated"].append(tangent_plane_corners(det.patches, det.corners, truth) - true)
+                seconds += time.perf_counter() - start
                 radial = true - truth.K[:2, 2]
                 outward.append(radial / np.linalg.norm(radial, axis=1, keepdims=True))
         direction = np.vstack(outward)
@@ -233,6 +236,7 @@ def corner_bias(draws: int) -> None:
             e = np.vstack(found)[kept]
             print(f"  {name:<22} {method:<9}: RMS {np.sqrt(np.mean(e ** 2)):.4f}  outward "
                   f"{np.mean(np.sum(e * direction[kept], axis=1)):+.4f}  ({kept.sum()} of {len(kept)} corners)")
+        print(f"  {name:<22} relocation {1e3 * seconds / len(errors['relocated']):.1f} ms a view")
 
 
 def main() -> int:

@@ -25,9 +25,9 @@ points", 2009) refine in one fronto-parallel image per view instead; the tangent
 
 Patches: the frame's pixels around each corner (`CornerPatches`, kept with every view at detection,
 `detect.check_view`) are all this needs. The pipeline relocates still images
-always, video views where the bias matters against the calibration's 1-sigma (`relocation.video_bias_matters`:
-a fisheye board video, not the pinhole bench clips, whose compressed frames' noise swamps it). Cost: about 7.5 ms
-a view of 54 corners with half-windows 5-18 px.
+always, video views where the bias matters against the calibration's 1-sigma (`relocation.video_check`:
+a fisheye board video, not the pinhole bench clips, whose compressed frames' noise swamps it). Cost: 6.7-7.4 ms
+a view of 54 corners (`bench/calibration_accuracy.py --corners 2` prints it).
 Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel).
 """
 from __future__ import annotations
