@@ -25,7 +25,7 @@ nearest each sample); the rendered clip has none to skip, `--b-frames 2` re-enco
 coding of many cameras) and both methods read that.
 
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
-or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 19 --cache DIR [--lens fisheye]`
+or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 19 --cache DIR [--lens fisheye] [--relocation always|never]`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run; `--cache`
 keeps the rendered clip for the next run).
 """
@@ -124,9 +124,9 @@ def main() -> int:
                              "the default 0 is the rendered clip: every frame a reference)")
     parser.add_argument("--lens", choices=sorted(LENSES), default="pinhole",
                         help="with --honesty-seeds: the issue's pinhole lens (default) or a fisheye")
-    parser.add_argument("--force-relocation", action="store_true",
-                        help="with --honesty-seeds: relocate the video views whatever the bias check says (what "
-                             "the relocation would bring where the check skips it)")
+    parser.add_argument("--relocation", choices=("auto", "always", "never"), default="auto",
+                        help="with --honesty-seeds: relocate the video views as the bias check says (auto), or "
+                             "whatever it says (what the relocation brings, or what it saves)")
     parser.add_argument("--honesty-seeds", type=int, metavar="N",
                         help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
                              "compare the stated 1-sigma with the true error over them")
@@ -201,9 +201,9 @@ def honesty_over_clips(args) -> int:
     rule, covariance x max(1, ratio), would have stated."""
     from core.calibration import calibrate, relocation
 
-    if args.force_relocation:
+    if args.relocation != "auto":
         bias_check = relocation.video_check
-        relocation.video_check = lambda *a: {**bias_check(*a), "relocated": True}
+        relocation.video_check = lambda *a: {**bias_check(*a), "relocated": args.relocation == "always"}
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.cache or Path(tmp)
@@ -211,7 +211,9 @@ def honesty_over_clips(args) -> int:
         for seed in range(1, args.honesty_seeds + 1):
             truth = LENSES[args.lens]
             video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed, args.lens)
+            start = time.perf_counter()
             result = calibrate([video], BOARD, SQUARE_M, model=truth.model)
+            seconds = time.perf_counter() - start
             diff = projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
             true_rms = float(np.sqrt(np.nanmean(diff ** 2)))
             u = result.uncertainty
@@ -221,7 +223,7 @@ def honesty_over_clips(args) -> int:
             check = result.relocation.get("video_check") or {}
             relocated = (f"; detector bias {check['video_bias_px']:+.4f} px against {check['limit_px']:.4f} px: "
                          + ("relocated" if check["relocated"] else "as detected")) if check else ""
-            print(f"seed {seed:2d}: {result.n_used} views, true RMS {true_rms:.4f} px, stated {result.uncertainty_px:.4f}"
+            print(f"seed {seed:2d}: {result.n_used} views in {seconds:.1f} s, true RMS {true_rms:.4f} px, stated {result.uncertainty_px:.4f}"
                   f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px, fold ratio "
                   f"{rows[-1][4]:.2f}{relocated}", flush=True)
     table = np.array(rows)

@@ -28,7 +28,7 @@ def relocate_corners(detections: list[Detection], views: list[int], search: Solu
     Still images are always relocated (cheap, and the corners' error halves). Video frames are relocated only
     where the detector's bias matters: their corners carry the compressed frames' noise, which the relocation
     does not lower (the pinhole bench clips' true error 0.044 -> 0.039 px RMS over 10 clips, its stated 1-sigma
-    as honest either way: `bench/calibrate_video.py --honesty-seeds 10 [--force-relocation]`), and it more than
+    as honest either way: `bench/calibrate_video.py --honesty-seeds 10 [--relocation always]`), and it more than
     doubles the time (the seed 7 clip's 188 views, in-process: 3.4-3.9 s against 1.6 s)."""
     camera = CameraModel(search.model, image_size, search.K, search.dist)
     kept = [k for k in views if detections[k].patches is not None]
@@ -79,9 +79,9 @@ def video_check(views: list[Detection], camera: CameraModel, sigma_px: float | N
     sample of their corners (`video_bias_px`: their relocation against the detector's corners), the limit it is
     held to (`limit_px`: BIAS_MATTERS_FRACTION x `sigma_px`, the projection 1-sigma the solve expects; None when
     that is unknown, and then they are relocated) and the verdict (`relocated`). On the bench's clips
-    (`bench/calibrate_video.py --honesty-seeds 12 [--lens fisheye]` prints it): the pinhole board videos
-    0.003-0.009 px against 0.014-0.021 px, not relocated; the fisheye board videos about 0.035 px against 0.004 px,
-    relocated (the first clip's true error 0.098 -> 0.025 px, its stated 1-sigma 0.018 px)."""
+    (`bench/calibrate_video.py --honesty-seeds 12 [--lens fisheye] [--relocation never]` prints it): the pinhole
+    board videos 0.003-0.009 px against 0.014-0.021 px, not relocated; the fisheye board videos 0.033-0.036 px
+    against 0.004-0.005 px, relocated (over 4 clips true error 0.087 -> 0.019 px RMS, true / stated 4.1 -> 0.96)."""
     by_window: dict[int, list] = {}  # the sample's corners by half-window, each crop cut to its own window: one
     #                                  call per window size for the whole sample
     for k in np.unique(np.linspace(0, len(views) - 1, BIAS_SAMPLE_VIEWS).astype(int)):
