@@ -225,7 +225,8 @@ def honesty_over_clips(args) -> int:
                          + ("relocated" if check["relocated"] else "as detected")) if check else ""
             print(f"seed {seed:2d}: {result.n_used} views in {seconds:.1f} s, true RMS {true_rms:.4f} px, stated {result.uncertainty_px:.4f}"
                   f" px (ratio {true_rms / result.uncertainty_px:.2f}), p95 {rows[-1][2]:.3f} px, fold ratio "
-                  f"{rows[-1][4]:.2f}{relocated}", flush=True)
+                  f"{rows[-1][4]:.2f}, fx / fy {result.camera.fx / result.camera.fy:.5f} (truth "
+                  f"{truth.fx / truth.fy:.5f}){relocated}", flush=True)
     table = np.array(rows)
     rms = lambda column: float(np.sqrt(np.mean(table[:, column] ** 2)))  # noqa: E731
     print(f"over {len(rows)} clips: true RMS {rms(0):.4f} px, RMS(true) / RMS(stated) {rms(0) / rms(1):.2f} "
