@@ -17,6 +17,7 @@ stream as a re-iterable with a length (each pass decodes again; `len` probes vid
 """
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Iterator, Sequence
 
@@ -28,7 +29,6 @@ from core.calibration.defaults import DEFAULT_MAX_VIEWS, DEFAULT_VIDEO_SAMPLE_FP
 from core.calibration.pipeline import CalibrationResult, calibrate_frames, check_board
 from core.errors import GeorigInputError
 from core.fileio.kinds import IMAGE_SUFFIXES
-from core.prefetch import prefetched
 from core.progress import Progress, ensure_progress
 from core.video.reader import VIDEO_SUFFIXES, frame_indices_at_rate, iter_frames, iter_frames_near, probe
 
@@ -110,8 +110,10 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, pro
     """Candidate frames with their description (`label`, `source`, `frame_index`, `t_video_s`, `reason`, and
     for video frames, when `track`: `track`, False for a video's first frame and True for the others, which
     `track.detect_many` follows the board through in order, and `candidate`, False for the decoded frames
-    between candidates, which only carry the track). `track=False`: every candidate searched on its own, and no
-    frames between candidates."""
+    between candidates, which only carry the track). A tracked clip cut in parts (`split_times`) yields one item
+    per part instead, `({label, source, chain, part}, None)`: `part` iterates that part's frames as above,
+    decoding them where it is consumed (`track.detect_many`: on the part's own thread). `track=False`: every
+    candidate searched on its own, and no frames between candidates."""
     progress = ensure_progress(progress)
     for path in files:
         if is_video(path):
@@ -127,35 +129,38 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, pro
             yield description, image
 
 
-# A tracked video is decoded in parts at once (from keyframes), each on its own thread with its own track: on 2
-# cores one decoder thread and one tracker leave a core idle while the other waits, and parts of unequal length
-# leave the longest one alone at the end. Measured (a scratch timing of `track.detect_many` on this stream) on the
-# bench's 1280x960 clip (keyframes at 0, 8.2 and 16.6 s):
-# decoding and tracking took 1.16 s of wall time in one part, 0.95 s in two (41 and 59 %) and 0.92 s in three
-# (41, 42, 17 %): then the two cores are busy (1.6 s of CPU), so more parts only add threads.
-MAX_PARTS = 2
+# A tracked clip is decoded in parts at once (cut at keyframes), each part decoded and tracked on its own thread
+# (`track.detect_many`), so that the cores stay busy. The parts are chosen to balance the cores: the wall time is
+# about the larger of the longest part and the clip's share per core, and each part costs a track start (two
+# searches) and a thread. Measured (a scratch timing of `track.detect_many`, medians of 5-6 runs, 2 cores):
+# - the bench's 1280x960 clip, keyframes at 0, 8.2 and 16.6 s: one part (its decoder on a thread of its own)
+#   1.01 s of wall time, two parts (41 and 59 %) 0.91 s, three (41, 42, 17 %) 0.86 s;
+# - the same clip with a keyframe every second: two parts 0.88 s, three 0.98 s, four 0.91 s, six 0.98 s.
+MAX_PARTS = 4
 MIN_PART_S = 2.0  # a part's track starts with two searches: shorter parts are not worth it
 
 
-def split_times(info) -> list[float]:
-    """The keyframe times (s) where the clip is cut into parts: for 2 up to MAX_PARTS parts, the keyframe nearest
-    each ideal cut; the fewest parts whose longest is within 10 % of the best found, none when no cut leaves parts
-    of MIN_PART_S."""
+def split_times(info, cores: int | None = None) -> list[float]:
+    """The keyframe times (s) where the clip is cut into parts for `cores` (default: this machine's): for 2 up
+    to MAX_PARTS parts, the keyframes nearest the even cuts; a cut is taken when it lowers the larger of the
+    longest part and the clip's share per core by more than 5 %, no cut when no part would be MIN_PART_S long."""
+    cores = cores or os.cpu_count() or 1
     keyframes = np.asarray(info.keyframe_times_s if info.keyframe_times_s is not None else [], dtype=np.float64)
-    if info.frame_count < 2 or keyframes.size < 2:
+    if info.frame_count < 2 or keyframes.size < 2 or cores < 2:
         return []
     t0, t1 = float(info.frame_times_s[0]), float(info.frame_times_s[-1])
+    share = (t1 - t0) / cores
     best: list[float] = []
-    best_longest = t1 - t0
+    best_wall = t1 - t0
     for parts in range(2, MAX_PARTS + 1):
         ideal = t0 + (t1 - t0) * np.arange(1, parts) / parts
         cuts = sorted({float(keyframes[np.argmin(np.abs(keyframes - t))]) for t in ideal})
-        bounds = [t0] + cuts + [t1]
-        lengths = np.diff(bounds)
+        lengths = np.diff([t0] + cuts + [t1])
         if len(cuts) != parts - 1 or np.any(lengths < MIN_PART_S):
             continue
-        if lengths.max() < 0.9 * best_longest:
-            best, best_longest = cuts, float(lengths.max())
+        wall = max(float(lengths.max()), share)
+        if wall < 0.95 * best_wall:
+            best, best_wall = cuts, wall
     return best
 
 
@@ -168,13 +173,14 @@ def _described(path: Path, frame) -> dict:
 def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Iterator[tuple[dict, np.ndarray]]:
     """A video's candidate frames (and, when tracking, the frames between them), as `iter_gray_frames` says.
 
-    One decoding thread per part (the tracker works beside it), and FFmpeg's own threads off: they cost 0.1-0.25 s
-    more CPU for a 600-frame 1280x960 clip at the same wall time (measured here). A sampled clip yields the
+    FFmpeg's own threads off: they cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time
+    (measured here). A sampled clip yields the
     decoded frame nearest each sample (non-reference B-frames not decoded). Video frames are the decoded luma as
     it is (no conversion to full-range gray: the detector and cornerSubPix do not depend on the gray scale, and
     the conversion cost 1.2 ms a frame in this loop, more than tracking the board). A tracked clip with
-    keyframes where it can be cut (`split_times`) is decoded in parts at once, in background threads, their
-    frames interleaved here; each part is its own track (`chain` in the description)."""
+    keyframes where it can be cut (`split_times`) is yielded as its parts, one item each (`part`: the part's frames,
+    decoded where the item is consumed, `chain`: its number), each its own track; a clip in one part is decoded
+    here (the tracker works beside it on its own thread)."""
     if keep is None or not track:
         frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None
                   else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, luma=True))
@@ -196,14 +202,9 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
     if len(segments) == 1:
         yield from part(0, segments[0])
         return
-    streams = [iter(prefetched(part(chain, segment), depth=4)) for chain, segment in enumerate(segments)]
-    while streams:  # round robin, so that both parts are decoded and tracked at once
-        for stream in list(streams):
-            item = next(stream, None)
-            if item is None:
-                streams.remove(stream)
-            else:
-                yield item
+    for chain, segment in enumerate(segments):  # each part decoded and tracked on its own thread (track.py)
+        yield {"label": f"{path.name} part {chain + 1}", "source": str(path), "chain": chain,
+               "part": part(chain, segment)}, None
 
 
 class CandidateFrames:

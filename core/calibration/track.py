@@ -11,7 +11,8 @@ stepped through between candidates 0.55 ms, a search (`detect.detect_board`) 5.5
 `detect_many(frames, ...)` runs a stream of frames on a thread pool: each still image is one job (a plain search,
 `detect.detect_board`); a video's frames go, in order, to one chain (`iter_chain` on its own thread, fed through
 a bounded queue while the caller decodes the next frames), so the track runs unbroken through the whole video
-and a search is needed only where the board was lost. Results come back in input order.
+and a search is needed only where the board was lost; a part of a clip decoded in parts is one chain that
+decodes and tracks it on its own thread. Results come back in input order.
 
 `iter_chain(items, ...)` (`run_chain`: the same as a list) takes consecutive decoded frames of one video
 (`sources.iter_gray_frames`) and yields one `Detection` per candidate (frames flagged `candidate: False` lie
@@ -20,10 +21,13 @@ predicted from the track (`extrapolate`: constant acceleration through the last 
 PTS times, or velocity through two: a track starts with two searched frames), refined with
 the detector's per-corner windows (a quarter spacing between candidates), then checked:
 - no corner moved more than a quarter of its spacing from the prediction (the detector's mis-snap rule);
+  a frame between candidates is checked no further: what it gets wrong puts the next prediction off, and the
+  next candidate's checks catch that (on the bench's clip no frame between candidates failed the checks below,
+  which cost 0.34 ms a frame);
 - every corner is still the board's saddle, with the colouring the track started with (`saddle_contrast`: a
   flat frame, a hand over the board or a slip by one square fail it);
-- the refined grid is the previous one moved by a homography to within TRACK_CONSISTENCY of the spacing (a
-  corner that snapped onto a neighbour, or converged on an edge, breaks the grid);
+- the refined grid is the previous one moved by a smooth map to within TRACK_CONSISTENCY of the spacing
+  (`off_the_grid`: a corner that snapped onto a neighbour, or converged on an edge, breaks the grid);
 - then the detector's own rejections (`detect.check_view`: border, contrast, blur).
 A board lost that way is searched for again in that frame; while there is no track, the frames between
 candidates are skipped and a candidate is searched when the last search that found nothing is SEARCH_RETRY_S
@@ -49,9 +53,10 @@ from core.calibration.detect import (Detection, DetectorSettings, FrameItem, che
                                      detect_board, half_windows, refine_corners)
 from core.threads import opencv_single_threaded
 
-# The refined grid must be the previous grid moved by a homography to within this fraction of the corner spacing
-# (a mis-snap moves one corner by a whole spacing; lens distortion changes the grid between frames by a few
-# hundredths of a spacing).
+# The refined grid must be the previous grid moved by a smooth map (`off_the_grid`) to within this fraction of the
+# corner spacing (a mis-snap moves one corner by a whole spacing). Measured on the bench's clips, the largest misfit
+# of a good candidate: 0.017 spacing through the pinhole lens, 0.076 through the fisheye (a homography instead of
+# the quadratic map: 0.017, and above this limit on 6 good fisheye candidates of 169).
 TRACK_CONSISTENCY = 0.08
 # A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel,
 # and frames closer than STEP_S to the last one tracked are skipped: the track is carried at least 16 times a
@@ -111,21 +116,34 @@ def _track_into(det: Detection, gray: np.ndarray, previous: np.ndarray, predicte
     if np.any(moved > 0.25 * spacing):
         worst = int(np.argmax(moved - 0.25 * spacing))
         return f"lost in tracking: corner {worst} moved {moved[worst]:.1f} px from its prediction"
+    if not check:  # a stepping frame: located (what it gets wrong, the next candidate's checks catch)
+        det.located = refined
+        return ""
     pattern = parity * saddle_contrast(gray, refined, board_size)
     if np.any(pattern < 0.5 * s.min_contrast) or np.count_nonzero(np.isfinite(pattern)) < 0.5 * len(pattern):
         worst = int(np.nanargmin(pattern)) if np.any(np.isfinite(pattern)) else 0
         return (f"lost in tracking: no checkerboard corner at corner {worst} "
                 f"({max(pattern[worst], 0.0):.0f} gray levels across it)")
-    H, _ = cv2.findHomography(previous, refined, 0)
-    if H is None:
-        return "lost in tracking: the corners no longer form the board's grid"
-    mapped = cv2.perspectiveTransform(previous.reshape(-1, 1, 2), H).reshape(-1, 2)
-    misfit = np.linalg.norm(refined - mapped, axis=1)
+    misfit = off_the_grid(previous, refined)
     if np.any(misfit > TRACK_CONSISTENCY * spacing):
         worst = int(np.argmax(misfit - TRACK_CONSISTENCY * spacing))
         return f"lost in tracking: corner {worst} is {misfit[worst]:.1f} px off the board's grid"
     det.located = refined
-    return check_view(det, gray, refined, board_size, s) if check else ""
+    return check_view(det, gray, refined, board_size, s)
+
+
+def off_the_grid(previous: np.ndarray, refined: np.ndarray) -> np.ndarray:
+    """Per corner (M,) px, how far the refined corners depart from the previous frame's grid moved by the smooth
+    map that fits them best: a quadratic polynomial in the previous position (least squares). It fits a good
+    grid as well as a homography through a pinhole lens and better through a fisheye (TRACK_CONSISTENCY), in
+    0.05 ms against `findHomography`'s 0.16 ms. A corner that snapped onto a neighbour or converged on an edge
+    stands out of it."""
+    centre = previous.mean(axis=0)
+    scale = max(float(np.abs(previous - centre).max()), 1.0)
+    x, y = ((previous - centre) / scale).T
+    A = np.column_stack([np.ones(len(previous)), x, y, x * x, x * y, y * y])
+    coefficients, *_ = np.linalg.lstsq(A, refined, rcond=None)
+    return np.linalg.norm(refined - A @ coefficients, axis=1)
 
 
 def saddle_contrast(gray: np.ndarray, corners: np.ndarray, board_size: tuple[int, int]) -> np.ndarray:
@@ -255,12 +273,17 @@ def iter_chain(items: Iterable[FrameItem], board_size: tuple[int, int],
 
 
 class _Chain:
-    """One video's (part's) frames tracked on their own thread: frames go in through a bounded queue (the decoder
-    waits when the tracker is CHAIN_QUEUE frames behind), detections come out in order. `owed` lists the
-    candidates fed and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it cannot be interrupted)
-    can be written off with a reason for each."""
+    """One video's (part's) frames tracked on their own thread, detections out in order.
 
-    def __init__(self, pool: ThreadPoolExecutor, board_size: tuple[int, int], settings: DetectorSettings):
+    Fed by the caller (`frames=None`): frames go in through a bounded queue (`feed`: the decoder waits when the
+    tracker is CHAIN_QUEUE frames behind). Or fed by itself (`frames`, a part of a video decoded on the chain's
+    thread, `sources.iter_gray_frames`): each part of a clip decoded in parts is decoded and tracked on one
+    thread, so the parts keep the cores busy without handing every frame to a second thread. `owed` lists the
+    candidates taken in and not yet returned, so a chain that stops answering (OpenCV stuck in a search: it
+    cannot be interrupted) can be written off with a reason for each."""
+
+    def __init__(self, pool: ThreadPoolExecutor, board_size: tuple[int, int], settings: DetectorSettings,
+                 frames: Iterator[FrameItem] | None = None):
         self.pool, self.board_size, self.settings = pool, board_size, settings
         self.timeout_s = settings.frame_timeout_s
         self.inbox: queue.Queue = queue.Queue(maxsize=CHAIN_QUEUE)
@@ -268,22 +291,42 @@ class _Chain:
         self.owed: deque = deque()
         self.recent: deque = deque(maxlen=8)  # for the last candidates returned: searched (not tracked)?
         self.abandoned = False
+        self.self_fed, self.ended = frames is not None, False
         # Its own thread, not the pool's: a video decoded in two parts has two chains at once, and the pool's
         # threads stay free for the searches the feeding thread starts ahead (`feed`).
         self.future: Future = Future()
-        threading.Thread(target=self._run, args=(board_size, settings), daemon=True,
+        source = self._own(frames) if frames is not None else self._fed()
+        threading.Thread(target=self._run, args=(source, board_size, settings), daemon=True,
                          name="board-track").start()
 
-    def _frames(self) -> Iterator[FrameItem]:
+    @property
+    def finished(self) -> bool:
+        """Every candidate returned (a self-fed chain: and its part has ended)."""
+        return not self.owed and (not self.self_fed or self.ended)
+
+    def _fed(self) -> Iterator[FrameItem]:
         while not self.abandoned:
             item = self.inbox.get()
             if item is None or self.abandoned:
                 return
             yield item
 
-    def _run(self, board_size, settings) -> None:
+    def _own(self, frames: Iterator[FrameItem]) -> Iterator[FrameItem]:
         try:
-            for det in iter_chain(self._frames(), board_size, settings):
+            for item in frames:
+                if self.abandoned:
+                    return
+                if item[0].get("candidate", True):
+                    self.owed.append(item[0])
+                yield item
+        finally:
+            close = getattr(frames, "close", None)
+            if close is not None:
+                close()  # the decoder's file, also when abandoned
+
+    def _run(self, source, board_size, settings) -> None:
+        try:
+            for det in iter_chain(source, board_size, settings):
                 self.outbox.put(det)
             self.future.set_result(None)
         except BaseException as exc:  # kept for `take`, which raises it in the caller
@@ -331,8 +374,8 @@ class _Chain:
     def take(self, wait: bool) -> Iterator[Detection]:
         """The detections done so far, or (`wait`) all of them, waiting at most the frame timeout for each; when
         one does not come in time, or the chain was abandoned, the rest of the owed candidates are reported as
-        timed out."""
-        while self.owed:
+        timed out (a self-fed chain's part ends there)."""
+        while not self.finished:
             try:
                 det = self.outbox.get(timeout=self.timeout_s) if wait else self.outbox.get_nowait()
             except queue.Empty:
@@ -340,7 +383,8 @@ class _Chain:
                     return
                 self.abandon()
                 det = None
-            if det is None:  # the thread ended (or stopped answering) before its frames
+            if det is None:  # the thread ended (or stopped answering)
+                self.ended = True
                 if self.future.done():
                     self.future.result()  # an error in the tracker is an error of the program: raised here
                 while self.owed:
@@ -370,7 +414,9 @@ def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
 
     A frame whose description has no `track` key (a still image) is one job (`detect.detect_board`). A video's
     frames (`track` in their description) go to one `_Chain` that tracks them in order on its own thread; a frame
-    with `track: False` starts a new chain. At most 2 x workers jobs are in flight and a chain holds at most
+    with `track: False` starts a new chain. An item whose description has a `part` (an iterator of such frames,
+    one part of a clip decoded in parts: `sources.iter_gray_frames`) is one chain that decodes and tracks them
+    on its own thread. At most 2 x workers jobs are in flight and a chain holds at most
     CHAIN_QUEUE frames, so a long video never sits in memory. A frame given as None (unreadable) yields a
     Detection with its reason taken from the description's "reason" key. Work that has not finished
     `settings.frame_timeout_s` after the caller started waiting for it is reported as timed out and the stream
@@ -394,7 +440,7 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
             if isinstance(head, _Chain):
                 feeding = any(head is c for c in chains.values())
                 yield from head.take(wait and not feeding)
-                if feeding or head.owed:
+                if feeding or not head.finished:
                     return
             else:
                 info, future = head
@@ -416,7 +462,9 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
     try:
         for item in frames:
             info, image = item
-            if "track" in info:  # a video frame: tracked in order by its video's (part's) chain
+            if "part" in info:  # a part of a video: decoded and tracked on its own chain's thread
+                pending.append(_Chain(pool, board_size, settings, frames=info["part"]))
+            elif "track" in info:  # a video frame: tracked in order by its video's (part's) chain
                 key = (info["source"], info.get("chain", 0))
                 chain = chains.get(key)
                 if chain is None or not info["track"] or chain.abandoned:

@@ -180,6 +180,41 @@ def test_a_frame_that_hangs_the_detector_is_skipped_after_the_timeout(monkeypatc
     assert all(d.reason == "no board found" for d in (results[0], results[2], results[3]))
 
 
+def test_a_video_part_that_hangs_the_detector_ends_there_and_the_next_part_is_read(monkeypatch):
+    """A part of a clip decoded in parts (its own thread decodes and tracks it): the frame that hangs is
+    reported as timed out, that part ends there, and the next part comes back whole, in order."""
+    import threading
+
+    from core.calibration import detect, track
+
+    release = threading.Event()
+    real = detect.detect_board
+
+    def slow_on_a1(image, board_size, settings, label, *rest, **options):
+        if label == "a1":
+            release.wait(30.0)
+        return real(image, board_size, settings, label, *rest, **options)
+
+    monkeypatch.setattr(track, "detect_board", slow_on_a1)
+    image = np.full((60, 80), 128, np.uint8)
+
+    def part(name, count):  # candidates 0.5 s apart: each searched (no board: no track)
+        for k in range(count):
+            yield {"label": f"{name}{k}", "source": "clip.mp4", "frame_index": k, "t_video_s": 0.5 * k,
+                   "track": k > 0, "candidate": True}, image
+
+    items = [({"label": f"clip.mp4 part {n}", "source": "clip.mp4", "chain": n, "part": part(name, 4)}, None)
+             for n, name in enumerate("ab")]
+    settings = detect.DetectorSettings(frame_timeout_s=2.0)
+    try:
+        results = list(track.detect_many(items, BOARD, settings, workers=2))
+    finally:
+        release.set()
+    assert [d.label for d in results] == ["a0", "a1", "b0", "b1", "b2", "b3"]
+    assert "longer than 2 s" in results[1].reason
+    assert all(d.reason == "no board found" for d in results if d.label != "a1")
+
+
 def test_a_board_view_that_breaks_the_fisheye_solve_is_reported_in_the_result(fisheye_views):
     from core.calibration.detect import detect_board
     from core.calibration.pipeline import solve_views

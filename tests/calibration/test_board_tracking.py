@@ -165,9 +165,15 @@ def test_a_clip_decoded_in_two_parts_at_once_gives_the_views_of_one_pass(clip, t
     assert sources.split_times(info) == pytest.approx([1.0], abs=1e-3)
     keep = sources.video_candidates(info.frame_times_s, 10.0)
     stream = list(sources.iter_gray_frames([path], 10.0))
-    assert {d["chain"] for d, _ in stream} == {0, 1}
-    assert all((d["t_video_s"] >= 1.0 - 1e-6) == (d["chain"] == 1) for d, _ in stream)  # split at the keyframe
-    split = list(detect_many(stream, BOARD, workers=2))
+    assert [d["chain"] for d, _ in stream] == [0, 1]  # two parts, each decoded and tracked on its own thread
+    parts = [list(d["part"]) for d, _ in stream]
+    assert all(f["t_video_s"] < 1.0 - 1e-6 for f, _ in parts[0])  # split at the keyframe
+    assert all(f["t_video_s"] >= 1.0 - 1e-6 for f, _ in parts[1])
+    decoded = [f["frame_index"] for part in parts for f, _ in part]
+    assert decoded == sorted(set(decoded))  # in time order, none twice
+    assert [f["frame_index"] for part in parts for f, _ in part if f["candidate"]] == sorted(keep.tolist())
+    split = list(detect_many([({**d, "part": iter(part)}, None) for (d, _), part in zip(stream, parts)], BOARD,
+                             workers=2))
     assert [d.frame_index for d in split] == sorted(keep.tolist())  # every candidate once, in time order
     monkeypatch.setattr(sources, "split_times", lambda info: [])
     whole = list(detect_many(sources.iter_gray_frames([path], 10.0), BOARD, workers=2))
@@ -199,3 +205,38 @@ def test_a_cancel_stops_a_video_in_two_parts_and_leaves_no_thread_behind(clip, t
     while threading.active_count() > before and time.monotonic() < deadline:
         time.sleep(0.05)
     assert threading.active_count() <= before  # no decoder, tracker or pool thread still running
+
+
+def test_the_grid_check_finds_a_corner_snapped_onto_its_neighbour_and_passes_a_distorted_move(clip):
+    """`off_the_grid` against the renderer's true corners through the test lens (k1 distortion): the board's
+    move between two frames leaves every corner on the grid (within a few hundredths of a spacing, under
+    TRACK_CONSISTENCY); one corner moved onto its neighbour stands out by most of a spacing."""
+    from core.calibration.track import TRACK_CONSISTENCY, off_the_grid
+
+    _, truth = clip
+    for k in range(0, 40, 4):
+        before, after = truth[k], truth[k + 2]
+        spacing = np.median(corner_spacing(before, BOARD))
+        assert off_the_grid(before, after).max() < 0.3 * TRACK_CONSISTENCY * spacing
+        snapped = after.copy()
+        snapped[20] = after[21]  # a corner that snapped onto its neighbour in the row
+        misfit = off_the_grid(before, snapped)
+        assert int(np.argmax(misfit)) == 20 and misfit[20] > 0.8 * spacing
+
+
+def test_a_clip_is_cut_where_its_parts_balance_the_cores():
+    """`split_times`: the cut lowers the larger of the longest part and the clip's share per core."""
+    from types import SimpleNamespace
+
+    from core.calibration.sources import split_times
+
+    def clip_info(keyframes, seconds=20.0):
+        times = np.arange(0.0, seconds, 1 / 30)
+        return SimpleNamespace(frame_count=len(times), frame_times_s=times, keyframe_times_s=np.array(keyframes))
+
+    every_second = clip_info(np.arange(0.0, 20.0, 1.0))
+    assert split_times(every_second, cores=2) == pytest.approx([10.0])  # two halves: more parts add only work
+    assert split_times(every_second, cores=4) == pytest.approx([5.0, 10.0, 15.0])
+    uneven = clip_info([0.0, 8.2, 16.6])  # the bench's clip: 41 / 59 % in two, 41 / 42 / 17 % in three
+    assert split_times(uneven, cores=2) == pytest.approx([8.2, 16.6])
+    assert split_times(every_second, cores=1) == [] and split_times(clip_info([0.0]), cores=2) == []
