@@ -300,6 +300,8 @@ def refine(model: str, obj: list[np.ndarray], img: list[np.ndarray], K: np.ndarr
             lam = max(lam / 10, 1e-9)
             if ssr - new_ssr < 1e-10 * ssr:
                 break
+        elif np.isfinite(new_ssr) and new_ssr - ssr < 1e-10 * ssr:
+            break  # the step changes the fit by rounding only: at the optimum (damping more would not help)
         else:
             lam *= 10
             if lam > 1e6:
