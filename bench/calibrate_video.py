@@ -2,8 +2,9 @@
 
 Both are timed the way a user runs them, start-up and imports included, on the same file:
 - Georig: `python -m cli calibrate VIDEO --board 9x6 --square 0.03 -o CALIB.json --quiet` (the board followed
-  through every decoded frame on one thread while the main thread decodes: searched where there is no track,
-  tracked elsewhere (core/calibration/track.py); 10 candidate views per second, diversity selection of up to
+  through every decoded frame, the clip cut at keyframes into parts that balance the cores, each part decoded and
+  tracked on its own thread (core/calibration/sources.py, track.py): searched where there is no track, tracked
+  elsewhere; 10 candidate views per second, diversity selection of up to
   200, F-test parameter selection, robust second pass, the fold check, diagnostics, the calibration JSON and the
   report);
 - naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the

@@ -50,8 +50,11 @@ truth exists.
 Georig is closer than mrcal to the truth on both synthetic lenses over the sets, and closer than the naive loop
 (whose k3, free, swings: 0.755 px RMS on one set). On opencv_left mrcal, on the same corners, is closer to the
 reference (0.07 px at the median); the reference is itself an OpenCV calibration on cornerSubPix corners, with
-the detector's outward bias that the relocation removes, and a 1-sigma of the same order as the difference. The
-referee that needs no reference says the two predict left-out views equally (0.2658 vs 0.2628 px, 1 %; on
+the detector's outward bias that the relocation removes, and its own 1-sigma (the jackknife over its 12 views,
+printed) is 0.32 px at the median, over both distances: it cannot rank the two. Both solvers set aside the corners
+of the board's outer columns where its print is out of line (mrcal 16 of 702, Georig 12, residuals 0.8-2.6 px);
+the reference keeps them. The referee that needs no reference says the two predict left-out views equally
+(0.2658 vs 0.2628 px, 1 %; on
 opencv_right 0.3473 vs 0.3472). On opencv_right Georig's stated 1-sigma (0.356 px, the fold check) is what parts
 of the views say; mrcal's 0.166 px, like Georig's covariance figure, assumes white corner noise.
 
@@ -157,7 +160,7 @@ def run_mrcal(python: str | None, corners: list, image_size, square_m: float, fo
 
 
 def compare(name: str, images: list, square_m: float, reference, folder: Path, python: str | None,
-            referee: bool = False) -> dict:
+            referee: bool = False, reference_corners: list | None = None) -> dict:
     import numpy as np
 
     from calibration_accuracy import classic_corners, classic_solve
@@ -198,9 +201,31 @@ def compare(name: str, images: list, square_m: float, reference, folder: Path, p
     row("naive", naive, naive_rms, None, naive_s)
     print(f"  georig held: {', '.join(result.fixed) or 'none'}; verdict {result.verdict}; detection and solve "
           f"{detect_and_solve_s:.2f} s")
+    if reference_corners is not None:
+        reference_spread(reference_corners, reference.image_size, square_m, pixels)
     if referee:
         held_out(result, square_m, pixels, python)
     return rows
+
+
+def reference_spread(corners: list, image_size, square_m: float, pixels) -> None:
+    """How well the reference itself is known: the jackknife over its views (each left out, the reference solved
+    again the same way; 1-sigma = sqrt((n - 1) / n x sum of the squared projection changes)), over the same
+    pixels as the distances above. Distances to the reference smaller than this cannot rank two methods."""
+    import cv2
+    import numpy as np
+
+    from calibration_accuracy import classic_solve
+    from core.calibration.diagnostics import projection_difference
+
+    full, _ = classic_solve("pinhole", corners, image_size, square_m, cv2.CALIB_FIX_ASPECT_RATIO)
+    n = len(corners)
+    squares = [projection_difference(classic_solve("pinhole", corners[:k] + corners[k + 1:], image_size, square_m,
+                                                   cv2.CALIB_FIX_ASPECT_RATIO)[0], full, pixels) ** 2
+               for k in range(n)]
+    sigma = np.sqrt((n - 1) / n * np.sum(squares, axis=0))
+    print(f"  the reference's own 1-sigma (jackknife over its {n} views): median {np.nanmedian(sigma):.3f}, "
+          f"RMS {np.sqrt(np.nanmean(sigma ** 2)):.3f} px")
 
 
 def held_out(result, square_m: float, pixels, python: str | None) -> None:
@@ -288,10 +313,10 @@ def main() -> int:
             summary(name, sets)
     left = ROOT / "tests" / "data" / "opencv_left"
     images = {p.name: cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(left.glob("left*.jpg"))}
-    reference, _ = classic_solve("pinhole", classic_corners([im for n, im in images.items() if n != "left02.jpg"]),
-                                 (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
+    careful = classic_corners([im for n, im in images.items() if n != "left02.jpg"])
+    reference, _ = classic_solve("pinhole", careful, (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)
     compare("real opencv_left (reference: careful OpenCV, without left02)", list(images.values()), 0.025,
-            reference, left, python, referee=True)
+            reference, left, python, referee=True, reference_corners=careful)
     right = ROOT / "tests" / "data" / "opencv_right"
     images = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in sorted(right.glob("right*.jpg"))]
     reference, _ = classic_solve("pinhole", classic_corners(images), (640, 480), 0.025, cv2.CALIB_FIX_ASPECT_RATIO)

@@ -4,8 +4,9 @@ Why: a calibration's error falls as 1 / sqrt(views), and a board video holds man
 frame can afford (the naive loop's full-resolution `findChessboardCorners` costs 5-10 ms a frame). From one
 frame to the next the board moves a few pixels (up to a whole square in the bench's clip), so each corner is
 refined straight from where the previous frames put it. Measured on the bench's 1280x960 board video, one
-thread: a tracked candidate costs 1.5 ms (refinement 1.0 ms, the sharpness and contrast check 0.5 ms), a frame
-stepped through between candidates 0.55 ms, a search (`detect.detect_board`) 5.5 ms; tracked corners land within
+thread: a tracked candidate costs 1.5-1.9 ms (refinement 0.8 ms, the sharpness and contrast check 0.6 ms), a
+frame stepped through between candidates 0.4 ms (its refinement), a search (`detect.detect_board`) 4-8 ms when it
+finds the board and 30-40 ms when it does not; tracked corners land within
 0.02 px (median) of a search's on the same frame (the same `cornerSubPix` windows and criteria).
 
 `detect_many(frames, ...)` runs a stream of frames on a thread pool: each still image is one job (a plain search,
