@@ -230,9 +230,14 @@ def honesty_over_clips(args) -> int:
                   f"{truth.fx / truth.fy:.5f}){relocated}", flush=True)
     table = np.array(rows)
     rms = lambda column: float(np.sqrt(np.mean(table[:, column] ** 2)))  # noqa: E731
+    draws = np.random.default_rng(0).integers(0, len(rows), (2000, len(rows)))  # the clips resampled
+    spread = np.percentile(np.sqrt(np.mean(table[draws, 0] ** 2, axis=1) / np.mean(table[draws, 1] ** 2, axis=1)),
+                           [5, 95])
     print(f"over {len(rows)} clips: true RMS {rms(0):.4f} px, RMS(true) / RMS(stated) {rms(0) / rms(1):.2f} "
-          f"(covariance alone {rms(0) / rms(3):.2f}; covariance x max(1, fold ratio), the previous rule, "
-          f"{rms(0) / rms(5):.2f}); p95 from the truth {table[:, 2].min():.3f}-{table[:, 2].max():.3f} px")
+          f"(90 % of resampled clip sets {spread[0]:.2f}-{spread[1]:.2f}: one clip's ratio is one draw of its "
+          f"focal-length mode, from ~0.05 to ~2; covariance alone {rms(0) / rms(3):.2f}; covariance x max(1, fold "
+          f"ratio), the previous rule, {rms(0) / rms(5):.2f}); p95 from the truth "
+          f"{table[:, 2].min():.3f}-{table[:, 2].max():.3f} px")
     if len(rows) > 2:
         print(f"fold ratio: RMS {rms(4):.2f}, correlation with true / covariance "
               f"{np.corrcoef(table[:, 0] / table[:, 3], table[:, 4])[0, 1]:.2f}")

@@ -24,9 +24,11 @@
   under FOLD_ALPHA: never scaled down, and not scaled up by the check's own sampling noise), and in quadrature
   the projection bias the specification test (specification.py) estimates for a model it could not reject.
   Why a test and not max(1, ratio): the ratio of five folds scatters widely under white noise, and max(1, .)
-  of a ratio about 1 is biased upwards. On 19 rendered 20 s board videos (`bench/calibrate_video.py
-  --honesty-seeds 19` prints these) the fold ratio was uncorrelated with true / covariance (correlation 0.00, RMS
-  1.01), and with max(1, ratio) true / stated was 0.57 where the test gives 0.64.
+  of a ratio about 1 is biased upwards. On 43 rendered 20 s board videos (`bench/calibrate_video.py
+  --honesty-seeds 43` prints these) the fold ratio has RMS 1.06 and correlation 0.13 with true / covariance;
+  true / stated is 0.86 (90 % of resampled clip sets 0.71-0.97), 0.80 with max(1, ratio); the 15 fps and the
+  I B B P clips (9 each) 1.20 and 1.07. The first 19 of the 43 gave 0.64: one clip's ratio is one draw of its
+  focal-length mode (0.05 to 2), so a few clips do not judge the figure.
 Why not the mean of repeated half splits (the previous rule, max(covariance, halves)): the halves were honest on
 average but halves of few views are no longer "half the data" (above), and each split is a single draw.
 Note on judging a stated 1-sigma: one calibration's true error over the data area is a single draw dominated by
