@@ -161,6 +161,7 @@ def test_a_clip_decoded_in_two_parts_at_once_gives_the_views_of_one_pass(clip, t
     path = tmp_path / "board.mp4"
     _encode(path, [image for _, image in items[:60]], FPS, keyint=30)  # keyframes at 0 and 1 s: split at 1 s
     monkeypatch.setattr(sources, "MIN_PART_S", 0.5)  # (a 2 s clip; real clips are cut in parts of 2 s or more)
+    monkeypatch.setattr(sources.os, "cpu_count", lambda: 2)  # the same parts on any machine
     info = sources.probe(path)
     assert sources.split_times(info) == pytest.approx([1.0], abs=1e-3)
     keep = sources.video_candidates(info.frame_times_s, 10.0)
@@ -196,6 +197,7 @@ def test_a_cancel_stops_a_video_in_two_parts_and_leaves_no_thread_behind(clip, t
     path = tmp_path / "board.mp4"
     _encode(path, [image for _, image in items[:60]], FPS, keyint=30)
     monkeypatch.setattr(sources, "MIN_PART_S", 0.5)
+    monkeypatch.setattr(sources.os, "cpu_count", lambda: 2)
     before = threading.active_count()
     progress, seen = progress_cancelled_after(3)
     with pytest.raises(Cancelled):
