@@ -49,8 +49,11 @@ from core.errors import GeorigInputError
 # A parameter group is freed when the F test gives a p-value below this (the chance that the fit improves this
 # much from noise alone).
 F_TEST_ALPHA = 1e-3
-# Each trial starts from the converged smaller (bigger) model: a few Gauss-Newton steps reach its optimum.
-TRIAL_ITERATIONS = 4
+# Each trial starts from the converged smaller model: Gauss-Newton reaches the bigger one's optimum in two steps
+# for a group of one or two terms (the same p-values to the printed digits with 4 steps, on 18 rendered still
+# sets and 3 real or video sets), in four for the nearly degenerate high-order groups (HIGH_ORDER_GROUPS).
+TRIAL_ITERATIONS = 2
+HIGH_ORDER_TRIAL_ITERATIONS = 4
 CORNER_OUTLIER_FACTOR = 5.0
 VIEW_OUTLIER_FACTOR = 3.0
 _CRITERIA = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 100, 1e-12)
@@ -219,8 +222,9 @@ def select_groups(model: str, obj, img, base: Fit, image_size: tuple[int, int]) 
         for group, spec in table.items():
             if group in groups or group in refused or not all(g in groups for g in spec["after"]):
                 continue
+            steps = HIGH_ORDER_TRIAL_ITERATIONS if group in HIGH_ORDER_GROUPS else TRIAL_ITERATIONS
             bigger = refine(model, obj, img, fit.K, fit.dist, fit.rvecs, fit.tvecs,
-                            free_names(model, groups | {group}), iterations=TRIAL_ITERATIONS)
+                            free_names(model, groups | {group}), iterations=steps)
             trials[group] = (_test_group(fit, bigger), bigger)
         for group, (test, _) in trials.items():
             reasons[group] = _reason(test)
