@@ -189,8 +189,12 @@ def main() -> int:
     print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (the naive loop pays it, "
           f"Georig where every frame is a reference); "
           f"start-up (imports, CPU): georig {georig_imports:.2f} s, naive {naive_imports:.2f} s")
+    # The machine's speed drifts between runs (by a quarter on the shared 2-core machine): each naive run over the
+    # Georig run just before it cancels the drift that the fastest of each leaves in.
+    paired = [n / g for (g, _), (n, _) in zip(georig_runs, naive_runs)]
     print(f"speed-up {naive_s / georig_s:.1f}x (naive {naive_s:.2f} s / georig {georig_s:.2f} s, whole processes; "
-          f"CPU {naive_cpu / georig_cpu:.1f}x); accuracy ratio (p95 vs truth, naive / georig) "
+          f"CPU {naive_cpu / georig_cpu:.1f}x; run by run {min(paired):.1f}-{max(paired):.1f}x, median "
+          f"{float(np.median(paired)):.1f}x); accuracy ratio (p95 vs truth, naive / georig) "
           f"{np.nanpercentile(diff_naive, 95) / np.nanpercentile(diff_georig, 95):.2f}")
     return 0
 
