@@ -27,7 +27,8 @@ coding of many cameras) and both methods read that.
 
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
 or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 19 --cache DIR [--lens fisheye] [--relocation always|never]`
-(times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run; `--cache`
+(times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run, and the ratio
+run by run, each naive run over the Georig run before it; `--cache`
 keeps the rendered clip for the next run).
 """
 from __future__ import annotations
