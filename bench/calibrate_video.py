@@ -26,7 +26,7 @@ nearest each sample); the rendered clip has none to skip, `--b-frames 2` re-enco
 coding of many cameras) and both methods read that.
 
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
-or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 19 --cache DIR [--lens fisheye] [--relocation always|never]`
+or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 43 --cache DIR [--lens fisheye] [--relocation always|never]`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run, and the ratio
 run by run, each naive run over the Georig run before it; `--cache`
 keeps the rendered clip for the next run).
