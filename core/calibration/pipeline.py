@@ -269,11 +269,13 @@ def _too_few(found: int, candidates: int) -> bool:
 
 def _detect_all(frames, board_size, settings, workers, progress, total) -> list[Detection]:
     progress.start(total, "detecting the board")
-    detections = []
-    for det in detect_many(frames, board_size, settings, workers=workers):
-        detections.append(det)
-        progress.advance()
-    return detections
+    shown = [0]
+
+    def finished(n: int) -> None:  # candidates finished in any order (the parts of a clip run at once)
+        progress.advance(n - shown[0])  # (and a cancel is seen here, also while the stream waits)
+        shown[0] = n
+
+    return list(detect_many(frames, board_size, settings, workers=workers, on_progress=finished))
 
 
 def solve_views(detections: list[Detection], board_size: tuple[int, int], square_m: float, model: str,

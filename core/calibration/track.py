@@ -76,6 +76,11 @@ LEFT_THE_IMAGE = "lost in tracking: the board left the image"
 STEPPING_WINDOW_FRACTION = 0.25
 # A chain's queue of frames waiting to be tracked (memory: a 4K gray frame is 8 MB).
 CHAIN_QUEUE = 8
+# While the caller waits for a chain, it hears how many candidates every chain has finished this often (the parts
+# of a clip finish out of order: the first part's results come first, the others' while they wait), and a cancel
+# is seen.
+PROGRESS_POLL_S = 0.1
+_NOTHING = object()  # `take`: no detection ready
 
 
 def track_board(gray: np.ndarray, previous: np.ndarray, predicted: np.ndarray, board_size: tuple[int, int],
@@ -293,6 +298,7 @@ class _Chain:
         self.recent: deque = deque(maxlen=8)  # for the last candidates returned: searched (not tracked)?
         self.abandoned = False
         self.self_fed, self.ended = frames is not None, False
+        self.done = self.taken = 0  # detections finished on the chain's thread / returned by `take`
         # Its own thread, not the pool's: a video decoded in two parts has two chains at once, and the pool's
         # threads stay free for the searches the feeding thread starts ahead (`feed`).
         self.future: Future = Future()
@@ -329,6 +335,7 @@ class _Chain:
         try:
             for det in iter_chain(source, board_size, settings):
                 self.outbox.put(det)
+                self.done += 1
             self.future.set_result(None)
         except BaseException as exc:  # kept for `take`, which raises it in the caller
             self.future.set_exception(exc)
@@ -372,18 +379,15 @@ class _Chain:
         except queue.Full:
             pass  # it is busy: it sees `abandoned` at its next frame
 
-    def take(self, wait: bool) -> Iterator[Detection]:
-        """The detections done so far, or (`wait`) all of them, waiting at most the frame timeout for each; when
-        one does not come in time, or the chain was abandoned, the rest of the owed candidates are reported as
-        timed out (a self-fed chain's part ends there)."""
+    def take(self, wait: bool, on_wait: Callable[[], None] | None = None) -> Iterator[Detection]:
+        """The detections done so far, or (`wait`) all of them, waiting at most the frame timeout for each
+        (`on_wait()` every PROGRESS_POLL_S of the wait); when one does not come in time, or the chain was
+        abandoned, the rest of the owed candidates are reported as timed out (a self-fed chain's part ends
+        there)."""
         while not self.finished:
-            try:
-                det = self.outbox.get(timeout=self.timeout_s) if wait else self.outbox.get_nowait()
-            except queue.Empty:
-                if not wait:
-                    return
-                self.abandon()
-                det = None
+            det = self._next(on_wait) if wait else self._next_ready()
+            if det is _NOTHING:
+                return
             if det is None:  # the thread ended (or stopped answering)
                 self.ended = True
                 if self.future.done():
@@ -392,8 +396,28 @@ class _Chain:
                     yield _unfinished(self.owed.popleft(), _timed_out(self.timeout_s))
                 return
             self.owed.popleft()
+            self.taken += 1
             self.recent.append(not det.tracked)
             yield det
+
+    def _next_ready(self):
+        try:
+            return self.outbox.get_nowait()
+        except queue.Empty:
+            return _NOTHING
+
+    def _next(self, on_wait: Callable[[], None] | None):
+        """The next detection (None at the end), or None after abandoning a chain silent for the frame timeout."""
+        waited = 0.0
+        while waited < self.timeout_s:
+            try:
+                return self.outbox.get(timeout=min(PROGRESS_POLL_S, self.timeout_s - waited))
+            except queue.Empty:
+                waited += PROGRESS_POLL_S
+                if on_wait is not None:
+                    on_wait()
+        self.abandon()
+        return None
 
 
 def _unfinished(info: dict, reason: str, image: np.ndarray | None = None) -> Detection:
@@ -409,9 +433,11 @@ def _timed_out(timeout_s: float) -> str:
 
 def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
                 settings: DetectorSettings = DetectorSettings(), workers: int | None = None,
-                on_done: Callable[[Detection], None] | None = None) -> Iterator[Detection]:
+                on_progress: Callable[[int], None] | None = None) -> Iterator[Detection]:
     """Search (and track) in a stream of frames on `workers` threads (default: all cores); yields one Detection
-    per candidate frame, in input order.
+    per candidate frame, in input order. `on_progress(n)`, on the caller's thread: n candidates are finished,
+    returned or not (the parts of a clip finish out of order), called as n grows and every PROGRESS_POLL_S while
+    the stream waits for a chain (an exception it raises, a cancel, ends the stream).
 
     A frame whose description has no `track` key (a still image) is one job (`detect.detect_board`). A video's
     frames (`track` in their description) go to one `_Chain` that tracks them in order on its own thread; a frame
@@ -424,14 +450,23 @@ def detect_many(frames: Iterable[FrameItem], board_size: tuple[int, int],
     moves on (OpenCV cannot be interrupted: its thread finishes in the background).
     """
     with opencv_single_threaded():  # the pool's threads are the parallelism (core/threads.py)
-        yield from _detect_stream(frames, board_size, settings, workers, on_done)
+        yield from _detect_stream(frames, board_size, settings, workers, on_progress)
 
 
-def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[Detection]:
+def _detect_stream(frames, board_size, settings, workers, on_progress) -> Iterator[Detection]:
     workers = workers or max(1, os.cpu_count() or 1)
     timeout_s = settings.frame_timeout_s
     pending: deque = deque()  # in input order: (info, Future) of a still image, or a _Chain
     chains: dict = {}  # the chains being fed, by (video, part): a video decoded in two parts has two
+    returned = [0, 0]  # detections returned, and the finished count last reported
+
+    def report(waiting: bool = False) -> None:
+        """`on_progress` as the finished count grows, and every poll while waiting (its caller checks for a
+        cancel there)."""
+        finished = returned[0] + sum(c.done - c.taken for c in pending if isinstance(c, _Chain))
+        if on_progress is not None and (finished > returned[1] or waiting):
+            returned[1] = max(returned[1], finished)
+            on_progress(returned[1])
 
     def drain(wait: bool) -> Iterator[Detection]:
         """The detections at the head of `pending`, in order: finished jobs and what the chains have done; with
@@ -440,7 +475,7 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
             head = pending[0]
             if isinstance(head, _Chain):
                 feeding = any(head is c for c in chains.values())
-                yield from head.take(wait and not feeding)
+                yield from head.take(wait and not feeding, lambda: report(waiting=True))
                 if feeding or not head.finished:
                     return
             else:
@@ -455,8 +490,8 @@ def _detect_stream(frames, board_size, settings, workers, on_done) -> Iterator[D
 
     def reported(detections: Iterator[Detection]) -> Iterator[Detection]:
         for det in detections:
-            if on_done is not None:
-                on_done(det)
+            returned[0] += 1
+            report()
             yield det
 
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="board-detect")

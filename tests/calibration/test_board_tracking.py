@@ -242,3 +242,34 @@ def test_a_clip_is_cut_where_its_parts_balance_the_cores():
     uneven = clip_info([0.0, 8.2, 16.6])  # the bench's clip: 41 / 59 % in two, 41 / 42 / 17 % in three
     assert split_times(uneven, cores=2) == pytest.approx([8.2, 16.6])
     assert split_times(every_second, cores=1) == [] and split_times(clip_info([0.0]), cores=2) == []
+
+
+def test_a_part_still_running_does_not_hold_back_the_progress_of_the_others():
+    """The parts of a clip finish out of order and come back in order: the progress counts what every part has
+    finished, while the stream waits for the first (here held back after its first frame until the progress has
+    counted the second part's three)."""
+    import threading
+
+    release = threading.Event()
+    image = np.full((60, 80), 128, np.uint8)
+
+    def part(name, count, hold=False):
+        for k in range(count):
+            if hold and k == 1:
+                release.wait(10.0)
+            yield {"label": f"{name}{k}", "source": "clip.mp4", "frame_index": k, "t_video_s": 0.5 * k,
+                   "track": k > 0, "candidate": True}, image
+
+    items = [({"label": "clip.mp4 part 1", "source": "clip.mp4", "chain": 0, "part": part("a", 2, hold=True)}, None),
+             ({"label": "clip.mp4 part 2", "source": "clip.mp4", "chain": 1, "part": part("b", 3)}, None)]
+    seen = []
+
+    def on_progress(n):
+        seen.append((n, release.is_set()))
+        if n >= 4:
+            release.set()
+
+    results = list(detect_many(items, BOARD, workers=2, on_progress=on_progress))
+    assert [d.label for d in results] == ["a0", "a1", "b0", "b1", "b2"]
+    assert (4, False) in seen  # a0 and the second part's three, counted while a1 was held back
+    assert [n for n, _ in seen] == sorted(n for n, _ in seen) and seen[-1][0] == 5
