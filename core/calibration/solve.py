@@ -453,8 +453,21 @@ def _fisheye_calibrate(obj, img, image_size, flags, initial=None):
 
 def _fisheye_once(obj, img, image_size, flags, views, masks, dropped: list[tuple[int, str]],
                   initial=None) -> Solution:
-    """Solve, dropping the views OpenCV names as ill-conditioned (or that break InitExtrinsics) and retrying."""
+    """Solve, dropping the views OpenCV names as ill-conditioned (or that break InitExtrinsics) and retrying.
+    `initial` (K, dist), the parameter set in `flags` settled: poses by PnP, then the refinement of refine.py,
+    as for the pinhole model; OpenCV's solve when a view's pose cannot be found that way. (OpenCV's solve
+    recomputes every view's pose at each of its steps: warm-started on a board video's 188 views it took 2.8 s.)"""
     obj, img, views, masks = list(obj), list(img), list(views), list(masks)
+    if initial is not None:
+        K, dist = initial[0].copy(), full_dist("fisheye", initial[1])
+        try:
+            rvecs, tvecs = poses_for("fisheye", obj, img, K, dist)
+        except (GeorigInputError, cv2.error):
+            pass  # OpenCV's solve below, which names and drops a view that breaks it
+        else:
+            fit = refine("fisheye", obj, img, K, dist, rvecs, tvecs,
+                         free_names("fisheye", _groups_of("fisheye", flags)))
+            return _solution_from_fit(fit, obj, img, image_size, flags, views, masks)
     while True:
         if len(views) < 3:
             raise GeorigInputError("the fisheye solve failed: fewer than 3 usable views remain "
