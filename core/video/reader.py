@@ -344,7 +344,7 @@ def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bo
             stream.codec_context.options = {"skip_loop_filter": "all"}   # read when the decoder opens
         tb = float(stream.time_base)
         start = _stream_start(stream)
-        count = 0
+        count, last_s = 0, None
         try:
             if start_s is not None and start_s > 0:
                 container.seek(int(round(start_s / tb)) + start, stream=stream, backward=True, any_frame=False)
@@ -357,10 +357,13 @@ def _timed_frames(path: Path, progress: Progress, threads: bool, skip_nonref: bo
                 if end_s is not None and t_video_s >= end_s - 1e-6:
                     break
                 yield frame, t_video_s
-                count += 1
+                count, last_s = count + 1, float(t_video_s)
                 progress.check()
         except av.error.FFmpegError as exc:
-            progress.warn(f"{path}: video damaged after frame {count} ({_short(exc)}); later frames skipped")
+            where = (f"after frame {count}" if start_s is None or start_s <= 0 else
+                     f"after {last_s:.2f} s" if last_s is not None else f"from {start_s:.2f} s")
+            skipped = "later frames skipped" if end_s is None else f"the frames to {end_s:.2f} s skipped"
+            progress.warn(f"{path}: video damaged {where} ({_short(exc)}); {skipped}")
     finally:
         container.close()
 

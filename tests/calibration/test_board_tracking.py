@@ -273,3 +273,31 @@ def test_a_part_still_running_does_not_hold_back_the_progress_of_the_others():
     assert [d.label for d in results] == ["a0", "a1", "b0", "b1", "b2"]
     assert (4, False) in seen  # a0 and the second part's three, counted while a1 was held back
     assert [n for n, _ in seen] == sorted(n for n, _ in seen) and seen[-1][0] == 5
+
+
+def test_damage_in_one_part_of_a_clip_skips_that_part_only_and_says_where(clip, tmp_path, monkeypatch):
+    """A clip in three parts with its middle part damaged: the warning gives the time of the last good frame and
+    the end of what is skipped, and the last part's boards are still found."""
+    import av
+
+    from core.calibration import sources
+    from core.progress import Progress
+
+    items, _ = clip
+    path = tmp_path / "board.mp4"
+    _encode(path, [image for _, image in items], FPS, keyint=30)  # keyframes at 0, 1 and 2 s
+    monkeypatch.setattr(sources, "MIN_PART_S", 0.5)
+    monkeypatch.setattr(sources.os, "cpu_count", lambda: 3)
+    with av.open(str(path)) as container:  # the packets of frames 40-49 (from 1.33 s), in the middle part
+        positions = sorted(p.pos for p in container.demux(video=0) if p.pts is not None and p.pos is not None
+                           and 40 <= p.pts * float(p.time_base) * FPS < 50)
+    data = bytearray(path.read_bytes())
+    data[positions[0]:positions[-1]] = bytes(len(data[positions[0]:positions[-1]]))
+    path.write_bytes(bytes(data))
+    assert sources.split_times(sources.probe(path)) == pytest.approx([1.0, 2.0], abs=1e-3)
+    progress = Progress()
+    found = [d for d in detect_many(sources.iter_gray_frames([path], 10.0, progress), BOARD, workers=2) if d.found]
+    damage = [w for w in progress.warnings if "damaged" in w]
+    assert len(damage) == 1 and "the frames to 2.00 s skipped" in damage[0], progress.warnings
+    assert 1.0 <= float(damage[0].split("after ")[1].split(" s")[0]) < 1.5
+    assert sum(d.t_video_s >= 2.0 for d in found) >= 6  # the last part's boards (from 2.17 s)
