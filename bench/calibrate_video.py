@@ -27,6 +27,8 @@ coding of many cameras) and both methods read that.
 
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
 or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 43 --cache DIR [--lens fisheye] [--relocation always|never]`
+or, for the tracker's grid check on one clip, `... --grid-check [--lens fisheye] [--seed N] --cache DIR`,
+or the detection in 1 to 4 parts, `... --parts --cache DIR [--repeat 6]`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run, and the ratio
 run by run, each naive run over the Georig run before it; `--cache`
 keeps the rendered clip for the next run).
@@ -132,9 +134,19 @@ def main() -> int:
     parser.add_argument("--honesty-seeds", type=int, metavar="N",
                         help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
                              "compare the stated 1-sigma with the true error over them")
+    parser.add_argument("--grid-check", action="store_true",
+                        help="instead of timing: the tracker's grid check on the clip (--seed, --lens): the largest "
+                             "misfit of its quadratic map and of a homography, in corner spacings")
+    parser.add_argument("--parts", action="store_true",
+                        help="instead of timing whole processes: the board detection of the clip in-process, cut in "
+                             "1 to 4 parts (the cut sources.split_times would choose for each count)")
     args = parser.parse_args()
+    if args.parts:
+        return detection_by_parts(args)
     if args.honesty_seeds:
         return honesty_over_clips(args)
+    if args.grid_check:
+        return grid_check(args)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         folder = args.cache or tmp
@@ -197,6 +209,79 @@ def main() -> int:
           f"CPU {naive_cpu / georig_cpu:.1f}x; run by run {min(paired):.1f}-{max(paired):.1f}x, median "
           f"{float(np.median(paired)):.1f}x); accuracy ratio (p95 vs truth, naive / georig) "
           f"{np.nanpercentile(diff_naive, 95) / np.nanpercentile(diff_georig, 95):.2f}")
+    return 0
+
+
+def detection_by_parts(args) -> int:
+    """The detection pass (`track.detect_many` over `sources.iter_gray_frames`) with the clip cut in 1 to
+    MAX_PARTS parts: for each count the cut `split_times` picks when limited to it; wall and CPU time, median of
+    --repeat runs (at least 5) alternated between the counts."""
+    from core.calibration import sources, track
+
+    with tempfile.TemporaryDirectory() as tmp:
+        video = rendered_clip(args.cache or Path(tmp), args.fps, args.seconds, args.b_frames, args.seed, args.lens)
+        info = sources.probe(video)
+        cuts, chosen = {}, sources.split_times(info)
+        most = sources.MAX_PARTS
+        for parts in range(1, most + 1):
+            sources.MAX_PARTS = parts
+            cut = sources.split_times(info, cores=parts)  # as many parts as allowed, where they can be
+            if cut not in cuts.values():
+                cuts[parts] = cut
+        sources.MAX_PARTS = most
+        real_split = sources.split_times
+        times: dict = {parts: [] for parts in cuts}
+        for _ in range(max(5, args.repeat)):
+            for parts, cut in cuts.items():
+                sources.split_times = lambda _info, cut=cut: cut
+                start_wall, start_cpu = time.perf_counter(), time.process_time()
+                list(track.detect_many(sources.CandidateFrames([video], 10.0), BOARD))
+                times[parts].append((time.perf_counter() - start_wall, time.process_time() - start_cpu))
+        sources.split_times = real_split
+    print(f"keyframes at {', '.join(f'{t:.1f}' for t in info.keyframe_times_s)} s; split_times chooses "
+          f"{[round(t, 2) for t in chosen]} on this machine")
+    for parts, cut in cuts.items():
+        wall, cpu = np.median(np.array(times[parts]), axis=0)
+        print(f"cut at {[round(t, 2) for t in cut]} ({len(cut) + 1} parts): {wall:.3f} s wall, {cpu:.3f} s CPU "
+              f"(medians of {len(times[parts])})")
+    return 0
+
+
+def grid_check(args) -> int:
+    """The misfit the tracker's grid check (`track.off_the_grid`, a quadratic map of the previous grid) finds at
+    every tracked candidate of the clip, and what a homography (the previous rule) finds on the same pairs, in
+    corner spacings: the distribution that TRACK_CONSISTENCY sits above."""
+    import cv2
+
+    from core.calibration import track
+    from core.calibration.detect import corner_spacing
+    from core.calibration.sources import iter_gray_frames
+
+    pairs = []
+    check = track.off_the_grid
+
+    def recorded(previous, refined):
+        misfit = check(previous, refined)
+        H, _ = cv2.findHomography(previous, refined, 0)
+        mapped = cv2.perspectiveTransform(previous.reshape(-1, 1, 2), H).reshape(-1, 2)
+        spacing = corner_spacing(previous, BOARD)
+        pairs.append(((misfit / spacing).max(), (np.linalg.norm(refined - mapped, axis=1) / spacing).max()))
+        return misfit
+
+    track.off_the_grid = recorded
+    with tempfile.TemporaryDirectory() as tmp:
+        video = rendered_clip(args.cache or Path(tmp), args.fps, args.seconds, args.b_frames, args.seed, args.lens)
+        items = list(iter_gray_frames([video], 10.0))
+        for info, image in items:
+            list(track.iter_chain(info["part"] if "part" in info else [(info, image)], BOARD))
+    quadratic, homography = np.array(pairs).T
+    limit = track.TRACK_CONSISTENCY
+    passed, both = quadratic <= limit, (quadratic <= limit) & (homography <= limit)
+    print(f"{len(quadratic)} grid checks, limit {limit} spacing. Quadratic map: {int(np.sum(~passed))} over it, the "
+          f"largest of the others {quadratic[passed].max():.3f} (median {np.median(quadratic):.3f}). Homography: "
+          f"{int(np.sum(homography > limit))} over it, {int(np.sum(passed & (homography > limit)))} of them "
+          f"passed by the quadratic map; the largest where both pass {homography[both].max():.3f} (median "
+          f"{np.median(homography):.3f})")
     return 0
 
 

@@ -11,8 +11,9 @@
   command line and the app before numpy is imported. Georig's parallelism is its own threads (a decoder beside a
   tracker, the export's encoders); its linear algebra is on small matrices (a refinement's per-view blocks:
   core/calibration/refine.py). OpenBLAS's threads only spin beside them: on the bench's board video
-  (bench/calibrate_video.py) the imports took 0.44 s of CPU with them and 0.24 s without, and the whole
-  calibration 2.3-2.6 s against 2.2-2.4 s.
+  (bench/calibrate_video.py prints the start-up's CPU and the calibration's; OPENBLAS_NUM_THREADS=2 before it
+  gives the other case) the imports took 0.44 s of CPU with them and 0.24 s without, and the whole calibration
+  2.3-2.6 s against 2.2-2.4 s.
 - `opencv_single_threaded()`: OpenCV's own worker threads off. Where the caller already runs OpenCV on its own
   threads beside a decoder, OpenCV's threads only compete for the same cores (board tracking: 1.72-1.88 s of CPU
   against 2.00-2.17 s with OpenCV's default of one thread per core).

@@ -132,10 +132,12 @@ def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, pro
 # A tracked clip is decoded in parts at once (cut at keyframes), each part decoded and tracked on its own thread
 # (`track.detect_many`), so that the cores stay busy. The parts are chosen to balance the cores: the wall time is
 # about the larger of the longest part and the clip's share per core, and each part costs a track start (two
-# searches) and a thread. Measured (a scratch timing of `track.detect_many`, medians of 5-6 runs, 2 cores):
-# - the bench's 1280x960 clip, keyframes at 0, 8.2 and 16.6 s: one part (decoded by the caller, tracked beside it)
-#   1.01 s of wall time, two parts (41 and 59 %) 0.91 s, three (41, 42, 17 %) 0.86 s;
-# - the same clip with a keyframe every second: two parts 0.88 s, three 0.98 s, four 0.91 s, six 0.98 s.
+# searches) and a thread. Measured (`track.detect_many`, medians of 5-6 runs, 2 cores):
+# - the bench's 1280x960 clip, keyframes at 0, 8.2 and 16.6 s (`bench/calibrate_video.py --parts`): one part
+#   (decoded by the caller, tracked beside it) 1.01 s of wall time, two parts (41 and 59 %) 0.91 s, three (41, 42,
+#   17 %) 0.86 s (on the quiet machine; 1.58 / 1.36 / 1.21-1.26 s when it ran slow);
+# - the same clip re-encoded with a keyframe every second (a scratch copy): two parts 0.88 s, three 0.98 s, four
+#   0.91 s, six 0.98 s.
 MAX_PARTS = 4
 MIN_PART_S = 2.0  # a part's track starts with two searches: shorter parts are not worth it
 

@@ -55,9 +55,10 @@ from core.calibration.detect import (Detection, DetectorSettings, FrameItem, che
 from core.threads import opencv_single_threaded
 
 # The refined grid must be the previous grid moved by a smooth map (`off_the_grid`) to within this fraction of the
-# corner spacing (a mis-snap moves one corner by a whole spacing). Measured on the bench's clips, the largest misfit
-# of a good candidate: 0.017 spacing through the pinhole lens, 0.076 through the fisheye (a homography instead of
-# the quadratic map: 0.017, and above this limit on 6 good fisheye candidates of 169).
+# corner spacing (a mis-snap moves one corner by a whole spacing). `bench/calibrate_video.py --grid-check [--lens
+# fisheye --seed 1]` prints the misfits on the bench's clips: the largest that passes 0.017 spacing through the
+# pinhole lens, 0.076 through the fisheye; a homography instead of the quadratic map: 0.017, and above this limit
+# on 6 fisheye candidates of 169 that the quadratic map passes (1 candidate fails both).
 TRACK_CONSISTENCY = 0.08
 # A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel,
 # and frames closer than STEP_S to the last one tracked are skipped: the track is carried at least 16 times a
