@@ -290,7 +290,7 @@ def solve_views(detections: list[Detection], board_size: tuple[int, int], square
     if not candidates:
         raise GeorigInputError("no usable views left (every view was rejected or excluded)")
     image_size = detections[candidates[0]].image_size
-    features = np.array([view_features(detections[k].corners, board_size, image_size) for k in candidates])
+    features = view_features(np.array([detections[k].corners for k in candidates]), board_size, image_size)
     zones = np.array([zone_of(detections[k].corners.mean(axis=0), image_size) for k in candidates])
     quality = np.array([detections[k].edge_width_px for k in candidates])
     search = [candidates[k] for k in select_diverse(features, min(SEARCH_VIEWS, max_views), quality, zones)]

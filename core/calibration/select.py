@@ -20,30 +20,33 @@ FEATURE_WEIGHTS = np.array([1.0, 1.0, 1.5, 0.7, 0.35, 0.35, 1.0, 1.0])
 
 
 def outer_corners(corners: np.ndarray, board_size: tuple[int, int]) -> np.ndarray:
-    """The four outer inner-corners (4, 2): first, end of first row, last, start of last row."""
+    """The four outer inner-corners (..., 4, 2) of views' corners (..., M, 2): first, end of first row, last,
+    start of last row."""
     cols, rows = board_size
-    grid = corners.reshape(rows, cols, 2)
-    return np.array([grid[0, 0], grid[0, -1], grid[-1, -1], grid[-1, 0]])
+    grid = np.asarray(corners).reshape(corners.shape[:-2] + (rows, cols, 2))
+    return np.stack([grid[..., 0, 0, :], grid[..., 0, -1, :], grid[..., -1, -1, :], grid[..., -1, 0, :]], axis=-2)
 
 
 def view_features(corners: np.ndarray, board_size: tuple[int, int], image_size: tuple[int, int]) -> np.ndarray:
-    """The feature vector of FEATURE_NAMES for one view's corners (M, 2)."""
+    """The feature vectors of FEATURE_NAMES (..., 8) of views' corners (..., M, 2): one view (M, 2) or many at
+    once (N, M, 2)."""
     w, h = image_size
+    corners = np.asarray(corners, dtype=np.float64)
     quad = outer_corners(corners, board_size)
-    centre = corners.mean(axis=0)
-    x, y = quad[:, 0], quad[:, 1]
-    area = 0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1)))
+    centre = corners.mean(axis=-2)
+    x, y = quad[..., 0], quad[..., 1]
+    area = 0.5 * np.abs(np.sum(x * np.roll(y, 1, axis=-1), axis=-1) - np.sum(y * np.roll(x, 1, axis=-1), axis=-1))
     size = np.sqrt(area / (w * h))
-    a, b, d = quad[1] - quad[0], quad[2] - quad[1], quad[3] - quad[0]
-    angle = np.arccos(np.clip(np.dot(a, d) / (np.linalg.norm(a) * np.linalg.norm(d) + 1e-12), -1, 1))
-    skew = min(1.0, 2.0 * abs(np.pi / 2 - angle))
-    roll = np.arctan2(a[1], a[0])
-    top, bottom = np.linalg.norm(a), np.linalg.norm(quad[2] - quad[3])
-    left, right = np.linalg.norm(d), np.linalg.norm(b)
+    a, b, d = quad[..., 1, :] - quad[..., 0, :], quad[..., 2, :] - quad[..., 1, :], quad[..., 3, :] - quad[..., 0, :]
+    top, bottom = np.linalg.norm(a, axis=-1), np.linalg.norm(quad[..., 2, :] - quad[..., 3, :], axis=-1)
+    left, right = np.linalg.norm(d, axis=-1), np.linalg.norm(b, axis=-1)
+    angle = np.arccos(np.clip(np.sum(a * d, axis=-1) / (top * left + 1e-12), -1, 1))
+    skew = np.minimum(1.0, 2.0 * np.abs(np.pi / 2 - angle))
+    roll = np.arctan2(a[..., 1], a[..., 0])
     tilt_x = np.log((top + 1e-9) / (bottom + 1e-9))
     tilt_y = np.log((left + 1e-9) / (right + 1e-9))
-    return np.array([centre[0] / w, centre[1] / h, size, skew, np.cos(2 * roll), np.sin(2 * roll),
-                     tilt_x * 3.0, tilt_y * 3.0])
+    return np.stack([centre[..., 0] / w, centre[..., 1] / h, size, skew, np.cos(2 * roll), np.sin(2 * roll),
+                     tilt_x * 3.0, tilt_y * 3.0], axis=-1)
 
 
 def zone_of(point: np.ndarray, image_size: tuple[int, int], grid: int = 3) -> int:

@@ -91,13 +91,23 @@ def video_candidates(frame_times_s: np.ndarray, sample_fps: float | None,
     return frame_indices_at_rate(times, sample_fps)
 
 
-def count_candidates(files: Sequence[Path], sample_fps: float | None) -> int:
+def _probed(path: Path, probed: dict | None):
+    """`probe(path)`, kept in `probed` (path -> VideoInfo) when given: one probe per clip for counting and
+    reading (a 20 s clip's packets take 10 ms to list, a long clip's more)."""
+    if probed is None:
+        return probe(path)
+    if path not in probed:
+        probed[path] = probe(path)
+    return probed[path]
+
+
+def count_candidates(files: Sequence[Path], sample_fps: float | None, probed: dict | None = None) -> int:
     """How many frames `iter_gray_frames` will yield, at most (videos probed from their packets, not decoded;
-    two samples whose nearest decoded frame is the same yield it once)."""
+    two samples whose nearest decoded frame is the same yield it once). `probed`: see `_probed`."""
     total = 0
     for path in files:
         if is_video(path):
-            info = probe(path)
+            info = _probed(path, probed)
             keep = video_candidates(info.frame_times_s, sample_fps)
             total += info.frame_count if keep is None else len(keep)
         else:
@@ -106,18 +116,18 @@ def count_candidates(files: Sequence[Path], sample_fps: float | None) -> int:
 
 
 def iter_gray_frames(files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None,
-                     track: bool = True) -> Iterator[tuple[dict, np.ndarray | None]]:
+                     track: bool = True, probed: dict | None = None) -> Iterator[tuple[dict, np.ndarray | None]]:
     """Candidate frames with their description (`label`, `source`, `frame_index`, `t_video_s`, `reason`, and
     for video frames, when `track`: `track`, False for a video's first frame and True for the others, which
     `track.detect_many` follows the board through in order, and `candidate`, False for the decoded frames
     between candidates, which only carry the track). A tracked clip cut in parts (`split_times`) yields one item
     per part instead, `({label, source, chain, part}, None)`: `part` iterates that part's frames as above,
     decoding them where it is consumed (`track.detect_many`: on the part's own thread). `track=False`: every
-    candidate searched on its own, and no frames between candidates."""
+    candidate searched on its own, and no frames between candidates. `probed`: see `_probed`."""
     progress = ensure_progress(progress)
     for path in files:
         if is_video(path):
-            info = probe(path)
+            info = _probed(path, probed)
             keep = video_candidates(info.frame_times_s, sample_fps)
             yield from _video_items(path, info, keep, track, progress)
         else:
@@ -210,17 +220,19 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
 
 
 class CandidateFrames:
-    """The candidate frames of `files` (`iter_gray_frames`), iterable more than once, with their count."""
+    """The candidate frames of `files` (`iter_gray_frames`), iterable more than once, with their count (each
+    video probed once for both)."""
 
     def __init__(self, files: Sequence[Path], sample_fps: float | None = None, progress: Progress | None = None,
                  track: bool = True):
         self.files, self.sample_fps, self.progress, self.track = list(files), sample_fps, progress, track
+        self.probed: dict = {}
 
     def __len__(self) -> int:
-        return count_candidates(self.files, self.sample_fps)
+        return count_candidates(self.files, self.sample_fps, self.probed)
 
     def __iter__(self) -> Iterator[tuple[dict, np.ndarray | None]]:
-        return iter_gray_frames(self.files, self.sample_fps, self.progress, self.track)
+        return iter_gray_frames(self.files, self.sample_fps, self.progress, self.track, self.probed)
 
 
 def calibrate(sources: Sequence[str | Path], board_size: tuple[int, int], square_m: float, model: str = "pinhole",

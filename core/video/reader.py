@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import datetime as dt
 import os
+from bisect import bisect_left
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Iterator
@@ -274,6 +275,7 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
     """
     times = np.asarray(frame_times_s, dtype=np.float64)
     target_times = times[np.unique(np.asarray(list(targets), dtype=np.int64))]
+    time_list = times.tolist()
     start_s, end_s = segment_s
     if start_s is not None:
         target_times = target_times[target_times >= start_s - 1e-6]
@@ -291,7 +293,7 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
     previous, next_target, last_index = None, 0, -1
     try:
         for frame, t_video_s in frames:
-            current = [_nearest_index(times, t_video_s), t_video_s, frame, False]
+            current = [_nearest_index(time_list, t_video_s), t_video_s, frame, False]
             while next_target < target_times.size and target_times[next_target] <= t_video_s:
                 target = target_times[next_target]
                 # The nearer of the decoded frames either side of the target; a tie takes the earlier one.
@@ -318,9 +320,10 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
         frames.close()
 
 
-def _nearest_index(times: np.ndarray, t: float) -> int:
-    """Index of the time in the sorted `times` nearest to `t`."""
-    i = int(np.clip(np.searchsorted(times, t), 1, max(len(times) - 1, 1)))
+def _nearest_index(times: list[float], t: float) -> int:
+    """Index of the time in the sorted `times` nearest to `t` (a tie: the earlier). A list and `bisect`: called
+    for every decoded frame, where `np.searchsorted` on a scalar cost 2 % of the tracking thread's time."""
+    i = min(max(bisect_left(times, t), 1), max(len(times) - 1, 1))
     return i - 1 if len(times) == 1 or abs(times[i - 1] - t) <= abs(times[i] - t) else i
 
 
