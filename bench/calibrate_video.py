@@ -134,6 +134,11 @@ def main() -> int:
     parser.add_argument("--honesty-seeds", type=int, metavar="N",
                         help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
                              "compare the stated 1-sigma with the true error over them")
+    parser.add_argument("--versus-naive-seeds", type=int, metavar="N",
+                        help="no timing: Georig's and the naive loop's p95 from the truth on the clips of seeds 1..N")
+    parser.add_argument("--long-sets", type=int, metavar="N",
+                        help="no timing: N sets of three clips' views each (seeds 1..3N), solved with 200 views and "
+                             "with the default cap")
     parser.add_argument("--grid-check", action="store_true",
                         help="instead of timing: the tracker's grid check on the clip (--seed, --lens): the largest "
                              "misfit of its quadratic map and of a homography, in corner spacings")
@@ -145,6 +150,10 @@ def main() -> int:
         return detection_by_parts(args)
     if args.honesty_seeds:
         return honesty_over_clips(args)
+    if args.versus_naive_seeds:
+        return versus_naive_over_clips(args)
+    if args.long_sets:
+        return long_sets(args)
     if args.grid_check:
         return grid_check(args)
     with tempfile.TemporaryDirectory() as tmp:
@@ -331,6 +340,75 @@ def honesty_over_clips(args) -> int:
     if len(rows) > 2:
         print(f"fold ratio: RMS {rms(4):.2f}, correlation with true / covariance "
               f"{np.corrcoef(table[:, 0] / table[:, 3], table[:, 4])[0, 1]:.2f}")
+    return 0
+
+
+def versus_naive_over_clips(args) -> int:
+    """Georig (in-process) and the naive loop (its program) on the clips of seeds 1..N: each one's p95 from the
+    truth over the image cells either's views cover, and on how many clips Georig lands further. The naive loop
+    solves on every frame's board (3x Georig's views at 30 fps), so where the error is the noise's, fewer views
+    could land further; where it is the model's (k3 free on a lens without it, fx = fy forced), more cannot help."""
+    from core.calibration import calibrate
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.cache or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        for seed in range(1, args.versus_naive_seeds + 1):
+            video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed)
+            result = calibrate([video], BOARD, SQUARE_M, model="pinhole")
+            naive_out = Path(tmp) / f"naive_{seed}.npz"
+            subprocess.run([sys.executable, str(ROOT / "bench" / "naive_video_calibration.py"), str(video),
+                            f"{BOARD[0]}x{BOARD[1]}", str(SQUARE_M), str(naive_out)], cwd=ROOT, check=True)
+            naive = np.load(naive_out)
+            naive_camera = CameraModel("pinhole", TRUTH.image_size, naive["K"], naive["dist"])
+            pixels = data_pixels(result.heat + heat_map(naive["points"], TRUTH.image_size), TRUTH.image_size)
+            p95_georig = float(np.nanpercentile(projection_difference(result.camera, TRUTH, pixels), 95))
+            p95_naive = float(np.nanpercentile(projection_difference(naive_camera, TRUTH, pixels), 95))
+            rows.append((p95_georig, p95_naive))
+            print(f"seed {seed:2d}: georig {result.n_used} views p95 {p95_georig:.3f} px, naive {int(naive['views'])} "
+                  f"views p95 {p95_naive:.3f} px (naive / georig {p95_naive / p95_georig:.2f})", flush=True)
+    table = np.array(rows)
+    ratio = table[:, 1] / table[:, 0]
+    print(f"over {len(rows)} clips: p95 georig median {np.median(table[:, 0]):.3f} px (max {table[:, 0].max():.3f}), "
+          f"naive median {np.median(table[:, 1]):.3f} px (max {table[:, 1].max():.3f}); naive / georig median "
+          f"{np.median(ratio):.2f}, min {ratio.min():.2f}; georig further on {int(np.sum(ratio < 1))} of {len(rows)}")
+    return 0
+
+
+def long_sets(args) -> int:
+    """What the view cap (`defaults.DEFAULT_MAX_VIEWS`) does on long recordings: each set is the views of three
+    clips (seeds 3k+1..3k+3, about 565 boards: a minute of board video), detected once and solved with the old cap
+    of 200 views and with the default; true RMS and p95 from the truth, the stated 1-sigma, the solve's time."""
+    from core.calibration.defaults import DEFAULT_MAX_VIEWS
+    from core.calibration.pipeline import solve_views
+    from core.calibration.sources import CandidateFrames
+    from core.calibration.track import detect_many
+
+    caps = (200, DEFAULT_MAX_VIEWS)
+    rows: dict[int, list] = {cap: [] for cap in caps}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.cache or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        for k in range(args.long_sets):
+            clips = [rendered_clip(folder, args.fps, args.seconds, args.b_frames, 3 * k + i) for i in (1, 2, 3)]
+            detections = list(detect_many(CandidateFrames(clips, 10.0), BOARD))
+            line = f"set {k + 1:2d} ({sum(d.found for d in detections)} boards)"
+            for cap in caps:
+                start = time.perf_counter()
+                result = solve_views(detections, BOARD, SQUARE_M, "pinhole", max_views=cap)
+                seconds = time.perf_counter() - start
+                diff = projection_difference(result.camera, TRUTH, data_pixels(result.heat, TRUTH.image_size))
+                true_rms = float(np.sqrt(np.nanmean(diff ** 2)))
+                rows[cap].append((true_rms, result.uncertainty_px, float(np.nanpercentile(diff, 95))))
+                line += (f" | {result.n_used} views in {seconds:.2f} s: p95 {rows[cap][-1][2]:.3f} px, true RMS "
+                         f"{true_rms:.4f} px, stated {result.uncertainty_px:.4f} px")
+            print(line, flush=True)
+    for cap in caps:
+        table = np.array(rows[cap])
+        print(f"cap {cap}: true RMS over the sets {np.sqrt(np.mean(table[:, 0] ** 2)):.4f} px, RMS(true) / "
+              f"RMS(stated) {np.sqrt(np.mean(table[:, 0] ** 2) / np.mean(table[:, 1] ** 2)):.2f}, p95 from the "
+              f"truth median {np.median(table[:, 2]):.3f} px, worst {table[:, 2].max():.3f} px")
     return 0
 
 

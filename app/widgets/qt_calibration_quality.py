@@ -12,6 +12,8 @@ from PySide6.QtCore import QRectF
 from PySide6.QtGui import QColor, QPainter
 from PySide6.QtWidgets import QGridLayout, QLabel, QProgressBar, QVBoxLayout, QWidget
 
+from core.calibration.relocation import why_as_detected
+
 
 class QtUncertaintyMap(QWidget):
     """The stated projection 1-sigma per image cell (px), green (small) to red (>= `worst_px`); grey: no data."""
@@ -122,6 +124,5 @@ def _relocation_text(relocation: dict) -> str:
                 + (f" (the detector's {bias:+.3f} px outward bias removed)" if bias is not None else ""))
     check = relocation.get("video_check")
     if check and not check["relocated"]:
-        return (f"; corners as detected (the detector's bias, {check['video_bias_px']:+.3f} px, is under a quarter "
-                f"of the expected 1-sigma)")
+        return f"; corners as detected ({why_as_detected(check)})"
     return ""

@@ -32,6 +32,8 @@ Pixel coordinates: OpenCV's (origin at the centre of the top-left pixel).
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -152,6 +154,39 @@ def tangent_plane_corners(patches: CornerPatches, corners: np.ndarray, camera: C
         index = np.flatnonzero(valid & (half == h))
         out[index] = _locate(index, int(h), corners, patches, grad_x, grad_y, camera, z, x, y, scale)
     return out
+
+
+# `tangent_plane_corners_of_views` locates this many views' corners per job, the jobs on every core: numpy
+# releases the GIL on a batch's arrays, not on one view's (557 views of a board video: one view at a time 5.4-5.9 s,
+# one thread per view 4.3-5.1 s, 4 views per job 2.9 s, 16 per job 2.6 s, on 2 cores).
+VIEWS_PER_JOB = 16
+
+
+def tangent_plane_corners_of_views(patches: list[CornerPatches], corners: list[np.ndarray], camera: CameraModel,
+                                   workers: int | None = None) -> list[np.ndarray]:
+    """`tangent_plane_corners` for many views at once (the same corners): views[i]'s corners (M_i, 2) from its
+    `patches[i]`, VIEWS_PER_JOB views a job on `workers` threads (default: every core). Within a job the corners
+    are grouped by half-window, each crop cut to its own window (`CornerPatches.trimmed`: the same pixels and
+    gradients)."""
+    corners = [np.asarray(c, dtype=np.float64).reshape(-1, 2) for c in corners]
+    jobs = [range(start, min(start + VIEWS_PER_JOB, len(corners))) for start in range(0, len(corners), VIEWS_PER_JOB)]
+
+    def job(views: range) -> list[np.ndarray]:
+        out = [corners[v].copy() for v in views]
+        for h in np.unique(np.concatenate([patches[v].half_windows for v in views])):
+            groups = [(k, np.flatnonzero(patches[v].half_windows == h)) for k, v in enumerate(views)]
+            groups = [(k, index) for k, index in groups if index.size]
+            joined = CornerPatches.joined([patches[views[k]].subset(index).trimmed(int(h)) for k, index in groups])
+            located = tangent_plane_corners(joined, np.vstack([corners[views[k]][index] for k, index in groups]),
+                                            camera)
+            offset = 0
+            for k, index in groups:
+                out[k][index] = located[offset:offset + index.size]
+                offset += index.size
+        return out
+
+    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
+        return [corner for done in pool.map(job, jobs) for corner in done]
 
 
 def _locate(index, h, corners, patches, grad_x, grad_y, camera, z, x, y, scale) -> np.ndarray:

@@ -13,7 +13,7 @@ import numpy as np
 
 from core.calibration import diagnostics as diag
 from core.calibration.detect import Detection
-from core.calibration.rectified import CornerPatches, tangent_plane_corners
+from core.calibration.rectified import CornerPatches, tangent_plane_corners, tangent_plane_corners_of_views
 from core.calibration.solve import Solution
 from core.calibration.uncertainty import projection_sigma
 from core.camera.model import CameraModel
@@ -40,10 +40,10 @@ def relocate_corners(detections: list[Detection], views: list[int], search: Solu
     if not kept:
         return None, check
     out = list(detections)
-    for k in kept:  # one thread: two (numpy's small arrays, the GIL) took 1.56 s against 1.23 s for 176 views
-        detected = _detected(detections[k])
-        out[k] = replace(detections[k], corners=tangent_plane_corners(detections[k].patches, detected, camera),
-                         relocated=True, detected=detected)
+    detected = [_detected(detections[k]) for k in kept]
+    located = tangent_plane_corners_of_views([detections[k].patches for k in kept], detected, camera)
+    for k, before, after in zip(kept, detected, located):
+        out[k] = replace(detections[k], corners=after, relocated=True, detected=before)
     return out, check
 
 
@@ -72,13 +72,20 @@ def _detected(det: Detection) -> np.ndarray:
 BIAS_SAMPLE_VIEWS = 16
 BIAS_SAMPLE_CORNERS = 8
 BIAS_MATTERS_FRACTION = 0.25
+# ... and when it exceeds VIDEO_BIAS_FLOOR_PX: below it, relocating compressed video frames has not lowered the
+# error however many views there were. Measured on 14 sets of ~565 views (three 20 s pinhole bench clips each,
+# `bench/calibrate_video.py --long-sets 14`; the detector's bias 0.003-0.012 px, over the quarter-sigma limit,
+# 0.006-0.009 px, in 6 sets): true RMS error over the sets 0.0287 px as detected, 0.0319 px all relocated (9 sets
+# worse, 5 better), at 2.5-4.0 s against 0.4-0.9 s a solve. The fisheye clips' 0.032-0.039 px lies well above it
+# (their error 0.087 -> 0.019 px relocated).
+VIDEO_BIAS_FLOOR_PX = 0.02
 
 
 def video_check(views: list[Detection], camera: CameraModel, sigma_px: float | None) -> dict:
     """Whether the video views are relocated: the detector's mean outward bias through `camera` estimated on a
     sample of their corners (`video_bias_px`: their relocation against the detector's corners), the limit it is
     held to (`limit_px`: BIAS_MATTERS_FRACTION x `sigma_px`, the projection 1-sigma the solve expects; None when
-    that is unknown, and then they are relocated) and the verdict (`relocated`). On the bench's clips
+    that is unknown) and `floor_px` (VIDEO_BIAS_FLOOR_PX), and the verdict (`relocated`: the bias exceeds both). On the bench's clips
     (`bench/calibrate_video.py --honesty-seeds 12 [--lens fisheye] [--relocation never]` prints it): the pinhole
     board videos 0.003-0.009 px against 0.014-0.021 px, not relocated; the fisheye board videos 0.033-0.036 px
     against 0.004-0.005 px, relocated (over 4 clips true error 0.087 -> 0.019 px RMS, true / stated 4.1 -> 0.96)."""
@@ -99,7 +106,18 @@ def video_check(views: list[Detection], camera: CameraModel, sigma_px: float | N
     bias = float(np.mean(np.concatenate(shifts))) if shifts else 0.0
     limit = None if sigma_px is None else BIAS_MATTERS_FRACTION * sigma_px
     return {"video_bias_px": round(bias, 4), "limit_px": None if limit is None else round(limit, 4),
-            "relocated": limit is None or bias > limit}
+            "floor_px": VIDEO_BIAS_FLOOR_PX, "relocated": bias > VIDEO_BIAS_FLOOR_PX and (limit is None or bias > limit)}
+
+
+def why_as_detected(check: dict) -> str:
+    """Why `video_check` left the video views' corners as detected, for the report and the app: the bias "is
+    under ..." the floor or a quarter of the expected 1-sigma."""
+    bias, floor, limit = check["video_bias_px"], check.get("floor_px"), check.get("limit_px")
+    if floor is not None and bias <= floor:
+        return (f"the detector's outward bias through the lens, {bias:+.3f} px on a sample, is under {floor:.3f} px, "
+                "below which locating compressed video frames again has not lowered the error")
+    return (f"the detector's outward bias through the lens, {bias:+.3f} px on a sample, is under a quarter of the "
+            f"expected 1-sigma ({limit:.3f} px)")
 
 
 def relocation_summary(detections: list[Detection], camera: CameraModel, check: dict | None = None) -> dict:

@@ -108,6 +108,8 @@ def _run_spec_sheet(options: CalibrateOptions) -> CalibrateResult:
 def report_lines(result) -> list[str]:
     """The calibration's report: model, every parameter with its 1-sigma and why it is free or held, the stated
     projection 1-sigma and its sources, where to hold the board next, rejections, worst views, health."""
+    from core.calibration.relocation import why_as_detected
+
     lines = []
     lines.append(f"model      {result.model}" + (f" ({result.model_reason})" if result.model_reason else ""))
     for p in result.parameters:  # value, 1-sigma, and why free or held (core.calibration.solve.parameter_report)
@@ -127,10 +129,7 @@ def report_lines(result) -> list[str]:
                      f"{r['median_move_px']:.3f} px): the detector's outward bias through the lens, "
                      f"{r['detector_outward_px']:+.3f} px on average, removed")
     elif r.get("video_check") and not r["video_check"]["relocated"]:
-        check = r["video_check"]
-        lines.append(f"corners    as detected: the detector's outward bias through the lens, "
-                     f"{check['video_bias_px']:+.3f} px on a sample, is under a quarter of the expected 1-sigma "
-                     f"({check['limit_px']:.3f} px)")
+        lines.append(f"corners    as detected: {why_as_detected(r['video_check'])}")
     if result.coverage.get("next_views"):
         lines.append("next views " + "; ".join(result.coverage["next_views"]))
     counts = result.rejection_counts()

@@ -121,7 +121,7 @@ def test_a_fisheye_board_video_is_relocated_and_its_1_sigma_holds(tmp_path, monk
                                      fps=30.0, seed=1)
     relocated = calibrate([truth.path], BOARD, SQUARE_M, model="fisheye")
     check = relocated.relocation["video_check"]
-    assert check["relocated"] and check["video_bias_px"] > 4 * check["limit_px"]
+    assert check["relocated"] and check["video_bias_px"] > max(4 * check["limit_px"], check["floor_px"])
     monkeypatch.setattr(relocation, "video_check", lambda *args: {**check, "relocated": False})
     detected = calibrate([truth.path], BOARD, SQUARE_M, model="fisheye")
     assert relocated.relocation["views"] == relocated.n_used and relocated.relocation["detector_outward_px"] > 0.01
@@ -132,3 +132,40 @@ def test_a_fisheye_board_video_is_relocated_and_its_1_sigma_holds(tmp_path, monk
         error[name] = np.sqrt(np.nanmean(projection_difference(result.camera, FISHEYE_TRUTH, pixels) ** 2))
     assert error["relocated"] < 0.6 * error["detected"]
     assert error["relocated"] / relocated.uncertainty_px < 2.0 < error["detected"] / detected.uncertainty_px
+
+
+@pytest.mark.parametrize("bias_px, sigma_px, relocated, because", [
+    (0.030, 0.02, True, None),
+    (0.015, 0.02, False, "under 0.020 px"),        # over the quarter-sigma limit, under the floor
+    (0.015, None, False, "under 0.020 px"),        # no 1-sigma known: the floor still holds
+    (0.030, 0.20, False, "a quarter of the expected 1-sigma (0.050 px)"),
+])
+def test_video_views_are_relocated_when_the_bias_exceeds_the_floor_and_a_quarter_sigma(monkeypatch, bias_px,
+                                                                                        sigma_px, relocated,
+                                                                                        because):
+    """relocation.video_check: a video's detector bias (the relocation's mean move towards the principal point)
+    is acted on only above VIDEO_BIAS_FLOOR_PX (below it relocating compressed frames has not lowered the error)
+    and above a quarter of the expected 1-sigma; the report says which held it back."""
+    from core.calibration.detect import Detection
+    from core.calibration.rectified import CornerPatches
+
+    camera = PINHOLE_TRUTH
+    centre = camera.K[:2, 2]
+    rng = np.random.default_rng(0)
+    views = []
+    for k in range(20):
+        corners = centre + rng.uniform(-200, 200, (54, 2))
+        views.append(Detection(label=f"v{k}", source="clip.mp4", frame_index=k, t_video_s=k / 10, image_size=(640, 480),
+                               corners=corners, patches=CornerPatches(np.zeros((54, 21, 21), np.uint8),
+                                                                      np.zeros((54, 2), int), np.full(54, 7))))
+
+    def inward(patches, detected, camera):  # the relocation: each corner moved bias_px towards the centre
+        radial = detected - camera.K[:2, 2]
+        return detected - bias_px * radial / np.linalg.norm(radial, axis=1, keepdims=True)
+
+    monkeypatch.setattr(relocation, "tangent_plane_corners", inward)
+    check = relocation.video_check(views, camera, sigma_px)
+    assert check["video_bias_px"] == pytest.approx(bias_px, abs=1e-6)
+    assert check["relocated"] is relocated and check["floor_px"] == relocation.VIDEO_BIAS_FLOOR_PX
+    if because:
+        assert because in relocation.why_as_detected(check)

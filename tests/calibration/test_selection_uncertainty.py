@@ -206,3 +206,18 @@ def test_the_fold_check_rarely_inflates_white_noise():
     assert np.mean(ratios > 1.0) > 0.25  # max(1, ratio) would have scaled all of these
     assert np.mean(p_values < FOLD_ALPHA) <= 0.15
     assert 0.25 < np.mean(p_values < 0.5) < 0.75  # about uniform
+
+
+def test_a_long_recording_is_solved_on_all_its_views_and_lands_nearer():
+    """A minute of board video gives ~600 views: the final solve takes them all (a cap of 200 diverse views left a
+    60 s bench clip 0.087 px from the truth at the 95th percentile, where the naive loop's 1702 views land
+    0.044 px), lands nearer the truth and states a smaller 1-sigma that still holds."""
+    detections = _detections(PINHOLE_TRUTH, 600, 11, 0.1, 12)
+    every = solve_views(detections, BOARD, SQUARE_M, "pinhole")
+    capped = solve_views(detections, BOARD, SQUARE_M, "pinhole", max_views=200)
+    assert every.n_used == 600 and capped.n_used == 200
+    true_rms = {name: float(np.sqrt(np.nanmean(_error_to_truth(result, PINHOLE_TRUTH) ** 2)))
+                for name, result in (("every", every), ("capped", capped))}
+    assert true_rms["every"] < true_rms["capped"] / 1.3
+    assert every.uncertainty_px < capped.uncertainty_px / 1.3
+    assert 0.5 < true_rms["every"] / every.uncertainty_px < 2.0
