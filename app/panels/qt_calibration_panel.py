@@ -12,8 +12,8 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QSize, Qt
 from PySide6.QtWidgets import (
-    QComboBox, QDoubleSpinBox, QFileDialog, QHBoxLayout, QLabel, QListView, QPushButton, QSpinBox, QSplitter,
-    QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
+    QComboBox, QDoubleSpinBox, QFileDialog, QHBoxLayout, QLabel, QListView, QPushButton, QSizePolicy, QSpinBox,
+    QSplitter, QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
 
 from app.widgets.qt_plot import QtPlotWidget
 from app.models.calibration_data import (
@@ -136,6 +136,10 @@ class QtCalibrationPanel(QtPanel):
         self.centre_tabs.addTab(preview, "Undistortion preview")
         self.centre_tabs.currentChanged.connect(lambda _: self._update_preview())
         self.frame_caption = QLabel("")
+        self.frame_caption.setWordWrap(True)
+        # The layout ignores its width: an unbroken file name held the window at 1410 px, past a 1366 px screen
+        # (the name is cut at the pane's edge; the tooltip holds the whole caption).
+        self.frame_caption.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
 
         # --- results, coverage, errors ---
         self.results = QTextBrowser()
@@ -317,9 +321,11 @@ class QtCalibrationPanel(QtPanel):
     def _on_chart_click(self, event) -> None:
         if not self._chart_labels:
             return
-        point = self.chart.plotItem.vb.mapSceneToView(event.scenePos())
-        index = int(round(point.x()))
-        if 0 <= index < len(self._chart_labels) and abs(point.x() - index) <= 0.45:
+        vb = self.chart.plotItem.vb
+        point = vb.mapSceneToView(event.scenePos())
+        heights = [self.last_rmse[label] for label in self._chart_labels]
+        index = bar_under_click(point.x(), point.y(), heights, vb.viewPixelSize()[0])
+        if index is not None:
             self.toggle_view(self._chart_labels[index])
 
     # --- selection ----------------------------------------------------------------------------------------
@@ -344,6 +350,7 @@ class QtCalibrationPanel(QtPanel):
         if view.reason:
             text += f" ({html.escape(view.reason)})"
         self.frame_caption.setText(text)
+        self.frame_caption.setToolTip(text)
         self._draw_chart()
         self._update_preview()
 
@@ -525,6 +532,21 @@ class QtCalibrationPanel(QtPanel):
                  if d.label in used}
         if areas:
             self.select_view(max(areas, key=areas.get), force=True)
+
+
+# A click picks a bar within this many screen pixels: a long board video's 600 bars are under a pixel wide.
+BAR_PICK_PX = 3.0
+
+
+def bar_under_click(x: float, y: float, heights: list[float], units_per_px: float) -> int | None:
+    """The bar of the per-view chart (bar i at x = i, 0.8 wide, `heights[i]` tall) a click at (x, y) in the plot's
+    coordinates means: the nearest bar within BAR_PICK_PX pixels (or its own 0.45) that reaches the click's
+    height, the taller of two as near, as a column of pixels shows the tallest of the bars it holds; None when no
+    bar is there."""
+    reach = max(0.45, BAR_PICK_PX * abs(units_per_px))
+    near = [i for i in range(max(0, int(np.floor(x - reach))), min(len(heights), int(np.ceil(x + reach)) + 1))
+            if abs(i - x) <= reach and heights[i] >= y]
+    return min(near, key=lambda i: (abs(i - x), -heights[i])) if near else None
 
 
 def free_calibration_path(folder: Path, camera: str) -> Path:

@@ -80,8 +80,10 @@ class QtCalibrationQuality(QWidget):
         self.hints.setObjectName("next_views")
         layout = QVBoxLayout(self)
         layout.setContentsMargins(0, 0, 0, 0)
-        layout.addWidget(QLabel(f"Projection 1-sigma where the views put data (green: 0 px, red: "
-                                f"{self.map.worst_px:g} px or more; grey: no corners)"))
+        legend = QLabel(f"Projection 1-sigma where the views put data (green: 0 px, red: {self.map.worst_px:g} px or "
+                        "more; grey: no corners)")
+        legend.setWordWrap(True)
+        layout.addWidget(legend)
         layout.addWidget(self.map, 1)
         layout.addWidget(self.summary)
         layout.addLayout(bars)

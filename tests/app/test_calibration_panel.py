@@ -149,3 +149,19 @@ def test_an_opencv_yaml_without_an_image_size_takes_the_cameras_video_frame_size
     window.context.project.export.videos = []    # no video of the camera: said (no panel reloads: no event)
     panel.use_existing(yaml)
     assert "no video of this camera" in window.context.last_error_dialog.text()
+
+
+def test_a_click_on_a_bar_narrower_than_a_pixel_picks_the_bar_drawn_there():
+    """A minute of board video puts ~600 bars in a ~500 px chart: a click on the one tall red bar (an outlier
+    view) picks it when the pointer is a pixel or two off its centre, not the short bar under the exact point
+    or nothing (a click had to land within 0.45 of a bar's centre, a fraction of a pixel)."""
+    from app.panels.qt_calibration_panel import bar_under_click
+
+    heights = [0.09] * 600
+    heights[300] = 0.40
+    units_per_px = 600 / 500
+    assert bar_under_click(301.6, 0.30, heights, units_per_px) == 300   # 1.3 px right of it, up on the red bar
+    assert bar_under_click(301.6, 0.05, heights, units_per_px) == 302   # low down: the bar under the pointer
+    assert bar_under_click(310.0, 0.30, heights, units_per_px) is None  # nothing that tall within 3 px
+    assert bar_under_click(40.2, 0.05, [0.09] * 50, 50 / 500) == 40     # wide bars: the one under the pointer
+    assert bar_under_click(40.5, 0.05, [0.09] * 50, 50 / 500) is None   # the gap between two wide bars

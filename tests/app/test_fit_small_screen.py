@@ -82,3 +82,27 @@ def test_the_per_view_chart_says_px_and_shows_its_overall_line_label(window):
     box = panel.chart.plotItem.vb.sceneBoundingRect()
     label = line.label.sceneBoundingRect()
     assert box.left() - 1 <= label.left() and label.right() <= box.right() + 1, (label, box)
+
+
+def test_a_long_video_name_keeps_the_calibration_panel_on_a_1366_screen(window, qtbot, small_demo, tmp_path):
+    """A user's board video named as cameras and surveyors name them: the selected view's caption (the file
+    name, frame, RMSE, roll and tilt) held the window at 1410 px, past a 1366x768 laptop's screen."""
+    import shutil
+
+    from app_waits import wait_for_jobs
+    from core.project import SetSetting
+
+    video = tmp_path / "2026-12-14_front_main_camera_checkerboard_calibration_take_03.mp4"
+    shutil.copy(small_demo.calibration_video, video)
+    window.resize(*FITTED)
+    window.show_panel("calibration")
+    panel = window.panel("calibration")
+    window.context.push(SetSetting("calibration", "sources", [video]))
+    panel.run_detection()
+    wait_for_jobs(qtbot, window)
+    _settle()
+    assert video.name in panel.frame_caption.text()
+    assert window.minimumSizeHint().width() <= SCREEN[0]
+    window.resize(*FITTED)
+    _settle()
+    assert window.width() <= SCREEN[0]
