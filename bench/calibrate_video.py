@@ -51,6 +51,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from core.calibration.defaults import DEFAULT_VIDEO_SAMPLE_FPS  # noqa: E402
 from core.calibration.diagnostics import data_pixels, heat_map, projection_difference  # noqa: E402
 from core.camera.model import CameraModel  # noqa: E402
 from core.synthetic.checkerboard import render_calibration_video  # noqa: E402
@@ -136,6 +137,8 @@ def main() -> int:
                              "compare the stated 1-sigma with the true error over them")
     parser.add_argument("--versus-naive-seeds", type=int, metavar="N",
                         help="no timing: Georig's and the naive loop's p95 from the truth on the clips of seeds 1..N")
+    parser.add_argument("--sample-fps", type=float, default=DEFAULT_VIDEO_SAMPLE_FPS,
+                        help="--versus-naive-seeds: Georig's candidate views per second")
     parser.add_argument("--long-sets", type=int, metavar="N",
                         help="no timing: N sets of three clips' views each (seeds 1..3N), solved with 200 views and "
                              "with the default cap")
@@ -356,10 +359,11 @@ def versus_naive_over_clips(args) -> int:
         folder.mkdir(parents=True, exist_ok=True)
         for seed in range(1, args.versus_naive_seeds + 1):
             video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed)
-            result = calibrate([video], BOARD, SQUARE_M, model="pinhole")
-            naive_out = Path(tmp) / f"naive_{seed}.npz"
-            subprocess.run([sys.executable, str(ROOT / "bench" / "naive_video_calibration.py"), str(video),
-                            f"{BOARD[0]}x{BOARD[1]}", str(SQUARE_M), str(naive_out)], cwd=ROOT, check=True)
+            result = calibrate([video], BOARD, SQUARE_M, model="pinhole", sample_fps=args.sample_fps)
+            naive_out = (folder if args.cache else Path(tmp)) / f"{video.stem}.naive.npz"  # kept with the clip
+            if not naive_out.exists():
+                subprocess.run([sys.executable, str(ROOT / "bench" / "naive_video_calibration.py"), str(video),
+                                f"{BOARD[0]}x{BOARD[1]}", str(SQUARE_M), str(naive_out)], cwd=ROOT, check=True)
             naive = np.load(naive_out)
             naive_camera = CameraModel("pinhole", TRUTH.image_size, naive["K"], naive["dist"])
             pixels = data_pixels(result.heat + heat_map(naive["points"], TRUTH.image_size), TRUTH.image_size)

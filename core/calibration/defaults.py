@@ -9,5 +9,10 @@ workflow's options read them without loading OpenCV)."""
 # px with 200, 0.030 px with all, where the naive loop's 1702 views land 0.044 px. Beyond 600 the solve grows by
 # ~0.6 ms a view for an error that falls as 1 / sqrt(views).
 DEFAULT_MAX_VIEWS = 600
-# Video: candidate views per second (the board is tracked through every frame: track.py).
-DEFAULT_VIDEO_SAMPLE_FPS = 10.0
+# Video: candidate views per second (the board is tracked through every frame: track.py): every frame of a 30 fps
+# camera. Over 43 rendered 20 s clips against the naive loop on every frame (`python bench/calibrate_video.py
+# --versus-naive-seeds 43 [--sample-fps 10]`): at 10 a second (~188 views) the p95 from the truth was 0.072 px at
+# the median (worst 0.323), further than the naive loop's 0.060 px (worst 0.277) on 24 of the 43 clips; at 30
+# (~560 views) 0.048 px (worst 0.159), further on 14 (same frames, another estimator: a clip's error is one draw
+# of its focal-length mode), for 0.5-0.7 s more a clip.
+DEFAULT_VIDEO_SAMPLE_FPS = 30.0

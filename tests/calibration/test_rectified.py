@@ -115,8 +115,9 @@ def test_a_corner_whose_window_the_lens_cannot_project_stays_and_the_others_move
 @pytest.mark.slow
 def test_a_fisheye_board_video_is_relocated_and_its_1_sigma_holds(tmp_path, monkeypatch):
     """A fisheye board video: its views' detector bias (shared, outwards) is large against what 100-odd views
-    determine, so the views are located again (relocation.video_check). Without that the calibration
-    stated 0.019 px while 0.098 px from the truth on the bench's 20 s clip."""
+    determine, so the views are located again (relocation.video_check). Without that the bench's four 20 s
+    clips land 0.069 px (RMS) from the truth and state a quarter of it; relocated 0.013 px, stated as it is
+    (`bench/calibrate_video.py --honesty-seeds 4 --lens fisheye [--relocation never]`)."""
     truth = render_calibration_video(tmp_path / "fisheye.mp4", FISHEYE_TRUTH, BOARD, SQUARE_M, duration_s=8.0,
                                      fps=30.0, seed=1)
     relocated = calibrate([truth.path], BOARD, SQUARE_M, model="fisheye")
@@ -131,7 +132,9 @@ def test_a_fisheye_board_video_is_relocated_and_its_1_sigma_holds(tmp_path, monk
         pixels = data_pixels(result.heat, FISHEYE_TRUTH.image_size)
         error[name] = np.sqrt(np.nanmean(projection_difference(result.camera, FISHEYE_TRUTH, pixels) ** 2))
     assert error["relocated"] < 0.6 * error["detected"]
-    assert error["relocated"] / relocated.uncertainty_px < 2.0 < error["detected"] / detected.uncertainty_px
+    # relocated: honest; as detected, the stated 1-sigma understates the error (at 10 candidates a second 2x and
+    # more; at every frame the fold check's inflation narrows the gap)
+    assert error["relocated"] / relocated.uncertainty_px < 2.0 and error["detected"] / detected.uncertainty_px > 1.2
 
 
 @pytest.mark.parametrize("bias_px, sigma_px, relocated, because", [
