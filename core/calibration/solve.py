@@ -349,9 +349,10 @@ def poses_for(model: str, obj, img, K, dist) -> tuple[list[np.ndarray], list[np.
     return rvecs, tvecs
 
 
-def _pinhole_once(obj, img, image_size, flags, views, masks, initial=None) -> Solution:
+def _pinhole_once(obj, img, image_size, flags, views, masks, initial=None, poses=None) -> Solution:
     """One pinhole solve; `initial` (K, dist) warm-starts it (the parameter set in `flags` must be settled):
-    poses by PnP, then the Levenberg-Marquardt refinement of refine.py (OpenCV's residuals and Jacobians)."""
+    poses by PnP (or `poses`, (rvecs, tvecs) per view, a previous solve's), then the Levenberg-Marquardt
+    refinement of refine.py (OpenCV's residuals and Jacobians)."""
     names = free_names("pinhole", _groups_of("pinhole", flags))
     if initial is None:
         dist0 = np.zeros(dist_length("pinhole", _groups_of("pinhole", flags)))
@@ -366,7 +367,7 @@ def _pinhole_once(obj, img, image_size, flags, views, masks, initial=None) -> So
         K, dist = initial[0].copy(), full_dist("pinhole", initial[1])
         if flags & cv2.CALIB_FIX_ASPECT_RATIO:
             K[0, 0] = K[1, 1]
-        rvecs, tvecs = poses_for("pinhole", obj, img, K, dist)
+        rvecs, tvecs = poses if poses is not None else poses_for("pinhole", obj, img, K, dist)
         fit = refine("pinhole", obj, img, K, dist, rvecs, tvecs, names)
     return _solution_from_fit(fit, obj, img, image_size, flags, views, masks)
 
@@ -452,16 +453,17 @@ def _fisheye_calibrate(obj, img, image_size, flags, initial=None):
 
 
 def _fisheye_once(obj, img, image_size, flags, views, masks, dropped: list[tuple[int, str]],
-                  initial=None) -> Solution:
+                  initial=None, poses=None) -> Solution:
     """Solve, dropping the views OpenCV names as ill-conditioned (or that break InitExtrinsics) and retrying.
     `initial` (K, dist), the parameter set in `flags` settled: poses by PnP, then the refinement of refine.py,
-    as for the pinhole model; OpenCV's solve when a view's pose cannot be found that way. (OpenCV's solve
+    as for the pinhole model (or `poses`, a previous solve's); OpenCV's solve when a view's pose cannot be found
+    that way. (OpenCV's solve
     recomputes every view's pose at each of its steps: warm-started on a board video's 188 views it took 2.8 s.)"""
     obj, img, views, masks = list(obj), list(img), list(views), list(masks)
     if initial is not None:
         K, dist = initial[0].copy(), full_dist("fisheye", initial[1])
         try:
-            rvecs, tvecs = poses_for("fisheye", obj, img, K, dist)
+            rvecs, tvecs = poses if poses is not None else poses_for("fisheye", obj, img, K, dist)
         except (GeorigInputError, cv2.error):
             pass  # OpenCV's solve below, which names and drops a view that breaks it
         else:
@@ -533,10 +535,11 @@ def choose_fisheye_flags(obj, img, image_size, views, masks, dropped) -> Solutio
 
 
 # --- the robust two-pass solve ------------------------------------------------------------------------------------
-def _solve_with_flags(model, obj, img, image_size, flags, views, masks, dropped, initial=None) -> Solution:
+def _solve_with_flags(model, obj, img, image_size, flags, views, masks, dropped, initial=None,
+                      poses=None) -> Solution:
     if model == "pinhole":
-        return _pinhole_once(obj, img, image_size, flags, views, masks, initial)
-    return _fisheye_once(obj, img, image_size, flags, views, masks, dropped, initial)
+        return _pinhole_once(obj, img, image_size, flags, views, masks, initial, poses)
+    return _fisheye_once(obj, img, image_size, flags, views, masks, dropped, initial, poses)
 
 
 def solve(model: str, object_points: list[np.ndarray], image_points: list[np.ndarray],
@@ -583,8 +586,12 @@ def solve(model: str, object_points: list[np.ndarray], image_points: list[np.nda
         obj, img = _masked_points(object_points, image_points, views, keep_views, new_masks)
         previous_drops = sol.dropped_views + new_drops
         previous_corners = sol.dropped_corners + corner_drops
+        # The kept views start from their poses in this solution (a few corners fewer moves them a little; PnP
+        # for 550 views cost 0.03 s)
+        pose_of = {v: (r, t) for v, r, t in zip(sol.views, sol.rvecs, sol.tvecs)}
+        poses = ([pose_of[v][0] for v in keep_views], [pose_of[v][1] for v in keep_views])
         sol = _solve_with_flags(model, obj, img, image_size, sol.flags, keep_views, new_masks, dropped,
-                                (sol.K, sol.dist))
+                                (sol.K, sol.dist), poses)
         sol.dropped_views = previous_drops + [d for d in dropped if d not in previous_drops]
         sol.dropped_corners = previous_corners
     sol.selection, sol.specification = selection, specification
