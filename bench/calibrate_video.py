@@ -4,8 +4,8 @@ Both are timed the way a user runs them, start-up and imports included, on the s
 - Georig: `python -m cli calibrate VIDEO --board 9x6 --square 0.03 -o CALIB.json --quiet` (the board followed
   through every decoded frame, the clip cut at keyframes into parts that balance the cores, each part decoded and
   tracked on its own thread (core/calibration/sources.py, track.py): searched where there is no track, tracked
-  elsewhere; 10 candidate views per second, diversity selection of up to
-  200, F-test parameter selection, robust second pass, the fold check, diagnostics, the calibration JSON and the
+  elsewhere; every frame a candidate view (30 a second), diversity selection of up to
+  600, F-test parameter selection, robust second pass, the fold check, diagnostics, the calibration JSON and the
   report);
 - naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the
   same PyAV decoder, full-resolution `findChessboardCorners` + 11x11 `cornerSubPix` on each, one
@@ -28,7 +28,10 @@ coding of many cameras) and both methods read that.
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
 or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 43 --cache DIR [--lens fisheye] [--relocation always|never]`
 or, for the tracker's grid check on one clip, `... --grid-check [--lens fisheye] [--seed N] --cache DIR`,
-or the detection in 1 to 4 parts, `... --parts --cache DIR [--repeat 6]`
+or the detection in 1 to 4 parts, `... --parts --cache DIR [--repeat 6]`,
+or Georig's and the naive loop's accuracy over many clips, `... --versus-naive-seeds 43 --cache DIR [--sample-fps 10]`,
+or long recordings (three clips' views a set) solved with 200 views and with the default cap, `... --long-sets 14
+--cache DIR`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run, and the ratio
 run by run, each naive run over the Georig run before it; `--cache`
 keeps the rendered clip for the next run).

@@ -27,9 +27,10 @@ def relocate_corners(detections: list[Detection], views: list[int], search: Solu
     (`video_check`, against the 1-sigma a final solve of `n_final` views can expect; {} for still images).
     Still images are always relocated (cheap, and the corners' error halves). Video frames are relocated only
     where the detector's bias matters: their corners carry the compressed frames' noise, which the relocation
-    does not lower (the pinhole bench clips' true error 0.044 -> 0.039 px RMS over 10 clips, its stated 1-sigma
-    as honest either way: `bench/calibrate_video.py --honesty-seeds 10 [--relocation always]`), and it more than
-    doubles the time (the seed 7 clip's 188 views, in-process: 3.4-3.9 s against 1.6 s)."""
+    does not lower (with 188 views a clip, the pinhole bench clips' true error 0.044 -> 0.039 px RMS over 10
+    clips, its stated 1-sigma as honest either way: `bench/calibrate_video.py --honesty-seeds 10 [--relocation
+    always]`; with ~565, VIDEO_BIAS_FLOOR_PX), at 7 ms a view of 54 corners (on every core:
+    `rectified.tangent_plane_corners_of_views`)."""
     camera = CameraModel(search.model, image_size, search.K, search.dist)
     kept = [k for k in views if detections[k].patches is not None]
     frames = [k for k in kept if detections[k].frame_index is not None]

@@ -63,7 +63,9 @@ TRACK_CONSISTENCY = 0.08
 # A frame between candidates only carries the track: its corners need not be better than a twentieth of a pixel,
 # and frames closer than STEP_S to the last one tracked are skipped: the track is carried at least 16 times a
 # second (constant acceleration at 15 fps misses by 0.11 spacing, 90th percentile, within the window below; at
-# 30 fps every other frame is stepped, and the accuracy of 7 rendered clips did not change: p95 0.042-0.081 px).
+# 30 fps sampled at 10 a second, every other frame between candidates was stepped, and the accuracy of 7 rendered
+# clips did not change: p95 0.042-0.081 px). At the default of 30 candidates a second, frames between candidates
+# are those of faster cameras (60 fps: every other frame) and of a lower `--sample-fps`.
 _STEPPING_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 10, 0.05)
 STEP_S = 1.0 / 16.0
 # While there is no track, candidates are searched no more often than this (a board partly outside the image
