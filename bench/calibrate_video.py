@@ -372,7 +372,7 @@ def versus_naive_over_clips(args) -> int:
             pixels = data_pixels(result.heat + heat_map(naive["points"], TRUTH.image_size), TRUTH.image_size)
             p95_georig = float(np.nanpercentile(projection_difference(result.camera, TRUTH, pixels), 95))
             p95_naive = float(np.nanpercentile(projection_difference(naive_camera, TRUTH, pixels), 95))
-            rows.append((p95_georig, p95_naive))
+            rows.append((p95_georig, p95_naive, result.camera.fx - TRUTH.fx, float(naive["K"][0, 0]) - TRUTH.fx))
             print(f"seed {seed:2d}: georig {result.n_used} views p95 {p95_georig:.3f} px, naive {int(naive['views'])} "
                   f"views p95 {p95_naive:.3f} px (naive / georig {p95_naive / p95_georig:.2f})", flush=True)
     table = np.array(rows)
@@ -380,6 +380,10 @@ def versus_naive_over_clips(args) -> int:
     print(f"over {len(rows)} clips: p95 georig median {np.median(table[:, 0]):.3f} px (max {table[:, 0].max():.3f}), "
           f"naive median {np.median(table[:, 1]):.3f} px (max {table[:, 1].max():.3f}); naive / georig median "
           f"{np.median(ratio):.2f}, min {ratio.min():.2f}; georig further on {int(np.sum(ratio < 1))} of {len(rows)}")
+    n = len(rows)
+    print(f"fx - truth over the clips: georig mean {table[:, 2].mean():+.3f} +- {table[:, 2].std() / np.sqrt(n):.3f} px, "
+          f"scatter (sd) {table[:, 2].std():.3f} px; naive mean {table[:, 3].mean():+.3f} +- "
+          f"{table[:, 3].std() / np.sqrt(n):.3f} px, scatter {table[:, 3].std():.3f} px")
     return 0
 
 

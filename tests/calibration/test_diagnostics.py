@@ -140,3 +140,16 @@ def test_long_videos_are_sampled_more_sparsely():
     short = np.arange(600) / 30.0
     assert len(video_candidates(short, 5.0)) == 100
     assert video_candidates(times, None) is None  # "every frame" is the user's explicit choice: no cap
+
+
+def test_by_default_every_frame_of_a_30_fps_clip_is_a_candidate():
+    """The naive loop's accuracy comes from every frame's board: at 10 candidates a second Georig landed further
+    from the truth than it on 24 of 43 rendered clips (`bench/calibrate_video.py --versus-naive-seeds 43
+    --sample-fps 10`). So a 30 fps clip gives every frame (a 29.97 fps one all but one in ~33 s), a 60 fps clip
+    every other one."""
+    from core.calibration.defaults import DEFAULT_VIDEO_SAMPLE_FPS
+    from core.calibration.sources import video_candidates
+
+    assert len(video_candidates(np.arange(600) / 30.0, DEFAULT_VIDEO_SAMPLE_FPS)) == 600
+    assert len(video_candidates(np.arange(600) * 1001 / 30000.0, DEFAULT_VIDEO_SAMPLE_FPS)) >= 599
+    assert len(video_candidates(np.arange(1200) / 60.0, DEFAULT_VIDEO_SAMPLE_FPS)) == 600
