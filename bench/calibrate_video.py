@@ -10,8 +10,7 @@ Both are timed the way a user runs them, start-up and imports included, on the s
 - naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the
   same PyAV decoder, full-resolution `findChessboardCorners` + 11x11 `cornerSubPix` on each, one
   `calibrateCamera` on every detected view.
-Both decode with the same reader (core.video.reader): Georig every reference frame (H.264 frames depend on
-them), the naive loop every frame; the decode floor is printed too, and each program's start-up. The decode,
+Both decode every frame with the same reader (core.video.reader); the decode floor is printed too, and each program's start-up. The decode,
 the start-up and the solve are Georig's floor: a 15 fps clip halves the naive loop's work and not that floor,
 so the ratio is lower there. CPU seconds are printed beside wall seconds:
 on a shared machine the wall clock of a process that decodes on one thread while another tracks (Georig) and
@@ -21,9 +20,9 @@ Accuracy of both: the projection difference to the true camera (mrcal style, aft
 pixel grid over the image cells the views cover, and each solve's RMSE; Georig's stated 1-sigma against its true
 RMS error.
 
-Georig decodes only the reference frames (non-reference B-frames are skipped, the candidate is the decoded frame
-nearest each sample); the rendered clip has none to skip, `--b-frames 2` re-encodes it as I B B P ... first (the
-coding of many cameras) and both methods read that.
+Both decode every frame, B-frames included (Georig skipped the non-reference ones until it was measured that a
+third of the views leaves it further from the truth than the naive loop); `--b-frames 2` re-encodes the rendered
+clip as I B B P ... first (the coding of many cameras) and both methods read that.
 
 Run: `.venv/bin/python bench/calibrate_video.py [--fps 30] [--seconds 20] [--repeat 3] [--cache DIR] [--b-frames 2] [--seed 7]`
 or, for the stated 1-sigma over many clips (no timing), `... --honesty-seeds 43 --cache DIR [--lens fisheye] [--relocation always|never]`
@@ -104,7 +103,7 @@ def rendered_clip(folder: Path, fps: float, seconds: float, b_frames: int = 0, s
 
 def with_b_frames(source: Path, target: Path, b_frames: int, fps: float) -> None:
     """Re-encode `source` as H.264 with `b_frames` non-reference B-frames between references (I B B P B B P ...,
-    as many cameras code), so both methods read the kind of clip whose B-frames Georig need not decode."""
+    as many cameras code), so both methods read the kind of clip most cameras write."""
     with av.open(str(source)) as inp, av.open(str(target), mode="w") as out:
         stream = out.add_stream("libx264", rate=Fraction(fps).limit_denominator(1000))
         stream.width, stream.height, stream.pix_fmt = TRUTH.image_size[0], TRUTH.image_size[1], "yuv420p"
@@ -214,8 +213,7 @@ def main() -> int:
     print(f"georig : fx/fy {camera.fx / camera.fy:.5f} (truth {TRUTH.fx / TRUTH.fy:.5f}); held: "
           f"{', '.join(document['fixed']) or 'none'}; stated 1-sigma {stated:.3f} px against a true RMS "
           f"error of {true_rms:.3f} px (ratio {true_rms / stated:.2f})")
-    print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (the naive loop pays it, "
-          f"Georig where every frame is a reference); "
+    print(f"decode floor: {decode_s:.2f} s to decode every frame to gray in this process (both pay it); "
           f"start-up (imports, CPU): georig {georig_imports:.2f} s, naive {naive_imports:.2f} s")
     # The machine's speed drifts between runs (by a quarter on the shared 2-core machine): each naive run over the
     # Georig run just before it cancels the drift that the fastest of each leaves in.

@@ -5,8 +5,7 @@ and `calibrate(paths, ...)`, the thin wrapper that reads them and calls the comp
 `expand_sources(paths)` turns what the user named into a sorted list of image and video files;
 `iter_gray_frames(files, sample_fps, progress)` yields `(description, gray uint8 image | None)` for every
 candidate frame: every image, and for videos the decoded frames nearest to a regular grid of `sample_fps` per
-second (PTS-based, so variable-frame-rate clips are right; non-reference B-frames are not decoded, so in a clip
-with B-frames a sample may fall on a neighbour of the grid's frame, reported with its own index and time), never
+second (PTS-based, so variable-frame-rate clips are right; every frame is decoded, B-frames included), never
 more than MAX_CANDIDATES_PER_VIDEO per video (a long clip is sampled more sparsely); `sample_fps=None` keeps every
 frame. A video's board is followed through its decoded frames (`track.detect_many`: searched where there is no
 track, tracked from the frames before elsewhere): the board moves little from one frame to the next, and
@@ -187,7 +186,10 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
 
     FFmpeg's own threads off: they cost 0.1-0.25 s more CPU for a 600-frame 1280x960 clip at the same wall time
     (measured here). A sampled clip yields the
-    decoded frame nearest each sample (non-reference B-frames not decoded). Video frames are the decoded luma as
+    frame nearest each sample. Non-reference B-frames are decoded too: skipping them left a clip coded I B B P a
+    third of its views, and over 9 such rendered clips Georig's p95 from the truth was 0.082 px at the median
+    (worst 0.239) and further than the naive loop on 6; decoding them, 0.035 px (worst 0.172), further on 3
+    (`bench/calibrate_video.py --versus-naive-seeds 9 --b-frames 2`), at a third more decoding. Video frames are the decoded luma as
     it is (no conversion to full-range gray: the detector and cornerSubPix do not depend on the gray scale, and
     the conversion cost 1.2 ms a frame in this loop, more than tracking the board). A tracked clip with
     keyframes where it can be cut (`split_times`) is yielded as its parts, one item each (`part`: the part's frames,
@@ -195,7 +197,8 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
     here (the tracker works beside it on its own thread)."""
     if keep is None or not track:
         frames = (iter_frames(path, gray=True, progress=progress, threads=False, luma=True) if keep is None
-                  else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, luma=True))
+                  else iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, luma=True,
+                                        skip_nonref=False))
         for k, frame in enumerate(frames):
             description = _described(path, frame)
             if track:
@@ -207,7 +210,7 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
 
     def part(chain: int, segment) -> Iterator[tuple[dict, np.ndarray]]:
         frames = iter_frames_near(path, info.frame_times_s, keep, gray=True, progress=progress, every=True,
-                                  luma=True, segment_s=segment)
+                                  luma=True, segment_s=segment, skip_nonref=False)
         for k, frame in enumerate(frames):
             yield {**_described(path, frame), "track": k > 0, "candidate": frame.sampled, "chain": chain}, frame.image
 

@@ -259,13 +259,15 @@ def iter_frames(path: str | Path, keep: Iterable[int] | None = None, gray: bool 
 
 def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Iterable[int], gray: bool = False,
                      progress: Progress | None = None, every: bool = False, luma: bool = False,
-                     segment_s: tuple[float | None, float | None] = (None, None)) -> Iterator[DecodedFrame]:
+                     segment_s: tuple[float | None, float | None] = (None, None),
+                     skip_nonref: bool = True) -> Iterator[DecodedFrame]:
     """For each frame index in `targets`, the nearest frame in time that the decoder produces when it skips the
-    non-reference frames (FFmpeg's `skip_frame = NONREF`: B-frames nothing else is predicted from are not
-    decoded), each yielded once, in presentation order, with its own index and PTS time (not the target's).
+    non-reference frames (`skip_nonref`, FFmpeg's `skip_frame = NONREF`: B-frames nothing else is predicted from
+    are not decoded; False: every frame decoded, each target its own frame), each yielded once, in presentation
+    order, with its own index and PTS time (not the target's).
 
-    For samplers that need some frame near each target and not that exact one (calibration candidates): a clip
-    with B-frames decodes fewer frames; a clip without them (every frame a reference) yields exactly `targets`.
+    For samplers that need some frame near each target and not that exact one: a clip with B-frames decodes fewer
+    frames; a clip without them (every frame a reference) yields exactly `targets`.
     `frame_times_s` is `probe(path).frame_times_s` (every frame's PTS in presentation order): a decoded frame's
     index is the position of its PTS there. `every`: yield every decoded frame up to the last target's, those
     chosen for a target with `sampled=True` and the others `sampled=False` (for trackers that follow something
@@ -283,7 +285,7 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
         target_times = target_times[target_times < end_s - 1e-6]
     if target_times.size == 0:
         return
-    frames = _timed_frames(Path(path), ensure_progress(progress), threads=False, skip_nonref=True,
+    frames = _timed_frames(Path(path), ensure_progress(progress), threads=False, skip_nonref=skip_nonref,
                            start_s=start_s, end_s=end_s)
 
     def decoded(entry) -> DecodedFrame:

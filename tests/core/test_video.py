@@ -160,3 +160,18 @@ def test_decoding_without_deblocking_shows_the_blocks(tmp_path):
     assert _block_edge_step(deblocked[0].image) < 1.3 < 3.0 < _block_edge_step(raw[0].image)
     for a, b in zip(deblocked, raw):
         assert 0.5 < np.abs(a.image.astype(int) - b.image.astype(int)).mean() < 10
+
+
+def test_a_board_video_s_candidates_include_its_b_frames(b_frame_clip):
+    """Calibration decodes every frame of a clip coded I B B P ...: its B-frames are candidate views with their
+    own pixels (skipping them left a third of the views, and over 9 rendered clips the naive loop over every frame
+    was then nearer the truth on 6: core/calibration/sources.py)."""
+    from core.calibration.sources import iter_gray_frames
+
+    path, types = b_frame_clip
+    b_frames = {i for i, kind in enumerate(types) if kind == "B"}
+    every = {f.index: f.image for f in iter_frames(path, luma=True)}
+    items = list(iter_gray_frames([path], 30.0))
+    candidates = [info["frame_index"] for info, _ in items if info.get("candidate", True)]
+    assert candidates == list(range(45)) and b_frames <= set(candidates)
+    assert all(np.array_equal(image, every[info["frame_index"]]) for info, image in items)
