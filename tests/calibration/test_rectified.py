@@ -14,7 +14,7 @@ from core.calibration import pipeline, relocation
 from core.calibration.detect import detect_board
 from core.calibration.diagnostics import data_pixels, projection_difference
 from core.calibration import calibrate
-from core.calibration.rectified import crop_patches, tangent_plane_corners
+from core.calibration.rectified import crop_patches, tangent_plane_corners, tangent_plane_corners_of_views
 from core.camera.model import CameraModel
 from core.synthetic.checkerboard import CheckerboardRenderer, render_calibration_video
 
@@ -172,3 +172,18 @@ def test_video_views_are_relocated_when_the_bias_exceeds_the_floor_and_a_quarter
     assert check["relocated"] is relocated and check["floor_px"] == relocation.VIDEO_BIAS_FLOOR_PX
     if because:
         assert because in relocation.why_as_detected(check)
+
+
+def test_many_views_at_once_locate_the_same_corners_as_one_view_at_a_time(fisheye_views):
+    """`tangent_plane_corners_of_views` (the relocation of a calibration's views, batched on every core) gives each
+    view's corners exactly as `tangent_plane_corners` on that view alone: each crop cut to its own window holds
+    the same pixels and gradients."""
+    _, views = fisheye_views
+    found = [d for d in (detect_board(image, BOARD) for image in views.images) if d.corners is not None]
+    assert len(found) >= 20
+    alone = [tangent_plane_corners(d.patches, d.corners, FISHEYE_TRUTH) for d in found]
+    batched = tangent_plane_corners_of_views([d.patches for d in found], [d.corners for d in found], FISHEYE_TRUTH,
+                                             workers=2)
+    assert len(batched) == len(found)
+    assert all(np.array_equal(a, b) for a, b in zip(alone, batched))
+    assert np.mean([np.abs(a - d.corners).mean() for a, d in zip(alone, found)]) > 0.005  # the corners did move
