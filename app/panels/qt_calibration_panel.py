@@ -12,8 +12,8 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QSize, Qt
 from PySide6.QtWidgets import (
-    QComboBox, QDoubleSpinBox, QFileDialog, QHBoxLayout, QLabel, QListView, QPushButton, QSizePolicy, QSpinBox,
-    QSplitter, QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
+    QComboBox, QDoubleSpinBox, QFileDialog, QHBoxLayout, QLabel, QListView, QPushButton, QScrollArea, QSizePolicy,
+    QSpinBox, QSplitter, QTabWidget, QTextBrowser, QVBoxLayout, QWidget)
 
 from app.widgets.qt_plot import QtPlotWidget
 from app.models.calibration_data import (
@@ -167,13 +167,26 @@ class QtCalibrationPanel(QtPanel):
         coverage_row = QHBoxLayout()
         coverage_row.addWidget(self.coverage)
         coverage_row.addWidget(self.heat)
-        right = QWidget()
-        right_layout = QVBoxLayout(right)
-        right_layout.setContentsMargins(0, 0, 0, 0)
-        right_layout.addWidget(self.results, 3)
-        right_layout.addLayout(coverage_row, 2)
         self.quality = QtCalibrationQuality()  # uncertainty map and next-views hint (issue 15)
-        right_layout.addWidget(self.quality, 2)
+        # The verdict and the numbers above, the coverage and uncertainty below on a pane of their own that scrolls
+        # when the window is short: at 1366x768 the fixed column left the results three lines.
+        diagnostics = QWidget()
+        diagnostics_layout = QVBoxLayout(diagnostics)
+        diagnostics_layout.setContentsMargins(0, 0, 0, 0)
+        diagnostics_layout.addLayout(coverage_row)
+        diagnostics_layout.addWidget(self.quality, 1)
+        scroll = QScrollArea()
+        scroll.setWidget(diagnostics)
+        scroll.setWidgetResizable(True)
+        scroll.setHorizontalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOff)
+        scroll.setVerticalScrollBarPolicy(Qt.ScrollBarPolicy.ScrollBarAlwaysOn)
+        # as wide as the pane's content needs beside its scroll bar (the splitter would cut it at the right)
+        scroll.setMinimumWidth(diagnostics.minimumSizeHint().width() + scroll.verticalScrollBar().sizeHint().width()
+                               + 2 * scroll.frameWidth())
+        right = QSplitter(Qt.Orientation.Vertical)
+        right.addWidget(self.results)
+        right.addWidget(scroll)
+        right.setSizes([230, 470])
         splitter = QSplitter(Qt.Orientation.Horizontal)
         splitter.addWidget(left)
         splitter.addWidget(centre)

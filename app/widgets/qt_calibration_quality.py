@@ -83,11 +83,11 @@ class QtCalibrationQuality(QWidget):
         legend = QLabel(f"Projection 1-sigma where the views put data (green: 0 px, red: {self.map.worst_px:g} px or "
                         "more; grey: no corners)")
         legend.setWordWrap(True)
+        layout.addWidget(self.hints)  # first: what to do next, where a short window still shows it
         layout.addWidget(legend)
         layout.addWidget(self.map, 1)
         layout.addWidget(self.summary)
         layout.addLayout(bars)
-        layout.addWidget(self.hints)
 
     def set_result(self, result) -> None:
         uncertainty = getattr(result, "uncertainty", None) or {}
@@ -126,5 +126,5 @@ def _relocation_text(relocation: dict) -> str:
                 + (f" (the detector's {bias:+.3f} px outward bias removed)" if bias is not None else ""))
     check = relocation.get("video_check")
     if check and not check["relocated"]:
-        return f"; corners as detected ({why_as_detected(check)})"
+        return f"; corners as detected ({why_as_detected(check, short=True)})"
     return ""

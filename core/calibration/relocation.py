@@ -110,10 +110,14 @@ def video_check(views: list[Detection], camera: CameraModel, sigma_px: float | N
             "floor_px": VIDEO_BIAS_FLOOR_PX, "relocated": bias > VIDEO_BIAS_FLOOR_PX and (limit is None or bias > limit)}
 
 
-def why_as_detected(check: dict) -> str:
-    """Why `video_check` left the video views' corners as detected, for the report and the app: the bias "is
-    under ..." the floor or a quarter of the expected 1-sigma."""
+def why_as_detected(check: dict, short: bool = False) -> str:
+    """Why `video_check` left the video views' corners as detected, for the report and (`short`) the app's
+    summary: the bias "is under ..." the floor or a quarter of the expected 1-sigma."""
     bias, floor, limit = check["video_bias_px"], check.get("floor_px"), check.get("limit_px")
+    if short:
+        under = (f"the {floor:.3f} px floor" if floor is not None and bias <= floor
+                 else "a quarter of the expected 1-sigma")
+        return f"the detector's bias, {bias:+.3f} px, is under {under}"
     if floor is not None and bias <= floor:
         return (f"the detector's outward bias through the lens, {bias:+.3f} px on a sample, is under {floor:.3f} px, "
                 "below which locating compressed video frames again has not lowered the error")

@@ -172,6 +172,8 @@ def test_video_views_are_relocated_when_the_bias_exceeds_the_floor_and_a_quarter
     assert check["relocated"] is relocated and check["floor_px"] == relocation.VIDEO_BIAS_FLOOR_PX
     if because:
         assert because in relocation.why_as_detected(check)
+        short = relocation.why_as_detected(check, short=True)  # the app's summary
+        assert f"{bias_px:+.3f} px" in short and ("floor" in short) == because.startswith("under 0.020")
 
 
 def test_many_views_at_once_locate_the_same_corners_as_one_view_at_a_time(fisheye_views):
