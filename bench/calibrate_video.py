@@ -30,7 +30,7 @@ or, for the tracker's grid check on one clip, `... --grid-check [--lens fisheye]
 or the detection in 1 to 4 parts, `... --parts --cache DIR [--repeat 6]`,
 or Georig's and the naive loop's accuracy over many clips, `... --versus-naive-seeds 43 --cache DIR [--sample-fps 10]`,
 or long recordings (three clips' views a set) solved with 200 views and with the default cap, `... --long-sets 14
---cache DIR`
+--cache DIR [--relocation always|never]`, or the relocation's speed, `... --relocation-speed --cache DIR [--seconds 60]`
 (times: fastest of the alternated runs of each method, wall clock, with the CPU time of that run, and the ratio
 run by run, each naive run over the Georig run before it; `--cache`
 keeps the rendered clip for the next run).
@@ -132,7 +132,7 @@ def main() -> int:
     parser.add_argument("--lens", choices=sorted(LENSES), default="pinhole",
                         help="with --honesty-seeds: the issue's pinhole lens (default) or a fisheye")
     parser.add_argument("--relocation", choices=("auto", "always", "never"), default="auto",
-                        help="with --honesty-seeds: relocate the video views as the bias check says (auto), or "
+                        help="with --honesty-seeds or --long-sets: relocate the video views as the bias check says (auto), or "
                              "whatever it says (what the relocation brings, or what it saves)")
     parser.add_argument("--honesty-seeds", type=int, metavar="N",
                         help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
@@ -141,6 +141,9 @@ def main() -> int:
                         help="no timing: Georig's and the naive loop's p95 from the truth on the clips of seeds 1..N")
     parser.add_argument("--sample-fps", type=float, default=DEFAULT_VIDEO_SAMPLE_FPS,
                         help="--versus-naive-seeds: Georig's candidate views per second")
+    parser.add_argument("--relocation-speed", action="store_true",
+                        help="no calibration: the tangent-plane relocation of one clip's views, one view at a time "
+                             "against rectified.tangent_plane_corners_of_views")
     parser.add_argument("--long-sets", type=int, metavar="N",
                         help="no timing: N sets of three clips' views each (seeds 1..3N), solved with 200 views and "
                              "with the default cap")
@@ -159,6 +162,8 @@ def main() -> int:
         return versus_naive_over_clips(args)
     if args.long_sets:
         return long_sets(args)
+    if args.relocation_speed:
+        return relocation_speed(args)
     if args.grid_check:
         return grid_check(args)
     with tempfile.TemporaryDirectory() as tmp:
@@ -298,16 +303,23 @@ def grid_check(args) -> int:
     return 0
 
 
+def force_relocation(choice: str) -> None:
+    """`--relocation always|never`: the video check's verdict overridden (its measured bias kept), `auto` leaves it."""
+    from core.calibration import relocation
+
+    if choice != "auto":
+        bias_check = relocation.video_check
+        relocation.video_check = lambda *a: {**bias_check(*a), "relocated": choice == "always"}
+
+
 def honesty_over_clips(args) -> int:
     """One calibration's true error is a single draw (dominated by the focal-length mode on these clips), so the
     stated 1-sigma is judged over clips: RMS(true) / RMS(stated) over the seeds' clips, with the p95 range; the
     fold check's ratio per clip, its correlation with true / covariance over the clips, and what the previous
     rule, covariance x max(1, ratio), would have stated."""
-    from core.calibration import calibrate, relocation
+    from core.calibration import calibrate
 
-    if args.relocation != "auto":
-        bias_check = relocation.video_check
-        relocation.video_check = lambda *a: {**bias_check(*a), "relocated": args.relocation == "always"}
+    force_relocation(args.relocation)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         folder = args.cache or Path(tmp)
@@ -387,13 +399,16 @@ def versus_naive_over_clips(args) -> int:
 
 def long_sets(args) -> int:
     """What the view cap (`defaults.DEFAULT_MAX_VIEWS`) does on long recordings: each set is the views of three
-    clips (seeds 3k+1..3k+3, about 565 boards: a minute of board video), detected once and solved with the old cap
-    of 200 views and with the default; true RMS and p95 from the truth, the stated 1-sigma, the solve's time."""
+    clips (seeds 3k+1..3k+3, 10 candidates a second: about 565 boards, as many as the cap takes, a minute of board
+    video at the previous default), detected once and solved with the old cap
+    of 200 views and with the default; true RMS and p95 from the truth, the stated 1-sigma, the solve's time.
+    `--relocation always|never` overrides the video check (relocation.VIDEO_BIAS_FLOOR_PX's figures)."""
     from core.calibration.defaults import DEFAULT_MAX_VIEWS
     from core.calibration.pipeline import solve_views
     from core.calibration.sources import CandidateFrames
     from core.calibration.track import detect_many
 
+    force_relocation(args.relocation)
     caps = (200, DEFAULT_MAX_VIEWS)
     rows: dict[int, list] = {cap: [] for cap in caps}
     with tempfile.TemporaryDirectory() as tmp:
@@ -418,6 +433,45 @@ def long_sets(args) -> int:
         print(f"cap {cap}: true RMS over the sets {np.sqrt(np.mean(table[:, 0] ** 2)):.4f} px, RMS(true) / "
               f"RMS(stated) {np.sqrt(np.mean(table[:, 0] ** 2) / np.mean(table[:, 1] ** 2)):.2f}, p95 from the "
               f"truth median {np.median(table[:, 2]):.3f} px, worst {table[:, 2].max():.3f} px")
+    return 0
+
+
+def relocation_speed(args) -> int:
+    """The relocation of every found view of one clip (`--seconds`, `--seed`) through the true lens: one view at a
+    time, one thread per view, and `tangent_plane_corners_of_views` (VIEWS_PER_JOB views a job on every core);
+    seconds, fastest of `--repeat`, and whether the corners are the same (rectified.VIEWS_PER_JOB's figures)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from core.calibration.rectified import tangent_plane_corners, tangent_plane_corners_of_views
+    from core.calibration.sources import CandidateFrames
+    from core.calibration.track import detect_many
+
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = args.cache or Path(tmp)
+        folder.mkdir(parents=True, exist_ok=True)
+        video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, args.seed)
+        found = [d for d in detect_many(CandidateFrames([video], args.sample_fps), BOARD) if d.patches is not None]
+
+    def one_at_a_time():
+        return [tangent_plane_corners(d.patches, d.corners, TRUTH) for d in found]
+
+    def thread_per_view():
+        with ThreadPoolExecutor() as pool:
+            return list(pool.map(lambda d: tangent_plane_corners(d.patches, d.corners, TRUTH), found))
+
+    def batched():
+        return tangent_plane_corners_of_views([d.patches for d in found], [d.corners for d in found], TRUTH)
+
+    results = {}
+    for name, method in (("one view at a time", one_at_a_time), ("one thread per view", thread_per_view),
+                         ("batched on every core", batched)):
+        times = []
+        for _ in range(max(1, args.repeat)):
+            start = time.perf_counter()
+            results[name] = method()
+            times.append(time.perf_counter() - start)
+        same = all(np.array_equal(a, b) for a, b in zip(results[name], results["one view at a time"]))
+        print(f"{name}: {min(times):.2f} s for {len(found)} views (fastest of {len(times)}), same corners: {same}")
     return 0
 
 

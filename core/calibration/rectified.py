@@ -157,8 +157,9 @@ def tangent_plane_corners(patches: CornerPatches, corners: np.ndarray, camera: C
 
 
 # `tangent_plane_corners_of_views` locates this many views' corners per job, the jobs on every core: numpy
-# releases the GIL on a batch's arrays, not on one view's (557 views of a board video: one view at a time 5.4-5.9 s,
-# one thread per view 4.3-5.1 s, 4 views per job 2.9 s, 16 per job 2.6 s, on 2 cores).
+# releases the GIL on a batch's arrays, not on one view's. 1,395 views of the bench's 60 s board video on 2 cores
+# (`bench/calibrate_video.py --relocation-speed --seconds 60`): one view at a time 12.0 s, one thread per view
+# 14.4 s, 16 views a job 4.8 s, the same corners (scratch runs on 557 views: 4 views a job 2.9 s, 16 2.6 s).
 VIEWS_PER_JOB = 16
 
 
