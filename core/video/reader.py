@@ -323,8 +323,9 @@ def iter_frames_near(path: str | Path, frame_times_s: np.ndarray, targets: Itera
 
 
 def _nearest_index(times: list[float], t: float) -> int:
-    """Index of the time in the sorted `times` nearest to `t` (a tie: the earlier). A list and `bisect`: called
-    for every decoded frame, where `np.searchsorted` on a scalar cost 2 % of the tracking thread's time."""
+    """Index of the time in the sorted `times` nearest to `t` (a tie: the earlier). A list and `bisect`: it is
+    called for every decoded frame, where `np.searchsorted`'s per-call overhead on a scalar showed in the
+    tracking thread's profile."""
     i = min(max(bisect_left(times, t), 1), max(len(times) - 1, 1))
     return i - 1 if len(times) == 1 or abs(times[i - 1] - t) <= abs(times[i] - t) else i
 
