@@ -10,7 +10,8 @@ Both are timed the way a user runs them, start-up and imports included, on the s
 - naive (the baseline, measured in the same run): `bench/naive_video_calibration.py`, every frame decoded by the
   same PyAV decoder, full-resolution `findChessboardCorners` + 11x11 `cornerSubPix` on each, one
   `calibrateCamera` on every detected view.
-Both decode every frame with the same reader (core.video.reader); the decode floor is printed too, and each program's start-up. The decode,
+Both decode every frame with the same reader (core.video.reader); the decode floor is printed too, and each
+program's start-up. The decode,
 the start-up and the solve are Georig's floor: a 15 fps clip halves the naive loop's work and not that floor,
 so the ratio is lower there. CPU seconds are printed beside wall seconds:
 on a shared machine the wall clock of a process that decodes on one thread while another tracks (Georig) and
@@ -132,7 +133,8 @@ def main() -> int:
     parser.add_argument("--lens", choices=sorted(LENSES), default="pinhole",
                         help="with --honesty-seeds: the issue's pinhole lens (default) or a fisheye")
     parser.add_argument("--relocation", choices=("auto", "always", "never"), default="auto",
-                        help="with --honesty-seeds or --long-sets: relocate the video views as the bias check says (auto), or "
+                        help="with --honesty-seeds or --long-sets: relocate the video views as the bias check "
+                             "says (auto), or "
                              "whatever it says (what the relocation brings, or what it saves)")
     parser.add_argument("--honesty-seeds", type=int, metavar="N",
                         help="instead of timing: calibrate the clips of seeds 1..N (rendered once into --cache) and "
@@ -140,7 +142,7 @@ def main() -> int:
     parser.add_argument("--versus-naive-seeds", type=int, metavar="N",
                         help="no timing: Georig's and the naive loop's p95 from the truth on the clips of seeds 1..N")
     parser.add_argument("--sample-fps", type=float, default=DEFAULT_VIDEO_SAMPLE_FPS,
-                        help="--versus-naive-seeds: Georig's candidate views per second")
+                        help="--versus-naive-seeds, --honesty-seeds: Georig's candidate views per second")
     parser.add_argument("--relocation-speed", action="store_true",
                         help="no calibration: the tangent-plane relocation of one clip's views, one view at a time "
                              "against rectified.tangent_plane_corners_of_views")
@@ -328,7 +330,7 @@ def honesty_over_clips(args) -> int:
             truth = LENSES[args.lens]
             video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed, args.lens)
             start = time.perf_counter()
-            result = calibrate([video], BOARD, SQUARE_M, model=truth.model)
+            result = calibrate([video], BOARD, SQUARE_M, model=truth.model, sample_fps=args.sample_fps)
             seconds = time.perf_counter() - start
             diff = projection_difference(result.camera, truth, data_pixels(result.heat, truth.image_size))
             true_rms = float(np.sqrt(np.nanmean(diff ** 2)))
@@ -391,7 +393,8 @@ def versus_naive_over_clips(args) -> int:
           f"naive median {np.median(table[:, 1]):.3f} px (max {table[:, 1].max():.3f}); naive / georig median "
           f"{np.median(ratio):.2f}, min {ratio.min():.2f}; georig further on {int(np.sum(ratio < 1))} of {len(rows)}")
     n = len(rows)
-    print(f"fx - truth over the clips: georig mean {table[:, 2].mean():+.3f} +- {table[:, 2].std() / np.sqrt(n):.3f} px, "
+    print(f"fx - truth over the clips: georig mean {table[:, 2].mean():+.3f} +- "
+          f"{table[:, 2].std() / np.sqrt(n):.3f} px, "
           f"scatter (sd) {table[:, 2].std():.3f} px; naive mean {table[:, 3].mean():+.3f} +- "
           f"{table[:, 3].std() / np.sqrt(n):.3f} px, scatter {table[:, 3].std():.3f} px")
     return 0

@@ -86,9 +86,10 @@ def video_check(views: list[Detection], camera: CameraModel, sigma_px: float | N
     """Whether the video views are relocated: the detector's mean outward bias through `camera` estimated on a
     sample of their corners (`video_bias_px`: their relocation against the detector's corners), the limit it is
     held to (`limit_px`: BIAS_MATTERS_FRACTION x `sigma_px`, the projection 1-sigma the solve expects; None when
-    that is unknown) and `floor_px` (VIDEO_BIAS_FLOOR_PX), and the verdict (`relocated`: the bias exceeds both). On the bench's clips
-    (`bench/calibrate_video.py --honesty-seeds 12 [--lens fisheye] [--relocation never]` prints it): the pinhole
-    board videos 0.003-0.009 px against 0.014-0.021 px, not relocated; the fisheye board videos 0.033-0.036 px
+    that is unknown) and `floor_px` (VIDEO_BIAS_FLOOR_PX), and the verdict (`relocated`: the bias exceeds both).
+    On the bench's clips at 10 views a second (`bench/calibrate_video.py --honesty-seeds 12 --sample-fps 10
+    [--lens fisheye] [--relocation never]` prints it): the pinhole board videos 0.003-0.009 px against
+    0.014-0.021 px, not relocated; the fisheye board videos 0.033-0.036 px
     against 0.004-0.005 px, relocated (over 4 clips true error 0.087 -> 0.019 px RMS, true / stated 4.1 -> 0.96)."""
     by_window: dict[int, list] = {}  # the sample's corners by half-window, each crop cut to its own window: one
     #                                  call per window size for the whole sample
@@ -107,7 +108,8 @@ def video_check(views: list[Detection], camera: CameraModel, sigma_px: float | N
     bias = float(np.mean(np.concatenate(shifts))) if shifts else 0.0
     limit = None if sigma_px is None else BIAS_MATTERS_FRACTION * sigma_px
     return {"video_bias_px": round(bias, 4), "limit_px": None if limit is None else round(limit, 4),
-            "floor_px": VIDEO_BIAS_FLOOR_PX, "relocated": bias > VIDEO_BIAS_FLOOR_PX and (limit is None or bias > limit)}
+            "floor_px": VIDEO_BIAS_FLOOR_PX,
+            "relocated": bias > VIDEO_BIAS_FLOOR_PX and (limit is None or bias > limit)}
 
 
 def why_as_detected(check: dict, short: bool = False) -> str:

@@ -189,7 +189,8 @@ def _video_items(path: Path, info, keep, track: bool, progress: Progress) -> Ite
     frame nearest each sample. Non-reference B-frames are decoded too: skipping them left a clip coded I B B P a
     third of its views, and over 9 such rendered clips Georig's p95 from the truth was 0.082 px at the median
     (worst 0.239) and further than the naive loop on 6; decoding them, 0.035 px (worst 0.172), further on 3
-    (`bench/calibrate_video.py --versus-naive-seeds 9 --b-frames 2`), at a third more decoding. Video frames are the decoded luma as
+    (`bench/calibrate_video.py --versus-naive-seeds 9 --b-frames 2`), at a third more decoding. Video frames are
+    the decoded luma as
     it is (no conversion to full-range gray: the detector and cornerSubPix do not depend on the gray scale, and
     the conversion cost 1.2 ms a frame in this loop, more than tracking the board). A tracked clip with
     keyframes where it can be cut (`split_times`) is yielded as its parts, one item each (`part`: the part's frames,
