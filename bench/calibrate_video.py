@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from contextlib import contextmanager
 from fractions import Fraction
 import resource
 import subprocess
@@ -80,6 +81,17 @@ def timed(command: list[str]) -> tuple[float, float]:
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+@contextmanager
+def clip_folder(args):
+    """The folder the rendered clips go to: `--cache` (created), else a temporary one for this run."""
+    if args.cache:
+        args.cache.mkdir(parents=True, exist_ok=True)
+        yield args.cache
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        yield Path(tmp)
 
 
 def rendered_clip(folder: Path, fps: float, seconds: float, b_frames: int = 0, seed: int = 7,
@@ -142,7 +154,7 @@ def main() -> int:
     parser.add_argument("--versus-naive-seeds", type=int, metavar="N",
                         help="no timing: Georig's and the naive loop's p95 from the truth on the clips of seeds 1..N")
     parser.add_argument("--sample-fps", type=float, default=DEFAULT_VIDEO_SAMPLE_FPS,
-                        help="--versus-naive-seeds, --honesty-seeds: Georig's candidate views per second")
+                        help="Georig's candidate views per second (timing, --versus-naive-seeds, --honesty-seeds)")
     parser.add_argument("--relocation-speed", action="store_true",
                         help="no calibration: the tangent-plane relocation of one clip's views, one view at a time "
                              "against rectified.tangent_plane_corners_of_views")
@@ -156,18 +168,12 @@ def main() -> int:
                         help="instead of timing whole processes: the board detection of the clip in-process, cut in "
                              "1 to 4 parts (the cut sources.split_times would choose for each count)")
     args = parser.parse_args()
-    if args.parts:
-        return detection_by_parts(args)
-    if args.honesty_seeds:
-        return honesty_over_clips(args)
-    if args.versus_naive_seeds:
-        return versus_naive_over_clips(args)
-    if args.long_sets:
-        return long_sets(args)
-    if args.relocation_speed:
-        return relocation_speed(args)
-    if args.grid_check:
-        return grid_check(args)
+    modes = {"parts": detection_by_parts, "honesty_seeds": honesty_over_clips,
+             "versus_naive_seeds": versus_naive_over_clips, "long_sets": long_sets,
+             "relocation_speed": relocation_speed, "grid_check": grid_check}
+    for option, mode in modes.items():  # a mode instead of the timing below
+        if getattr(args, option):
+            return mode(args)
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         folder = args.cache or tmp
@@ -175,7 +181,8 @@ def main() -> int:
         video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, args.seed)
         calib, naive_out = tmp / "calibration.json", tmp / "naive.npz"
         georig_cmd = [sys.executable, "-m", "cli", "calibrate", str(video), "--board", f"{BOARD[0]}x{BOARD[1]}",
-                      "--square", str(SQUARE_M), "-o", str(calib), "--quiet"]
+                      "--square", str(SQUARE_M), "-o", str(calib), "--quiet",
+                      "--sample-fps", f"{args.sample_fps:g}"]
         naive_cmd = [sys.executable, str(ROOT / "bench" / "naive_video_calibration.py"), str(video),
                      f"{BOARD[0]}x{BOARD[1]}", str(SQUARE_M), str(naive_out)]
         georig_runs, naive_runs = [], []
@@ -238,8 +245,8 @@ def detection_by_parts(args) -> int:
     --repeat runs (at least 5) alternated between the counts."""
     from core.calibration import sources, track
 
-    with tempfile.TemporaryDirectory() as tmp:
-        video = rendered_clip(args.cache or Path(tmp), args.fps, args.seconds, args.b_frames, args.seed, args.lens)
+    with clip_folder(args) as folder:
+        video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, args.seed, args.lens)
         info = sources.probe(video)
         cuts, chosen = {}, sources.split_times(info)
         most = sources.MAX_PARTS
@@ -289,8 +296,8 @@ def grid_check(args) -> int:
         return misfit
 
     track.off_the_grid = recorded
-    with tempfile.TemporaryDirectory() as tmp:
-        video = rendered_clip(args.cache or Path(tmp), args.fps, args.seconds, args.b_frames, args.seed, args.lens)
+    with clip_folder(args) as folder:
+        video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, args.seed, args.lens)
         items = list(iter_gray_frames([video], 10.0))
         for info, image in items:
             list(track.iter_chain(info["part"] if "part" in info else [(info, image)], BOARD))
@@ -323,9 +330,7 @@ def honesty_over_clips(args) -> int:
 
     force_relocation(args.relocation)
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = args.cache or Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
+    with clip_folder(args) as folder:
         for seed in range(1, args.honesty_seeds + 1):
             truth = LENSES[args.lens]
             video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed, args.lens)
@@ -369,13 +374,11 @@ def versus_naive_over_clips(args) -> int:
     from core.calibration import calibrate
 
     rows = []
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = args.cache or Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
+    with clip_folder(args) as folder:
         for seed in range(1, args.versus_naive_seeds + 1):
             video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, seed)
             result = calibrate([video], BOARD, SQUARE_M, model="pinhole", sample_fps=args.sample_fps)
-            naive_out = (folder if args.cache else Path(tmp)) / f"{video.stem}.naive.npz"  # kept with the clip
+            naive_out = folder / f"{video.stem}.naive.npz"  # kept with the clip
             if not naive_out.exists():
                 subprocess.run([sys.executable, str(ROOT / "bench" / "naive_video_calibration.py"), str(video),
                                 f"{BOARD[0]}x{BOARD[1]}", str(SQUARE_M), str(naive_out)], cwd=ROOT, check=True)
@@ -414,9 +417,7 @@ def long_sets(args) -> int:
     force_relocation(args.relocation)
     caps = (200, DEFAULT_MAX_VIEWS)
     rows: dict[int, list] = {cap: [] for cap in caps}
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = args.cache or Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
+    with clip_folder(args) as folder:
         for k in range(args.long_sets):
             clips = [rendered_clip(folder, args.fps, args.seconds, args.b_frames, 3 * k + i) for i in (1, 2, 3)]
             detections = list(detect_many(CandidateFrames(clips, 10.0), BOARD))
@@ -449,9 +450,7 @@ def relocation_speed(args) -> int:
     from core.calibration.sources import CandidateFrames
     from core.calibration.track import detect_many
 
-    with tempfile.TemporaryDirectory() as tmp:
-        folder = args.cache or Path(tmp)
-        folder.mkdir(parents=True, exist_ok=True)
+    with clip_folder(args) as folder:
         video = rendered_clip(folder, args.fps, args.seconds, args.b_frames, args.seed)
         found = [d for d in detect_many(CandidateFrames([video], args.sample_fps), BOARD) if d.patches is not None]
 

@@ -34,8 +34,8 @@ def register(subparsers) -> None:
                         help=f"views kept by diversity selection for the final solve ({DEFAULT_MAX_VIEWS})")
     parser.add_argument("--sample-fps", type=float, default=DEFAULT_VIDEO_SAMPLE_FPS,
                         help=f"candidate frames per second of video ({DEFAULT_VIDEO_SAMPLE_FPS:g}: every frame of a "
-                             "30 fps camera; the board is tracked through every frame either way); fewer is faster and less "
-                             "accurate (10: about 1.4x faster, the error about 1.5x larger); 0 = every frame")
+                             "30 fps camera; the board is tracked through every frame either way); fewer is faster "
+                             "and less accurate (10: about 1.3x faster, the error about 1.5x larger); 0 = every frame")
     parser.add_argument("--spec-sheet", nargs=5, type=float, metavar=("FOCAL_MM", "SENSOR_W_MM", "SENSOR_H_MM",
                                                                        "WIDTH_PX", "HEIGHT_PX"),
                         help="no images: K from the data sheet (seed 003 eq. 16), no distortion, flagged as such")
